@@ -8,9 +8,13 @@
  *     is quick, else timed for a budget of seconds and extrapolated from its
  *     time per LP to the LPs a full run solves (said in the output),
  *   - with --verify: fast against reference at the same iteration count
- *     (max-iter 2), every value within 1e-9.
+ *     (max-iter 2), every value within 1e-9, on the --quick models; on the
+ *     others the reference's three passes take hours and the check is the
+ *     `bench-models` test's (GLPK on samples at every iteration).
  * Prints one TSV row per model, and `--plot FILE` writes the gnuplot data.
- * Usage: bench_compile [--quick] [--budget SECONDS] [--verify] [--plot FILE]
+ * Usage: bench_compile [--quick] [--model NAME] [--budget SECONDS] [--verify] [--plot FILE]
+ *   --model NAME  only the models whose name contains NAME
+ *   --budget 0    skip the reference solver
  */
 #define _POSIX_C_SOURCE 200809L
 #include <math.h>
@@ -22,11 +26,24 @@
 
 #include "mdpm/mdpm.h"
 
+#include "bench_models.h"
+
 static double now(void)
 {
     struct timespec ts;
     clock_gettime(CLOCK_MONOTONIC, &ts);
     return ts.tv_sec + 1e-9 * ts.tv_nsec;
+}
+
+static double median(double *v, int k)
+{
+    for (int i = 1; i < k; i++) /* insertion sort: k <= 5 */
+        for (int j = i; j > 0 && v[j] < v[j - 1]; j--) {
+            double t = v[j];
+            v[j] = v[j - 1];
+            v[j - 1] = t;
+        }
+    return k % 2 ? v[k / 2] : 0.5 * (v[k / 2 - 1] + v[k / 2]);
 }
 
 typedef struct budget {
@@ -70,24 +87,6 @@ static void reference_lp_counts(const mdpm_model *m, uint64_t *per_iter, uint64_
     free(len);
 }
 
-typedef struct spec {
-    const char *name;
-    int kind; /* 0 random, 1 clusters, 2 grid */
-    uint32_t n, m;
-    double lo, hi;
-    uint64_t seed;
-    int quick;
-} spec;
-
-static const spec models[] = {
-    {"random-30x5", 0, 30, 5, 0.2, 0.4, 1, 1},
-    {"random-50x10", 0, 50, 10, 0.2, 0.4, 2, 1},
-    {"random-100x10", 0, 100, 10, 0.2, 0.4, 3, 0},
-    {"clusters-72x5", 1, 72, 5, 0, 0, 0, 1},
-    {"grid-400x4", 2, 20, 20, 0, 0, 0, 1},
-    {"random-200x10-5%", 0, 200, 10, 0.05, 0.05, 4, 0},
-};
-
 static int run(mdpm_ctx *ctx, const mdpm_model *m, int solver, unsigned threads, uint32_t max_iter,
                mdpm_metric **mt, double *secs, mdpm_progress_fn cb, void *ud)
 {
@@ -109,6 +108,7 @@ int main(int argc, char **argv)
 {
     int quick = 0, verify = 0;
     double limit = 20;
+    const char *only = NULL;
     const char *plot = NULL;
     for (int i = 1; i < argc; i++) {
         if (!strcmp(argv[i], "--quick"))
@@ -119,8 +119,10 @@ int main(int argc, char **argv)
             limit = atof(argv[++i]);
         else if (!strcmp(argv[i], "--plot") && i + 1 < argc)
             plot = argv[++i];
+        else if (!strcmp(argv[i], "--model") && i + 1 < argc)
+            only = argv[++i];
         else {
-            fprintf(stderr, "usage: bench_compile [--quick] [--budget S] [--verify] [--plot FILE]\n");
+            fprintf(stderr, "usage: bench_compile [--quick] [--model NAME] [--budget S] [--verify] [--plot FILE]\n");
             return 2;
         }
     }
@@ -128,61 +130,87 @@ int main(int argc, char **argv)
     if (pf)
         fprintf(pf, "# model\tpairs(n*m)\tfast_s\tref_s\tfloor_s\n");
     printf("model\tn\tm\titers\tfast_s\tfast_1thr_s\tfloor_s\tfast/floor\tref_s\tref_how\tspeedup\t"
-           "lps_solved\tlps_warm\tlps_bounded\tlps_closed\tpeak_MiB\toutput_MiB\tidentical\tverify\n");
-    for (size_t k = 0; k < sizeof models / sizeof models[0]; k++) {
-        const spec *s = &models[k];
-        if (quick && !s->quick)
+           "lps_solved\tlps_warm\tlps_bounded\tlps_closed\tanchored\tpeak_MiB\toutput_MiB\tidentical\tverify\n");
+    for (size_t k = 0; k < BENCH_MODELS; k++) {
+        const bench_model *s = &bench_models[k];
+        if ((quick && !s->quick) || (only && !strstr(s->name, only)))
             continue;
         mdpm_ctx *ctx = mdpm_ctx_new(NULL, NULL);
         mdpm_model *m = NULL;
-        int rc = s->kind == 0   ? mdpm_gen_random(ctx, s->n, s->m, s->lo, s->hi, s->seed, &m)
-                 : s->kind == 1 ? mdpm_gen_clusters(ctx, 0.3, &m)
-                                : mdpm_gen_grid(ctx, s->n, s->m, 0.0, &m);
+        int rc = bench_model_make(ctx, s, &m);
         if (rc) {
             fprintf(stderr, "%s: %s\n", s->name, mdpm_last_diag(ctx)->message);
             return 1;
         }
         size_t base = mdpm_ctx_mem_used(ctx);
-        mdpm_metric *fast, *fast1, *floor_mt;
+        mdpm_metric *fast, *fast1 = NULL, *floor_mt = NULL;
         double tf, tf1, tfloor;
         if (run(ctx, m, MDPM_SOLVER_FAST, 0, 1000, &fast, &tf, NULL, NULL))
             return 1;
         size_t peak = mdpm_ctx_mem_peak(ctx) - base;
-        if (run(ctx, m, MDPM_SOLVER_FAST, 1, 1000, &fast1, &tf1, NULL, NULL))
-            return 1;
         uint64_t N = (uint64_t)m->n_states * m->n_actions, ntri = N * (N - 1) / 2;
-        int identical = !memcmp(fast->D, fast1->D, ntri * sizeof(double)) &&
-                        !memcmp(fast->d, fast1->d, (size_t)m->n_states * (m->n_states - 1) / 2 * sizeof(double));
         /* The floor: every LP of the output solved once, cold.  Those are
          * the LPs of K_{d*}; a compile with ground distance d* and no
          * iteration solves exactly them (its ground term differs, its LPs
          * do not). */
-        {
-            uint32_t n = m->n_states;
-            double *gm = malloc(sizeof(double) * n * n);
-            for (uint32_t x = 0; x < n; x++)
-                for (uint32_t y = 0; y < n; y++)
-                    gm[x * n + y] = mdpm_metric_state(fast, x, y);
-            mdpm_compile_opts o;
-            mdpm_compile_opts_default(&o);
-            o.ground = MDPM_GROUND_FILE;
-            o.ground_matrix = gm;
-            o.max_iter = 0;
-            double t = now();
-            if (mdpm_compile(ctx, m, &o, &floor_mt))
+        uint32_t n = m->n_states;
+        double *gm = malloc(sizeof(double) * n * n);
+        for (uint32_t x = 0; x < n; x++)
+            for (uint32_t y = 0; y < n; y++)
+                gm[x * n + y] = mdpm_metric_state(fast, x, y);
+        mdpm_compile_opts fo;
+        mdpm_compile_opts_default(&fo);
+        fo.ground = MDPM_GROUND_FILE;
+        fo.ground_matrix = gm;
+        fo.max_iter = 0;
+        /* Times are medians of REPS runs, interleaved (all threads, one
+         * thread, floor) so that the three see the same machine and the same
+         * heap: on models that compile in well under a second, page faults
+         * of a fresh heap would otherwise be a good part of the floor.  The
+         * first, untimed run above warms the heap.  Big models: one run. */
+        enum { REPS = 5 };
+        int reps = tf < 2.0 ? REPS : 1;
+        double ta[REPS], tb[REPS], tc[REPS];
+        ta[0] = tf;
+        for (int r = 0; r < reps; r++) {
+            mdpm_metric *tmp;
+            if (reps > 1) {
+                if (run(ctx, m, MDPM_SOLVER_FAST, 0, 1000, &tmp, &ta[r], NULL, NULL))
+                    return 1;
+                mdpm_metric_free(ctx, tmp);
+            }
+            if (run(ctx, m, MDPM_SOLVER_FAST, 1, 1000, &tmp, &tb[r], NULL, NULL))
                 return 1;
-            tfloor = now() - t;
-            free(gm);
+            if (fast1)
+                mdpm_metric_free(ctx, tmp);
+            else
+                fast1 = tmp;
+            double t = now();
+            if (mdpm_compile(ctx, m, &fo, &tmp))
+                return 1;
+            tc[r] = now() - t;
+            if (floor_mt)
+                mdpm_metric_free(ctx, tmp);
+            else
+                floor_mt = tmp;
         }
+        free(gm);
+        tf = median(ta, reps);
+        tf1 = median(tb, reps);
+        tfloor = median(tc, reps);
+        int identical = !memcmp(fast->D, fast1->D, ntri * sizeof(double)) &&
+                        !memcmp(fast->d, fast1->d, (size_t)n * (n - 1) / 2 * sizeof(double));
         uint64_t per_iter, final;
         reference_lp_counts(m, &per_iter, &final);
         uint64_t ref_lps = per_iter * fast->iterations + final;
         budget b = {now(), limit, 0, 0, 0};
         mdpm_metric *ref = NULL;
-        double tr;
-        rc = run(ctx, m, MDPM_SOLVER_REFERENCE, 0, 1000, &ref, &tr, stop_after, &b);
+        double tr = NAN;
+        rc = limit > 0 ? run(ctx, m, MDPM_SOLVER_REFERENCE, 0, 1000, &ref, &tr, stop_after, &b) : -1;
         char how[96];
-        if (rc == 0) {
+        if (limit <= 0) {
+            snprintf(how, sizeof how, "not-run");
+        } else if (rc == 0) {
             snprintf(how, sizeof how, "measured");
         } else if (rc == MDPM_ERR_INTERRUPTED && b.lps > 0) {
             tr = b.elapsed / (double)b.lps * (double)ref_lps;
@@ -192,7 +220,9 @@ int main(int argc, char **argv)
             snprintf(how, sizeof how, "failed");
         }
         const char *vres = "-";
-        if (verify) {
+        if (verify && !s->quick)
+            vres = "test"; /* tests/test_bench_models.c */
+        if (verify && s->quick) {
             /* same iteration count on both solvers: the same mathematics */
             mdpm_metric *a, *r;
             double ta, trr;
@@ -206,10 +236,11 @@ int main(int argc, char **argv)
             mdpm_metric_free(ctx, a);
             mdpm_metric_free(ctx, r);
         }
-        printf("%s\t%u\t%u\t%u\t%.3f\t%.3f\t%.3f\t%.2f\t%.1f\t%s\t%.0f\t%llu\t%llu\t%llu\t%llu\t%.1f\t%.1f\t%s\t%s\n",
+        printf("%s\t%u\t%u\t%u\t%.3f\t%.3f\t%.3f\t%.2f\t%.1f\t%s\t%.0f\t%llu\t%llu\t%llu\t%llu\t%llu\t%.1f\t%.1f\t%s\t%s\n",
                s->name, m->n_states, m->n_actions, fast->iterations, tf, tf1, tfloor, tf / tfloor, tr,
                how, tr / tf, (unsigned long long)fast->lps_solved, (unsigned long long)fast->lps_warm,
                (unsigned long long)fast->lps_bounded, (unsigned long long)fast->lps_skipped,
+               (unsigned long long)fast->pairs_anchored,
                peak / 1048576.0, ntri * 8 / 1048576.0, identical ? "yes" : "NO", vres);
         fflush(stdout);
         if (pf)

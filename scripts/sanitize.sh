@@ -40,13 +40,16 @@ if [ -z "${SANITIZE_SKIP_ASAN:-}" ]; then
     # Every test but 'consumer' (it configures and builds mdpm afresh, as a
     # subproject and from pkg-config: packaging, not instrumented code), unless
     # tests are named on the command line.  A failure here does not stop the
-    # valgrind half; both are reported.
+    # valgrind half; both are reported.  'bench-models' runs on its four
+    # smaller models here: instrumented, 100x10 and 200x10 would take most
+    # of CI's time, and they run uninstrumented in the suite itself.
     if [ $# -eq 0 ]; then
         # shellcheck disable=SC2046 # test names are single words
         set -- $(meson test -C build-asan --list 2>/dev/null | sed -n 's|^.* / ||p' |
             grep -vxE 'consumer|cross|size')
     fi
-    meson test -C build-asan --print-errorlogs --timeout-multiplier 3 "$@" || asan_failed=1
+    MDPM_TEST_MODELS=random-30x5,random-50x10,clusters-72x5,grid-400x4 \
+        meson test -C build-asan --print-errorlogs --timeout-multiplier 3 "$@" || asan_failed=1
     unset ASAN_OPTIONS UBSAN_OPTIONS
 fi
 

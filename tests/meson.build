@@ -42,6 +42,15 @@ foreach name, src : unit_tests
   test(name, exe, env : test_env, timeout : 300)
 endforeach
 
+# The fast solver on every benchmark model (bench/bench_compile.c): its map
+# checked against GLPK at every iteration on samples, D on samples, and fast
+# against reference on every value at max-iter 2 where that takes seconds.
+test('bench-models', executable('test_bench_models', files('test_bench_models.c'),
+    include_directories : [inc, include_directories('../bench')],
+    dependencies : [cmocka_dep, glpk_dep, m_dep, thread_dep],
+    link_with : [mdpm_lib, mdpm_rt_lib]),
+  env : test_env, timeout : 900, suite : 'slow')
+
 sh = find_program('sh')
 test('cli', sh, args : [files('cli_test.sh')], env : test_env, timeout : 300, is_parallel : false)
 

@@ -561,6 +561,66 @@ static void test_checkpoint_resume(void **state)
     mdpm_model_free(ctx, mod);
 }
 
+/* A checkpoint's solver state (bases, last values, anchors) indexes arrays.
+ * Every single-byte change with the CRC fixed up -- what a crafted file
+ * could do -- must be refused or resume to some metric: never a crash or
+ * an out-of-bounds access (scripts/sanitize.sh runs this under ASan). */
+static void test_checkpoint_crafted(void **state)
+{
+    (void)state;
+    rng = 4242;
+    mdpm_model *mod = random_model(6, 3, 1);
+    char path[] = "/tmp/mdpm-test-ckpt2-XXXXXX";
+    int fd = mkstemp(path);
+    assert_true(fd >= 0);
+    close(fd);
+    remove(path);
+    mdpm_compile_opts o;
+    mdpm_compile_opts_default(&o);
+    o.tol = 1e-8;
+    o.threads = 1;
+    o.checkpoint_path = path;
+    o.checkpoint_every = 2;
+    o.progress = cancel_at_fourth;
+    o.progress_interval = 0;
+    mdpm_metric *mt = NULL;
+    assert_int_equal(mdpm_compile(ctx, mod, &o, &mt), MDPM_ERR_INTERRUPTED);
+    FILE *f = fopen(path, "rb");
+    assert_non_null(f);
+    uint8_t buf[1 << 16];
+    size_t len = fread(buf, 1, sizeof buf, f);
+    fclose(f);
+    assert_true(len > 64 && len < sizeof buf);
+    o.progress = NULL;
+    o.resume = 1;
+    o.checkpoint_every = 0; /* resume from it, write no more */
+    unsigned refused = 0, range = 0, resumed = 0;
+    for (size_t at = 0; at + 4 < len; at++) {
+        uint8_t copy[1 << 16];
+        memcpy(copy, buf, len);
+        copy[at] ^= 0xA5;
+        uint32_t crc = mdpm_crc32(0, copy, len - 4);
+        memcpy(copy + len - 4, &crc, 4);
+        f = fopen(path, "wb");
+        assert_non_null(f);
+        assert_int_equal(fwrite(copy, 1, len, f), len);
+        fclose(f);
+        int rc = mdpm_compile(ctx, mod, &o, &mt);
+        if (rc == MDPM_OK) {
+            resumed++;
+            mdpm_metric_free(ctx, mt);
+        } else {
+            assert_true(rc == MDPM_ERR_PARSE || rc == MDPM_ERR_INVAL);
+            refused++;
+            range += strstr(mdpm_last_diag(ctx)->message, "out of range") != NULL;
+        }
+    }
+    remove(path);
+    /* the header is compared field by field, and the state is range-checked */
+    assert_true(refused > 0 && range > 0 && resumed > 0);
+    mdpm_model_free(ctx, mod);
+}
+
 static void test_option_checks(void **state)
 {
     (void)state;
@@ -655,6 +715,7 @@ int main(void)
         cmocka_unit_test(test_fast_equals_reference),
         cmocka_unit_test(test_threads_bit_identical),
         cmocka_unit_test(test_checkpoint_resume),
+        cmocka_unit_test(test_checkpoint_crafted),
         cmocka_unit_test(test_option_checks),
         cmocka_unit_test(test_cancel),
         cmocka_unit_test(test_memory_limit),

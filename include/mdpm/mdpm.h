@@ -210,6 +210,13 @@ typedef struct mdpm_compile_opts {
     mdpm_progress_fn progress;
     void *progress_ud;
     double progress_interval; /* seconds between callbacks, default 0.1 */
+    /* Optional observer, called on the calling thread after iteration k
+     * (k >= 1) with the iterates d_{k-1} and d_k, each n*n row-major and
+     * symmetric, valid only during the call.  For tests that check every
+     * iteration against a second solver, and for convergence studies.
+     * Nonzero cancels the compile (MDPM_ERR_INTERRUPTED).  NULL = none. */
+    int (*on_iterate)(void *ud, uint32_t k, const double *d_prev, const double *d_k);
+    void *on_iterate_ud;
 } mdpm_compile_opts;
 
 void mdpm_compile_opts_default(mdpm_compile_opts *o);
@@ -231,6 +238,8 @@ typedef struct mdpm_metric {
     uint64_t lps_solved, lps_skipped; /* LPs solved / answered without an LP */
     uint64_t lps_warm;        /* fast path: solves whose stored basis was optimal */
     uint64_t lps_bounded;     /* fast path: terms bounds showed could not matter */
+    uint64_t pairs_anchored;  /* fast path: state-pair evaluations that looked only
+                                 at an anchor's candidates (docs/performance.md) */
     void *priv_;
 } mdpm_metric;
 

@@ -7,9 +7,11 @@
  *   distributions: 0; two point masses: d(u,v)) and gamma = 0, where the
  *   term is multiplied by zero.  The ground truth.
  * - fast (default): transport only p - q (exact when d0 is a metric), closed
- *   forms when one side is a single point, and otherwise the exact
- *   transportation simplex of transport.c warm-started from the LP's basis
- *   of the previous iteration; GLPK as the fallback.  Threads split the work.
+ *   forms prepared once (two point masses, one side a single point, two
+ *   points each side), and otherwise the exact transportation simplex of
+ *   transport.c warm-started from the LP's basis of the previous iteration;
+ *   GLPK as the fallback.  In iterations, bounds and per-state-pair anchors
+ *   skip what cannot decide a Hausdorff max-min.  Threads split the work.
  * docs/performance.md measures both.
  */
 #define _POSIX_C_SOURCE 200809L
@@ -103,8 +105,11 @@ typedef struct worker {
     uint32_t *ia, *ib;     /* and their states */
     mdpm_tp_cell *cells;   /* basis scratch */
     uint64_t solved, skipped, warm_hits, bounded;
+    uint64_t pub_solved, pub_skipped; /* copies published under the lock */
     double *lo, *hi;       /* na*na interval of each delta (bounded iterations) */
     uint8_t *exact;        /* na*na: delta known exactly */
+    uint8_t *mark;         /* na*na scratch */
+    uint64_t anchored;     /* state pairs evaluated from an anchor */
     double change;
     int rc;
     uint32_t err_i, err_j;
@@ -130,10 +135,18 @@ struct compiler {
     /* fast path, intermediate iterations: the last exact K of each transport
      * LP and the iteration that computed it, to bound it without solving */
     uint8_t *lpclass;      /* LP_* below */
+    uint64_t *cf_off;      /* closed forms: N(N-1)/2 + 1 offsets into cf_idx */
+    uint32_t *cf_idx;      /* cost index u*n + v per term */
+    double *cf_w;          /* weights, also at cf_off */
     double *klast;
     uint32_t *kiter;       /* 0: never solved */
     double *cum;           /* cum[t] = sum of the sup changes of iterations 1..t */
     uint32_t cum_cap, iter;
+    /* anchors per state pair (triangle index), bounded_hausdorff() */
+    double *anc_cum, *anc_h;
+    uint8_t *anc_n, *anc_nl;  /* candidates and lines; anc_n ANC_NONE: none */
+    uint16_t *anc_e, *anc_l;  /* (a << 8 | b) per candidate; a bit mask per line */
+    double anc_slack;      /* H for anchors taken in this iteration; 0: none */
     uint64_t bounded;      /* Kantorovich terms decided by bounds alone */
     /* the current pass */
     const double *d;       /* cost of the Kantorovich terms */
@@ -144,8 +157,14 @@ struct compiler {
     int stop;
     worker *w;
     unsigned threads;
+    int auto_threads;      /* the default count: short passes run on one */
+    double last_pass_s;    /* seconds of work in the last pass; < 0: none yet */
 #if MDPM_HAVE_THREADS
     pthread_mutex_t mu;
+    pthread_cond_t go, idle; /* a pass starts; the last worker is done */
+    unsigned started;        /* threads running, the caller's included; 0: none yet */
+    unsigned pass_gen, running;
+    int quit;
 #endif
     mdpm_progress prog;
     double t0, last_report, iter_time;
@@ -183,7 +202,11 @@ static int dist_equal(const mdpm_dist *p, const mdpm_dist *q)
     return 1;
 }
 
-enum { LP_ZERO = 0, LP_POINTS = 1, LP_CLOSED = 2, LP_TRANSPORT = 3 };
+/* Never NaN here: plain comparisons, which inline (fmin/fmax are calls). */
+static inline double dmin(double a, double b) { return b < a ? b : a; }
+static inline double dmax(double a, double b) { return b > a ? b : a; }
+
+enum { LP_ZERO = 0, LP_POINTS = 1, LP_CLOSED = 2, LP_TRANSPORT = 3, LP_CLOSED2 = 4 };
 
 /* The masses the fast path transports: (p-q)+ and (q-p)+ when d0 is a
  * metric (Kantorovich-Rubinstein: K depends on p - q only), else p and q. */
@@ -219,51 +242,116 @@ static void reduced(const compiler *c, const mdpm_dist *p, const mdpm_dist *q, w
     *ln = l;
 }
 
-/* K_d between the distributions of pairs i < j. */
-static int kanto(compiler *c, worker *w, uint32_t i, uint32_t j, const double *d, double *out)
+static int transport(compiler *c, worker *w, size_t k, const mdpm_dist *p, const mdpm_dist *q,
+                     const double *d, double *out);
+
+/* K_d of LP k (pairs i < j) when it has a closed form (not LP_TRANSPORT):
+ * cheaper to evaluate than to bound, so these are never bounded. */
+static inline double closed_value(const compiler *c, size_t k, uint32_t i, uint32_t j, const double *d)
+{
+    switch (c->lpclass[k]) {
+    case LP_POINTS:
+        return d[(size_t)c->dist[i].idx[0] * c->n + c->dist[j].idx[0]];
+    case LP_CLOSED: { /* one coupling: sum of weight * cost (plan_bases) */
+        const uint32_t *ix = c->cf_idx + c->cf_off[k];
+        const double *cw = c->cf_w + c->cf_off[k];
+        double z = 0;
+        for (uint32_t t = 0, nc = (uint32_t)(c->cf_off[k + 1] - c->cf_off[k]); t < nc; t++)
+            z += cw[t] * d[ix[t]];
+        return z;
+    }
+    case LP_CLOSED2: { /* 2x2: the better of the two end-point couplings */
+        const uint32_t *ix = c->cf_idx + c->cf_off[k];
+        const double *cw = c->cf_w + c->cf_off[k];
+        double c0 = d[ix[0]], c1 = d[ix[1]], c2 = d[ix[2]], c3 = d[ix[3]];
+        return dmin(cw[0] * c0 + cw[1] * c1 + cw[2] * c2 + cw[3] * c3,
+                    cw[4] * c0 + cw[5] * c1 + cw[6] * c2 + cw[7] * c3);
+    }
+    default: /* LP_ZERO */
+        return 0;
+    }
+}
+
+/* K_d between the distributions of pairs i < j; k is their triangle index
+ * (SIZE_MAX: work it out). */
+static int kanto(compiler *c, worker *w, uint32_t i, uint32_t j, size_t k, const double *d, double *out)
 {
     const mdpm_dist *p = &c->dist[i], *q = &c->dist[j];
     uint32_t n = c->n;
-    if (dist_equal(p, q)) {
-        w->skipped++;
-        *out = 0;
-        return MDPM_OK;
-    }
-    if (p->len == 1 && q->len == 1) {
-        w->skipped++;
-        *out = d[(size_t)p->idx[0] * n + q->idx[0]];
-        return MDPM_OK;
-    }
     if (!c->fast) {
+        if (dist_equal(p, q) || (p->len == 1 && q->len == 1)) {
+            w->skipped++;
+            *out = p->len == 1 && q->len == 1 ? d[(size_t)p->idx[0] * n + q->idx[0]] : 0;
+            return MDPM_OK;
+        }
         w->solved++;
         return mdpm__lp_solve(&w->lp, p, q, d, n, out);
     }
-    uint32_t lm, ln;
-    reduced(c, p, q, w, &lm, &ln);
-    if (lm == 0 || ln == 0) { /* equal up to rounding */
-        w->skipped++;
-        *out = 0;
-        return MDPM_OK;
-    }
+    if (k == SIZE_MAX)
+        k = mdpm_tri_index(c->N, i, j);
+    if (c->lpclass[k] == LP_TRANSPORT)
+        return transport(c, w, k, p, q, d, out);
+    w->skipped++;
+    *out = closed_value(c, k, i, j, d);
+    return MDPM_OK;
+}
+
+/* Closed forms of LP k, prepared once: LP_CLOSED when one side of the
+ * reduced masses is a single point (the only coupling ships everything
+ * there), LP_CLOSED2 for two points on each side (couplings x11 = t, x12 =
+ * a1-t, x21 = b1-t, x22 = a2-b1+t for t in [max(0,b1-a2), min(a1,b1)]: the
+ * cost is linear in t, so an end point is optimal).  Returns the number of
+ * slots it takes at cf_off[k] in cf_idx and cf_w, and with write fills
+ * them: a cost index and a weight per term; the 2x2 form has four cost
+ * indices and two sets of four weights. */
+static uint32_t closed_form(compiler *c, const worker *w, uint32_t lm, uint32_t ln, size_t k, int write)
+{
+    uint32_t n = c->n, nc = 0;
+    uint32_t *ix = write ? c->cf_idx + c->cf_off[k] : NULL;
+    double *cw = write ? c->cf_w + c->cf_off[k] : NULL;
+    if (lm == 0 || ln == 0) /* LP_ZERO: equal up to rounding */
+        return 0;
     if (lm == 1 || ln == 1) {
-        /* One side is a single point: the only coupling ships everything there. */
-        double z = 0;
-        if (lm == 1)
-            for (uint32_t t = 0; t < ln; t++)
-                z += w->wb[t] * d[(size_t)w->ia[0] * n + w->ib[t]];
-        else
-            for (uint32_t s = 0; s < lm; s++)
-                z += w->wa[s] * d[(size_t)w->ia[s] * n + w->ib[0]];
-        w->skipped++;
-        *out = z;
-        return MDPM_OK;
+        for (uint32_t s = 0; s < lm; s++)
+            for (uint32_t t = 0; t < ln; t++, nc++)
+                if (write) {
+                    ix[nc] = w->ia[s] * n + w->ib[t];
+                    cw[nc] = lm == 1 ? w->wb[t] : w->wa[s];
+                }
+        return nc;
     }
+    if (write) {
+        double a1 = w->wa[0], a2 = w->wa[1], b1 = w->wb[0];
+        double tlo = b1 - a2 > 0 ? b1 - a2 : 0, thi = a1 < b1 ? a1 : b1;
+        if (tlo > thi)
+            tlo = thi; /* the masses balance only up to rounding */
+        for (int e = 0; e < 2; e++) {
+            double t = e ? thi : tlo;
+            cw[4 * e] = t, cw[4 * e + 1] = a1 - t, cw[4 * e + 2] = b1 - t, cw[4 * e + 3] = a2 - b1 + t;
+        }
+        for (uint32_t s = 0; s < 2; s++)
+            for (uint32_t t = 0; t < 2; t++)
+                ix[2 * s + t] = w->ia[s] * n + w->ib[t];
+    }
+    return 8; /* slots: 4 cost indices (and 4 unused), 8 weights */
+}
+
+/* A transport LP: the simplex of transport.c from the LP's stored basis. */
+static int transport(compiler *c, worker *w, size_t k, const mdpm_dist *p, const mdpm_dist *q,
+                     const double *d, double *out)
+{
+    uint32_t n = c->n, lm, ln;
+    reduced(c, p, q, w, &lm, &ln);
     for (uint32_t s = 0; s < lm; s++)
         for (uint32_t t = 0; t < ln; t++)
             w->tp.cost[(size_t)s * ln + t] = d[(size_t)w->ia[s] * n + w->ib[t]];
-    size_t k = mdpm_tri_index(c->N, i, j);
     uint32_t ncell = lm + ln - 1;
-    int warm = c->basis_ok[k];
+    /* A basis optimal for d0 (iteration 1) is a poor start for d1, which
+     * looks nothing like the ground distance: a cold least-cost start needs
+     * fewer pivots (50x10: iteration 2 takes 0.91 s instead of 1.37 s, and
+     * the bases it leaves make iterations 3-5 faster too).  Later bases stay
+     * good starts; cold ones there were slower. */
+    int warm = c->basis_ok[k] && c->kiter[k] > 1;
     uint8_t *store = c->basis + c->basis_off[k] * c->cell_bytes;
     if (warm)
         for (uint32_t e = 0; e < ncell; e++) {
@@ -300,21 +388,21 @@ static int kanto(compiler *c, worker *w, uint32_t i, uint32_t j, const double *d
     return MDPM_OK;
 }
 
-/* delta_d((x,a),(y,b)) for pairs i = x*na+a, j = y*na+b. */
-static int delta(compiler *c, worker *w, uint32_t i, uint32_t j, const double *d, double *out)
+/* delta_d((x,a),(y,b)) for pairs i = x*na+a, j = y*na+b; k as for kanto(). */
+static int delta(compiler *c, worker *w, uint32_t i, uint32_t j, size_t k, const double *d, double *out)
 {
     uint32_t x = i / c->na, y = j / c->na;
     double v = c->cr * fabs(c->m->r[i] - c->m->r[j]) + c->cg * c->d0[(size_t)x * c->n + y];
     if (c->gamma > 0.0 && i != j) {
-        double k;
-        int rc = i < j ? kanto(c, w, i, j, d, &k) : kanto(c, w, j, i, d, &k);
+        double kv;
+        int rc = i < j ? kanto(c, w, i, j, k, d, &kv) : kanto(c, w, j, i, k, d, &kv);
         if (rc) {
             w->rc = rc;
             w->err_i = i;
             w->err_j = j;
             return rc;
         }
-        v += c->gamma * k;
+        v += c->gamma * kv;
     } else {
         w->skipped++;
     }
@@ -334,12 +422,12 @@ static int report(compiler *c, int force)
     c->last_report = now;
     lock(c);
     c->prog.pairs_done = c->done;
-    unlock(c);
     c->prog.lps_solved = c->prog.lps_skipped = 0;
     for (unsigned t = 0; t < c->threads; t++) {
-        c->prog.lps_solved += c->w[t].solved;
-        c->prog.lps_skipped += c->w[t].skipped;
+        c->prog.lps_solved += c->w[t].pub_solved;
+        c->prog.lps_skipped += c->w[t].pub_skipped;
     }
+    unlock(c);
     c->prog.elapsed = now - c->t0;
     c->prog.remaining = -1;
     if (c->iter_count > 0) {
@@ -363,10 +451,12 @@ static int report(compiler *c, int force)
 }
 
 /* Hand out the next chunk [*lo, *hi) of work units; 0 when done or stopped. */
-static int grab(compiler *c, uint64_t chunk, uint64_t finished, uint64_t *lo, uint64_t *hi)
+static int grab(compiler *c, worker *w, uint64_t chunk, uint64_t finished, uint64_t *lo, uint64_t *hi)
 {
     lock(c);
     c->done += finished;
+    w->pub_solved = w->solved; /* for report(), which reads them under the lock */
+    w->pub_skipped = w->skipped;
     int more = !c->stop && c->next < c->total;
     if (more) {
         *lo = c->next;
@@ -379,79 +469,267 @@ static int grab(compiler *c, uint64_t chunk, uint64_t finished, uint64_t *lo, ui
 
 /*
  * Hausdorff distance of one state pair when most deltas need not be solved.
- * Iteration k uses cost d_{k-1}; a transport LP last solved in iteration j
- * (cost d_{j-1}) has moved by at most ||d_{k-1} - d_{j-1}|| <= cum[k-1] -
+ * Iteration k uses cost d_{k-1}; an LP last solved in iteration j (cost
+ * d_{j-1}) has moved by at most ||d_{k-1} - d_{j-1}|| <= cum[k-1] -
  * cum[j-1] (K is 1-Lipschitz in the cost).  Each delta is then known to lie
  * in [lo, hi]; h = max over rows and columns of their minimum, and a line
  * needs exact values only while it could still be the maximum, and within a
  * line only entries whose lower bound is below the line's best value.  The
  * result is exact: every value that decides h is solved.
+ *
+ * Anchors make that cheaper in the later iterations, where most of a state
+ * pair's entries are far from mattering: after a full evaluation in
+ * iteration k0 with every delta in [lo, hi], take a slack H.  While all
+ * deltas have moved by at most H since (gamma (cum[k-1] - cum[k0-1]) <= H),
+ * a line L's minimum is attained among its entries with lo < u_L + 2H (u_L:
+ * the line's least hi; an entry above that is above the one attaining u_L),
+ * and a line with u_L + 2H <= B = max_L' (min lo over L') cannot be the
+ * maximum (the line attaining B is kept).  Only those candidates are looked
+ * at until the slack runs out; the pair is then evaluated in full and
+ * anchored afresh.  While an anchor holds, the LPs outside its candidates
+ * are not solved, so the evaluation after it meets wider intervals.
  */
+#define ANC_CAP 16       /* candidate entries kept per state pair */
+#define ANC_LINES 8      /* candidate lines kept per state pair */
+#define ANC_NONE 0xFFu   /* no anchor */
+/* The slack of anchors taken in iteration k: ANC_SLACK gamma ||d_{k-1} -
+ * d_{k-2}||.  The changes shrink by about gamma per iteration, so what is
+ * left to move is about 9 times the last change: 16 lets most anchors last
+ * to convergence (callgrind, clusters: 4 -> 422 M instructions, 16 -> 368 M;
+ * the random models are flat, their time is in the LPs). */
+#define ANC_SLACK 16.0
+
+/* State pairs with an anchor slot (one spare: never zero-sized); none with
+ * one action (the only entry is always solved) or more than 64. */
+static size_t anc_pairs(const compiler *c)
+{
+    return c->fast && c->na >= 2 && c->na <= 64 ? (size_t)c->n * (c->n - 1) / 2 + 1 : 0;
+}
+
+
+/* delta of entry (a, b) of state pair (x, y): exact (returns 1 in *exact)
+ * or an interval from the LP's last exact value and the drift since. */
+static int entry_bounds(compiler *c, worker *w, uint32_t x, uint32_t y, uint32_t a, uint32_t b,
+                        double base, double *lo, double *hi, uint8_t *exact)
+{
+    uint32_t na = c->na, i = x * na + a, j = y * na + b, k = c->iter;
+    size_t t = mdpm_tri_index(c->N, i, j);
+    if (c->cr != 0)
+        base += c->cr * fabs(c->m->r[i] - c->m->r[j]);
+    if (c->lpclass[t] != LP_TRANSPORT || c->gamma == 0) {
+        *exact = 1;
+        w->skipped++;
+        *lo = *hi = base + c->gamma * closed_value(c, t, i, j, c->d);
+        return MDPM_OK;
+    }
+    if (c->kiter[t] != 0) {
+        double kl = c->klast[t], drift = c->cum[k - 1] - c->cum[c->kiter[t] - 1];
+        drift += 1e-12 * (drift + kl) + 1e-15; /* rounding of the sums */
+        *lo = base + c->gamma * dmax(0.0, kl - drift);
+        *hi = base + c->gamma * (kl + drift);
+        *exact = 0;
+        return MDPM_OK;
+    }
+    *exact = 1;
+    if (delta(c, w, i, j, t, c->d, lo))
+        return w->rc;
+    *hi = *lo;
+    return MDPM_OK;
+}
+
+/* The anchored evaluation: candidates q (entries cand[q]) and the lines
+ * given as bit masks over them, the likeliest maximum first. */
+static int anchored_hausdorff(compiler *c, worker *w, uint32_t x, uint32_t y, size_t sp, double *out)
+{
+    uint32_t na = c->na, ne = c->anc_n[sp], nl = c->anc_nl[sp];
+    const uint16_t *cand = c->anc_e + sp * ANC_CAP, *lines = c->anc_l + sp * ANC_LINES;
+    double lo[ANC_CAP], hi[ANC_CAP], base = c->cg * c->d0[(size_t)x * c->n + y];
+    uint8_t ex[ANC_CAP];
+    uint32_t nexact = 0;
+    for (uint32_t q = 0; q < ne; q++) {
+        if (entry_bounds(c, w, x, y, cand[q] >> 8, cand[q] & 0xFF, base, &lo[q], &hi[q], &ex[q]))
+            return w->rc;
+        nexact += ex[q];
+    }
+    double best = -INFINITY;
+    if (nexact == ne) { /* all closed forms: the max-min directly */
+        for (uint32_t l = 0; l < nl; l++) {
+            double m = INFINITY;
+            for (uint32_t q = 0, mask = lines[l]; mask; q++, mask >>= 1)
+                if (mask & 1)
+                    m = dmin(m, lo[q]);
+            best = dmax(best, m);
+        }
+        w->bounded += na * na - ne;
+        w->anchored++;
+        *out = best;
+        return MDPM_OK;
+    }
+    for (uint32_t l = 0; l < nl; l++) {
+        unsigned mask = lines[l];
+        double line_hi = INFINITY;
+        for (uint32_t q = 0; q < ne; q++)
+            if (mask >> q & 1)
+                line_hi = dmin(line_hi, hi[q]);
+        if (line_hi <= best)
+            continue;
+        double cur = INFINITY;
+        for (;;) {
+            uint32_t pick = UINT32_MAX;
+            for (uint32_t q = 0; q < ne; q++)
+                if ((mask >> q & 1) && ex[q])
+                    cur = dmin(cur, lo[q]);
+            double plo = cur;
+            for (uint32_t q = 0; q < ne; q++)
+                if ((mask >> q & 1) && !ex[q] && lo[q] < plo)
+                    plo = lo[q], pick = q;
+            if (pick == UINT32_MAX || cur <= best)
+                break;
+            uint32_t i = x * na + (cand[pick] >> 8), j = y * na + (cand[pick] & 0xFF);
+            if (delta(c, w, i, j, mdpm_tri_index(c->N, i, j), c->d, &lo[pick]))
+                return w->rc;
+            hi[pick] = lo[pick];
+            ex[pick] = 1;
+        }
+        best = dmax(best, cur);
+    }
+    uint32_t nsolved = 0;
+    for (uint32_t q = 0; q < ne; q++)
+        nsolved += ex[q];
+    w->bounded += na * na - nsolved;
+    w->anchored++;
+    *out = best;
+    return MDPM_OK;
+}
+
+/* Candidates of state pair sp for slack H from a full evaluation's lo/hi
+ * and its lines' least lo and hi; 0 if they do not fit. */
+static int anchor_try(compiler *c, worker *w, size_t sp, const double *lo, const double *lmin,
+                      const double *umin, double B, double H)
+{
+    uint32_t na = c->na, ne = 0, nl = 0;
+    uint8_t *pos = w->mark; /* position in cand[] per entry, 0xFF = none */
+    memset(pos, 0xFF, (size_t)na * na);
+    uint16_t *cand = c->anc_e + sp * ANC_CAP, *lines = c->anc_l + sp * ANC_LINES;
+    double key[ANC_LINES];
+    for (int dir = 0; dir < 2; dir++)
+        for (uint32_t l = 0; l < na; l++) {
+            double u = umin[dir * na + l];
+            double lim = u + 2 * H + 1e-12 * (1 + fabs(u) + 2 * H); /* generous: rounding */
+            if (lim <= B)
+                continue; /* cannot be the maximum */
+            if (nl == ANC_LINES)
+                return 0;
+            unsigned mask = 0;
+            for (uint32_t t = 0; t < na; t++) {
+                uint32_t e = dir ? t * na + l : l * na + t;
+                if (!(lo[e] < lim))
+                    continue;
+                if (pos[e] == 0xFF) {
+                    if (ne == ANC_CAP)
+                        return 0;
+                    pos[e] = (uint8_t)ne;
+                    cand[ne++] = (uint16_t)((e / na) << 8 | (e % na));
+                }
+                mask |= 1u << pos[e];
+            }
+            /* insertion by the line's lower bound, highest first */
+            uint32_t at = nl++;
+            while (at > 0 && key[at - 1] < lmin[dir * na + l]) {
+                key[at] = key[at - 1];
+                lines[at] = lines[at - 1];
+                at--;
+            }
+            key[at] = lmin[dir * na + l];
+            lines[at] = (uint16_t)mask;
+        }
+    c->anc_n[sp] = (uint8_t)ne;
+    c->anc_nl[sp] = (uint8_t)nl;
+    c->anc_cum[sp] = c->cum[c->iter - 1];
+    c->anc_h[sp] = H;
+    return 1;
+}
+
+/* Anchor state pair sp from a full evaluation's lo/hi (na*na), with the
+ * iteration's slack or, when the candidates do not fit, a smaller one. */
+static void anchor(compiler *c, worker *w, size_t sp, const double *lo, const double *hi)
+{
+    uint32_t na = c->na;
+    double B = -INFINITY, lmin[2 * 64], umin[2 * 64];
+    for (int dir = 0; dir < 2; dir++)
+        for (uint32_t l = 0; l < na; l++) {
+            double m = INFINITY, u = INFINITY;
+            for (uint32_t t = 0; t < na; t++) {
+                uint32_t e = dir ? t * na + l : l * na + t;
+                m = dmin(m, lo[e]);
+                u = dmin(u, hi[e]);
+            }
+            lmin[dir * na + l] = m;
+            umin[dir * na + l] = u;
+            B = dmax(B, m);
+        }
+    double H = c->anc_slack;
+    for (int tries = 0; tries < 4; tries++, H /= 4)
+        if (anchor_try(c, w, sp, lo, lmin, umin, B, H))
+            return;
+    c->anc_n[sp] = ANC_NONE;
+}
+
 static int bounded_hausdorff(compiler *c, worker *w, uint32_t x, uint32_t y, double *out)
 {
     uint32_t na = c->na, k = c->iter;
-    double *lo = w->lo, *hi = w->hi;
+    size_t sp = mdpm_tri_index(c->n, x, y);
+    if (c->anc_n && c->anc_n[sp] != ANC_NONE) {
+        double moved = c->gamma * (c->cum[k - 1] - c->anc_cum[sp]);
+        moved += 1e-12 * (moved + 1) + 1e-15; /* rounding of the sums */
+        if (moved <= c->anc_h[sp])
+            return anchored_hausdorff(c, w, x, y, sp, out);
+    }
+    double *lo = w->lo, *hi = w->hi, base = c->cg * c->d0[(size_t)x * c->n + y];
     for (uint32_t a = 0; a < na; a++)
         for (uint32_t b = 0; b < na; b++) {
-            uint32_t i = x * na + a, j = y * na + b, e = a * na + b;
-            size_t t = mdpm_tri_index(c->N, i, j);
-            w->exact[e] = 0;
-            if (c->lpclass[t] == LP_TRANSPORT && c->kiter[t] != 0 && c->gamma > 0) {
-                double base = c->cr * fabs(c->m->r[i] - c->m->r[j]) +
-                              c->cg * c->d0[(size_t)x * c->n + y];
-                double drift = c->cum[k - 1] - c->cum[c->kiter[t] - 1];
-                drift += 1e-12 * (drift + c->klast[t]) + 1e-15; /* rounding of the sums */
-                lo[e] = base + c->gamma * fmax(0.0, c->klast[t] - drift);
-                hi[e] = base + c->gamma * (c->klast[t] + drift);
-            } else {
-                if (delta(c, w, i, j, c->d, &lo[e]))
-                    return w->rc;
-                hi[e] = lo[e];
-                w->exact[e] = 1;
-            }
+            uint32_t e = a * na + b;
+            if (entry_bounds(c, w, x, y, a, b, base, &lo[e], &hi[e], &w->exact[e]))
+                return w->rc;
         }
     double best = -INFINITY;
     /* lines: rows (dir 0: entries (a, b) for b) then columns (dir 1) */
     for (int dir = 0; dir < 2; dir++)
         for (uint32_t l = 0; l < na; l++) {
+            uint32_t e0 = dir ? l : l * na, step = dir ? na : 1;
             double line_hi = INFINITY;
-            for (uint32_t t = 0; t < na; t++) {
-                uint32_t e = dir ? t * na + l : l * na + t;
-                line_hi = fmin(line_hi, hi[e]);
-            }
+            for (uint32_t t = 0, e = e0; t < na; t++, e += step)
+                line_hi = dmin(line_hi, hi[e]);
             if (line_hi <= best)
                 continue; /* this line's minimum cannot raise the maximum */
             double cur = INFINITY;
             for (;;) {
                 /* the unsolved entry with the smallest lower bound below cur */
                 uint32_t pick = UINT32_MAX;
-                double plo = cur;
-                for (uint32_t t = 0; t < na; t++) {
-                    uint32_t e = dir ? t * na + l : l * na + t;
+                for (uint32_t t = 0, e = e0; t < na; t++, e += step)
                     if (w->exact[e])
-                        cur = fmin(cur, lo[e]);
-                }
-                plo = cur;
-                for (uint32_t t = 0; t < na; t++) {
-                    uint32_t e = dir ? t * na + l : l * na + t;
-                    if (!w->exact[e] && lo[e] < plo) {
-                        plo = lo[e];
-                        pick = e;
-                    }
-                }
+                        cur = dmin(cur, lo[e]);
+                double plo = cur;
+                for (uint32_t t = 0, e = e0; t < na; t++, e += step)
+                    if (!w->exact[e] && lo[e] < plo)
+                        plo = lo[e], pick = e;
                 if (pick == UINT32_MAX || cur <= best)
                     break;
-                uint32_t a = pick / na, b = pick % na;
-                if (delta(c, w, x * na + a, y * na + b, c->d, &lo[pick]))
+                uint32_t i = x * na + pick / na, j = y * na + pick % na;
+                if (delta(c, w, i, j, mdpm_tri_index(c->N, i, j), c->d, &lo[pick]))
                     return w->rc;
                 hi[pick] = lo[pick];
                 w->exact[pick] = 1;
             }
-            best = fmax(best, cur);
+            best = dmax(best, cur);
         }
+    uint32_t nsolved = 0;
     for (uint32_t e = 0; e < na * na; e++)
-        w->bounded += !w->exact[e];
+        nsolved += w->exact[e];
+    w->bounded += na * na - nsolved;
     *out = best;
+    if (c->anc_n && c->anc_slack > 0)
+        anchor(c, w, sp, lo, hi);
     return MDPM_OK;
 }
 
@@ -460,44 +738,44 @@ static int bounded_hausdorff(compiler *c, worker *w, uint32_t x, uint32_t y, dou
 static void run_unit(compiler *c, worker *w, uint64_t u)
 {
     uint32_t n = c->n, na = c->na;
-    if (!c->final_pass && c->klast && c->iter > 1 && c->iter <= c->cum_cap) {
+    if (!c->final_pass && c->klast && c->iter <= c->cum_cap) {
         uint32_t x = (uint32_t)u;
         for (uint32_t y = x + 1; y < n; y++) {
             double h = 0;
             if (bounded_hausdorff(c, w, x, y, &h))
                 return;
             c->dn[(size_t)x * n + y] = c->dn[(size_t)y * n + x] = h;
-            w->change = fmax(w->change, fabs(h - c->d[(size_t)x * n + y]));
+            w->change = dmax(w->change, fabs(h - c->d[(size_t)x * n + y]));
         }
     } else if (!c->final_pass) {
         uint32_t x = (uint32_t)u;
         for (uint32_t y = x + 1; y < n; y++) {
             for (uint32_t a = 0; a < na; a++)
                 for (uint32_t b = 0; b < na; b++)
-                    if (delta(c, w, x * na + a, y * na + b, c->d, &w->dbuf[a * na + b]))
+                    if (delta(c, w, x * na + a, y * na + b, SIZE_MAX, c->d, &w->dbuf[a * na + b]))
                         return;
             /* Hausdorff distance between {x}xA and {y}xA under delta. */
             double h = 0.0;
             for (uint32_t a = 0; a < na; a++) {
                 double mn = INFINITY;
                 for (uint32_t b = 0; b < na; b++)
-                    mn = fmin(mn, w->dbuf[a * na + b]);
-                h = fmax(h, mn);
+                    mn = dmin(mn, w->dbuf[a * na + b]);
+                h = dmax(h, mn);
             }
             for (uint32_t b = 0; b < na; b++) {
                 double mn = INFINITY;
                 for (uint32_t a = 0; a < na; a++)
-                    mn = fmin(mn, w->dbuf[a * na + b]);
-                h = fmax(h, mn);
+                    mn = dmin(mn, w->dbuf[a * na + b]);
+                h = dmax(h, mn);
             }
             c->dn[(size_t)x * n + y] = c->dn[(size_t)y * n + x] = h;
-            w->change = fmax(w->change, fabs(h - c->d[(size_t)x * n + y]));
+            w->change = dmax(w->change, fabs(h - c->d[(size_t)x * n + y]));
         }
     } else {
         uint32_t i = (uint32_t)u, N = c->N;
         double *row = c->D + (i + 1 < N ? mdpm_tri_index(N, i, i + 1) : 0);
         for (uint32_t j = i + 1; j < N; j++)
-            if (delta(c, w, i, j, c->d, &row[j - i - 1]))
+            if (delta(c, w, i, j, mdpm_tri_index(N, i, j), c->d, &row[j - i - 1]))
                 return;
     }
 }
@@ -510,7 +788,7 @@ static uint64_t unit_weight(const compiler *c, uint64_t u)
 static void work(compiler *c, worker *w, int main_thread)
 {
     uint64_t lo, hi, finished = 0;
-    while (grab(c, 1, finished, &lo, &hi)) {
+    while (grab(c, w, 1, finished, &lo, &hi)) {
         finished = 0;
         for (uint64_t u = lo; u < hi; u++) {
             run_unit(c, w, u);
@@ -534,17 +812,48 @@ static void work(compiler *c, worker *w, int main_thread)
 }
 
 #if MDPM_HAVE_THREADS
+/* Workers live for the whole compile and wait for each pass: starting them
+ * per pass cost more than a late iteration's work on small models. */
 static void *work_thread(void *arg)
 {
     worker *w = arg;
-    work(w->c, w, 0);
+    compiler *c = w->c;
+    unsigned seen = 0;
+    for (;;) {
+        pthread_mutex_lock(&c->mu);
+        while (!c->quit && c->pass_gen == seen)
+            pthread_cond_wait(&c->go, &c->mu);
+        int quit = c->quit;
+        seen = c->pass_gen;
+        pthread_mutex_unlock(&c->mu);
+        if (quit)
+            break;
+        work(c, w, 0);
+        pthread_mutex_lock(&c->mu);
+        if (--c->running == 0)
+            pthread_cond_signal(&c->idle);
+        pthread_mutex_unlock(&c->mu);
+    }
     /* GLPK objects live in this thread's environment: release them here
      * (the scratch arrays are context memory, freed by the main thread). */
     mdpm__lp_release_glpk(&w->lp);
     mdpm__lp_thread_done();
     return NULL;
 }
+
+static void pool_stop(compiler *c)
+{
+    pthread_mutex_lock(&c->mu);
+    c->quit = 1;
+    pthread_cond_broadcast(&c->go);
+    pthread_mutex_unlock(&c->mu);
+    for (unsigned t = 1; t < c->started; t++)
+        pthread_join(c->w[t].th, NULL);
+    c->started = 1;
+}
 #endif
+
+#define POOL_MIN_S 0.005
 
 /* Run one pass (an iteration or the final pass) on every worker. */
 static int run_pass(compiler *c)
@@ -557,18 +866,42 @@ static int run_pass(compiler *c)
         c->w[t].change = 0;
         c->w[t].rc = 0;
     }
-    unsigned started = 1;
+    /* Waking the workers and waiting for the slowest costs tens of
+     * microseconds, more on a loaded machine: with the default thread count
+     * an iteration after one that took under POOL_MIN_S runs here alone
+     * (clusters: 89 iterations of ~0.4 ms each ran 2x slower on 2 threads). */
+    int pool = c->threads > 1 && !(c->auto_threads && !c->final_pass && c->last_pass_s >= 0 &&
+                                   c->last_pass_s < POOL_MIN_S);
+    double t0 = mdpm__now();
 #if MDPM_HAVE_THREADS
-    for (unsigned t = 1; t < c->threads; t++, started++)
-        if (pthread_create(&c->w[t].th, NULL, work_thread, &c->w[t]) != 0)
-            break; /* fewer threads is slower, not wrong */
+    if (pool) {
+        if (c->started == 0)
+            for (c->started = 1; c->started < c->threads; c->started++)
+                if (pthread_create(&c->w[c->started].th, NULL, work_thread, &c->w[c->started]) != 0)
+                    break; /* fewer threads is slower, not wrong */
+        pthread_mutex_lock(&c->mu);
+        c->running = c->started - 1;
+        c->pass_gen++;
+        pthread_cond_broadcast(&c->go);
+        pthread_mutex_unlock(&c->mu);
+    }
 #endif
     work(c, &c->w[0], 1);
 #if MDPM_HAVE_THREADS
-    for (unsigned t = 1; t < started; t++)
-        pthread_join(c->w[t].th, NULL);
+    if (pool) {
+        pthread_mutex_lock(&c->mu);
+        while (c->running > 0)
+            pthread_cond_wait(&c->idle, &c->mu);
+        pthread_mutex_unlock(&c->mu);
+    }
 #endif
-    (void)started;
+    (void)pool;
+    /* the work of a pass, as if on one thread */
+#if MDPM_HAVE_THREADS
+    c->last_pass_s = (mdpm__now() - t0) * (pool ? c->started : 1);
+#else
+    c->last_pass_s = mdpm__now() - t0;
+#endif
     for (unsigned t = 0; t < c->threads; t++) {
         worker *w = &c->w[t];
         if (w->rc && w->rc != MDPM_ERR_INTERRUPTED) {
@@ -633,8 +966,22 @@ static int plan_bases(compiler *c, mdpm_arena *arena)
     c->cum = mdpm_arena_array(arena, (size_t)c->cum_cap + 1, sizeof(double));
     if (!c->lpclass || !c->klast || !c->kiter || !c->cum)
         return MDPM_ERR_NOMEM;
+    size_t ns = anc_pairs(c);
+    if (ns == 0)
+        goto no_anchors;
+    c->anc_cum = mdpm_arena_array(arena, ns, sizeof(double));
+    c->anc_h = mdpm_arena_array(arena, ns, sizeof(double));
+    c->anc_n = mdpm_arena_array(arena, ns, 1);
+    c->anc_nl = mdpm_arena_array(arena, ns, 1);
+    c->anc_e = mdpm_arena_array(arena, ns * ANC_CAP, sizeof(uint16_t));
+    c->anc_l = mdpm_arena_array(arena, ns * ANC_LINES, sizeof(uint16_t));
+    if (!c->anc_cum || !c->anc_h || !c->anc_n || !c->anc_nl || !c->anc_e || !c->anc_l)
+        return MDPM_ERR_NOMEM;
+    for (size_t t = 0; t < ns; t++)
+        c->anc_n[t] = ANC_NONE;
+no_anchors:;
     worker *w = &c->w[0];
-    uint64_t cells = 0;
+    uint64_t cells = 0, ncf = 0;
     size_t k = 0;
     for (uint32_t i = 0; i < N; i++)
         for (uint32_t j = i + 1; j < N; j++, k++) {
@@ -647,8 +994,14 @@ static int plan_bases(compiler *c, mdpm_arena *arena)
             if (c->dist[i].len == 1 && c->dist[j].len == 1)
                 continue;
             reduced(c, &c->dist[i], &c->dist[j], w, &lm, &ln);
-            c->lpclass[k] = lm > 1 && ln > 1 ? LP_TRANSPORT : LP_CLOSED;
-            if (lm > 1 && ln > 1) {
+            int tp = lm > 1 && ln > 1 && !(lm == 2 && ln == 2);
+            c->lpclass[k] = tp                     ? LP_TRANSPORT
+                            : lm == 0 || ln == 0   ? LP_ZERO /* equal up to rounding */
+                            : lm == 2 && ln == 2 ? LP_CLOSED2
+                                                 : LP_CLOSED;
+            if (!tp)
+                ncf += closed_form(c, w, lm, ln, k, 0);
+            if (tp) {
                 cells += lm + ln - 1;
                 if (lm > maxs)
                     maxs = lm;
@@ -659,7 +1012,29 @@ static int plan_bases(compiler *c, mdpm_arena *arena)
     c->basis_off[ntri] = cells;
     c->cell_bytes = maxs <= 256 ? 2 : 4;
     c->basis = mdpm_arena_array(arena, cells ? cells : 1, c->cell_bytes);
-    return c->basis ? MDPM_OK : MDPM_ERR_NOMEM;
+    if (!c->basis)
+        return MDPM_ERR_NOMEM;
+    /* closed forms: cost indices and weights, written in a second sweep */
+    if (ncf == 0)
+        return MDPM_OK; /* none (only point masses): no LP_CLOSED to look up */
+    c->cf_off = mdpm_arena_array(arena, ntri + 1, sizeof(uint64_t));
+    c->cf_idx = mdpm_arena_array(arena, ncf, sizeof(uint32_t));
+    c->cf_w = mdpm_arena_array(arena, ncf, sizeof(double));
+    if (!c->cf_off || !c->cf_idx || !c->cf_w)
+        return MDPM_ERR_NOMEM;
+    uint64_t at = 0;
+    k = 0;
+    for (uint32_t i = 0; i < N; i++)
+        for (uint32_t j = i + 1; j < N; j++, k++) {
+            c->cf_off[k] = at;
+            if (c->lpclass[k] == LP_CLOSED || c->lpclass[k] == LP_CLOSED2) {
+                uint32_t lm, ln;
+                reduced(c, &c->dist[i], &c->dist[j], w, &lm, &ln);
+                at += closed_form(c, w, lm, ln, k, 1);
+            }
+        }
+    c->cf_off[ntri] = at;
+    return MDPM_OK;
 }
 
 /* ------------------------------------------------------------ checkpoints */
@@ -690,7 +1065,8 @@ static size_t ckpt_size(const compiler *c, uint32_t it)
     size_t ntri = (size_t)c->N * (c->N - 1) / 2, nn = (size_t)c->n * c->n;
     size_t z = sizeof(ckpt_head) + nn * sizeof(double) + ((size_t)it + 1) * sizeof(double);
     if (c->fast)
-        z += ntri + c->basis_off[ntri] * c->cell_bytes + ntri * (sizeof(double) + sizeof(uint32_t));
+        z += ntri + c->basis_off[ntri] * c->cell_bytes + ntri * (sizeof(double) + sizeof(uint32_t)) +
+             anc_pairs(c) * (2 * sizeof(double) + 2 + (ANC_CAP + ANC_LINES) * sizeof(uint16_t));
     return z + 4; /* CRC-32 */
 }
 
@@ -698,7 +1074,7 @@ static void ckpt_head_fill(const compiler *c, ckpt_head *h, uint32_t it, double 
 {
     memset(h, 0, sizeof *h);
     memcpy(h->magic, CKPT_MAGIC, 8);
-    h->version = 1;
+    h->version = 2;
     h->solver = (uint32_t)c->o->solver;
     h->model_hash = c->m->source_hash;
     h->d0_hash = mdpm_fnv1a64(c->d0, (size_t)c->n * c->n * sizeof(double));
@@ -733,6 +1109,15 @@ static int ckpt_save(compiler *c, const double *d, uint32_t it, double change)
         PUT(c->basis, c->basis_off[ntri] * c->cell_bytes);
         PUT(c->klast, ntri * sizeof(double));
         PUT(c->kiter, ntri * sizeof(uint32_t));
+        size_t ns = anc_pairs(c);
+        if (ns) {
+            PUT(c->anc_cum, ns * sizeof(double));
+            PUT(c->anc_h, ns * sizeof(double));
+            PUT(c->anc_n, ns);
+            PUT(c->anc_nl, ns);
+            PUT(c->anc_e, ns * ANC_CAP * sizeof(uint16_t));
+            PUT(c->anc_l, ns * ANC_LINES * sizeof(uint16_t));
+        }
     }
 #undef PUT
     uint32_t crc = mdpm_crc32(0, buf, (size_t)(p - buf));
@@ -740,6 +1125,39 @@ static int ckpt_save(compiler *c, const double *d, uint32_t it, double change)
     int rc = mdpm_write_atomic(c->ctx, c->o->checkpoint_path, buf, z);
     mdpm__free(c->ctx, buf, z);
     return rc;
+}
+
+/* The solver state of a checkpoint indexes arrays: check it before use
+ * (the CRC catches accidents; this keeps a crafted file from reaching
+ * out-of-bounds reads and writes). */
+static int ckpt_state_ok(const compiler *c, uint32_t it)
+{
+    size_t ntri = (size_t)c->N * (c->N - 1) / 2, ns = anc_pairs(c);
+    for (size_t t = 0; t < ntri; t++)
+        if (c->kiter[t] > it || (c->basis_ok[t] > 1) || !isfinite(c->klast[t]))
+            return 0;
+    for (uint32_t t = 0; t <= it; t++)
+        if (!isfinite(c->cum[t]) || (t && c->cum[t] < c->cum[t - 1]))
+            return 0;
+    for (size_t sp = 0; sp < ns; sp++) {
+        uint32_t ne = c->anc_n[sp], nl = c->anc_nl[sp];
+        if (ne == ANC_NONE)
+            continue;
+        if (ne == 0 || ne > ANC_CAP || nl == 0 || nl > ANC_LINES || !isfinite(c->anc_cum[sp]) ||
+            !(c->anc_h[sp] >= 0) || !isfinite(c->anc_h[sp]))
+            return 0;
+        for (uint32_t q = 0; q < ne; q++) {
+            uint16_t e = c->anc_e[sp * ANC_CAP + q];
+            if ((e >> 8) >= c->na || (e & 0xFF) >= c->na)
+                return 0;
+        }
+        for (uint32_t l = 0; l < nl; l++) {
+            unsigned mask = c->anc_l[sp * ANC_LINES + l];
+            if (mask == 0 || mask >> ne)
+                return 0;
+        }
+    }
+    return 1;
 }
 
 /* Restore a checkpoint into d and the solver state; *it and *change get the
@@ -762,7 +1180,7 @@ static int ckpt_load(compiler *c, double *d, uint32_t *it, double *change)
     memcpy(&h, buf, sizeof h);
     uint32_t crc;
     memcpy(&crc, buf + len - 4, 4);
-    if (memcmp(h.magic, CKPT_MAGIC, 8) || h.version != 1) {
+    if (memcmp(h.magic, CKPT_MAGIC, 8) || h.version != 2) {
         mdpm__diag(c->ctx, path, 0, 0, "not an mdpm checkpoint of this version");
         goto out;
     }
@@ -795,6 +1213,20 @@ static int ckpt_load(compiler *c, double *d, uint32_t *it, double *change)
         GET(c->basis, c->basis_off[ntri] * c->cell_bytes);
         GET(c->klast, ntri * sizeof(double));
         GET(c->kiter, ntri * sizeof(uint32_t));
+        size_t ns = anc_pairs(c);
+        if (ns) {
+            GET(c->anc_cum, ns * sizeof(double));
+            GET(c->anc_h, ns * sizeof(double));
+            GET(c->anc_n, ns);
+            GET(c->anc_nl, ns);
+            GET(c->anc_e, ns * ANC_CAP * sizeof(uint16_t));
+            GET(c->anc_l, ns * ANC_LINES * sizeof(uint16_t));
+        }
+        if (!ckpt_state_ok(c, h.iter)) {
+            mdpm__diag(c->ctx, path, 0, 0, "checkpoint holds solver state out of range");
+            rc = MDPM_ERR_PARSE;
+            goto out;
+        }
     }
 #undef GET
     *it = h.iter;
@@ -830,6 +1262,7 @@ int mdpm_compile(mdpm_ctx *ctx, const mdpm_model *m, const mdpm_compile_opts *o,
 
     compiler c;
     memset(&c, 0, sizeof c);
+    c.last_pass_s = -1;
     c.ctx = ctx;
     c.m = m;
     c.o = o;
@@ -844,10 +1277,11 @@ int mdpm_compile(mdpm_ctx *ctx, const mdpm_model *m, const mdpm_compile_opts *o,
     c.threads = 1;
 #endif
     uint64_t N = (uint64_t)c.n * c.na;
-    /* Threads are started per pass; below a few thousand LPs a pass takes
-     * less than starting them (measured: 30x5 runs 2x slower on 2 threads).
-     * Only the default is capped; results never depend on the count. */
-    if (!o->threads && N * (N - 1) / 2 < 32768)
+    /* With the default count, short iterations run on this thread alone
+     * (run_pass), and tiny models never start workers; results never
+     * depend on the count. */
+    c.auto_threads = !o->threads;
+    if (c.auto_threads && N * (N - 1) / 2 < 4096)
         c.threads = 1;
     if (N > 0xFFFFFFFFu || N * (N - 1) / 2 > 0xFFFFFFFFu / 4u) {
         mdpm__diag(ctx, "", 0, 0, "model too large: %u states x %u actions", c.n, c.na);
@@ -907,7 +1341,8 @@ int mdpm_compile(mdpm_ctx *ctx, const mdpm_model *m, const mdpm_compile_opts *o,
         w->cells = mdpm_arena_array(&arena, 2 * (size_t)maxlen, sizeof(mdpm_tp_cell));
         w->lo = mdpm_arena_array(&arena, 2 * (size_t)c.na * c.na, sizeof(double));
         w->exact = mdpm_arena_array(&arena, (size_t)c.na * c.na, 1);
-        if (!w->dbuf || !w->wa || !w->ia || !w->cells || !w->lo || !w->exact)
+        w->mark = mdpm_arena_array(&arena, (size_t)c.na * c.na, 1);
+        if (!w->dbuf || !w->wa || !w->ia || !w->cells || !w->lo || !w->exact || !w->mark)
             goto nomem;
         w->hi = w->lo + (size_t)c.na * c.na;
         w->wb = w->wa + maxlen;
@@ -927,8 +1362,11 @@ int mdpm_compile(mdpm_ctx *ctx, const mdpm_model *m, const mdpm_compile_opts *o,
         goto nomem;
     memcpy(d, c.d0, nn * sizeof(double));
 #if MDPM_HAVE_THREADS
-    if (c.threads > 1)
+    if (c.threads > 1) {
         pthread_mutex_init(&c.mu, NULL);
+        pthread_cond_init(&c.go, NULL);
+        pthread_cond_init(&c.idle, NULL);
+    }
 #endif
 
     c.prog.threshold = c.gamma < 1.0 ? (c.gamma > 0 ? o->tol * (1.0 - c.gamma) / c.gamma : INFINITY)
@@ -956,6 +1394,7 @@ int mdpm_compile(mdpm_ctx *ctx, const mdpm_model *m, const mdpm_compile_opts *o,
         double ts = mdpm__now();
         c.prog.iteration = it;
         c.iter = it;
+        c.anc_slack = it > 1 && prev_change > 0 ? ANC_SLACK * c.gamma * prev_change : 0;
         c.prog.pairs_total = ntri_s;
         c.d = d;
         c.dn = dn;
@@ -965,7 +1404,7 @@ int mdpm_compile(mdpm_ctx *ctx, const mdpm_model *m, const mdpm_compile_opts *o,
             goto fail;
         change = 0;
         for (unsigned t = 0; t < c.threads; t++)
-            change = fmax(change, c.w[t].change);
+            change = dmax(change, c.w[t].change);
         if (c.cum && it <= c.cum_cap)
             c.cum[it] = c.cum[it - 1] + change;
         double *t = d;
@@ -980,6 +1419,10 @@ int mdpm_compile(mdpm_ctx *ctx, const mdpm_model *m, const mdpm_compile_opts *o,
         c.prog.bound = c.gamma < 1.0 ? c.gamma / (1.0 - c.gamma) * change : -1;
         if ((rc = report(&c, 1)))
             goto fail;
+        if (o->on_iterate && o->on_iterate(o->on_iterate_ud, it, dn, d)) {
+            rc = MDPM_ERR_INTERRUPTED;
+            goto fail;
+        }
         if (change <= c.prog.threshold) {
             converged = 1;
             break;
@@ -1027,6 +1470,7 @@ int mdpm_compile(mdpm_ctx *ctx, const mdpm_model *m, const mdpm_compile_opts *o,
         mt->lps_skipped += c.w[t].skipped;
         mt->lps_warm += c.w[t].warm_hits;
         mt->lps_bounded += c.w[t].bounded;
+        mt->pairs_anchored += c.w[t].anchored;
     }
     rc = MDPM_OK;
     goto done;
@@ -1036,6 +1480,10 @@ nomem:
     rc = MDPM_ERR_NOMEM;
 fail:
 done:
+#if MDPM_HAVE_THREADS
+    if (c.threads > 1 && c.started > 1)
+        pool_stop(&c);
+#endif
     if (c.w)
         for (unsigned t = 0; t < c.threads; t++) {
             if (c.w[t].c) {
@@ -1044,8 +1492,11 @@ done:
             }
         }
 #if MDPM_HAVE_THREADS
-    if (c.threads > 1 && c.t0 > 0)
+    if (c.threads > 1 && c.t0 > 0) {
         pthread_mutex_destroy(&c.mu);
+        pthread_cond_destroy(&c.go);
+        pthread_cond_destroy(&c.idle);
+    }
 #endif
     if (rc) {
         mdpm_arena_release(&arena);

@@ -285,7 +285,7 @@ int mdpm__tp_solve(mdpm_tp *w, uint32_t m, uint32_t n, const double *a, const do
     uint32_t nodes = m + n;
     double cmax = 0;
     for (size_t k = 0; k < (size_t)m * n; k++)
-        cmax = fmax(cmax, fabs(w->cost[k]));
+        cmax = fabs(w->cost[k]) > cmax ? fabs(w->cost[k]) : cmax;
     double eps = 1e-13 * (cmax > 1 ? cmax : 1);
 
     if (!(warm && tree_from_order(w, m, n, bas))) {
