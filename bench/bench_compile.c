@@ -14,7 +14,8 @@
  * Prints one TSV row per model, and `--plot FILE` writes the gnuplot data.
  * Usage: bench_compile [--quick] [--model NAME] [--budget SECONDS] [--verify] [--plot FILE]
  *   --model NAME  only the models whose name contains NAME
- *   --budget 0    skip the reference solver
+ *   --budget 0    skip the reference solver; a budget long enough for it to
+ *                 finish compares every value of the two (ref_max_diff)
  */
 #define _POSIX_C_SOURCE 200809L
 #include <math.h>
@@ -130,7 +131,8 @@ int main(int argc, char **argv)
     if (pf)
         fprintf(pf, "# model\tpairs(n*m)\tfast_s\tref_s\tfloor_s\n");
     printf("model\tn\tm\titers\tfast_s\tfast_1thr_s\tfloor_s\tfast/floor\tref_s\tref_how\tspeedup\t"
-           "lps_solved\tlps_warm\tlps_bounded\tlps_closed\tanchored\tpeak_MiB\toutput_MiB\tidentical\tverify\n");
+           "lps_solved\tlps_warm\tlps_bounded\tlps_closed\tanchored\tpeak_MiB\toutput_MiB\tidentical\tverify\t"
+           "ref_max_diff\n");
     for (size_t k = 0; k < BENCH_MODELS; k++) {
         const bench_model *s = &bench_models[k];
         if ((quick && !s->quick) || (only && !strstr(s->name, only)))
@@ -205,13 +207,21 @@ int main(int argc, char **argv)
         uint64_t ref_lps = per_iter * fast->iterations + final;
         budget b = {now(), limit, 0, 0, 0};
         mdpm_metric *ref = NULL;
-        double tr = NAN;
+        double tr = NAN, ref_diff = NAN; /* max |fast - reference| when it ran to the end */
         rc = limit > 0 ? run(ctx, m, MDPM_SOLVER_REFERENCE, 0, 1000, &ref, &tr, stop_after, &b) : -1;
         char how[96];
         if (limit <= 0) {
             snprintf(how, sizeof how, "not-run");
         } else if (rc == 0) {
             snprintf(how, sizeof how, "measured");
+            /* a complete reference run: compare every value with the fast one */
+            ref_diff = 0;
+            for (uint64_t i = 0; i < ntri; i++)
+                ref_diff = fmax(ref_diff, fabs(fast->D[i] - ref->D[i]));
+            for (uint64_t i = 0; i < (uint64_t)n * (n - 1) / 2; i++)
+                ref_diff = fmax(ref_diff, fabs(fast->d[i] - ref->d[i]));
+            if (ref->iterations != fast->iterations)
+                ref_diff = INFINITY;
         } else if (rc == MDPM_ERR_INTERRUPTED && b.lps > 0) {
             tr = b.elapsed / (double)b.lps * (double)ref_lps;
             snprintf(how, sizeof how, "extrapolated(%llu LPs in %.0fs)", (unsigned long long)b.lps, b.elapsed);
@@ -236,12 +246,12 @@ int main(int argc, char **argv)
             mdpm_metric_free(ctx, a);
             mdpm_metric_free(ctx, r);
         }
-        printf("%s\t%u\t%u\t%u\t%.3f\t%.3f\t%.3f\t%.2f\t%.1f\t%s\t%.0f\t%llu\t%llu\t%llu\t%llu\t%llu\t%.1f\t%.1f\t%s\t%s\n",
+        printf("%s\t%u\t%u\t%u\t%.3f\t%.3f\t%.3f\t%.2f\t%.1f\t%s\t%.0f\t%llu\t%llu\t%llu\t%llu\t%llu\t%.1f\t%.1f\t%s\t%s\t%.3g\n",
                s->name, m->n_states, m->n_actions, fast->iterations, tf, tf1, tfloor, tf / tfloor, tr,
                how, tr / tf, (unsigned long long)fast->lps_solved, (unsigned long long)fast->lps_warm,
                (unsigned long long)fast->lps_bounded, (unsigned long long)fast->lps_skipped,
                (unsigned long long)fast->pairs_anchored,
-               peak / 1048576.0, ntri * 8 / 1048576.0, identical ? "yes" : "NO", vres);
+               peak / 1048576.0, ntri * 8 / 1048576.0, identical ? "yes" : "NO", vres, ref_diff);
         fflush(stdout);
         if (pf)
             fprintf(pf, "%s\t%llu\t%.4f\t%.4f\t%.4f\n", s->name, (unsigned long long)N, tf, tr, tfloor);

@@ -2,7 +2,7 @@
 # bench.sh -- run the compiler benchmark suite and plot it (docs/performance.md).
 # Usage: scripts/bench.sh [--quick] [--budget SECONDS] [--verify]
 # Writes the table to docs/results/bench.tsv and the plot to
-# docs/results/bench-time.png (gnuplot).  Takes ~15 minutes without --quick.
+# docs/results/bench-time.png (gnuplot).  Takes ~6 minutes without --quick.
 set -eu
 cd "$(dirname "$0")/.."
 scripts/deps.sh build
