@@ -24,6 +24,9 @@
 #include <string.h>
 #include <sys/resource.h>
 #include <time.h>
+#if defined(__GLIBC__)
+#include <malloc.h>
+#endif
 
 #include "mdpm/mdpm.h"
 
@@ -127,6 +130,15 @@ int main(int argc, char **argv)
             return 2;
         }
     }
+#if defined(__GLIBC__)
+    /* A steady heap: freed memory stays with the process, so that repeated
+     * compiles do not each fault fresh pages in.  Those page faults are
+     * real (a compile in a fresh process pays them: clusters' floor is
+     * 13 ms with them, 2.3 ms without) but the same for every compile of a
+     * model, and on small models they would otherwise be most of a floor. */
+    mallopt(M_MMAP_THRESHOLD, 1 << 30);
+    mallopt(M_TRIM_THRESHOLD, 1 << 30);
+#endif
     FILE *pf = plot ? fopen(plot, "w") : NULL;
     if (pf)
         fprintf(pf, "# model\tpairs(n*m)\tfast_s\tref_s\tfloor_s\n");
@@ -167,9 +179,8 @@ int main(int argc, char **argv)
         fo.max_iter = 0;
         /* Times are medians of REPS runs, interleaved (all threads, one
          * thread, floor) so that the three see the same machine and the same
-         * heap: on models that compile in well under a second, page faults
-         * of a fresh heap would otherwise be a good part of the floor.  The
-         * first, untimed run above warms the heap.  Big models: one run. */
+         * heap; the first run above warms the heap and is not counted.  Big
+         * models: one run. */
         enum { REPS = 5 };
         int reps = tf < 2.0 ? REPS : 1;
         double ta[REPS], tb[REPS], tc[REPS];

@@ -157,8 +157,6 @@ struct compiler {
     int stop;
     worker *w;
     unsigned threads;
-    int auto_threads;      /* the default count: short passes run on one */
-    double last_pass_s;    /* seconds of work in the last pass; < 0: none yet */
 #if MDPM_HAVE_THREADS
     pthread_mutex_t mu;
     pthread_cond_t go, idle; /* a pass starts; the last worker is done */
@@ -813,7 +811,9 @@ static void work(compiler *c, worker *w, int main_thread)
 
 #if MDPM_HAVE_THREADS
 /* Workers live for the whole compile and wait for each pass: starting them
- * per pass cost more than a late iteration's work on small models. */
+ * per pass cost more than a late iteration's work on small models
+ * (clusters, 89 passes of ~0.3 ms: 2 threads ran 2x slower than 1; with
+ * workers that wait, 1.3x faster). */
 static void *work_thread(void *arg)
 {
     worker *w = arg;
@@ -853,8 +853,6 @@ static void pool_stop(compiler *c)
 }
 #endif
 
-#define POOL_MIN_S 0.005
-
 /* Run one pass (an iteration or the final pass) on every worker. */
 static int run_pass(compiler *c)
 {
@@ -866,13 +864,7 @@ static int run_pass(compiler *c)
         c->w[t].change = 0;
         c->w[t].rc = 0;
     }
-    /* Waking the workers and waiting for the slowest costs tens of
-     * microseconds, more on a loaded machine: with the default thread count
-     * an iteration after one that took under POOL_MIN_S runs here alone
-     * (clusters: 89 iterations of ~0.4 ms each ran 2x slower on 2 threads). */
-    int pool = c->threads > 1 && !(c->auto_threads && !c->final_pass && c->last_pass_s >= 0 &&
-                                   c->last_pass_s < POOL_MIN_S);
-    double t0 = mdpm__now();
+    int pool = c->threads > 1;
 #if MDPM_HAVE_THREADS
     if (pool) {
         if (c->started == 0)
@@ -896,12 +888,6 @@ static int run_pass(compiler *c)
     }
 #endif
     (void)pool;
-    /* the work of a pass, as if on one thread */
-#if MDPM_HAVE_THREADS
-    c->last_pass_s = (mdpm__now() - t0) * (pool ? c->started : 1);
-#else
-    c->last_pass_s = mdpm__now() - t0;
-#endif
     for (unsigned t = 0; t < c->threads; t++) {
         worker *w = &c->w[t];
         if (w->rc && w->rc != MDPM_ERR_INTERRUPTED) {
@@ -1262,7 +1248,6 @@ int mdpm_compile(mdpm_ctx *ctx, const mdpm_model *m, const mdpm_compile_opts *o,
 
     compiler c;
     memset(&c, 0, sizeof c);
-    c.last_pass_s = -1;
     c.ctx = ctx;
     c.m = m;
     c.o = o;
@@ -1277,11 +1262,9 @@ int mdpm_compile(mdpm_ctx *ctx, const mdpm_model *m, const mdpm_compile_opts *o,
     c.threads = 1;
 #endif
     uint64_t N = (uint64_t)c.n * c.na;
-    /* With the default count, short iterations run on this thread alone
-     * (run_pass), and tiny models never start workers; results never
-     * depend on the count. */
-    c.auto_threads = !o->threads;
-    if (c.auto_threads && N * (N - 1) / 2 < 4096)
+    /* With the default count, tiny models start no workers (a compile of a
+     * few milliseconds); results never depend on the count. */
+    if (!o->threads && N * (N - 1) / 2 < 4096)
         c.threads = 1;
     if (N > 0xFFFFFFFFu || N * (N - 1) / 2 > 0xFFFFFFFFu / 4u) {
         mdpm__diag(ctx, "", 0, 0, "model too large: %u states x %u actions", c.n, c.na);
