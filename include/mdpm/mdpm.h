@@ -214,7 +214,8 @@ typedef struct mdpm_compile_opts {
      * (k >= 1) with the iterates d_{k-1} and d_k, each n*n row-major and
      * symmetric, valid only during the call.  For tests that check every
      * iteration against a second solver, and for convergence studies.
-     * Nonzero cancels the compile (MDPM_ERR_INTERRUPTED).  NULL = none. */
+     * Nonzero cancels the compile (MDPM_ERR_INTERRUPTED) before that
+     * iteration's checkpoint, if one was due, is written.  NULL = none. */
     int (*on_iterate)(void *ud, uint32_t k, const double *d_prev, const double *d_k);
     void *on_iterate_ud;
 } mdpm_compile_opts;
@@ -258,7 +259,8 @@ int mdpm_compile(mdpm_ctx *ctx, const mdpm_model *m, const mdpm_compile_opts *o,
                  mdpm_metric **out);
 void mdpm_metric_free(mdpm_ctx *ctx, mdpm_metric *mt);
 
-/* Element accessors on the double triangles (any order of i, j). */
+/* Element accessors on the double triangles (any order of i, j; the
+ * diagonal, i == j, is 0). */
 double mdpm_metric_state(const mdpm_metric *mt, uint32_t x, uint32_t y);
 double mdpm_metric_pair(const mdpm_metric *mt, uint32_t i, uint32_t j);
 
