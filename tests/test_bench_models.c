@@ -252,16 +252,17 @@ static int observe(void *ud, uint32_t k, const double *dp, const double *dk)
     return c->nfail ? 1 : 0; /* stop early once wrong */
 }
 
-/* MDPM_TEST_EXHAUSTIVE: "all", or model names separated by commas. */
-static int exhaustive_requested(const char *name)
+/* Is name in the environment variable var: "all", or names separated by
+ * commas?  unset: dflt. */
+static int env_lists(const char *var, const char *name, int dflt)
 {
-    const char *ex = getenv("MDPM_TEST_EXHAUSTIVE");
-    if (!ex)
-        return 0;
-    if (!strcmp(ex, "all"))
+    const char *list = getenv(var);
+    if (!list)
+        return dflt;
+    if (!strcmp(list, "all"))
         return 1;
     size_t len = strlen(name);
-    for (const char *p = ex; *p;) {
+    for (const char *p = list; *p;) {
         size_t tok = strcspn(p, ",");
         if (tok == len && !strncmp(p, name, len))
             return 1;
@@ -436,7 +437,7 @@ static void run_model(const bench_model *s, uint64_t seed)
 
     /* 3. Where affordable: fast and reference at max-iter 2, every value. */
     double tr = 0;
-    int exh = s->cheap_ref || exhaustive_requested(s->name);
+    int exh = s->cheap_ref || env_lists("MDPM_TEST_EXHAUSTIVE", s->name, 0);
     if (exh) {
         tr = now();
         mdpm_metric *f2 = compile(ctx, m, MDPM_SOLVER_FAST, 2, NULL);
@@ -496,69 +497,27 @@ static void run_model(const bench_model *s, uint64_t seed)
         fail_msg("%s: %u mismatches (first ones above on stderr)", s->name, nfail);
 }
 
-static void test_random_30x5(void **state)
+/* One test per benchmark model, named after it; the seed of its samples
+ * follows its place in the list. */
+static void test_model(void **state)
 {
-    (void)state;
-    run_model(&bench_models[0], 0x5eed0001);
-}
-static void test_random_50x10(void **state)
-{
-    (void)state;
-    run_model(&bench_models[1], 0x5eed0002);
-}
-static void test_random_100x10(void **state)
-{
-    (void)state;
-    run_model(&bench_models[2], 0x5eed0003);
-}
-static void test_clusters_72x5(void **state)
-{
-    (void)state;
-    run_model(&bench_models[3], 0x5eed0004);
-}
-static void test_grid_400x4(void **state)
-{
-    (void)state;
-    run_model(&bench_models[4], 0x5eed0005);
-}
-static void test_random_200x10_5pct(void **state)
-{
-    (void)state;
-    run_model(&bench_models[5], 0x5eed0006);
+    const bench_model *s = *state;
+    run_model(s, 0x5eed0001 + (uint64_t)(s - bench_models));
 }
 
 /* MDPM_TEST_MODELS: only these models (names separated by commas); for
  * scripts/sanitize.sh, where the big ones would take most of CI's time. */
-static int model_selected(const char *name)
-{
-    const char *sel = getenv("MDPM_TEST_MODELS");
-    if (!sel)
-        return 1;
-    size_t len = strlen(name);
-    for (const char *p = sel; *p;) {
-        size_t tok = strcspn(p, ",");
-        if (tok == len && !strncmp(p, name, len))
-            return 1;
-        p += tok + (p[tok] == ',');
-    }
-    return 0;
-}
-
 int main(void)
 {
-    const struct CMUnitTest all[] = {
-        cmocka_unit_test(test_random_30x5),   cmocka_unit_test(test_random_50x10),
-        cmocka_unit_test(test_random_100x10), cmocka_unit_test(test_clusters_72x5),
-        cmocka_unit_test(test_grid_400x4),    cmocka_unit_test(test_random_200x10_5pct),
-    };
-    struct CMUnitTest tests[sizeof all / sizeof all[0]];
+    struct CMUnitTest tests[BENCH_MODELS];
     size_t nt = 0;
-    for (size_t k = 0; k < sizeof all / sizeof all[0]; k++)
-        if (model_selected(bench_models[k].name))
-            tests[nt++] = all[k];
-    if (nt < sizeof all / sizeof all[0])
+    for (size_t k = 0; k < BENCH_MODELS; k++)
+        if (env_lists("MDPM_TEST_MODELS", bench_models[k].name, 1))
+            tests[nt++] = (struct CMUnitTest){bench_models[k].name, test_model, NULL, NULL,
+                                              (void *)&bench_models[k]};
+    if (nt < BENCH_MODELS)
         fprintf(stderr, "bench-models: %zu of %zu models (MDPM_TEST_MODELS=%s)\n", nt,
-                sizeof all / sizeof all[0], getenv("MDPM_TEST_MODELS"));
+                (size_t)BENCH_MODELS, getenv("MDPM_TEST_MODELS"));
     if (nt == 0) {
         fprintf(stderr, "bench-models: MDPM_TEST_MODELS selects no model\n");
         return 1;

@@ -109,6 +109,7 @@ typedef struct worker {
     double *lo, *hi;       /* na*na interval of each delta (bounded iterations) */
     uint8_t *exact;        /* na*na: delta known exactly */
     uint8_t *mark;         /* na*na scratch */
+    uint32_t *line;        /* na: the entries of one line */
     uint64_t anchored;     /* state pairs evaluated from an anchor */
     double change;
     int rc;
@@ -535,6 +536,42 @@ static int entry_bounds(compiler *c, worker *w, uint32_t x, uint32_t y, uint32_t
     return MDPM_OK;
 }
 
+/* One line's part in a state pair's max-min: its minimum, solving entries
+ * lazily (the smallest lower bound first) only while the line could still
+ * raise *best, which it then raises.  The line's entries are ix[0..k), as
+ * indices into lo/hi/ex; each is entry a*na + b = code[ix] (code NULL: ix). */
+static int line_max_min(compiler *c, worker *w, uint32_t x, uint32_t y, const uint32_t *ix, uint32_t k,
+                        const uint32_t *code, double *lo, double *hi, uint8_t *ex, double *best)
+{
+    uint32_t na = c->na;
+    double line_hi = INFINITY;
+    for (uint32_t t = 0; t < k; t++)
+        line_hi = dmin(line_hi, hi[ix[t]]);
+    if (line_hi <= *best)
+        return MDPM_OK; /* this line's minimum cannot raise the maximum */
+    double cur = INFINITY;
+    for (;;) {
+        /* the unsolved entry with the smallest lower bound below cur */
+        uint32_t pick = UINT32_MAX;
+        for (uint32_t t = 0; t < k; t++)
+            if (ex[ix[t]])
+                cur = dmin(cur, lo[ix[t]]);
+        double plo = cur;
+        for (uint32_t t = 0; t < k; t++)
+            if (!ex[ix[t]] && lo[ix[t]] < plo)
+                plo = lo[ix[t]], pick = ix[t];
+        if (pick == UINT32_MAX || cur <= *best)
+            break;
+        uint32_t e = code ? code[pick] : pick, i = x * na + e / na, j = y * na + e % na;
+        if (delta(c, w, i, j, mdpm_tri_index(c->N, i, j), c->d, &lo[pick]))
+            return w->rc;
+        hi[pick] = lo[pick];
+        ex[pick] = 1;
+    }
+    *best = dmax(*best, cur);
+    return MDPM_OK;
+}
+
 /* The anchored evaluation: candidates q (entries cand[q]) and the lines
  * given as bit masks over them, the likeliest maximum first. */
 static int anchored_hausdorff(compiler *c, worker *w, uint32_t x, uint32_t y, size_t sp, double *out)
@@ -563,33 +600,16 @@ static int anchored_hausdorff(compiler *c, worker *w, uint32_t x, uint32_t y, si
         *out = best;
         return MDPM_OK;
     }
+    uint32_t code[ANC_CAP], ix[ANC_CAP];
+    for (uint32_t q = 0; q < ne; q++)
+        code[q] = (cand[q] >> 8) * na + (cand[q] & 0xFF);
     for (uint32_t l = 0; l < nl; l++) {
-        unsigned mask = lines[l];
-        double line_hi = INFINITY;
+        uint32_t k = 0;
         for (uint32_t q = 0; q < ne; q++)
-            if (mask >> q & 1)
-                line_hi = dmin(line_hi, hi[q]);
-        if (line_hi <= best)
-            continue;
-        double cur = INFINITY;
-        for (;;) {
-            uint32_t pick = UINT32_MAX;
-            for (uint32_t q = 0; q < ne; q++)
-                if ((mask >> q & 1) && ex[q])
-                    cur = dmin(cur, lo[q]);
-            double plo = cur;
-            for (uint32_t q = 0; q < ne; q++)
-                if ((mask >> q & 1) && !ex[q] && lo[q] < plo)
-                    plo = lo[q], pick = q;
-            if (pick == UINT32_MAX || cur <= best)
-                break;
-            uint32_t i = x * na + (cand[pick] >> 8), j = y * na + (cand[pick] & 0xFF);
-            if (delta(c, w, i, j, mdpm_tri_index(c->N, i, j), c->d, &lo[pick]))
-                return w->rc;
-            hi[pick] = lo[pick];
-            ex[pick] = 1;
-        }
-        best = dmax(best, cur);
+            if (lines[l] >> q & 1)
+                ix[k++] = q;
+        if (line_max_min(c, w, x, y, ix, k, code, lo, hi, ex, &best))
+            return w->rc;
     }
     uint32_t nsolved = 0;
     for (uint32_t q = 0; q < ne; q++)
@@ -694,32 +714,10 @@ static int bounded_hausdorff(compiler *c, worker *w, uint32_t x, uint32_t y, dou
     /* lines: rows (dir 0: entries (a, b) for b) then columns (dir 1) */
     for (int dir = 0; dir < 2; dir++)
         for (uint32_t l = 0; l < na; l++) {
-            uint32_t e0 = dir ? l : l * na, step = dir ? na : 1;
-            double line_hi = INFINITY;
-            for (uint32_t t = 0, e = e0; t < na; t++, e += step)
-                line_hi = dmin(line_hi, hi[e]);
-            if (line_hi <= best)
-                continue; /* this line's minimum cannot raise the maximum */
-            double cur = INFINITY;
-            for (;;) {
-                /* the unsolved entry with the smallest lower bound below cur */
-                uint32_t pick = UINT32_MAX;
-                for (uint32_t t = 0, e = e0; t < na; t++, e += step)
-                    if (w->exact[e])
-                        cur = dmin(cur, lo[e]);
-                double plo = cur;
-                for (uint32_t t = 0, e = e0; t < na; t++, e += step)
-                    if (!w->exact[e] && lo[e] < plo)
-                        plo = lo[e], pick = e;
-                if (pick == UINT32_MAX || cur <= best)
-                    break;
-                uint32_t i = x * na + pick / na, j = y * na + pick % na;
-                if (delta(c, w, i, j, mdpm_tri_index(c->N, i, j), c->d, &lo[pick]))
-                    return w->rc;
-                hi[pick] = lo[pick];
-                w->exact[pick] = 1;
-            }
-            best = dmax(best, cur);
+            for (uint32_t t = 0; t < na; t++)
+                w->line[t] = dir ? t * na + l : l * na + t;
+            if (line_max_min(c, w, x, y, w->line, na, NULL, lo, hi, w->exact, &best))
+                return w->rc;
         }
     uint32_t nsolved = 0;
     for (uint32_t e = 0; e < na * na; e++)
@@ -1046,14 +1044,45 @@ typedef struct ckpt_head {
     double change;
 } ckpt_head;
 
+/* The body after the head, in file order: one list serves the size, the
+ * save and the load.  p == NULL: zeros on save, skipped on load (cum of the
+ * reference solver). */
+typedef struct ckpt_field {
+    void *p;
+    size_t bytes;
+} ckpt_field;
+#define CKPT_FIELDS 12
+
+static unsigned ckpt_fields(const compiler *c, double *d, uint32_t it, ckpt_field *f)
+{
+    size_t ntri = (size_t)c->N * (c->N - 1) / 2, ns = anc_pairs(c);
+    unsigned k = 0;
+    f[k++] = (ckpt_field){d, (size_t)c->n * c->n * sizeof(double)};
+    f[k++] = (ckpt_field){c->cum, ((size_t)it + 1) * sizeof(double)};
+    if (c->fast) {
+        f[k++] = (ckpt_field){c->basis_ok, ntri};
+        f[k++] = (ckpt_field){c->basis, c->basis_off[ntri] * c->cell_bytes};
+        f[k++] = (ckpt_field){c->klast, ntri * sizeof(double)};
+        f[k++] = (ckpt_field){c->kiter, ntri * sizeof(uint32_t)};
+        if (ns) {
+            f[k++] = (ckpt_field){c->anc_cum, ns * sizeof(double)};
+            f[k++] = (ckpt_field){c->anc_h, ns * sizeof(double)};
+            f[k++] = (ckpt_field){c->anc_n, ns};
+            f[k++] = (ckpt_field){c->anc_nl, ns};
+            f[k++] = (ckpt_field){c->anc_e, ns * ANC_CAP * sizeof(uint16_t)};
+            f[k++] = (ckpt_field){c->anc_l, ns * ANC_LINES * sizeof(uint16_t)};
+        }
+    }
+    return k;
+}
+
 static size_t ckpt_size(const compiler *c, uint32_t it)
 {
-    size_t ntri = (size_t)c->N * (c->N - 1) / 2, nn = (size_t)c->n * c->n;
-    size_t z = sizeof(ckpt_head) + nn * sizeof(double) + ((size_t)it + 1) * sizeof(double);
-    if (c->fast)
-        z += ntri + c->basis_off[ntri] * c->cell_bytes + ntri * (sizeof(double) + sizeof(uint32_t)) +
-             anc_pairs(c) * (2 * sizeof(double) + 2 + (ANC_CAP + ANC_LINES) * sizeof(uint16_t));
-    return z + 4; /* CRC-32 */
+    ckpt_field f[CKPT_FIELDS];
+    size_t z = sizeof(ckpt_head) + 4; /* and the CRC-32 */
+    for (unsigned k = 0, nf = ckpt_fields(c, NULL, it, f); k < nf; k++)
+        z += f[k].bytes;
+    return z;
 }
 
 static void ckpt_head_fill(const compiler *c, ckpt_head *h, uint32_t it, double change)
@@ -1073,9 +1102,9 @@ static void ckpt_head_fill(const compiler *c, ckpt_head *h, uint32_t it, double 
     h->change = change;
 }
 
-static int ckpt_save(compiler *c, const double *d, uint32_t it, double change)
+static int ckpt_save(compiler *c, double *d, uint32_t it, double change)
 {
-    size_t z = ckpt_size(c, it), ntri = (size_t)c->N * (c->N - 1) / 2, nn = (size_t)c->n * c->n;
+    size_t z = ckpt_size(c, it);
     uint8_t *buf = mdpm__alloc(c->ctx, z), *p = buf;
     if (!buf) {
         mdpm__diag(c->ctx, c->o->checkpoint_path, 0, 0, "out of memory writing a checkpoint");
@@ -1083,29 +1112,14 @@ static int ckpt_save(compiler *c, const double *d, uint32_t it, double change)
     }
     ckpt_head h;
     ckpt_head_fill(c, &h, it, change);
-#define PUT(src, bytes) (memcpy(p, (src), (bytes)), p += (bytes))
-    PUT(&h, sizeof h);
-    PUT(d, nn * sizeof(double));
-    if (c->cum)
-        PUT(c->cum, ((size_t)it + 1) * sizeof(double));
-    else
-        memset(p, 0, ((size_t)it + 1) * sizeof(double)), p += ((size_t)it + 1) * sizeof(double);
-    if (c->fast) {
-        PUT(c->basis_ok, ntri);
-        PUT(c->basis, c->basis_off[ntri] * c->cell_bytes);
-        PUT(c->klast, ntri * sizeof(double));
-        PUT(c->kiter, ntri * sizeof(uint32_t));
-        size_t ns = anc_pairs(c);
-        if (ns) {
-            PUT(c->anc_cum, ns * sizeof(double));
-            PUT(c->anc_h, ns * sizeof(double));
-            PUT(c->anc_n, ns);
-            PUT(c->anc_nl, ns);
-            PUT(c->anc_e, ns * ANC_CAP * sizeof(uint16_t));
-            PUT(c->anc_l, ns * ANC_LINES * sizeof(uint16_t));
-        }
-    }
-#undef PUT
+    memcpy(p, &h, sizeof h);
+    p += sizeof h;
+    ckpt_field f[CKPT_FIELDS];
+    for (unsigned k = 0, nf = ckpt_fields(c, d, it, f); k < nf; p += f[k].bytes, k++)
+        if (f[k].p)
+            memcpy(p, f[k].p, f[k].bytes);
+        else
+            memset(p, 0, f[k].bytes);
     uint32_t crc = mdpm_crc32(0, buf, (size_t)(p - buf));
     memcpy(p, &crc, 4);
     int rc = mdpm_write_atomic(c->ctx, c->o->checkpoint_path, buf, z);
@@ -1157,7 +1171,6 @@ static int ckpt_load(compiler *c, double *d, uint32_t *it, double *change)
     if (rc)
         return rc;
     ckpt_head h, want;
-    size_t ntri = (size_t)c->N * (c->N - 1) / 2, nn = (size_t)c->n * c->n;
     rc = MDPM_ERR_PARSE;
     if (len < sizeof h + 4) {
         mdpm__diag(c->ctx, path, 0, 0, "not an mdpm checkpoint (too short)");
@@ -1188,33 +1201,15 @@ static int ckpt_load(compiler *c, double *d, uint32_t *it, double *change)
         goto out;
     }
     const uint8_t *p = buf + sizeof h;
-#define GET(dst, bytes) (memcpy((dst), p, (bytes)), p += (bytes))
-    GET(d, nn * sizeof(double));
-    if (c->cum)
-        GET(c->cum, ((size_t)h.iter + 1) * sizeof(double));
-    else
-        p += ((size_t)h.iter + 1) * sizeof(double);
-    if (c->fast) {
-        GET(c->basis_ok, ntri);
-        GET(c->basis, c->basis_off[ntri] * c->cell_bytes);
-        GET(c->klast, ntri * sizeof(double));
-        GET(c->kiter, ntri * sizeof(uint32_t));
-        size_t ns = anc_pairs(c);
-        if (ns) {
-            GET(c->anc_cum, ns * sizeof(double));
-            GET(c->anc_h, ns * sizeof(double));
-            GET(c->anc_n, ns);
-            GET(c->anc_nl, ns);
-            GET(c->anc_e, ns * ANC_CAP * sizeof(uint16_t));
-            GET(c->anc_l, ns * ANC_LINES * sizeof(uint16_t));
-        }
-        if (!ckpt_state_ok(c, h.iter)) {
-            mdpm__diag(c->ctx, path, 0, 0, "checkpoint holds solver state out of range");
-            rc = MDPM_ERR_PARSE;
-            goto out;
-        }
+ckpt_field f[CKPT_FIELDS];
+    for (unsigned k = 0, nf = ckpt_fields(c, d, h.iter, f); k < nf; p += f[k].bytes, k++)
+        if (f[k].p)
+            memcpy(f[k].p, p, f[k].bytes);
+    if (c->fast && !ckpt_state_ok(c, h.iter)) {
+        mdpm__diag(c->ctx, path, 0, 0, "checkpoint holds solver state out of range");
+        rc = MDPM_ERR_PARSE;
+        goto out;
     }
-#undef GET
     *it = h.iter;
     *change = h.change;
     rc = MDPM_OK;
@@ -1325,7 +1320,8 @@ int mdpm_compile(mdpm_ctx *ctx, const mdpm_model *m, const mdpm_compile_opts *o,
         w->lo = mdpm_arena_array(&arena, 2 * (size_t)c.na * c.na, sizeof(double));
         w->exact = mdpm_arena_array(&arena, (size_t)c.na * c.na, 1);
         w->mark = mdpm_arena_array(&arena, (size_t)c.na * c.na, 1);
-        if (!w->dbuf || !w->wa || !w->ia || !w->cells || !w->lo || !w->exact || !w->mark)
+        w->line = mdpm_arena_array(&arena, c.na, sizeof(uint32_t));
+        if (!w->dbuf || !w->wa || !w->ia || !w->cells || !w->lo || !w->exact || !w->mark || !w->line)
             goto nomem;
         w->hi = w->lo + (size_t)c.na * c.na;
         w->wb = w->wa + maxlen;

@@ -34,7 +34,23 @@ typedef struct tables {
     size_t names_bytes;
 } tables;
 
-static int tables_new(mdpm_ctx *ctx, tables *t, uint32_t n, uint32_t m)
+static int names_new(mdpm_ctx *ctx, tables *t, uint32_t n, uint32_t m, size_t width)
+{
+    t->names_bytes = (size_t)(n + m) * (sizeof(char *) + width);
+    t->names = mdpm__alloc(ctx, t->names_bytes);
+    if (!t->names)
+        return MDPM_ERR_NOMEM;
+    t->sn = (char **)(void *)t->names;
+    t->an = t->sn + n;
+    char *p = (char *)(t->an + m);
+    for (uint32_t i = 0; i < n + m; i++)
+        t->sn[i] = p + i * width;
+    return MDPM_OK;
+}
+
+/* P and R, zeroed, and with width > 0 name buffers of that width; on
+ * failure nothing is left allocated. */
+static int tables_new(mdpm_ctx *ctx, tables *t, uint32_t n, uint32_t m, size_t width)
 {
     memset(t, 0, sizeof *t);
     size_t cells = mdpm__mul(mdpm__mul(n, n), m);
@@ -50,20 +66,10 @@ static int tables_new(mdpm_ctx *ctx, tables *t, uint32_t n, uint32_t m)
     }
     memset(t->P, 0, t->bytes);
     t->R = t->P + cells;
-    return MDPM_OK;
-}
-
-static int names_new(mdpm_ctx *ctx, tables *t, uint32_t n, uint32_t m, size_t width)
-{
-    t->names_bytes = (size_t)(n + m) * (sizeof(char *) + width);
-    t->names = mdpm__alloc(ctx, t->names_bytes);
-    if (!t->names)
+    if (width && names_new(ctx, t, n, m, width)) {
+        mdpm__free(ctx, t->P, t->bytes);
         return MDPM_ERR_NOMEM;
-    t->sn = (char **)(void *)t->names;
-    t->an = t->sn + n;
-    char *p = (char *)(t->an + m);
-    for (uint32_t i = 0; i < n + m; i++)
-        t->sn[i] = p + i * width;
+    }
     return MDPM_OK;
 }
 
@@ -85,7 +91,7 @@ int mdpm_gen_random(mdpm_ctx *ctx, uint32_t n, uint32_t m, double frac_lo, doubl
         return MDPM_ERR_INVAL;
     }
     tables t;
-    int rc = tables_new(ctx, &t, n, m);
+    int rc = tables_new(ctx, &t, n, m, 0);
     if (rc)
         return rc;
     uint32_t *perm = mdpm__alloc(ctx, (size_t)n * sizeof *perm);
@@ -131,14 +137,9 @@ int mdpm_gen_grid(mdpm_ctx *ctx, uint32_t w, uint32_t h, double slip, mdpm_model
     }
     uint32_t n = w * h, m = 4;
     tables t;
-    int rc = tables_new(ctx, &t, n, m);
-    if (!rc)
-        rc = names_new(ctx, &t, n, m, 24);
-    if (rc) {
-        if (t.P)
-            mdpm__free(ctx, t.P, t.bytes);
+    int rc = tables_new(ctx, &t, n, m, 24);
+    if (rc)
         return rc;
-    }
     for (uint32_t r = 0; r < h; r++)
         for (uint32_t c = 0; c < w; c++)
             snprintf(t.sn[r * w + c], 24, "r%uc%u", (unsigned)r, (unsigned)c);
@@ -180,14 +181,9 @@ int mdpm_gen_clusters(mdpm_ctx *ctx, double link, mdpm_model **out)
     }
     const uint32_t CW = 4, CH = 2, n = 72, m = 5;
     tables t;
-    int rc = tables_new(ctx, &t, n, m);
-    if (!rc)
-        rc = names_new(ctx, &t, n, m, 24);
-    if (rc) {
-        if (t.P)
-            mdpm__free(ctx, t.P, t.bytes);
+    int rc = tables_new(ctx, &t, n, m, 24);
+    if (rc)
         return rc;
-    }
     for (uint32_t a = 0; a < m; a++)
         snprintf(t.an[a], 24, "%s", dir_names[a]);
     for (uint32_t k = 0; k < 8; k++)
