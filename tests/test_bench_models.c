@@ -21,11 +21,29 @@
  * D >= c_g*d0 and Hausdorff(D) within gamma*last_change of d*.  Where it is
  * affordable, fast and reference are compared on every value at max-iter 2.
  *
+ * Max-iter 2 never reaches the late iterations, where the fast path narrows
+ * its per-pair anchors, so where a whole reference run is affordable the two
+ * solvers are also compared over the whole run: the reference runs to
+ * convergence (the same default options) with an observer that records every
+ * iterate d_0 ... d_N (all n*n values), then the fast solver runs with an
+ * observer that compares its d_{k-1} and d_k with the recorded ones over
+ * every entry, within 1e-9, and must stop at the same N.  After both, every
+ * value of d* and D (mdpm_metric_state / mdpm_metric_pair over all pairs,
+ * same-state pairs and the diagonal included) within 1e-9; the reference's
+ * d* is its last iterate, and the second fast compile is bit-identical to
+ * the observed one.
+ *
  * Per model one line on stderr: iterations, LPs checked, worst difference,
- * seconds.  MDPM_TEST_EXHAUSTIVE=all (or a comma-separated list of model
- * names) does the max-iter 2 comparison on more models: random-50x10 adds
- * about 80 s on a 2-core machine, 100x10 and 200x10 far more (the reference
- * is GLPK for every LP of three passes).
+ * seconds; and one for the whole run: iterations, worst difference over
+ * every iterate (and where), in d* and in D, seconds.  MDPM_TEST_EXHAUSTIVE=all
+ * (or a comma-separated list of model names) does the max-iter 2 comparison
+ * on more models: random-50x10 adds about 80 s on a 2-core machine, 100x10
+ * and 200x10 far more (the reference is GLPK for every LP of three passes).
+ * MDPM_TEST_WHOLE=all (or a comma-separated list; empty for none) selects
+ * the models of the whole-run comparison; unset, random-30x5 (about 25 s of
+ * reference) and clusters-72x5 (about 13 s).  The others take far longer
+ * (random-50x10's reference: about 750 s), and it holds every iterate in
+ * memory: 8*n*n bytes per iteration.
  */
 #include <setjmp.h>
 #include <stdarg.h>
@@ -271,17 +289,21 @@ static int env_lists(const char *var, const char *name, int dflt)
     return 0;
 }
 
-static mdpm_metric *compile(mdpm_ctx *ctx, const mdpm_model *m, int solver, uint32_t max_iter,
-                            checker *obs)
+typedef int (*observer_fn)(void *ud, uint32_t k, const double *d_prev, const double *d_k);
+
+/* The default options with this solver and max_iter; fn(ud, ...) observes
+ * every iteration (NULL: none), and its mismatches are counted in obs. */
+static mdpm_metric *compile_with(mdpm_ctx *ctx, const mdpm_model *m, int solver,
+                                 uint32_t max_iter, observer_fn fn, void *ud, checker *obs)
 {
     mdpm_compile_opts o;
     mdpm_compile_opts_default(&o);
     o.solver = solver;
     o.threads = 0;
     o.max_iter = max_iter;
-    if (obs) {
-        o.on_iterate = observe;
-        o.on_iterate_ud = obs;
+    if (fn) {
+        o.on_iterate = fn;
+        o.on_iterate_ud = ud;
     }
     mdpm_metric *mt = NULL;
     int rc = mdpm_compile(ctx, m, &o, &mt);
@@ -291,6 +313,152 @@ static mdpm_metric *compile(mdpm_ctx *ctx, const mdpm_model *m, int solver, uint
     if (rc)
         fail_msg("compile failed: %s: %s", mdpm_strerror(rc), mdpm_last_diag(ctx)->message);
     return mt;
+}
+
+static mdpm_metric *compile(mdpm_ctx *ctx, const mdpm_model *m, int solver, uint32_t max_iter,
+                            checker *obs)
+{
+    return compile_with(ctx, m, solver, max_iter, obs ? observe : NULL, obs, obs);
+}
+
+/* 4. The whole-run comparison: every iterate of the reference, recorded,
+ * then compared with the fast solver's as it runs. */
+typedef struct whole {
+    checker *c;       /* the model's checker: name and mismatch reports */
+    size_t nn;        /* n*n */
+    double *ref;      /* (n_ref + 1) * nn: the reference's d_0, d_1, ..., d_{n_ref} */
+    uint32_t cap;     /* iterates ref has room for, d_0 included */
+    uint32_t n_ref;   /* iterations the reference's observer saw */
+    uint32_t n_fast;  /* iterations the fast solver's observer saw */
+    unsigned nfail0;  /* c->nfail before the fast run */
+    double worst;     /* max over k and every pair of |fast d_k - reference d_k| */
+    uint32_t worst_k;
+} whole;
+
+static int record_reference(void *ud, uint32_t k, const double *dp, const double *dk)
+{
+    whole *w = ud;
+    if (k != w->n_ref + 1) {
+        failf(w->c, "reference: observer called for iteration %u after iteration %u", k,
+              w->n_ref);
+        return 1;
+    }
+    if (k + 1 > w->cap) {
+        uint32_t cap = w->cap ? 2 * w->cap : 64;
+        double *ref = realloc(w->ref, (size_t)cap * w->nn * sizeof *ref);
+        assert_non_null(ref);
+        w->ref = ref;
+        w->cap = cap;
+    }
+    if (k == 1)
+        memcpy(w->ref, dp, w->nn * sizeof *dp);
+    memcpy(w->ref + (size_t)k * w->nn, dk, w->nn * sizeof *dk);
+    w->n_ref = k;
+    return 0;
+}
+
+/* The fast solver's d_{k-1} and d_k against the reference's, over all n*n
+ * entries (the diagonal included), within EPS. */
+static int compare_fast(void *ud, uint32_t k, const double *dp, const double *dk)
+{
+    whole *w = ud;
+    checker *c = w->c;
+    if (k != w->n_fast + 1 || k > w->n_ref) {
+        failf(c, "whole run: fast iteration %u after %u; the reference stopped at %u", k,
+              w->n_fast, w->n_ref);
+        return 1;
+    }
+    w->n_fast = k;
+    const double *rp = w->ref + (size_t)(k - 1) * w->nn, *rk = w->ref + (size_t)k * w->nn;
+    for (size_t i = 0; i < w->nn; i++) {
+        double diff = fabs(dk[i] - rk[i]), diffp = fabs(dp[i] - rp[i]);
+        uint32_t x = (uint32_t)(i / c->n), y = (uint32_t)(i % c->n);
+        if (!(diff <= EPS))
+            failf(c, "whole run, iteration %u: d_k(%u,%u) fast %.17g, reference %.17g (diff %.3g)",
+                  k, x, y, dk[i], rk[i], diff);
+        if (!(diffp <= EPS))
+            failf(c, "whole run, iteration %u: d_prev(%u,%u) fast %.17g, reference %.17g", k, x, y,
+                  dp[i], rp[i]);
+        if (diff > w->worst) {
+            w->worst = diff;
+            w->worst_k = k;
+        }
+    }
+    return c->nfail > w->nfail0; /* stop early once wrong */
+}
+
+/* The reference to convergence, every iterate recorded; the fast solver
+ * compared with it at every iteration; then d* and D on every value, and
+ * the fast run bit-identical to the first one (mt). */
+static void whole_run(mdpm_ctx *ctx, const mdpm_model *m, checker *c, const mdpm_metric *mt)
+{
+    uint32_t n = c->n, N = n * c->na;
+    whole w;
+    memset(&w, 0, sizeof w);
+    w.c = c;
+    w.nn = (size_t)n * n;
+    double t0 = now();
+    mdpm_metric *ref = compile_with(ctx, m, MDPM_SOLVER_REFERENCE, c->max_iter, record_reference,
+                                    &w, c);
+    double tref = now() - t0;
+    if (w.n_ref != ref->iterations)
+        failf(c, "whole run: the reference reports %u iterations, its observer saw %u",
+              ref->iterations, w.n_ref);
+    for (uint32_t x = 0; x < n && w.n_ref; x++) /* d* = the last iterate */
+        for (uint32_t y = 0; y < n; y++)
+            if (mdpm_metric_state(ref, x, y) != w.ref[(size_t)w.n_ref * w.nn + (size_t)x * n + y])
+                failf(c, "whole run: reference d*(%u,%u) = %.17g, its last iterate %.17g", x, y,
+                      mdpm_metric_state(ref, x, y),
+                      w.ref[(size_t)w.n_ref * w.nn + (size_t)x * n + y]);
+
+    w.nfail0 = c->nfail;
+    double t1 = now();
+    mdpm_metric *fast = compile_with(ctx, m, MDPM_SOLVER_FAST, c->max_iter, compare_fast, &w, c);
+    double tfast = now() - t1;
+    if (fast->iterations != ref->iterations || w.n_fast != fast->iterations)
+        failf(c, "whole run: fast %u iterations (observer saw %u), reference %u", fast->iterations,
+              w.n_fast, ref->iterations);
+
+    double worst_d = 0, worst_D = 0;
+    for (uint32_t x = 0; x < n; x++)
+        for (uint32_t y = 0; y < n; y++) {
+            double a = mdpm_metric_state(fast, x, y), b = mdpm_metric_state(ref, x, y);
+            double diff = fabs(a - b);
+            if (!(diff <= EPS))
+                failf(c, "whole run: d*(%u,%u) fast %.17g, reference %.17g", x, y, a, b);
+            worst_d = fmax(worst_d, diff);
+        }
+    for (uint32_t i = 0; i < N; i++)
+        for (uint32_t j = 0; j < N; j++) {
+            double a = mdpm_metric_pair(fast, i, j), b = mdpm_metric_pair(ref, i, j);
+            double diff = fabs(a - b);
+            if (!(diff <= EPS))
+                failf(c, "whole run: D(%u,%u) fast %.17g, reference %.17g", i, j, a, b);
+            worst_D = fmax(worst_D, diff);
+        }
+    /* same options, same model: the same bits as the observed run of step 1 */
+    if (fast->iterations != mt->iterations ||
+        memcmp(fast->d, mt->d, (size_t)n * (n - 1) / 2 * sizeof *fast->d) ||
+        memcmp(fast->D, mt->D, (size_t)N * (N - 1) / 2 * sizeof *fast->D))
+        failf(c, "whole run: the second fast compile differs from the first");
+
+    fprintf(stderr,
+            "%s: whole run: %u iterations (fast %u), worst |fast - reference| over every iterate "
+            "%.3g (%s %u), d* %.3g, D %.3g; %.1f s (reference %.1f s, fast %.1f s)\n",
+            c->name, ref->iterations, fast->iterations, w.worst,
+            w.worst_k ? "at iteration" : "all equal, iterations", w.worst_k ? w.worst_k : w.n_fast,
+            worst_d, worst_D, now() - t0, tref, tfast);
+    mdpm_metric_free(ctx, ref);
+    mdpm_metric_free(ctx, fast);
+    free(w.ref);
+}
+
+/* The models whose whole-run comparison runs by default: the reference to
+ * convergence takes about 25 s on random-30x5 and 13 s on the clusters
+ * (2-core machine).  (bench_models.h's cheap_ref is about max-iter 2.) */
+static int whole_by_default(const char *name)
+{
+    return !strcmp(name, "random-30x5") || !strcmp(name, "clusters-72x5");
 }
 
 static void run_model(const bench_model *s, uint64_t seed)
@@ -479,6 +647,12 @@ static void run_model(const bench_model *s, uint64_t seed)
             LP_BUDGET / (na * na) < 2 ? 2 : LP_BUDGET / (na * na), (unsigned long long)lps_D,
             c.worst_iter, c.worst_D, worst_h, exh ? "" : "(not run) ", c.worst_exh, now() - t0, tc,
             tr);
+
+    /* 4. Where affordable: fast and reference to convergence, every iterate. */
+    if (env_lists("MDPM_TEST_WHOLE", s->name, whole_by_default(s->name)))
+        whole_run(ctx, m, &c, mt);
+    else
+        fprintf(stderr, "%s: whole run: not run (MDPM_TEST_WHOLE)\n", s->name);
 
     unsigned nfail = c.nfail;
     mdpm_metric_free(ctx, mt);

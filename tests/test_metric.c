@@ -467,6 +467,270 @@ static void test_fast_equals_reference(void **state)
     }
 }
 
+/* ------------------------------------------------------- duplicate actions */
+
+/* Every value of two metrics of the same model: d* (the diagonal included)
+ * and D (same-state pairs and the diagonal included) within eps, and the
+ * same iteration count.  Returns the largest difference. */
+static double same_metric(const mdpm_metric *a, const mdpm_metric *b, double eps, const char *what)
+{
+    assert_int_equal(a->n_states, b->n_states);
+    assert_int_equal(a->n_actions, b->n_actions);
+    if (a->iterations != b->iterations)
+        fail_msg("%s: %u iterations against %u", what, a->iterations, b->iterations);
+    uint32_t n = a->n_states, N = n * a->n_actions;
+    double worst = 0;
+    for (uint32_t x = 0; x < n; x++)
+        for (uint32_t y = 0; y < n; y++) {
+            double u = mdpm_metric_state(a, x, y), v = mdpm_metric_state(b, x, y);
+            if (!(fabs(u - v) <= eps))
+                fail_msg("%s: d*(%u,%u) = %.17g against %.17g", what, x, y, u, v);
+            worst = fmax(worst, fabs(u - v));
+        }
+    for (uint32_t i = 0; i < N; i++)
+        for (uint32_t j = 0; j < N; j++) {
+            double u = mdpm_metric_pair(a, i, j), v = mdpm_metric_pair(b, i, j);
+            if (!(fabs(u - v) <= eps))
+                fail_msg("%s: D(%u,%u) = %.17g against %.17g", what, i, j, u, v);
+            worst = fmax(worst, fabs(u - v));
+        }
+    return worst;
+}
+
+/* d* of two models with the same states (their actions may differ), within
+ * eps; returns the largest difference.  eps < 0: no bound, just measure. */
+static double same_states(const mdpm_metric *a, const mdpm_metric *b, double eps, const char *what)
+{
+    assert_int_equal(a->n_states, b->n_states);
+    uint32_t n = a->n_states;
+    double worst = 0;
+    for (uint32_t x = 0; x < n; x++)
+        for (uint32_t y = 0; y < n; y++) {
+            double u = mdpm_metric_state(a, x, y), v = mdpm_metric_state(b, x, y);
+            if (eps >= 0 && !(fabs(u - v) <= eps))
+                fail_msg("%s: d*(%u,%u) = %.17g against %.17g", what, x, y, u, v);
+            worst = fmax(worst, fabs(u - v));
+        }
+    return worst;
+}
+
+/* Gamma 0.9, c_g = 1 - gamma, hops, run to convergence, with one solver. */
+static mdpm_metric *converged(const mdpm_model *mod, int which, double cr)
+{
+    solver = which;
+    mdpm_metric *mt = compile(mod, 0.9, NAN, cr, MDPM_GROUND_HOPS, 1e-9, 5000);
+    solver = MDPM_SOLVER_FAST;
+    assert_true(mt->converged);
+    return mt;
+}
+
+/* The model with dup[s*m + a] = the action of `base` whose row state s's
+ * action a copies (P and R both), over base's n states. */
+static mdpm_model *copy_actions(const mdpm_model *base, uint32_t m, const uint32_t *dup,
+                                const double *shift)
+{
+    uint32_t n = base->n_states, m0 = base->n_actions;
+    double *P = calloc((size_t)n * m * n, sizeof *P), *R = calloc((size_t)n * m * n, sizeof *R);
+    for (uint32_t s = 0; s < n; s++)
+        for (uint32_t a = 0; a < m; a++) {
+            size_t dst = ((size_t)s * m + a) * n, src = ((size_t)s * m0 + dup[s * m + a]) * n;
+            memcpy(P + dst, base->P + src, n * sizeof *P);
+            for (uint32_t t = 0; t < n; t++)
+                R[dst + t] = base->R[src + t] + (shift ? shift[s * m + a] : 0);
+        }
+    mdpm_model *mod;
+    assert_int_equal(mdpm_model_new(ctx, n, m, P, R, NULL, NULL, &mod), 0);
+    free(P);
+    free(R);
+    return mod;
+}
+
+/*
+ * Duplicated actions: the Hausdorff distance sees the set of a state's
+ * action distances, not how often each one occurs, so a copy of an action
+ * (same row, same expected reward) changes no d*; a copy of the row with
+ * another reward is another action as soon as c_r > 0.  On every model
+ * here the fast solver must give the reference's metric, within 1e-9 on
+ * every value, run to convergence (tol 1e-9), with c_r = 0 and 0.3:
+ *   (i)   every state of a random 8 x 3 model gets two exact copies of its
+ *         own actions (one state its action copied twice), the five
+ *         actions in a per-state order -- and d* is the 8 x 3 model's,
+ *         within 1e-12, on both solvers;
+ *   (ii)  every state of a random 8 x 2 model gets a third action with the
+ *         row of one of its actions and that reward shifted: with c_r = 0
+ *         d* is the 8 x 2 model's again, with c_r = 0.3 it is not, and
+ *         D((x,a),(x,copy)) = c_r |shift| (identical rows: K = 0);
+ *   (iii) mdpm_gen_random 12 x 4 models (three seeds) with random rewards,
+ *         some actions' rows copied onto other actions of the same state:
+ *         with their rewards, with other rewards, with rewards that differ
+ *         only where the row is 0, and a state whose four actions are one.
+ */
+static void test_duplicate_actions(void **state)
+{
+    (void)state;
+    static const double crs[2] = {0, 0.3};
+    char what[96];
+
+    /* (i) exact copies */
+    rng = 606;
+    uint32_t n = 8;
+    mdpm_model *base = random_model(n, 3, 1);
+    uint32_t dup[8 * 5];
+    for (uint32_t s = 0; s < n; s++) {
+        uint32_t c1 = s % 3 == 0 ? 0 : s % 3 == 1 ? 1 : 2, c2 = s % 3 == 0 ? 0 : s % 3 == 1 ? 2 : 0;
+        uint32_t list[5] = {0, 1, 2, c1, c2};
+        for (uint32_t a = 0; a < 5; a++)
+            dup[s * 5 + a] = list[(a + s) % 5];
+    }
+    mdpm_model *mod = copy_actions(base, 5, dup, NULL);
+    for (int k = 0; k < 2; k++) {
+        mdpm_metric *fast = converged(mod, MDPM_SOLVER_FAST, crs[k]);
+        mdpm_metric *ref = converged(mod, MDPM_SOLVER_REFERENCE, crs[k]);
+        mdpm_metric *fast0 = converged(base, MDPM_SOLVER_FAST, crs[k]);
+        mdpm_metric *ref0 = converged(base, MDPM_SOLVER_REFERENCE, crs[k]);
+        snprintf(what, sizeof what, "(i) c_r %g: fast vs reference", crs[k]);
+        same_metric(fast, ref, 1e-9, what);
+        snprintf(what, sizeof what, "(i) c_r %g: fast, copies vs none", crs[k]);
+        same_states(fast, fast0, 1e-12, what);
+        assert_int_equal(fast->iterations, fast0->iterations);
+        snprintf(what, sizeof what, "(i) c_r %g: reference, copies vs none", crs[k]);
+        same_states(ref, ref0, 1e-12, what);
+        assert_int_equal(ref->iterations, ref0->iterations);
+        /* a copy is at D = 0 from its original, and as far as it from the rest */
+        for (uint32_t s = 0; s < n; s++)
+            for (uint32_t a = 0; a < 5; a++)
+                for (uint32_t b = 0; b < 5; b++) {
+                    if (a == b || dup[s * 5 + a] != dup[s * 5 + b])
+                        continue;
+                    for (int f = 0; f < 2; f++) {
+                        const mdpm_metric *mt = f ? ref : fast;
+                        if (mdpm_metric_pair(mt, s * 5 + a, s * 5 + b) != 0)
+                            fail_msg("(i) c_r %g: D((%u,%u),(%u,%u)) = %.17g for a copy", crs[k],
+                                     s, a, s, b, mdpm_metric_pair(mt, s * 5 + a, s * 5 + b));
+                        for (uint32_t j = 0; j < n * 5; j++)
+                            NEAR(mdpm_metric_pair(mt, s * 5 + a, j), mdpm_metric_pair(mt, s * 5 + b, j),
+                                 1e-12);
+                    }
+                }
+        mdpm_metric_free(ctx, fast);
+        mdpm_metric_free(ctx, ref);
+        mdpm_metric_free(ctx, fast0);
+        mdpm_metric_free(ctx, ref0);
+    }
+    mdpm_model_free(ctx, mod);
+    mdpm_model_free(ctx, base);
+
+    /* (ii) the same rows with other rewards */
+    rng = 707;
+    base = random_model(n, 2, 1);
+    double shift[8 * 3];
+    for (uint32_t s = 0; s < n; s++) {
+        uint32_t at = s % 3, orig = 0; /* the copy's place among the three */
+        for (uint32_t a = 0; a < 3; a++) {
+            dup[s * 3 + a] = a == at ? s % 2 : orig++;
+            shift[s * 3 + a] = a == at ? 0.5 + 0.25 * (s % 4) : 0;
+        }
+    }
+    mod = copy_actions(base, 3, dup, shift);
+    for (int k = 0; k < 2; k++) {
+        double cr = crs[k];
+        mdpm_metric *fast = converged(mod, MDPM_SOLVER_FAST, cr);
+        mdpm_metric *ref = converged(mod, MDPM_SOLVER_REFERENCE, cr);
+        mdpm_metric *fast0 = converged(base, MDPM_SOLVER_FAST, cr);
+        mdpm_metric *ref0 = converged(base, MDPM_SOLVER_REFERENCE, cr);
+        snprintf(what, sizeof what, "(ii) c_r %g: fast vs reference", cr);
+        same_metric(fast, ref, 1e-9, what);
+        snprintf(what, sizeof what, "(ii) c_r %g: copies vs none", cr);
+        if (cr == 0) { /* rewards unseen: the copies are exact */
+            same_states(fast, fast0, 1e-12, what);
+            same_states(ref, ref0, 1e-12, what);
+        } else { /* another action: d* moves (by far more than any rounding) */
+            double df = same_states(fast, fast0, -1, what), dr = same_states(ref, ref0, -1, what);
+            if (!(df > 1e-3 && dr > 1e-3))
+                fail_msg("%s: d* moved only %.3g (fast), %.3g (reference)", what, df, dr);
+        }
+        for (uint32_t s = 0; s < n; s++) /* the copy at s % 3, its original at a */
+            for (uint32_t at = s % 3, a = 0; a < 3; a++)
+                if (a != at && dup[s * 3 + a] == dup[s * 3 + at])
+                    for (int f = 0; f < 2; f++)
+                        NEAR(mdpm_metric_pair(f ? ref : fast, s * 3 + a, s * 3 + at),
+                             cr * shift[s * 3 + at], 1e-12);
+        mdpm_metric_free(ctx, fast);
+        mdpm_metric_free(ctx, ref);
+        mdpm_metric_free(ctx, fast0);
+        mdpm_metric_free(ctx, ref0);
+    }
+    mdpm_model_free(ctx, mod);
+    mdpm_model_free(ctx, base);
+
+    /* (iii) generated models, rows copied within states */
+    n = 12;
+    const uint32_t m = 4;
+    for (uint64_t seed = 1; seed <= 3; seed++) {
+        mdpm_model *g;
+        assert_int_equal(mdpm_gen_random(ctx, n, m, 0.2, 0.4, seed, &g), 0);
+        rng = 808 + seed;
+        size_t len = (size_t)n * m * n;
+        double *P = malloc(len * sizeof *P), *R = malloc(len * sizeof *R);
+        memcpy(P, g->P, len * sizeof *P);
+        for (size_t i = 0; i < len; i++)
+            R[i] = 2 * urand() - 1;
+        for (uint32_t s = 0; s < n; s++) {
+            double *Ps = P + (size_t)s * m * n, *Rs = R + (size_t)s * m * n;
+            uint32_t from = (uint32_t)(urand() * m), to = (from + 1 + (uint32_t)(urand() * (m - 1))) % m;
+            switch (s % 4) {
+            case 0: /* one action, four times */
+                for (uint32_t a = 0; a < m; a++)
+                    if (a != from) {
+                        memcpy(Ps + a * n, Ps + from * n, n * sizeof *P);
+                        memcpy(Rs + a * n, Rs + from * n, n * sizeof *R);
+                    }
+                break;
+            case 1: /* an exact copy, and one whose rewards differ where P is 0 */
+                memcpy(Ps + to * n, Ps + from * n, n * sizeof *P);
+                memcpy(Rs + to * n, Rs + from * n, n * sizeof *R);
+                for (uint32_t a = 0; a < m; a++)
+                    if (a != from && a != to) {
+                        memcpy(Ps + a * n, Ps + from * n, n * sizeof *P);
+                        memcpy(Rs + a * n, Rs + from * n, n * sizeof *R);
+                        for (uint32_t t = 0; t < n; t++)
+                            if (Ps[from * n + t] == 0)
+                                Rs[a * n + t] = 2 * urand() - 1;
+                        break;
+                    }
+                break;
+            case 2: { /* the row copied with its own rewards; the other two an exact pair */
+                uint32_t u = m, v = m;
+                for (uint32_t a = 0; a < m; a++)
+                    if (a != from && a != to)
+                        *(u == m ? &u : &v) = a;
+                memcpy(Ps + to * n, Ps + from * n, n * sizeof *P);
+                memcpy(Ps + v * n, Ps + u * n, n * sizeof *P);
+                memcpy(Rs + v * n, Rs + u * n, n * sizeof *R);
+                break;
+            }
+            default: /* no copies */
+                break;
+            }
+        }
+        mdpm_model *mod3;
+        assert_int_equal(mdpm_model_new(ctx, n, m, P, R, NULL, NULL, &mod3), 0);
+        free(P);
+        free(R);
+        for (int k = 0; k < 2; k++) {
+            mdpm_metric *fast = converged(mod3, MDPM_SOLVER_FAST, crs[k]);
+            mdpm_metric *ref = converged(mod3, MDPM_SOLVER_REFERENCE, crs[k]);
+            snprintf(what, sizeof what, "(iii) seed %llu, c_r %g: fast vs reference",
+                     (unsigned long long)seed, crs[k]);
+            same_metric(fast, ref, 1e-9, what);
+            mdpm_metric_free(ctx, fast);
+            mdpm_metric_free(ctx, ref);
+        }
+        mdpm_model_free(ctx, mod3);
+        mdpm_model_free(ctx, g);
+    }
+}
+
 /* Bit-identical output for every thread count, on both solvers. */
 static void test_threads_bit_identical(void **state)
 {
@@ -713,6 +977,7 @@ int main(void)
         cmocka_unit_test(test_gamma_zero_closed_form),
         cmocka_unit_test(test_contraction_bound),
         cmocka_unit_test(test_fast_equals_reference),
+        cmocka_unit_test(test_duplicate_actions),
         cmocka_unit_test(test_threads_bit_identical),
         cmocka_unit_test(test_checkpoint_resume),
         cmocka_unit_test(test_checkpoint_crafted),

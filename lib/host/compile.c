@@ -110,6 +110,7 @@ typedef struct worker {
     uint8_t *exact;        /* na*na: delta known exactly */
     uint8_t *mark;         /* na*na scratch */
     uint32_t *line;        /* na: the entries of one line */
+    uint32_t *code;        /* na*na: entry -> a*na + b (bounded iterations) */
     uint64_t anchored;     /* state pairs evaluated from an anchor */
     double change;
     int rc;
@@ -127,6 +128,9 @@ struct compiler {
     double gamma, cg, cr;
     int fast, reduce;      /* fast solver; transport only p-q (d0 is a metric) */
     mdpm_dist *dist;       /* per pair p = x*na + a */
+    /* fast path: per state x, its distinct actions ua[x*na .. x*na+nu[x]),
+     * the first of each group with the same distribution and reward */
+    uint32_t *nu, *ua;
     double *d0;            /* n*n */
     /* fast path: a stored basis per LP (pair of pairs), cells of cell_bytes */
     uint64_t *basis_off;   /* N(N-1)/2 + 1 offsets, in cells */
@@ -143,10 +147,19 @@ struct compiler {
     uint32_t *kiter;       /* 0: never solved */
     double *cum;           /* cum[t] = sum of the sup changes of iterations 1..t */
     uint32_t cum_cap, iter;
-    /* anchors per state pair (triangle index), bounded_hausdorff() */
+    /* anchors per state pair (triangle index): the comment above ANC_CAP */
     double *anc_cum, *anc_h;
     uint8_t *anc_n, *anc_nl;  /* candidates and lines; anc_n ANC_NONE: none */
-    uint16_t *anc_e, *anc_l;  /* (a << 8 | b) per candidate; a bit mask per line */
+    uint32_t acap, alines;    /* candidates and lines per anchor: ANC_CAP and
+                               * ANC_LINES, or fewer when the states have
+                               * fewer distinct actions */
+    uint16_t *anc_e;          /* (a << 8 | b) per candidate */
+    uint32_t *anc_l;          /* a bit mask over the candidates per line */
+    uint32_t *anc_arg;        /* per candidate: its AK_* argument, anchor_compile() */
+    int anc_ok;               /* closed-form offsets fit anc_arg: anchors allowed */
+    uint8_t *anc_ks;          /* per pair: where each kind starts, kind_starts() */
+    uint8_t *anc_k, *anc_cf;  /* per candidate its AK_* kind; per pair: all
+                               * closed (1), not (0), not compiled (ANC_RAW) */
     double anc_slack;      /* H for anchors taken in this iteration; 0: none */
     uint64_t bounded;      /* Kantorovich terms decided by bounds alone */
     /* the current pass */
@@ -163,10 +176,13 @@ struct compiler {
     pthread_cond_t go, idle; /* a pass starts; the last worker is done */
     unsigned started;        /* threads running, the caller's included; 0: none yet */
     unsigned pass_gen, running;
+    int spin;                /* waiters spin first: no more threads than CPUs */
     int quit;
 #endif
     mdpm_progress prog;
     double t0, last_report, iter_time;
+    double pass_work;      /* single-thread seconds a cold pass takes, roughly */
+    double last_pass;      /* the last iteration pass, single-thread seconds */
     uint32_t iter_count;
     double rate;
 };
@@ -244,6 +260,14 @@ static void reduced(const compiler *c, const mdpm_dist *p, const mdpm_dist *q, w
 static int transport(compiler *c, worker *w, size_t k, const mdpm_dist *p, const mdpm_dist *q,
                      const double *d, double *out);
 
+/* K of a 2x2 closed form (closed_form()); never below 0, which it is in
+ * exact arithmetic, as the minimum of nonnegative costs. */
+static inline double closed2(const uint32_t *ix, const double *cw, const double *d)
+{
+    double c11 = d[ix[0]], c12 = d[ix[1]], c21 = d[ix[2]], c22 = d[ix[3]], S = c11 - c12 - c21 + c22;
+    return dmax(0.0, cw[2] * c12 + cw[3] * c21 + cw[4] * c22 + dmin(cw[0] * S, cw[1] * S));
+}
+
 /* K_d of LP k (pairs i < j) when it has a closed form (not LP_TRANSPORT):
  * cheaper to evaluate than to bound, so these are never bounded. */
 static inline double closed_value(const compiler *c, size_t k, uint32_t i, uint32_t j, const double *d)
@@ -259,13 +283,8 @@ static inline double closed_value(const compiler *c, size_t k, uint32_t i, uint3
             z += cw[t] * d[ix[t]];
         return z;
     }
-    case LP_CLOSED2: { /* 2x2: the better of the two end-point couplings */
-        const uint32_t *ix = c->cf_idx + c->cf_off[k];
-        const double *cw = c->cf_w + c->cf_off[k];
-        double c0 = d[ix[0]], c1 = d[ix[1]], c2 = d[ix[2]], c3 = d[ix[3]];
-        return dmin(cw[0] * c0 + cw[1] * c1 + cw[2] * c2 + cw[3] * c3,
-                    cw[4] * c0 + cw[5] * c1 + cw[6] * c2 + cw[7] * c3);
-    }
+    case LP_CLOSED2: /* 2x2: the better of the two end-point couplings */
+        return closed2(c->cf_idx + c->cf_off[k], c->cf_w + c->cf_off[k], d);
     default: /* LP_ZERO */
         return 0;
     }
@@ -301,8 +320,9 @@ static int kanto(compiler *c, worker *w, uint32_t i, uint32_t j, size_t k, const
  * a1-t, x21 = b1-t, x22 = a2-b1+t for t in [max(0,b1-a2), min(a1,b1)]: the
  * cost is linear in t, so an end point is optimal).  Returns the number of
  * slots it takes at cf_off[k] in cf_idx and cf_w, and with write fills
- * them: a cost index and a weight per term; the 2x2 form has four cost
- * indices and two sets of four weights. */
+ * them: a cost index and a weight per term; the 2x2 form has the four cost
+ * indices c11 c12 c21 c22 and tlo, thi, a1, b1, a2-b1, for K = a1 c12 +
+ * b1 c21 + (a2-b1) c22 + min over t in {tlo, thi} of t (c11-c12-c21+c22). */
 static uint32_t closed_form(compiler *c, const worker *w, uint32_t lm, uint32_t ln, size_t k, int write)
 {
     uint32_t n = c->n, nc = 0;
@@ -324,15 +344,12 @@ static uint32_t closed_form(compiler *c, const worker *w, uint32_t lm, uint32_t 
         double tlo = b1 - a2 > 0 ? b1 - a2 : 0, thi = a1 < b1 ? a1 : b1;
         if (tlo > thi)
             tlo = thi; /* the masses balance only up to rounding */
-        for (int e = 0; e < 2; e++) {
-            double t = e ? thi : tlo;
-            cw[4 * e] = t, cw[4 * e + 1] = a1 - t, cw[4 * e + 2] = b1 - t, cw[4 * e + 3] = a2 - b1 + t;
-        }
+        cw[0] = tlo, cw[1] = thi, cw[2] = a1, cw[3] = b1, cw[4] = a2 - b1;
         for (uint32_t s = 0; s < 2; s++)
             for (uint32_t t = 0; t < 2; t++)
                 ix[2 * s + t] = w->ia[s] * n + w->ib[t];
     }
-    return 8; /* slots: 4 cost indices (and 4 unused), 8 weights */
+    return 5; /* slots: 4 cost indices (and 1 unused), 5 weights */
 }
 
 /* A transport LP: the simplex of transport.c from the LP's stored basis. */
@@ -486,23 +503,32 @@ static int grab(compiler *c, worker *w, uint64_t chunk, uint64_t finished, uint6
  * maximum (the line attaining B is kept).  Only those candidates are looked
  * at until the slack runs out; the pair is then evaluated in full and
  * anchored afresh.  While an anchor holds, the LPs outside its candidates
- * are not solved, so the evaluation after it meets wider intervals.
+ * are not solved, so the evaluation after it meets wider intervals.  As d
+ * settles, anchor_narrow() applies the same rule to the candidates alone
+ * with a smaller slack (the argument is there).  bounded_row() runs a row of
+ * state pairs; full_hausdorff() is the full evaluation, anchored_closed()
+ * and anchored_general() the anchored one.
  */
-#define ANC_CAP 16       /* candidate entries kept per state pair */
-#define ANC_LINES 8      /* candidate lines kept per state pair */
+#define ANC_CAP 32       /* candidate entries kept per state pair, at most */
+#define ANC_LINES 16     /* candidate lines kept per state pair, at most */
 #define ANC_NONE 0xFFu   /* no anchor */
-/* The slack of anchors taken in iteration k: ANC_SLACK gamma ||d_{k-1} -
- * d_{k-2}||.  The changes shrink by about gamma per iteration, so what is
- * left to move is about 9 times the last change: 16 lets most anchors last
- * to convergence (callgrind, clusters: 4 -> 422 M instructions, 16 -> 368 M;
- * the random models are flat, their time is in the LPs). */
+#define ANC_RAW 2        /* anc_cf: anchor_compile() not run yet */
+/* The slack of anchors taken in iteration k: f gamma ||d_{k-1} - d_{k-2}||.
+ * Each change is at most gamma times the one before, so from here on d
+ * moves by at most gamma/(1-gamma) times the last change: f = 1.05
+ * gamma/(1-gamma) (at most ANC_SLACK) lets an anchor last to convergence,
+ * and anchor_narrow() shrinks it as d settles (callgrind, clusters, gamma
+ * 0.9: f = 2, 4, 9.45, 16: 438, 291, 175, 179 M instructions). */
 #define ANC_SLACK 16.0
+/* An anchor is narrowed when the iteration's slack is this many times smaller. */
+#define ANC_NARROW 4.0
 
 /* State pairs with an anchor slot (one spare: never zero-sized); none with
- * one action (the only entry is always solved) or more than 64. */
+ * one action (the only entry is always solved), more than 64, or closed
+ * forms too many for 32-bit offsets (anc_ok). */
 static size_t anc_pairs(const compiler *c)
 {
-    return c->fast && c->na >= 2 && c->na <= 64 ? (size_t)c->n * (c->n - 1) / 2 + 1 : 0;
+    return c->fast && c->anc_ok && c->na >= 2 && c->na <= 64 ? (size_t)c->n * (c->n - 1) / 2 + 1 : 0;
 }
 
 
@@ -539,7 +565,7 @@ static int entry_bounds(compiler *c, worker *w, uint32_t x, uint32_t y, uint32_t
 /* One line's part in a state pair's max-min: its minimum, solving entries
  * lazily (the smallest lower bound first) only while the line could still
  * raise *best, which it then raises.  The line's entries are ix[0..k), as
- * indices into lo/hi/ex; each is entry a*na + b = code[ix] (code NULL: ix). */
+ * indices into lo/hi/ex; each is entry a*na + b = code[ix]. */
 static int line_max_min(compiler *c, worker *w, uint32_t x, uint32_t y, const uint32_t *ix, uint32_t k,
                         const uint32_t *code, double *lo, double *hi, uint8_t *ex, double *best)
 {
@@ -562,7 +588,7 @@ static int line_max_min(compiler *c, worker *w, uint32_t x, uint32_t y, const ui
                 plo = lo[ix[t]], pick = ix[t];
         if (pick == UINT32_MAX || cur <= *best)
             break;
-        uint32_t e = code ? code[pick] : pick, i = x * na + e / na, j = y * na + e % na;
+        uint32_t e = code[pick], i = x * na + e / na, j = y * na + e % na;
         if (delta(c, w, i, j, mdpm_tri_index(c->N, i, j), c->d, &lo[pick]))
             return w->rc;
         hi[pick] = lo[pick];
@@ -572,42 +598,258 @@ static int line_max_min(compiler *c, worker *w, uint32_t x, uint32_t y, const ui
     return MDPM_OK;
 }
 
-/* The anchored evaluation: candidates q (entries cand[q]) and the lines
- * given as bit masks over them, the likeliest maximum first. */
-static int anchored_hausdorff(compiler *c, worker *w, uint32_t x, uint32_t y, size_t sp, double *out)
+/* An anchor's candidates, compiled for the anchored evaluation: a kind per
+ * candidate and its argument (a cost index into d, an offset into
+ * cf_idx/cf_w, or the LP index), so that evaluating it is closed_value()
+ * without looking anything up; per pair whether every candidate has a
+ * closed form. */
+/* Index of the lowest set bit of mask (not 0). */
+static inline unsigned low_bit(uint32_t mask)
+{
+#if defined(__GNUC__)
+    return (unsigned)__builtin_ctzl((unsigned long)mask);
+#else
+    unsigned q = 0;
+    while (!(mask >> q & 1))
+        q++;
+    return q;
+#endif
+}
+
+enum {
+    AK_ZERO,  /* K = 0 (LP_ZERO, or gamma = 0: the term is not computed) */
+    AK_POINT, /* d[arg] (LP_POINTS) */
+    AK_C1,    /* one term, offset arg (LP_CLOSED) */
+    AK_C2,    /* two terms, offset arg (LP_CLOSED) */
+    AK_2X2,   /* LP_CLOSED2 at offset arg */
+    AK_CN,    /* LP_CLOSED with more terms: closed_value() of LP arg */
+    AK_TP     /* a transport LP (arg: its index): not closed */
+};
+
+/* anc_ks of state pair sp: where each kind's candidates start (they are in
+ * order of kind); entry AK_TP + 1 is the count. */
+static void kind_starts(compiler *c, size_t sp)
+{
+    uint8_t *ks = c->anc_ks + sp * 8;
+    const uint8_t *kind = c->anc_k + sp * c->acap;
+    uint32_t ne = c->anc_n[sp], q = 0;
+    for (unsigned k = 0; k <= AK_TP; k++) {
+        ks[k] = (uint8_t)q;
+        while (q < ne && kind[q] == k)
+            q++;
+    }
+    ks[AK_TP + 1] = (uint8_t)q;
+}
+
+static void anchor_compile(compiler *c, size_t sp, uint32_t x, uint32_t y)
+{
+    uint32_t na = c->na, all = 1, ne = c->anc_n[sp];
+    uint16_t *cand = c->anc_e + sp * c->acap;
+    uint8_t kinds[ANC_CAP], rank[ANC_CAP];
+    uint32_t args[ANC_CAP];
+    for (uint32_t q = 0; q < ne; q++) {
+        uint32_t i = x * na + (cand[q] >> 8), j = y * na + (cand[q] & 0xFF), t = mdpm_tri_index(c->N, i, j);
+        uint8_t cls = c->gamma == 0 ? (uint8_t)LP_ZERO : c->lpclass[t], k;
+        uint64_t arg = t, nc = 0; /* < 2^32: anc_ok */
+        if (cls == LP_CLOSED || cls == LP_CLOSED2)
+            nc = c->cf_off[t + 1] - c->cf_off[t];
+        switch (cls) {
+        case LP_ZERO:
+            k = AK_ZERO;
+            break;
+        case LP_POINTS:
+            k = AK_POINT, arg = (uint64_t)c->dist[i].idx[0] * c->n + c->dist[j].idx[0];
+            break;
+        case LP_CLOSED2:
+            k = AK_2X2, arg = c->cf_off[t];
+            break;
+        case LP_CLOSED:
+            k = nc == 1 ? AK_C1 : nc == 2 ? AK_C2 : AK_CN;
+            if (nc <= 2)
+                arg = c->cf_off[t];
+            break;
+        default:
+            k = AK_TP;
+        }
+        kinds[q] = k, args[q] = (uint32_t)arg;
+        all &= k != AK_TP;
+    }
+    /* in order of kind (stably), the masks remapped: anchored_closed()
+     * evaluates each kind in a loop of its own */
+    uint16_t c0[ANC_CAP];
+    memcpy(c0, cand, ne * sizeof *cand);
+    uint32_t r = 0;
+    for (unsigned k = 0; k <= AK_TP; k++)
+        for (uint32_t q = 0; q < ne; q++)
+            if (kinds[q] == k) {
+                rank[q] = (uint8_t)r;
+                cand[r] = c0[q];
+                c->anc_k[sp * c->acap + r] = (uint8_t)k;
+                c->anc_arg[sp * c->acap + r] = args[q];
+                r++;
+            }
+    uint32_t *lines = c->anc_l + sp * c->alines;
+    for (uint32_t l = 0, nl = c->anc_nl[sp]; l < nl; l++) {
+        uint32_t mask = 0;
+        for (uint32_t old = lines[l]; old; old &= old - 1)
+            mask |= 1u << rank[low_bit(old)];
+        lines[l] = mask;
+    }
+    c->anc_cf[sp] = (uint8_t)all;
+    kind_starts(c, sp);
+}
+
+
+/*
+ * Narrow the anchor of state pair sp from its own candidates, evaluated now
+ * (lo/hi per candidate), to slack H2 <= H - moved (H: its slack, moved: how
+ * far the deltas have moved since it was taken).  This is anchor_try()'s
+ * rule applied to the candidates alone, and it is enough: an entry left out
+ * of the anchor had lo >= u_L + 2H then, so now it is above u_L + 2H -
+ * 2 moved >= u_L + 2 H2 for the line's present least upper bound u_L; a
+ * line left out had u_L + 2H <= B then, so now u_L + 2 H2 <= B.  The
+ * anchor's candidates shrink as d converges without evaluating the pair in
+ * full again (on the clusters, from about 11 candidates per pair to 4).
+ */
+static void anchor_narrow(compiler *c, size_t sp, const double *lo, const double *hi, double H2)
+{
+    uint32_t ne = c->anc_n[sp], nl = c->anc_nl[sp], ne2 = 0, nl2 = 0, all = 1;
+    uint16_t *cand = c->anc_e + sp * c->acap;
+    uint32_t *lines = c->anc_l + sp * c->alines;
+    uint32_t *arg = c->anc_arg + sp * c->acap;
+    uint8_t *kind = c->anc_k + sp * c->acap, pos[ANC_CAP];
+    double B = -INFINITY, umin[ANC_LINES], key[ANC_LINES];
+    uint32_t out[ANC_LINES];
+    for (uint32_t l = 0; l < nl; l++) {
+        double m = INFINITY, u = INFINITY;
+        for (uint32_t mask = lines[l]; mask; mask &= mask - 1) {
+            m = dmin(m, lo[low_bit(mask)]);
+            u = dmin(u, hi[low_bit(mask)]);
+        }
+        key[l] = m;
+        umin[l] = u;
+        B = dmax(B, m);
+    }
+    /* the kept lines (masks over the old positions) and candidates */
+    uint32_t kept = 0;
+    for (uint32_t l = 0; l < nl; l++) {
+        double u = umin[l], lim = u + 2 * H2 + 1e-12 * (1 + fabs(u) + 2 * H2); /* as anchor_try() */
+        if (lim <= B)
+            continue;
+        uint32_t mask = 0;
+        for (uint32_t old = lines[l]; old; old &= old - 1) {
+            unsigned q = low_bit(old);
+            if (lo[q] < lim)
+                mask |= 1u << q;
+        }
+        kept |= mask;
+        /* by the line's lower bound, highest first, as anchor_try() */
+        uint32_t at = nl2++;
+        double k = key[l];
+        while (at > 0 && key[at - 1] < k) {
+            key[at] = key[at - 1];
+            out[at] = out[at - 1];
+            at--;
+        }
+        key[at] = k;
+        out[at] = mask;
+    }
+    /* candidates keep their order (anchor_compile() sorted them by kind), so
+     * they compact in place */
+    memset(pos, 0xFF, sizeof pos);
+    for (uint32_t q = 0; q < ne; q++)
+        if (kept >> q & 1) {
+            pos[q] = (uint8_t)ne2;
+            cand[ne2] = cand[q], arg[ne2] = arg[q], kind[ne2] = kind[q];
+            all &= kind[q] != AK_TP;
+            ne2++;
+        }
+    for (uint32_t l = 0; l < nl2; l++) {
+        uint32_t mask = 0;
+        for (uint32_t old = out[l]; old; old &= old - 1)
+            mask |= 1u << pos[low_bit(old)];
+        out[l] = mask;
+    }
+    memcpy(lines, out, nl2 * sizeof *lines);
+    c->anc_n[sp] = (uint8_t)ne2;
+    c->anc_nl[sp] = (uint8_t)nl2;
+    c->anc_cum[sp] = c->cum[c->iter - 1];
+    c->anc_h[sp] = H2;
+    c->anc_cf[sp] = (uint8_t)all;
+    kind_starts(c, sp);
+}
+
+/* What the anchored evaluation reads, loaded once per row. */
+typedef struct akern {
+    const double *d, *cw;
+    const uint32_t *ci, *lines;
+    const uint32_t *arg;
+    const uint8_t *ks;
+    double g;
+    uint32_t acap, alines;
+} akern;
+
+/* The anchored evaluation of state pair sp when every candidate has a
+ * closed form, without rewards (c_r = 0; else anchored_general()): the
+ * max-min directly, each kind of candidate in a loop of its own (the
+ * arithmetic of closed_value(), to the bit).  lo gets the candidates'
+ * deltas.  (Cutting a line short once it cannot raise the maximum evaluated
+ * 13 of 15.5 candidates on the clusters and cost more than it saved: its
+ * lines are short.) */
+static inline double anchored_closed(const compiler *c, const akern *K, size_t sp, uint32_t nl, double base,
+                                     double *lo)
+{
+    const uint8_t *ks = K->ks + sp * 8;
+    const uint32_t *arg = K->arg + sp * K->acap;
+    const uint32_t *lines = K->lines + sp * K->alines, *ci = K->ci;
+    const double *d = K->d, *cw = K->cw, g = K->g;
+    uint32_t q = 0;
+    for (; q < ks[AK_POINT]; q++)
+        lo[q] = base + g * 0.0;
+    for (; q < ks[AK_C1]; q++)
+        lo[q] = base + g * d[arg[q]];
+    for (; q < ks[AK_C2]; q++) {
+        uint32_t o = arg[q];
+        lo[q] = base + g * (cw[o] * d[ci[o]]);
+    }
+    for (; q < ks[AK_2X2]; q++) {
+        uint32_t o = arg[q];
+        lo[q] = base + g * (cw[o] * d[ci[o]] + cw[o + 1] * d[ci[o + 1]]);
+    }
+    for (; q < ks[AK_CN]; q++)
+        lo[q] = base + g * closed2(ci + arg[q], cw + arg[q], d);
+    for (; q < ks[AK_TP]; q++)
+        lo[q] = base + g * closed_value(c, (size_t)arg[q], 0, 0, d);
+    double best = -INFINITY;
+    for (uint32_t l = 0; l < nl; l++) {
+        double m = INFINITY;
+        for (uint32_t mask = lines[l]; mask; mask &= mask - 1)
+            m = dmin(m, lo[low_bit(mask)]);
+        best = dmax(best, m);
+    }
+    return best;
+}
+
+/* The anchored evaluation of state pair sp with transport LPs among the
+ * candidates: intervals, and the lines' minima solved lazily. */
+static int anchored_general(compiler *c, worker *w, uint32_t x, uint32_t y, size_t sp, double base,
+                            double *lo, double *hi, double *out)
 {
     uint32_t na = c->na, ne = c->anc_n[sp], nl = c->anc_nl[sp];
-    const uint16_t *cand = c->anc_e + sp * ANC_CAP, *lines = c->anc_l + sp * ANC_LINES;
-    double lo[ANC_CAP], hi[ANC_CAP], base = c->cg * c->d0[(size_t)x * c->n + y];
+    const uint16_t *cand = c->anc_e + sp * c->acap;
+    const uint32_t *lines = c->anc_l + sp * c->alines;
     uint8_t ex[ANC_CAP];
-    uint32_t nexact = 0;
-    for (uint32_t q = 0; q < ne; q++) {
+    double best = -INFINITY;
+    for (uint32_t q = 0; q < ne; q++)
         if (entry_bounds(c, w, x, y, cand[q] >> 8, cand[q] & 0xFF, base, &lo[q], &hi[q], &ex[q]))
             return w->rc;
-        nexact += ex[q];
-    }
-    double best = -INFINITY;
-    if (nexact == ne) { /* all closed forms: the max-min directly */
-        for (uint32_t l = 0; l < nl; l++) {
-            double m = INFINITY;
-            for (uint32_t q = 0, mask = lines[l]; mask; q++, mask >>= 1)
-                if (mask & 1)
-                    m = dmin(m, lo[q]);
-            best = dmax(best, m);
-        }
-        w->bounded += na * na - ne;
-        w->anchored++;
-        *out = best;
-        return MDPM_OK;
-    }
     uint32_t code[ANC_CAP], ix[ANC_CAP];
     for (uint32_t q = 0; q < ne; q++)
         code[q] = (cand[q] >> 8) * na + (cand[q] & 0xFF);
     for (uint32_t l = 0; l < nl; l++) {
         uint32_t k = 0;
-        for (uint32_t q = 0; q < ne; q++)
-            if (lines[l] >> q & 1)
-                ix[k++] = q;
+        for (uint32_t mask = lines[l]; mask; mask &= mask - 1)
+            ix[k++] = low_bit(mask);
         if (line_max_min(c, w, x, y, ix, k, code, lo, hi, ex, &best))
             return w->rc;
     }
@@ -615,51 +857,52 @@ static int anchored_hausdorff(compiler *c, worker *w, uint32_t x, uint32_t y, si
     for (uint32_t q = 0; q < ne; q++)
         nsolved += ex[q];
     w->bounded += na * na - nsolved;
-    w->anchored++;
     *out = best;
     return MDPM_OK;
 }
 
 /* Candidates of state pair sp for slack H from a full evaluation's lo/hi
- * and its lines' least lo and hi; 0 if they do not fit. */
-static int anchor_try(compiler *c, worker *w, size_t sp, const double *lo, const double *lmin,
-                      const double *umin, double B, double H)
+ * (mx rows of my entries, entry e is code[e] = a*na + b) and its lines'
+ * least lo and hi; 0 if they do not fit. */
+static int anchor_try(compiler *c, worker *w, size_t sp, uint32_t mx, uint32_t my, const uint32_t *code,
+                      const double *lo, const double *lmin, const double *umin, double B, double H)
 {
     uint32_t na = c->na, ne = 0, nl = 0;
     uint8_t *pos = w->mark; /* position in cand[] per entry, 0xFF = none */
-    memset(pos, 0xFF, (size_t)na * na);
-    uint16_t *cand = c->anc_e + sp * ANC_CAP, *lines = c->anc_l + sp * ANC_LINES;
+    memset(pos, 0xFF, (size_t)mx * my);
+    uint16_t *cand = c->anc_e + sp * c->acap;
+    uint32_t *lines = c->anc_l + sp * c->alines;
     double key[ANC_LINES];
     for (int dir = 0; dir < 2; dir++)
-        for (uint32_t l = 0; l < na; l++) {
-            double u = umin[dir * na + l];
+        for (uint32_t l = 0, nlines = dir ? my : mx; l < nlines; l++) {
+            double u = umin[dir * mx + l];
             double lim = u + 2 * H + 1e-12 * (1 + fabs(u) + 2 * H); /* generous: rounding */
             if (lim <= B)
                 continue; /* cannot be the maximum */
-            if (nl == ANC_LINES)
+            if (nl == c->alines)
                 return 0;
-            unsigned mask = 0;
-            for (uint32_t t = 0; t < na; t++) {
-                uint32_t e = dir ? t * na + l : l * na + t;
+            uint32_t mask = 0;
+            for (uint32_t t = 0, len = dir ? mx : my; t < len; t++) {
+                uint32_t e = dir ? t * my + l : l * my + t;
                 if (!(lo[e] < lim))
                     continue;
                 if (pos[e] == 0xFF) {
-                    if (ne == ANC_CAP)
+                    if (ne == c->acap)
                         return 0;
                     pos[e] = (uint8_t)ne;
-                    cand[ne++] = (uint16_t)((e / na) << 8 | (e % na));
+                    cand[ne++] = (uint16_t)((code[e] / na) << 8 | (code[e] % na));
                 }
                 mask |= 1u << pos[e];
             }
             /* insertion by the line's lower bound, highest first */
             uint32_t at = nl++;
-            while (at > 0 && key[at - 1] < lmin[dir * na + l]) {
+            while (at > 0 && key[at - 1] < lmin[dir * mx + l]) {
                 key[at] = key[at - 1];
                 lines[at] = lines[at - 1];
                 at--;
             }
-            key[at] = lmin[dir * na + l];
-            lines[at] = (uint16_t)mask;
+            key[at] = lmin[dir * mx + l];
+            lines[at] = mask;
         }
     c->anc_n[sp] = (uint8_t)ne;
     c->anc_nl[sp] = (uint8_t)nl;
@@ -668,81 +911,183 @@ static int anchor_try(compiler *c, worker *w, size_t sp, const double *lo, const
     return 1;
 }
 
-/* Anchor state pair sp from a full evaluation's lo/hi (na*na), with the
- * iteration's slack or, when the candidates do not fit, a smaller one. */
-static void anchor(compiler *c, worker *w, size_t sp, const double *lo, const double *hi)
+/* Anchor state pair sp (triangle index) from a full evaluation's
+ * lo/hi (as for anchor_try()), with the iteration's slack or, when the
+ * candidates do not fit, a quarter of it, and so on. */
+static void anchor(compiler *c, worker *w, size_t sp, uint32_t mx, uint32_t my,
+                   const uint32_t *code, const double *lo, const double *hi)
 {
-    uint32_t na = c->na;
     double B = -INFINITY, lmin[2 * 64], umin[2 * 64];
     for (int dir = 0; dir < 2; dir++)
-        for (uint32_t l = 0; l < na; l++) {
+        for (uint32_t l = 0, nlines = dir ? my : mx; l < nlines; l++) {
             double m = INFINITY, u = INFINITY;
-            for (uint32_t t = 0; t < na; t++) {
-                uint32_t e = dir ? t * na + l : l * na + t;
+            for (uint32_t t = 0, len = dir ? mx : my; t < len; t++) {
+                uint32_t e = dir ? t * my + l : l * my + t;
                 m = dmin(m, lo[e]);
                 u = dmin(u, hi[e]);
             }
-            lmin[dir * na + l] = m;
-            umin[dir * na + l] = u;
+            lmin[dir * mx + l] = m;
+            umin[dir * mx + l] = u;
             B = dmax(B, m);
         }
     double H = c->anc_slack;
     for (int tries = 0; tries < 4; tries++, H /= 4)
-        if (anchor_try(c, w, sp, lo, lmin, umin, B, H))
+        if (anchor_try(c, w, sp, mx, my, code, lo, lmin, umin, B, H)) {
+            c->anc_cf[sp] = ANC_RAW; /* compiled when first used */
             return;
+        }
     c->anc_n[sp] = ANC_NONE;
 }
 
-static int bounded_hausdorff(compiler *c, worker *w, uint32_t x, uint32_t y, double *out)
+/* Only the distinct actions of x and y are looked at: the Hausdorff
+ * distance of {x}xA and {y}xA does not see an action twice, and duplicates
+ * (the same distribution and reward; e.g. "noop" and walking into a wall)
+ * have the same deltas (closed forms bit for bit; transport LPs the same
+ * optimum, up to rounding). */
+/* Every delta of state pair (x, y) over the distinct actions ax, ay when
+ * all of them are closed forms and there are no rewards, as entry_bounds()
+ * would compute them (to the bit), into lo (entry s*my + t, code[e] = a*na
+ * + b); 0 as soon as one is a transport LP. */
+static int full_closed(const compiler *c, uint32_t x, uint32_t y, uint32_t mx, uint32_t my, const uint32_t *ax,
+                       const uint32_t *ay, double base, double *lo, uint32_t *code)
 {
-    uint32_t na = c->na, k = c->iter;
-    size_t sp = mdpm_tri_index(c->n, x, y);
-    if (c->anc_n && c->anc_n[sp] != ANC_NONE) {
-        double moved = c->gamma * (c->cum[k - 1] - c->anc_cum[sp]);
-        moved += 1e-12 * (moved + 1) + 1e-15; /* rounding of the sums */
-        if (moved <= c->anc_h[sp])
-            return anchored_hausdorff(c, w, x, y, sp, out);
+    uint32_t na = c->na, N = c->N;
+    const double *d = c->d, g = c->gamma;
+    for (uint32_t s = 0; s < mx; s++) {
+        uint32_t i = x * na + ax[s];
+        size_t row = (size_t)mdpm_tri_index(N, i, i + 1) - i - 1; /* LP (i, j) is row + j, j > i */
+        for (uint32_t t = 0; t < my; t++) {
+            uint32_t j = y * na + ay[t], e = s * my + t;
+            size_t k = row + j;
+            if (c->lpclass[k] == LP_TRANSPORT && g != 0)
+                return 0;
+            code[e] = ax[s] * na + ay[t];
+            lo[e] = base + g * closed_value(c, k, i, j, d);
+        }
     }
+    return 1;
+}
+
+static int full_hausdorff(compiler *c, worker *w, uint32_t x, uint32_t y, size_t sp, double *out)
+{
+    uint32_t na = c->na;
+    const uint32_t *ax = c->ua + (size_t)x * na, *ay = c->ua + (size_t)y * na;
+    uint32_t mx = c->nu[x], my = c->nu[y];
     double *lo = w->lo, *hi = w->hi, base = c->cg * c->d0[(size_t)x * c->n + y];
-    for (uint32_t a = 0; a < na; a++)
-        for (uint32_t b = 0; b < na; b++) {
-            uint32_t e = a * na + b;
-            if (entry_bounds(c, w, x, y, a, b, base, &lo[e], &hi[e], &w->exact[e]))
+    uint32_t *code = w->code;
+    double best = -INFINITY;
+    if (c->cr == 0 && full_closed(c, x, y, mx, my, ax, ay, base, lo, code)) {
+        /* every entry a closed form: the max-min directly */
+        for (uint32_t s = 0; s < mx; s++) {
+            double m = INFINITY;
+            for (uint32_t t = 0; t < my; t++)
+                m = dmin(m, lo[s * my + t]);
+            best = dmax(best, m);
+        }
+        for (uint32_t t = 0; t < my; t++) {
+            double m = INFINITY;
+            for (uint32_t s = 0; s < mx; s++)
+                m = dmin(m, lo[s * my + t]);
+            best = dmax(best, m);
+        }
+        w->skipped += mx * my;
+        w->bounded += na * na - mx * my;
+        *out = best;
+        if (c->anc_n && c->anc_slack > 0)
+            anchor(c, w, sp, mx, my, code, lo, lo);
+        return MDPM_OK;
+    }
+    for (uint32_t s = 0; s < mx; s++)
+        for (uint32_t t = 0; t < my; t++) {
+            uint32_t e = s * my + t;
+            code[e] = ax[s] * na + ay[t];
+            if (entry_bounds(c, w, x, y, ax[s], ay[t], base, &lo[e], &hi[e], &w->exact[e]))
                 return w->rc;
         }
-    double best = -INFINITY;
-    /* lines: rows (dir 0: entries (a, b) for b) then columns (dir 1) */
+    /* lines: rows (dir 0: entries (s, t) for t) then columns (dir 1) */
     for (int dir = 0; dir < 2; dir++)
-        for (uint32_t l = 0; l < na; l++) {
-            for (uint32_t t = 0; t < na; t++)
-                w->line[t] = dir ? t * na + l : l * na + t;
-            if (line_max_min(c, w, x, y, w->line, na, NULL, lo, hi, w->exact, &best))
+        for (uint32_t l = 0, nlines = dir ? my : mx; l < nlines; l++) {
+            uint32_t len = dir ? mx : my;
+            for (uint32_t t = 0; t < len; t++)
+                w->line[t] = dir ? t * my + l : l * my + t;
+            if (line_max_min(c, w, x, y, w->line, len, code, lo, hi, w->exact, &best))
                 return w->rc;
         }
     uint32_t nsolved = 0;
-    for (uint32_t e = 0; e < na * na; e++)
+    for (uint32_t e = 0; e < mx * my; e++)
         nsolved += w->exact[e];
     w->bounded += na * na - nsolved;
     *out = best;
     if (c->anc_n && c->anc_slack > 0)
-        anchor(c, w, sp, lo, hi);
+        anchor(c, w, sp, mx, my, code, lo, hi);
     return MDPM_OK;
 }
 
-/* Iteration unit u: state x's row (all y > x).  Final-pass unit: pair i's
- * row (all j > i).  Rows keep each chunk's memory writes together. */
+/* One iteration's row x of state pairs (x, y > x), bounded: from the
+ * pair's anchor while it holds, else in full (and anchored afresh). */
+static int bounded_row(compiler *c, worker *w, uint32_t x)
+{
+    uint32_t n = c->n, na = c->na;
+    if (x + 1 >= n)
+        return MDPM_OK;
+    size_t sp = mdpm_tri_index(n, x, x + 1);
+    const double *drow = c->d + (size_t)x * n, *d0row = c->d0 + (size_t)x * n;
+    double *dnrow = c->dn + (size_t)x * n, lo[ANC_CAP], hi[ANC_CAP], change = w->change;
+    double cumk = c->cum[c->iter - 1], g = c->gamma, slack = c->anc_slack, narrow_at = ANC_NARROW * slack;
+    uint64_t anchored = 0, skipped = 0, bounded = 0;
+    akern K = {c->d, c->cf_w, c->cf_idx, c->anc_l, c->anc_arg, c->anc_ks, g, c->acap, c->alines};
+    for (uint32_t y = x + 1; y < n; y++, sp++) {
+        double h = 0;
+        unsigned ne = c->anc_n ? c->anc_n[sp] : ANC_NONE;
+        if (ne != ANC_NONE) {
+            double moved = g * (cumk - c->anc_cum[sp]), H = c->anc_h[sp];
+            moved += 1e-12 * (moved + 1) + 1e-15; /* rounding of the sums */
+            if (moved <= H) {
+                const double *hv = hi; /* upper bounds, for anchor_narrow() */
+                if (c->anc_cf[sp] == ANC_RAW)
+                    anchor_compile(c, sp, x, y);
+                double base = c->cg * d0row[y];
+                int narrow = slack > 0 && narrow_at <= H;
+                if (c->anc_cf[sp] && c->cr == 0) {
+                    h = anchored_closed(c, &K, sp, c->anc_nl[sp], base, lo);
+                    hv = lo;
+                    skipped += ne;
+                    bounded += na * na - ne;
+                } else if (anchored_general(c, w, x, y, sp, base, lo, hi, &h)) {
+                    return w->rc;
+                }
+                anchored++;
+                /* the slack it was taken with is far more than is left to move */
+                if (narrow) {
+                    double H2 = dmin(slack, H - moved);
+                    if (H2 > 0)
+                        anchor_narrow(c, sp, lo, hv, H2);
+                }
+                goto store;
+            }
+        }
+        if (full_hausdorff(c, w, x, y, sp, &h))
+            return w->rc;
+    store:
+        dnrow[y] = h;
+        change = dmax(change, fabs(h - drow[y]));
+    }
+    w->change = change;
+    w->anchored += anchored;
+    w->skipped += skipped;
+    w->bounded += bounded;
+    return MDPM_OK;
+}
+
+/* Iteration unit u: state x's row (all y > x), written to the upper
+ * triangle of dn only (the caller mirrors it: two threads on neighbouring
+ * rows would share the cache lines of the lower one).  Final-pass unit: pair
+ * i's row (all j > i).  Rows keep each chunk's memory writes together. */
 static void run_unit(compiler *c, worker *w, uint64_t u)
 {
     uint32_t n = c->n, na = c->na;
     if (!c->final_pass && c->klast && c->iter <= c->cum_cap) {
-        uint32_t x = (uint32_t)u;
-        for (uint32_t y = x + 1; y < n; y++) {
-            double h = 0;
-            if (bounded_hausdorff(c, w, x, y, &h))
-                return;
-            c->dn[(size_t)x * n + y] = c->dn[(size_t)y * n + x] = h;
-            w->change = dmax(w->change, fabs(h - c->d[(size_t)x * n + y]));
-        }
+        bounded_row(c, w, (uint32_t)u);
     } else if (!c->final_pass) {
         uint32_t x = (uint32_t)u;
         for (uint32_t y = x + 1; y < n; y++) {
@@ -764,7 +1109,7 @@ static void run_unit(compiler *c, worker *w, uint64_t u)
                     mn = dmin(mn, w->dbuf[a * na + b]);
                 h = dmax(h, mn);
             }
-            c->dn[(size_t)x * n + y] = c->dn[(size_t)y * n + x] = h;
+            c->dn[(size_t)x * n + y] = h;
             w->change = dmax(w->change, fabs(h - c->d[(size_t)x * n + y]));
         }
     } else {
@@ -808,6 +1153,45 @@ static void work(compiler *c, worker *w, int main_thread)
 }
 
 #if MDPM_HAVE_THREADS
+/* pass_gen and running are read outside the lock while spinning, so every
+ * access is atomic where the compiler has the builtins; elsewhere nobody
+ * spins and the lock alone orders them. */
+#if defined(__GNUC__)
+#define MDPM_SPIN 1
+#define LOAD(v) __atomic_load_n(&(v), __ATOMIC_ACQUIRE)
+#define STORE(v, x) __atomic_store_n(&(v), (x), __ATOMIC_RELEASE)
+#else
+#define MDPM_SPIN 0
+#define LOAD(v) (v)
+#define STORE(v, x) ((v) = (x))
+#endif
+
+/* Spin (MDPM_SPIN) for up to 200 us until *v != old (want_zero: until *v ==
+ * 0); 1 if it happened.  Passes follow each other within microseconds, and
+ * waking a sleeping thread takes tens of them: on the clusters (89 passes
+ * of 0.1 ms) 2 threads ran slower than 1 until waiters spun first. */
+static int spin_until(const unsigned *v, unsigned old, int want_zero)
+{
+#if MDPM_SPIN
+    double t0 = 0;
+    for (unsigned k = 1;; k++) {
+        unsigned now = LOAD(*v);
+        if (want_zero ? now == 0 : now != old)
+            return 1;
+        if (k % 256 == 0) {
+            double t = mdpm__now();
+            if (t0 == 0)
+                t0 = t;
+            else if (t - t0 > 200e-6)
+                return 0;
+        }
+    }
+#else
+    (void)v, (void)old, (void)want_zero;
+    return 0;
+#endif
+}
+
 /* Workers live for the whole compile and wait for each pass: starting them
  * per pass cost more than a late iteration's work on small models
  * (clusters, 89 passes of ~0.3 ms: 2 threads ran 2x slower than 1; with
@@ -818,17 +1202,21 @@ static void *work_thread(void *arg)
     compiler *c = w->c;
     unsigned seen = 0;
     for (;;) {
+        if (c->spin)
+            spin_until(&c->pass_gen, seen, 0);
         pthread_mutex_lock(&c->mu);
-        while (!c->quit && c->pass_gen == seen)
+        while (!c->quit && LOAD(c->pass_gen) == seen)
             pthread_cond_wait(&c->go, &c->mu);
         int quit = c->quit;
-        seen = c->pass_gen;
+        seen = LOAD(c->pass_gen);
         pthread_mutex_unlock(&c->mu);
         if (quit)
             break;
         work(c, w, 0);
         pthread_mutex_lock(&c->mu);
-        if (--c->running == 0)
+        unsigned left = LOAD(c->running) - 1;
+        STORE(c->running, left);
+        if (left == 0)
             pthread_cond_signal(&c->idle);
         pthread_mutex_unlock(&c->mu);
     }
@@ -862,7 +1250,15 @@ static int run_pass(compiler *c)
         c->w[t].change = 0;
         c->w[t].rc = 0;
     }
-    int pool = c->threads > 1;
+    /* Workers only for passes of a millisecond or more: each pass rewrites
+     * d, and a second core must fetch the lines the first one wrote (on the
+     * clusters, with 2 threads, each of 89 passes of 0.1 ms took longer than
+     * on one, and so did the 0.6 ms final pass).  The estimate is the last
+     * iteration's time (single-thread equivalent), or for the first
+     * iteration and the final pass the cold pass over every LP. */
+    double est = c->final_pass || c->iter_count == 0 ? c->pass_work : c->last_pass;
+    int pool = c->threads > 1 && (!c->fast || est >= 1e-3);
+    double start = mdpm__now();
 #if MDPM_HAVE_THREADS
     if (pool) {
         if (c->started == 0)
@@ -870,8 +1266,8 @@ static int run_pass(compiler *c)
                 if (pthread_create(&c->w[c->started].th, NULL, work_thread, &c->w[c->started]) != 0)
                     break; /* fewer threads is slower, not wrong */
         pthread_mutex_lock(&c->mu);
-        c->running = c->started - 1;
-        c->pass_gen++;
+        STORE(c->running, c->started - 1);
+        STORE(c->pass_gen, c->pass_gen + 1);
         pthread_cond_broadcast(&c->go);
         pthread_mutex_unlock(&c->mu);
     }
@@ -879,12 +1275,22 @@ static int run_pass(compiler *c)
     work(c, &c->w[0], 1);
 #if MDPM_HAVE_THREADS
     if (pool) {
+        if (c->spin)
+            spin_until(&c->running, 0, 1);
         pthread_mutex_lock(&c->mu);
-        while (c->running > 0)
+        while (LOAD(c->running) > 0)
             pthread_cond_wait(&c->idle, &c->mu);
         pthread_mutex_unlock(&c->mu);
     }
 #endif
+    if (!c->final_pass) {
+        double took = mdpm__now() - start;
+#if MDPM_HAVE_THREADS
+        if (pool)
+            took *= c->started;
+#endif
+        c->last_pass = took;
+    }
     (void)pool;
     for (unsigned t = 0; t < c->threads; t++) {
         worker *w = &c->w[t];
@@ -934,11 +1340,38 @@ static int is_metric(const double *d0, uint32_t n)
     return 1;
 }
 
-/* Fast path set-up: offsets of every LP's stored basis. */
+/* Fast path set-up: each state's distinct actions; offsets of every LP's
+ * stored basis; the closed forms. */
 static int plan_bases(compiler *c, mdpm_arena *arena)
 {
-    uint32_t N = c->N, maxs = 0;
+    uint32_t N = c->N, maxs = 0, na = c->na, maxu = 1;
     size_t ntri = (size_t)N * (N - 1) / 2;
+    c->nu = mdpm_arena_array(arena, c->n ? c->n : 1, sizeof(uint32_t));
+    c->ua = mdpm_arena_array(arena, N ? N : 1, sizeof(uint32_t));
+    if (!c->nu || !c->ua)
+        return MDPM_ERR_NOMEM;
+    for (uint32_t x = 0; x < c->n; x++) {
+        uint32_t *u = c->ua + (size_t)x * na, k = 0;
+        for (uint32_t a = 0; a < na; a++) {
+            uint32_t i = x * na + a, s = 0;
+            while (s < k && !(dist_equal(&c->dist[i], &c->dist[x * na + u[s]]) &&
+                              (c->cr == 0 || c->m->r[i] == c->m->r[x * na + u[s]])))
+                s++;
+            if (s == k)
+                u[k++] = a;
+        }
+        c->nu[x] = k;
+        if (k > maxu)
+            maxu = k;
+    }
+    c->acap = maxu * maxu < ANC_CAP ? maxu * maxu : ANC_CAP;
+    c->alines = 2 * maxu < ANC_LINES ? 2 * maxu : ANC_LINES;
+    /* a closed form takes at most max(5, longest distribution) slots */
+    uint64_t maxlen = 5;
+    for (uint32_t p = 0; p < N; p++)
+        if (c->dist[p].len > maxlen)
+            maxlen = c->dist[p].len;
+    c->anc_ok = (uint64_t)ntri * maxlen <= UINT32_MAX;
     c->basis_off = mdpm_arena_array(arena, ntri + 1, sizeof(uint64_t));
     c->basis_ok = mdpm_arena_array(arena, ntri ? ntri : 1, 1);
     if (!c->basis_off || !c->basis_ok)
@@ -957,15 +1390,20 @@ static int plan_bases(compiler *c, mdpm_arena *arena)
     c->anc_h = mdpm_arena_array(arena, ns, sizeof(double));
     c->anc_n = mdpm_arena_array(arena, ns, 1);
     c->anc_nl = mdpm_arena_array(arena, ns, 1);
-    c->anc_e = mdpm_arena_array(arena, ns * ANC_CAP, sizeof(uint16_t));
-    c->anc_l = mdpm_arena_array(arena, ns * ANC_LINES, sizeof(uint16_t));
-    if (!c->anc_cum || !c->anc_h || !c->anc_n || !c->anc_nl || !c->anc_e || !c->anc_l)
+    c->anc_e = mdpm_arena_array(arena, ns * c->acap, sizeof(uint16_t));
+    c->anc_l = mdpm_arena_array(arena, ns * c->alines, sizeof(uint32_t));
+    c->anc_arg = mdpm_arena_array(arena, ns * c->acap, sizeof(uint32_t));
+    c->anc_k = mdpm_arena_array(arena, ns * c->acap, 1);
+    c->anc_cf = mdpm_arena_array(arena, ns, 1);
+    c->anc_ks = mdpm_arena_array(arena, ns * 8, 1);
+    if (!c->anc_cum || !c->anc_h || !c->anc_n || !c->anc_nl || !c->anc_e || !c->anc_l || !c->anc_arg ||
+        !c->anc_k || !c->anc_cf || !c->anc_ks)
         return MDPM_ERR_NOMEM;
     for (size_t t = 0; t < ns; t++)
         c->anc_n[t] = ANC_NONE;
 no_anchors:;
     worker *w = &c->w[0];
-    uint64_t cells = 0, ncf = 0;
+    uint64_t cells = 0, ncf = 0, ntp = 0;
     size_t k = 0;
     for (uint32_t i = 0; i < N; i++)
         for (uint32_t j = i + 1; j < N; j++, k++) {
@@ -986,6 +1424,7 @@ no_anchors:;
             if (!tp)
                 ncf += closed_form(c, w, lm, ln, k, 0);
             if (tp) {
+                ntp++;
                 cells += lm + ln - 1;
                 if (lm > maxs)
                     maxs = lm;
@@ -994,6 +1433,9 @@ no_anchors:;
             }
         }
     c->basis_off[ntri] = cells;
+    /* single-thread seconds of a cold pass over every LP, roughly (a 2x2
+     * closed form ~10 ns, a transport LP ~5 us), for run_pass() */
+    c->pass_work = 5e-6 * (double)ntp + 1e-8 * (double)(ntri - ntp);
     c->cell_bytes = maxs <= 256 ? 2 : 4;
     c->basis = mdpm_arena_array(arena, cells ? cells : 1, c->cell_bytes);
     if (!c->basis)
@@ -1069,8 +1511,8 @@ static unsigned ckpt_fields(const compiler *c, double *d, uint32_t it, ckpt_fiel
             f[k++] = (ckpt_field){c->anc_h, ns * sizeof(double)};
             f[k++] = (ckpt_field){c->anc_n, ns};
             f[k++] = (ckpt_field){c->anc_nl, ns};
-            f[k++] = (ckpt_field){c->anc_e, ns * ANC_CAP * sizeof(uint16_t)};
-            f[k++] = (ckpt_field){c->anc_l, ns * ANC_LINES * sizeof(uint16_t)};
+            f[k++] = (ckpt_field){c->anc_e, ns * c->acap * sizeof(uint16_t)};
+            f[k++] = (ckpt_field){c->anc_l, ns * c->alines * sizeof(uint32_t)};
         }
     }
     return k;
@@ -1089,7 +1531,7 @@ static void ckpt_head_fill(const compiler *c, ckpt_head *h, uint32_t it, double 
 {
     memset(h, 0, sizeof *h);
     memcpy(h->magic, CKPT_MAGIC, 8);
-    h->version = 2;
+    h->version = 3;
     h->solver = (uint32_t)c->o->solver;
     h->model_hash = c->m->source_hash;
     h->d0_hash = mdpm_fnv1a64(c->d0, (size_t)c->n * c->n * sizeof(double));
@@ -1143,16 +1585,16 @@ static int ckpt_state_ok(const compiler *c, uint32_t it)
         uint32_t ne = c->anc_n[sp], nl = c->anc_nl[sp];
         if (ne == ANC_NONE)
             continue;
-        if (ne == 0 || ne > ANC_CAP || nl == 0 || nl > ANC_LINES || !isfinite(c->anc_cum[sp]) ||
+        if (ne == 0 || ne > c->acap || nl == 0 || nl > c->alines || !isfinite(c->anc_cum[sp]) ||
             !(c->anc_h[sp] >= 0) || !isfinite(c->anc_h[sp]))
             return 0;
         for (uint32_t q = 0; q < ne; q++) {
-            uint16_t e = c->anc_e[sp * ANC_CAP + q];
+            uint16_t e = c->anc_e[sp * c->acap + q];
             if ((e >> 8) >= c->na || (e & 0xFF) >= c->na)
                 return 0;
         }
         for (uint32_t l = 0; l < nl; l++) {
-            unsigned mask = c->anc_l[sp * ANC_LINES + l];
+            uint32_t mask = c->anc_l[sp * c->alines + l];
             if (mask == 0 || mask >> ne)
                 return 0;
         }
@@ -1179,7 +1621,7 @@ static int ckpt_load(compiler *c, double *d, uint32_t *it, double *change)
     memcpy(&h, buf, sizeof h);
     uint32_t crc;
     memcpy(&crc, buf + len - 4, 4);
-    if (memcmp(h.magic, CKPT_MAGIC, 8) || h.version != 2) {
+    if (memcmp(h.magic, CKPT_MAGIC, 8) || h.version != 3) {
         mdpm__diag(c->ctx, path, 0, 0, "not an mdpm checkpoint of this version");
         goto out;
     }
@@ -1210,6 +1652,8 @@ ckpt_field f[CKPT_FIELDS];
         rc = MDPM_ERR_PARSE;
         goto out;
     }
+    for (size_t sp = 0, ns = anc_pairs(c); sp < ns; sp++)
+        c->anc_cf[sp] = ANC_RAW; /* not in the file: compiled when first used */
     *it = h.iter;
     *change = h.change;
     rc = MDPM_OK;
@@ -1321,7 +1765,9 @@ int mdpm_compile(mdpm_ctx *ctx, const mdpm_model *m, const mdpm_compile_opts *o,
         w->exact = mdpm_arena_array(&arena, (size_t)c.na * c.na, 1);
         w->mark = mdpm_arena_array(&arena, (size_t)c.na * c.na, 1);
         w->line = mdpm_arena_array(&arena, c.na, sizeof(uint32_t));
-        if (!w->dbuf || !w->wa || !w->ia || !w->cells || !w->lo || !w->exact || !w->mark || !w->line)
+        w->code = mdpm_arena_array(&arena, (size_t)c.na * c.na, sizeof(uint32_t));
+        if (!w->dbuf || !w->wa || !w->ia || !w->cells || !w->lo || !w->exact || !w->mark || !w->line ||
+            !w->code)
             goto nomem;
         w->hi = w->lo + (size_t)c.na * c.na;
         w->wb = w->wa + maxlen;
@@ -1341,6 +1787,7 @@ int mdpm_compile(mdpm_ctx *ctx, const mdpm_model *m, const mdpm_compile_opts *o,
         goto nomem;
     memcpy(d, c.d0, nn * sizeof(double));
 #if MDPM_HAVE_THREADS
+    c.spin = c.threads <= default_threads();
     if (c.threads > 1) {
         pthread_mutex_init(&c.mu, NULL);
         pthread_cond_init(&c.go, NULL);
@@ -1355,6 +1802,7 @@ int mdpm_compile(mdpm_ctx *ctx, const mdpm_model *m, const mdpm_compile_opts *o,
     c.t0 = c.last_report = mdpm__now();
 
     double change = 0.0, prev_change = -1;
+    double slack_factor = c.gamma < 1 ? dmin(ANC_SLACK, 1.05 * c.gamma / (1 - c.gamma)) : ANC_SLACK;
     int converged = 0;
     uint32_t it, first = 1;
     if (o->checkpoint_path && o->resume) {
@@ -1373,7 +1821,7 @@ int mdpm_compile(mdpm_ctx *ctx, const mdpm_model *m, const mdpm_compile_opts *o,
         double ts = mdpm__now();
         c.prog.iteration = it;
         c.iter = it;
-        c.anc_slack = it > 1 && prev_change > 0 ? ANC_SLACK * c.gamma * prev_change : 0;
+        c.anc_slack = it > 1 && prev_change > 0 ? slack_factor * c.gamma * prev_change : 0;
         c.prog.pairs_total = ntri_s;
         c.d = d;
         c.dn = dn;
@@ -1381,6 +1829,9 @@ int mdpm_compile(mdpm_ctx *ctx, const mdpm_model *m, const mdpm_compile_opts *o,
             dn[(size_t)x * c.n + x] = 0.0;
         if ((rc = run_pass(&c)))
             goto fail;
+        for (uint32_t x = 0; x < c.n; x++)
+            for (uint32_t y = x + 1; y < c.n; y++)
+                dn[(size_t)y * c.n + x] = dn[(size_t)x * c.n + y];
         change = 0;
         for (unsigned t = 0; t < c.threads; t++)
             change = dmax(change, c.w[t].change);
