@@ -387,6 +387,23 @@ static int compare_fast(void *ud, uint32_t k, const double *dp, const double *dk
     return c->nfail > w->nfail0; /* stop early once wrong */
 }
 
+/* The largest |fast - reference| of get() over all k x k index pairs; each
+ * one over EPS is reported as a mismatch named what. */
+static double worst_all(checker *c, const char *what, uint32_t k,
+                        double (*get)(const mdpm_metric *, uint32_t, uint32_t), const mdpm_metric *fast,
+                        const mdpm_metric *ref)
+{
+    double worst = 0;
+    for (uint32_t i = 0; i < k; i++)
+        for (uint32_t j = 0; j < k; j++) {
+            double a = get(fast, i, j), b = get(ref, i, j), diff = fabs(a - b);
+            if (!(diff <= EPS))
+                failf(c, "whole run: %s(%u,%u) fast %.17g, reference %.17g", what, i, j, a, b);
+            worst = fmax(worst, diff);
+        }
+    return worst;
+}
+
 /* The reference to convergence, every iterate recorded; the fast solver
  * compared with it at every iteration; then d* and D on every value, and
  * the fast run bit-identical to the first one (mt). */
@@ -419,23 +436,8 @@ static void whole_run(mdpm_ctx *ctx, const mdpm_model *m, checker *c, const mdpm
         failf(c, "whole run: fast %u iterations (observer saw %u), reference %u", fast->iterations,
               w.n_fast, ref->iterations);
 
-    double worst_d = 0, worst_D = 0;
-    for (uint32_t x = 0; x < n; x++)
-        for (uint32_t y = 0; y < n; y++) {
-            double a = mdpm_metric_state(fast, x, y), b = mdpm_metric_state(ref, x, y);
-            double diff = fabs(a - b);
-            if (!(diff <= EPS))
-                failf(c, "whole run: d*(%u,%u) fast %.17g, reference %.17g", x, y, a, b);
-            worst_d = fmax(worst_d, diff);
-        }
-    for (uint32_t i = 0; i < N; i++)
-        for (uint32_t j = 0; j < N; j++) {
-            double a = mdpm_metric_pair(fast, i, j), b = mdpm_metric_pair(ref, i, j);
-            double diff = fabs(a - b);
-            if (!(diff <= EPS))
-                failf(c, "whole run: D(%u,%u) fast %.17g, reference %.17g", i, j, a, b);
-            worst_D = fmax(worst_D, diff);
-        }
+    double worst_d = worst_all(c, "d*", n, mdpm_metric_state, fast, ref);
+    double worst_D = worst_all(c, "D", N, mdpm_metric_pair, fast, ref);
     /* same options, same model: the same bits as the observed run of step 1 */
     if (fast->iterations != mt->iterations ||
         memcmp(fast->d, mt->d, (size_t)n * (n - 1) / 2 * sizeof *fast->d) ||

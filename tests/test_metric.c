@@ -524,6 +524,14 @@ static mdpm_metric *converged(const mdpm_model *mod, int which, double cr)
     return mt;
 }
 
+static void free_metrics(mdpm_metric *a, mdpm_metric *b, mdpm_metric *c, mdpm_metric *d)
+{
+    mdpm_metric_free(ctx, a);
+    mdpm_metric_free(ctx, b);
+    mdpm_metric_free(ctx, c);
+    mdpm_metric_free(ctx, d);
+}
+
 /* The model with dup[s*m + a] = the action of `base` whose row state s's
  * action a copies (P and R both), over base's n states. */
 static mdpm_model *copy_actions(const mdpm_model *base, uint32_t m, const uint32_t *dup,
@@ -612,10 +620,7 @@ static void test_duplicate_actions(void **state)
                                  1e-12);
                     }
                 }
-        mdpm_metric_free(ctx, fast);
-        mdpm_metric_free(ctx, ref);
-        mdpm_metric_free(ctx, fast0);
-        mdpm_metric_free(ctx, ref0);
+        free_metrics(fast, ref, fast0, ref0);
     }
     mdpm_model_free(ctx, mod);
     mdpm_model_free(ctx, base);
@@ -655,10 +660,7 @@ static void test_duplicate_actions(void **state)
                     for (int f = 0; f < 2; f++)
                         NEAR(mdpm_metric_pair(f ? ref : fast, s * 3 + a, s * 3 + at),
                              cr * shift[s * 3 + at], 1e-12);
-        mdpm_metric_free(ctx, fast);
-        mdpm_metric_free(ctx, ref);
-        mdpm_metric_free(ctx, fast0);
-        mdpm_metric_free(ctx, ref0);
+        free_metrics(fast, ref, fast0, ref0);
     }
     mdpm_model_free(ctx, mod);
     mdpm_model_free(ctx, base);
