@@ -1034,31 +1034,36 @@ static int bounded_row(compiler *c, worker *w, uint32_t x)
     const double *drow = c->d + (size_t)x * n, *d0row = c->d0 + (size_t)x * n;
     double *dnrow = c->dn + (size_t)x * n, lo[ANC_CAP], hi[ANC_CAP], change = w->change;
     double cumk = c->cum[c->iter - 1], g = c->gamma, slack = c->anc_slack, narrow_at = ANC_NARROW * slack;
-    uint64_t anchored = 0, skipped = 0, bounded = 0;
+    uint64_t anchored = 0, closed = 0, closed_terms = 0;
     akern K = {c->d, c->cf_w, c->cf_idx, c->anc_l, c->anc_arg, c->anc_ks, g, c->acap, c->alines};
+    const uint8_t *an = c->anc_n, *acf = c->anc_cf, *anl = c->anc_nl;
+    const double *acum = c->anc_cum, *ah = c->anc_h, cg = c->cg;
+    int plain = c->cr == 0; /* anchored_closed() applies */
     for (uint32_t y = x + 1; y < n; y++, sp++) {
         double h = 0;
-        unsigned ne = c->anc_n ? c->anc_n[sp] : ANC_NONE;
+        unsigned ne = an ? an[sp] : ANC_NONE;
         if (ne != ANC_NONE) {
-            double moved = g * (cumk - c->anc_cum[sp]), H = c->anc_h[sp];
+            double moved = g * (cumk - acum[sp]), H = ah[sp];
             moved += 1e-12 * (moved + 1) + 1e-15; /* rounding of the sums */
             if (moved <= H) {
                 const double *hv = hi; /* upper bounds, for anchor_narrow() */
-                if (c->anc_cf[sp] == ANC_RAW)
+                unsigned cf = acf[sp];
+                if (cf == ANC_RAW) {
                     anchor_compile(c, sp, x, y);
-                double base = c->cg * d0row[y];
-                int narrow = slack > 0 && narrow_at <= H;
-                if (c->anc_cf[sp] && c->cr == 0) {
-                    h = anchored_closed(c, &K, sp, c->anc_nl[sp], base, lo);
+                    cf = acf[sp];
+                }
+                double base = cg * d0row[y];
+                if (cf && plain) {
+                    h = anchored_closed(c, &K, sp, anl[sp], base, lo);
                     hv = lo;
-                    skipped += ne;
-                    bounded += na * na - ne;
+                    closed++;
+                    closed_terms += ne;
                 } else if (anchored_general(c, w, x, y, sp, base, lo, hi, &h)) {
                     return w->rc;
                 }
                 anchored++;
                 /* the slack it was taken with is far more than is left to move */
-                if (narrow) {
+                if (slack > 0 && narrow_at <= H) {
                     double H2 = dmin(slack, H - moved);
                     if (H2 > 0)
                         anchor_narrow(c, sp, lo, hv, H2);
@@ -1074,8 +1079,8 @@ static int bounded_row(compiler *c, worker *w, uint32_t x)
     }
     w->change = change;
     w->anchored += anchored;
-    w->skipped += skipped;
-    w->bounded += bounded;
+    w->skipped += closed_terms;
+    w->bounded += closed * na * na - closed_terms;
     return MDPM_OK;
 }
 
