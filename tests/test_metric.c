@@ -831,6 +831,52 @@ static void test_checkpoint_resume(void **state)
  * Every single-byte change with the CRC fixed up -- what a crafted file
  * could do -- must be refused or resume to some metric: never a crash or
  * an out-of-bounds access (scripts/sanitize.sh runs this under ASan). */
+/* on_iterate: interrupt the compile once iteration *ud has run. */
+static int stop_after(void *ud, uint32_t k, const double *d_prev, const double *d_k)
+{
+    (void)d_prev, (void)d_k;
+    return k >= *(const uint32_t *)ud;
+}
+
+/* Resuming late in a run on a model with duplicate actions (the clusters:
+ * noop and walks into walls) gives the bytes of an uninterrupted run.  By
+ * iteration 40 the fast solver's anchors have been taken over distinct
+ * actions and narrowed; the checkpoint at 40 holds them, the resumed run
+ * goes on from them. */
+static void test_checkpoint_resume_late(void **state)
+{
+    (void)state;
+    mdpm_model *mod;
+    assert_int_equal(mdpm_gen_clusters(ctx, 0.3, &mod), 0);
+    char path[] = "/tmp/mdpm-test-ckpt-XXXXXX";
+    int fd = mkstemp(path);
+    assert_true(fd >= 0);
+    close(fd);
+    remove(path);
+    mdpm_compile_opts o;
+    mdpm_compile_opts_default(&o);
+    mdpm_metric *whole, *resumed;
+    assert_int_equal(mdpm_compile(ctx, mod, &o, &whole), 0);
+    assert_true(whole->iterations > 45);
+    uint32_t stop = 45;
+    o.checkpoint_path = path;
+    o.checkpoint_every = 20;
+    o.on_iterate = stop_after;
+    o.on_iterate_ud = &stop;
+    assert_int_equal(mdpm_compile(ctx, mod, &o, &resumed), MDPM_ERR_INTERRUPTED);
+    o.on_iterate = NULL;
+    o.resume = 1;
+    assert_int_equal(mdpm_compile(ctx, mod, &o, &resumed), 0);
+    assert_int_equal(resumed->iterations, whole->iterations);
+    size_t N = (size_t)72 * 5;
+    assert_memory_equal(resumed->D, whole->D, N * (N - 1) / 2 * sizeof(double));
+    assert_memory_equal(resumed->d, whole->d, (size_t)72 * 71 / 2 * sizeof(double));
+    mdpm_metric_free(ctx, whole);
+    mdpm_metric_free(ctx, resumed);
+    remove(path);
+    mdpm_model_free(ctx, mod);
+}
+
 static void test_checkpoint_crafted(void **state)
 {
     (void)state;
@@ -982,6 +1028,7 @@ int main(void)
         cmocka_unit_test(test_duplicate_actions),
         cmocka_unit_test(test_threads_bit_identical),
         cmocka_unit_test(test_checkpoint_resume),
+        cmocka_unit_test(test_checkpoint_resume_late),
         cmocka_unit_test(test_checkpoint_crafted),
         cmocka_unit_test(test_option_checks),
         cmocka_unit_test(test_cancel),
