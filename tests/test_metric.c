@@ -831,6 +831,15 @@ static void test_checkpoint_resume(void **state)
  * Every single-byte change with the CRC fixed up -- what a crafted file
  * could do -- must be refused or resume to some metric: never a crash or
  * an out-of-bounds access (scripts/sanitize.sh runs this under ASan). */
+/* A fresh name from mkstemp's template path, with no file behind it. */
+static void temp_path(char *path)
+{
+    int fd = mkstemp(path);
+    assert_true(fd >= 0);
+    close(fd);
+    remove(path);
+}
+
 /* on_iterate: interrupt the compile once iteration *ud has run. */
 static int stop_after(void *ud, uint32_t k, const double *d_prev, const double *d_k)
 {
@@ -849,10 +858,7 @@ static void test_checkpoint_resume_late(void **state)
     mdpm_model *mod;
     assert_int_equal(mdpm_gen_clusters(ctx, 0.3, &mod), 0);
     char path[] = "/tmp/mdpm-test-ckpt-XXXXXX";
-    int fd = mkstemp(path);
-    assert_true(fd >= 0);
-    close(fd);
-    remove(path);
+    temp_path(path);
     mdpm_compile_opts o;
     mdpm_compile_opts_default(&o);
     mdpm_metric *whole, *resumed;
@@ -883,10 +889,7 @@ static void test_checkpoint_crafted(void **state)
     rng = 4242;
     mdpm_model *mod = random_model(6, 3, 1);
     char path[] = "/tmp/mdpm-test-ckpt2-XXXXXX";
-    int fd = mkstemp(path);
-    assert_true(fd >= 0);
-    close(fd);
-    remove(path);
+    temp_path(path);
     mdpm_compile_opts o;
     mdpm_compile_opts_default(&o);
     o.tol = 1e-8;
