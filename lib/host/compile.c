@@ -692,7 +692,7 @@ static void anchor_compile(compiler *c, size_t sp, uint32_t x, uint32_t y)
     for (uint32_t l = 0, nl = c->anc_nl[sp]; l < nl; l++) {
         uint32_t mask = 0;
         for (uint32_t old = lines[l]; old; old &= old - 1)
-            mask |= 1u << rank[low_bit(old)];
+            mask |= UINT32_C(1) << rank[low_bit(old)];
         lines[l] = mask;
     }
     c->anc_cf[sp] = (uint8_t)all;
@@ -740,7 +740,7 @@ static void anchor_narrow(compiler *c, size_t sp, const double *lo, const double
         for (uint32_t old = lines[l]; old; old &= old - 1) {
             unsigned q = low_bit(old);
             if (lo[q] < lim)
-                mask |= 1u << q;
+                mask |= UINT32_C(1) << q;
         }
         kept |= mask;
         /* by the line's lower bound, highest first, as anchor_try() */
@@ -767,7 +767,7 @@ static void anchor_narrow(compiler *c, size_t sp, const double *lo, const double
     for (uint32_t l = 0; l < nl2; l++) {
         uint32_t mask = 0;
         for (uint32_t old = out[l]; old; old &= old - 1)
-            mask |= 1u << pos[low_bit(old)];
+            mask |= UINT32_C(1) << pos[low_bit(old)];
         out[l] = mask;
     }
     memcpy(lines, out, nl2 * sizeof *lines);
@@ -892,7 +892,7 @@ static int anchor_try(compiler *c, worker *w, size_t sp, uint32_t mx, uint32_t m
                     pos[e] = (uint8_t)ne;
                     cand[ne++] = (uint16_t)((code[e] / na) << 8 | (code[e] % na));
                 }
-                mask |= 1u << pos[e];
+                mask |= UINT32_C(1) << pos[e];
             }
             /* insertion by the line's lower bound, highest first */
             uint32_t at = nl++;
@@ -1600,7 +1600,7 @@ static int ckpt_state_ok(const compiler *c, uint32_t it)
         }
         for (uint32_t l = 0; l < nl; l++) {
             uint32_t mask = c->anc_l[sp * c->alines + l];
-            if (mask == 0 || mask >> ne)
+            if (mask == 0 || (ne < 32 && mask >> ne))
                 return 0;
         }
     }
