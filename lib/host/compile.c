@@ -125,6 +125,7 @@ struct compiler {
     const mdpm_model *m;
     const mdpm_compile_opts *o;
     uint32_t n, na, N;
+    uint32_t maxlen;       /* the longest distribution's support */
     double gamma, cg, cr;
     int fast, reduce;      /* fast solver; transport only p-q (d0 is a metric) */
     mdpm_dist *dist;       /* per pair p = x*na + a */
@@ -598,11 +599,6 @@ static int line_max_min(compiler *c, worker *w, uint32_t x, uint32_t y, const ui
     return MDPM_OK;
 }
 
-/* An anchor's candidates, compiled for the anchored evaluation: a kind per
- * candidate and its argument (a cost index into d, an offset into
- * cf_idx/cf_w, or the LP index), so that evaluating it is closed_value()
- * without looking anything up; per pair whether every candidate has a
- * closed form. */
 /* Index of the lowest set bit of mask (not 0). */
 static inline unsigned low_bit(uint32_t mask)
 {
@@ -641,6 +637,36 @@ static void kind_starts(compiler *c, size_t sp)
     ks[AK_TP + 1] = (uint8_t)q;
 }
 
+/* Line masks over positions: bit q becomes bit pos[q]. */
+static void remap_lines(uint32_t *lines, uint32_t nl, const uint8_t *pos)
+{
+    for (uint32_t l = 0; l < nl; l++) {
+        uint32_t mask = 0;
+        for (uint32_t old = lines[l]; old; old &= old - 1)
+            mask |= UINT32_C(1) << pos[low_bit(old)];
+        lines[l] = mask;
+    }
+}
+
+/* Insert line mask with lower bound k into lines/key[0..*nl), kept in order
+ * of the lower bound, highest first: the likeliest maximum first. */
+static void insert_line(uint32_t *lines, double *key, uint32_t *nl, uint32_t mask, double k)
+{
+    uint32_t at = (*nl)++;
+    while (at > 0 && key[at - 1] < k) {
+        key[at] = key[at - 1];
+        lines[at] = lines[at - 1];
+        at--;
+    }
+    key[at] = k;
+    lines[at] = mask;
+}
+
+/* An anchor's candidates, compiled for the anchored evaluation: a kind per
+ * candidate and its argument (a cost index into d, an offset into
+ * cf_idx/cf_w, or the LP index), so that evaluating it is closed_value()
+ * without looking anything up; per pair whether every candidate has a
+ * closed form. */
 static void anchor_compile(compiler *c, size_t sp, uint32_t x, uint32_t y)
 {
     uint32_t na = c->na, all = 1, ne = c->anc_n[sp];
@@ -688,13 +714,7 @@ static void anchor_compile(compiler *c, size_t sp, uint32_t x, uint32_t y)
                 c->anc_arg[sp * c->acap + r] = args[q];
                 r++;
             }
-    uint32_t *lines = c->anc_l + sp * c->alines;
-    for (uint32_t l = 0, nl = c->anc_nl[sp]; l < nl; l++) {
-        uint32_t mask = 0;
-        for (uint32_t old = lines[l]; old; old &= old - 1)
-            mask |= UINT32_C(1) << rank[low_bit(old)];
-        lines[l] = mask;
-    }
+    remap_lines(c->anc_l + sp * c->alines, c->anc_nl[sp], rank);
     c->anc_cf[sp] = (uint8_t)all;
     kind_starts(c, sp);
 }
@@ -718,7 +738,7 @@ static void anchor_narrow(compiler *c, size_t sp, const double *lo, const double
     uint32_t *lines = c->anc_l + sp * c->alines;
     uint32_t *arg = c->anc_arg + sp * c->acap;
     uint8_t *kind = c->anc_k + sp * c->acap, pos[ANC_CAP];
-    double B = -INFINITY, umin[ANC_LINES], key[ANC_LINES];
+    double B = -INFINITY, umin[ANC_LINES], key[ANC_LINES], okey[ANC_LINES];
     uint32_t out[ANC_LINES];
     for (uint32_t l = 0; l < nl; l++) {
         double m = INFINITY, u = INFINITY;
@@ -743,16 +763,7 @@ static void anchor_narrow(compiler *c, size_t sp, const double *lo, const double
                 mask |= UINT32_C(1) << q;
         }
         kept |= mask;
-        /* by the line's lower bound, highest first, as anchor_try() */
-        uint32_t at = nl2++;
-        double k = key[l];
-        while (at > 0 && key[at - 1] < k) {
-            key[at] = key[at - 1];
-            out[at] = out[at - 1];
-            at--;
-        }
-        key[at] = k;
-        out[at] = mask;
+        insert_line(out, okey, &nl2, mask, key[l]);
     }
     /* candidates keep their order (anchor_compile() sorted them by kind), so
      * they compact in place */
@@ -764,12 +775,7 @@ static void anchor_narrow(compiler *c, size_t sp, const double *lo, const double
             all &= kind[q] != AK_TP;
             ne2++;
         }
-    for (uint32_t l = 0; l < nl2; l++) {
-        uint32_t mask = 0;
-        for (uint32_t old = out[l]; old; old &= old - 1)
-            mask |= UINT32_C(1) << pos[low_bit(old)];
-        out[l] = mask;
-    }
+    remap_lines(out, nl2, pos);
     memcpy(lines, out, nl2 * sizeof *lines);
     c->anc_n[sp] = (uint8_t)ne2;
     c->anc_nl[sp] = (uint8_t)nl2;
@@ -803,22 +809,22 @@ static inline double anchored_closed(const compiler *c, const akern *K, size_t s
     const uint32_t *arg = K->arg + sp * K->acap;
     const uint32_t *lines = K->lines + sp * K->alines, *ci = K->ci;
     const double *d = K->d, *cw = K->cw, g = K->g;
-    uint32_t q = 0;
-    for (; q < ks[AK_POINT]; q++)
+    uint32_t q = 0; /* kind k's candidates are [ks[k], ks[k + 1]) */
+    for (; q < ks[AK_ZERO + 1]; q++)
         lo[q] = base + g * 0.0;
-    for (; q < ks[AK_C1]; q++)
+    for (; q < ks[AK_POINT + 1]; q++)
         lo[q] = base + g * d[arg[q]];
-    for (; q < ks[AK_C2]; q++) {
+    for (; q < ks[AK_C1 + 1]; q++) {
         uint32_t o = arg[q];
         lo[q] = base + g * (cw[o] * d[ci[o]]);
     }
-    for (; q < ks[AK_2X2]; q++) {
+    for (; q < ks[AK_C2 + 1]; q++) {
         uint32_t o = arg[q];
         lo[q] = base + g * (cw[o] * d[ci[o]] + cw[o + 1] * d[ci[o + 1]]);
     }
-    for (; q < ks[AK_CN]; q++)
+    for (; q < ks[AK_2X2 + 1]; q++)
         lo[q] = base + g * closed2(ci + arg[q], cw + arg[q], d);
-    for (; q < ks[AK_TP]; q++)
+    for (; q < ks[AK_CN + 1]; q++)
         lo[q] = base + g * closed_value(c, (size_t)arg[q], 0, 0, d);
     double best = -INFINITY;
     for (uint32_t l = 0; l < nl; l++) {
@@ -894,15 +900,7 @@ static int anchor_try(compiler *c, worker *w, size_t sp, uint32_t mx, uint32_t m
                 }
                 mask |= UINT32_C(1) << pos[e];
             }
-            /* insertion by the line's lower bound, highest first */
-            uint32_t at = nl++;
-            while (at > 0 && key[at - 1] < lmin[dir * mx + l]) {
-                key[at] = key[at - 1];
-                lines[at] = lines[at - 1];
-                at--;
-            }
-            key[at] = lmin[dir * mx + l];
-            lines[at] = mask;
+            insert_line(lines, key, &nl, mask, lmin[dir * mx + l]);
         }
     c->anc_n[sp] = (uint8_t)ne;
     c->anc_nl[sp] = (uint8_t)nl;
@@ -939,11 +937,6 @@ static void anchor(compiler *c, worker *w, size_t sp, uint32_t mx, uint32_t my,
     c->anc_n[sp] = ANC_NONE;
 }
 
-/* Only the distinct actions of x and y are looked at: the Hausdorff
- * distance of {x}xA and {y}xA does not see an action twice, and duplicates
- * (the same distribution and reward; e.g. "noop" and walking into a wall)
- * have the same deltas (closed forms bit for bit; transport LPs the same
- * optimum, up to rounding). */
 /* Every delta of state pair (x, y) over the distinct actions ax, ay when
  * all of them are closed forms and there are no rewards, as entry_bounds()
  * would compute them (to the bit), into lo (entry s*my + t, code[e] = a*na
@@ -968,6 +961,12 @@ static int full_closed(const compiler *c, uint32_t x, uint32_t y, uint32_t mx, u
     return 1;
 }
 
+/* The full evaluation of state pair (x, y), triangle index sp, anchored
+ * afresh.  Only the distinct actions of x and y are looked at: the Hausdorff
+ * distance of {x}xA and {y}xA does not see an action twice, and duplicates
+ * (the same distribution and reward; e.g. "noop" and walking into a wall)
+ * have the same deltas (closed forms bit for bit; transport LPs the same
+ * optimum, up to rounding). */
 static int full_hausdorff(compiler *c, worker *w, uint32_t x, uint32_t y, size_t sp, double *out)
 {
     uint32_t na = c->na;
@@ -1372,11 +1371,7 @@ static int plan_bases(compiler *c, mdpm_arena *arena)
     c->acap = maxu * maxu < ANC_CAP ? maxu * maxu : ANC_CAP;
     c->alines = 2 * maxu < ANC_LINES ? 2 * maxu : ANC_LINES;
     /* a closed form takes at most max(5, longest distribution) slots */
-    uint64_t maxlen = 5;
-    for (uint32_t p = 0; p < N; p++)
-        if (c->dist[p].len > maxlen)
-            maxlen = c->dist[p].len;
-    c->anc_ok = (uint64_t)ntri * maxlen <= UINT32_MAX;
+    c->anc_ok = (uint64_t)ntri * (c->maxlen > 5 ? c->maxlen : 5) <= UINT32_MAX;
     c->basis_off = mdpm_arena_array(arena, ntri + 1, sizeof(uint64_t));
     c->basis_ok = mdpm_arena_array(arena, ntri ? ntri : 1, 1);
     if (!c->basis_off || !c->basis_ok)
@@ -1758,6 +1753,7 @@ int mdpm_compile(mdpm_ctx *ctx, const mdpm_model *m, const mdpm_compile_opts *o,
         if (c.dist[p].len > maxlen)
             maxlen = c.dist[p].len;
     }
+    c.maxlen = maxlen;
     for (unsigned t = 0; t < c.threads; t++) {
         worker *w = &c.w[t];
         w->c = &c;
