@@ -112,6 +112,8 @@ typedef struct worker {
     uint32_t *line;        /* na: the entries of one line */
     uint32_t *code;        /* na*na: entry -> a*na + b (bounded iterations) */
     uint64_t anchored;     /* state pairs evaluated from an anchor */
+    uint64_t stale;        /* anchors this pass took or narrowed */
+    uint64_t samp_c, samp_e; /* sampled pairs' would-be candidates and entries */
     double change;
     int rc;
     uint32_t err_i, err_j;
@@ -162,6 +164,20 @@ struct compiler {
     uint8_t *anc_k, *anc_cf;  /* per candidate its AK_* kind; per pair: all
                                * closed (1), not (0), not compiled (ANC_RAW) */
     double anc_slack;      /* H for anchors taken in this iteration; 0: none */
+    /* the program store (prog_build()): state pairs whose every delta is a
+     * closed form, as uniform programs grouped by shape */
+    uint8_t *p_dense;      /* per pair: every delta closed, none of more than 2 terms */
+    uint32_t *p_done;      /* per pair: the iteration the store evaluated it in */
+    uint32_t *p_count;     /* PROG_KEYS: records per shape (prog_build()) */
+    uint8_t *p_buf;
+    size_t p_len, p_cap, p_limit;
+    mdpm_arena p_arena;    /* p_buf alone: dropped when it must grow */
+    uint64_t p_stale;      /* anchors taken or narrowed since the store was built */
+    int p_built, p_dense_in; /* built; with the unanchored pairs */
+    int p_skip;            /* this pass: bounded_row() skips what prog_pass() did */
+    int p_all;             /* prog_pass() did every pair */
+    uint64_t p_sparse;     /* anchored records in the store */
+    int anc_go;            /* p_dense pairs are anchored (until then: in full) */
     uint64_t bounded;      /* Kantorovich terms decided by bounds alone */
     /* the current pass */
     const double *d;       /* cost of the Kantorovich terms */
@@ -523,6 +539,12 @@ static int grab(compiler *c, worker *w, uint64_t chunk, uint64_t finished, uint6
 #define ANC_SLACK 16.0
 /* An anchor is narrowed when the iteration's slack is this many times smaller. */
 #define ANC_NARROW 4.0
+/* Pairs whose deltas are all closed forms are evaluated in full, not
+ * anchored, until anchors would keep at most PROG_GO of their entries
+ * (measured on every PROG_SAMPLE-th pair): before that an anchor keeps
+ * nearly all of them and costs more than it saves. */
+#define PROG_SAMPLE 8
+#define PROG_GO 0.4
 
 /* State pairs with an anchor slot (one spare: never zero-sized); none with
  * one action (the only entry is always solved), more than 64, or closed
@@ -785,6 +807,19 @@ static void anchor_narrow(compiler *c, size_t sp, const double *lo, const double
     kind_starts(c, sp);
 }
 
+/* max over the lines (bit masks over the candidates) of their minimum. */
+static inline double lines_max_min(const uint32_t *lines, uint32_t nl, const double *lo)
+{
+    double best = -INFINITY;
+    for (uint32_t l = 0; l < nl; l++) {
+        double m = INFINITY;
+        for (uint32_t mask = lines[l]; mask; mask &= mask - 1)
+            m = dmin(m, lo[low_bit(mask)]);
+        best = dmax(best, m);
+    }
+    return best;
+}
+
 /* What the anchored evaluation reads, loaded once per row. */
 typedef struct akern {
     const double *d, *cw;
@@ -826,14 +861,7 @@ static inline double anchored_closed(const compiler *c, const akern *K, size_t s
         lo[q] = base + g * closed2(ci + arg[q], cw + arg[q], d);
     for (; q < ks[AK_CN + 1]; q++)
         lo[q] = base + g * closed_value(c, (size_t)arg[q], 0, 0, d);
-    double best = -INFINITY;
-    for (uint32_t l = 0; l < nl; l++) {
-        double m = INFINITY;
-        for (uint32_t mask = lines[l]; mask; mask &= mask - 1)
-            m = dmin(m, lo[low_bit(mask)]);
-        best = dmax(best, m);
-    }
-    return best;
+    return lines_max_min(lines, nl, lo);
 }
 
 /* The anchored evaluation of state pair sp with transport LPs among the
@@ -916,6 +944,7 @@ static void anchor(compiler *c, worker *w, size_t sp, uint32_t mx, uint32_t my,
                    const uint32_t *code, const double *lo, const double *hi)
 {
     double B = -INFINITY, lmin[2 * 64], umin[2 * 64];
+    w->stale++; /* not in the program store */
     for (int dir = 0; dir < 2; dir++)
         for (uint32_t l = 0, nlines = dir ? my : mx; l < nlines; l++) {
             double m = INFINITY, u = INFINITY;
@@ -961,6 +990,52 @@ static int full_closed(const compiler *c, uint32_t x, uint32_t y, uint32_t mx, u
     return 1;
 }
 
+/* max over rows and columns of their minimum: the Hausdorff distance of a
+ * state pair from all its deltas lo (mx rows of my). */
+static inline double max_min(const double *lo, uint32_t mx, uint32_t my)
+{
+    double best = -INFINITY;
+        for (uint32_t s = 0; s < mx; s++) {
+            double m = INFINITY;
+            for (uint32_t t = 0; t < my; t++)
+                m = dmin(m, lo[s * my + t]);
+            best = dmax(best, m);
+        }
+        for (uint32_t t = 0; t < my; t++) {
+            double m = INFINITY;
+            for (uint32_t s = 0; s < mx; s++)
+                m = dmin(m, lo[s * my + t]);
+            best = dmax(best, m);
+        }
+    return best;
+}
+
+/* How many of the entries of a state pair (exact deltas lo, mx rows of my)
+ * an anchor taken now would keep: anchor_try()'s rule with this iteration's
+ * slack, on every PROG_SAMPLE-th pair, into w->samp_c of w->samp_e. */
+static void sample(const compiler *c, worker *w, size_t sp, const double *lo, uint32_t mx, uint32_t my)
+{
+    double H = c->anc_slack, lmin[2 * 64], B = -INFINITY;
+    if (!(H > 0) || sp % PROG_SAMPLE != 0)
+        return;
+    for (uint32_t l = 0; l < mx + my; l++) {
+        double m = INFINITY;
+        for (uint32_t t = 0, len = l < mx ? my : mx; t < len; t++)
+            m = dmin(m, lo[l < mx ? l * my + t : t * my + (l - mx)]);
+        lmin[l] = m;
+        B = dmax(B, m);
+    }
+    uint32_t kept = 0;
+    for (uint32_t e = 0; e < mx * my; e++) {
+        double u1 = lmin[e / my], u2 = lmin[mx + e % my];
+        double lim1 = u1 + 2 * H + 1e-12 * (1 + fabs(u1) + 2 * H);
+        double lim2 = u2 + 2 * H + 1e-12 * (1 + fabs(u2) + 2 * H);
+        kept += (lim1 > B && lo[e] < lim1) || (lim2 > B && lo[e] < lim2);
+    }
+    w->samp_c += kept;
+    w->samp_e += mx * my;
+}
+
 /* The full evaluation of state pair (x, y), triangle index sp, anchored
  * afresh.  Only the distinct actions of x and y are looked at: the Hausdorff
  * distance of {x}xA and {y}xA does not see an action twice, and duplicates
@@ -977,21 +1052,14 @@ static int full_hausdorff(compiler *c, worker *w, uint32_t x, uint32_t y, size_t
     double best = -INFINITY;
     if (c->cr == 0 && full_closed(c, x, y, mx, my, ax, ay, base, lo, code)) {
         /* every entry a closed form: the max-min directly */
-        for (uint32_t s = 0; s < mx; s++) {
-            double m = INFINITY;
-            for (uint32_t t = 0; t < my; t++)
-                m = dmin(m, lo[s * my + t]);
-            best = dmax(best, m);
-        }
-        for (uint32_t t = 0; t < my; t++) {
-            double m = INFINITY;
-            for (uint32_t s = 0; s < mx; s++)
-                m = dmin(m, lo[s * my + t]);
-            best = dmax(best, m);
-        }
+        best = max_min(lo, mx, my);
         w->skipped += mx * my;
         w->bounded += na * na - mx * my;
         *out = best;
+        if (c->p_dense && c->p_dense[sp] && !c->anc_go) {
+            sample(c, w, sp, lo, mx, my);
+            return MDPM_OK; /* not anchored yet: prog_build() */
+        }
         if (c->anc_n && c->anc_slack > 0)
             anchor(c, w, sp, mx, my, code, lo, lo);
         return MDPM_OK;
@@ -1038,8 +1106,11 @@ static int bounded_row(compiler *c, worker *w, uint32_t x)
     const uint8_t *an = c->anc_n, *acf = c->anc_cf, *anl = c->anc_nl;
     const double *acum = c->anc_cum, *ah = c->anc_h, cg = c->cg;
     int plain = c->cr == 0; /* anchored_closed() applies */
+    const uint32_t *done = c->p_skip ? c->p_done : NULL, it = c->iter;
     for (uint32_t y = x + 1; y < n; y++, sp++) {
         double h = 0;
+        if (done && done[sp] == it)
+            continue; /* evaluated by prog_pass() */
         unsigned ne = an ? an[sp] : ANC_NONE;
         if (ne != ANC_NONE) {
             double moved = g * (cumk - acum[sp]), H = ah[sp];
@@ -1064,8 +1135,10 @@ static int bounded_row(compiler *c, worker *w, uint32_t x)
                 /* the slack it was taken with is far more than is left to move */
                 if (slack > 0 && narrow_at <= H) {
                     double H2 = dmin(slack, H - moved);
-                    if (H2 > 0)
+                    if (H2 > 0) {
                         anchor_narrow(c, sp, lo, hv, H2);
+                        w->stale++;
+                    }
                 }
                 goto store;
             }
@@ -1080,6 +1153,256 @@ static int bounded_row(compiler *c, worker *w, uint32_t x)
     w->anchored += anchored;
     w->skipped += closed_terms;
     w->bounded += closed * na * na - closed_terms;
+    return MDPM_OK;
+}
+
+/*
+ * The program store.  A single-thread pass spends most of its time on the
+ * bookkeeping around a few closed forms per pair: the kind of each
+ * candidate, line masks of varying length, lookups through the LP index.
+ * prog_build() writes every state pair whose deltas are all closed forms as
+ * a record of uniform 2x2 programs (uniform()), grouped by shape (anchored:
+ * candidates and lines; unanchored: rows and columns), so that prog_pass()
+ * runs loops of the same length pair after pair and reads memory in order.
+ * A record goes stale when its anchor changes; bounded_row() then takes the
+ * pair, and the store is rebuilt once an eighth of it is stale.
+ */
+#define PROG_KEYS 8192
+typedef struct prec {
+    uint32_t sp, at;    /* triangle index of the state pair (x, y); x*n + y */
+    uint32_t size;      /* bytes, this header included */
+    uint16_t ne;        /* programs: the anchor's candidates, or mx*my entries */
+    uint8_t nl, mx, my; /* anchored: nl line masks, mx = 0; else mx rows of my */
+    double base;        /* cg * d0(x, y) */
+} prec;
+/* then nl u32 masks (zeros to 8 bytes), 4 u32 cost indices and 5 weights
+ * per program, as closed2() reads them */
+
+static size_t prec_size(uint32_t ne, uint32_t nl)
+{
+    return sizeof(prec) + ((4 * (size_t)nl + 7) & ~(size_t)7) + 56 * (size_t)ne;
+}
+
+/* LP t (pairs i < j) as a 2x2 form for closed2(), which then computes what
+ * closed_value() does, to the bit: the unused weights are zero and add
+ * exact zeros (LP_POINTS: 1 * c12; LP_CLOSED, one or two terms: w c12 + w'
+ * c21; LP_ZERO: 0). */
+static void uniform(const compiler *c, size_t t, uint32_t i, uint32_t j, uint32_t *ix, double *w)
+{
+    uint32_t a = 0, b = 0;
+    memset(w, 0, 5 * sizeof *w);
+    switch (c->lpclass[t]) {
+    case LP_POINTS:
+        a = b = c->dist[i].idx[0] * c->n + c->dist[j].idx[0];
+        w[2] = 1;
+        break;
+    case LP_CLOSED: {
+        const uint32_t *ci = c->cf_idx + c->cf_off[t];
+        const double *cw = c->cf_w + c->cf_off[t];
+        a = b = ci[0];
+        w[2] = cw[0];
+        if (c->cf_off[t + 1] - c->cf_off[t] == 2)
+            b = ci[1], w[3] = cw[1];
+        break;
+    }
+    case LP_CLOSED2:
+        memcpy(ix, c->cf_idx + c->cf_off[t], 4 * sizeof *ix);
+        memcpy(w, c->cf_w + c->cf_off[t], 5 * sizeof *w);
+        return;
+    default: /* LP_ZERO */
+        break;
+    }
+    ix[0] = a, ix[1] = a, ix[2] = b, ix[3] = a;
+}
+
+/* The shape key of state pair sp in the store (0: not in it). */
+static unsigned prog_key(compiler *c, size_t sp, uint32_t x, uint32_t y, int dense)
+{
+    if (c->anc_n[sp] == ANC_NONE)
+        return dense && c->p_dense[sp] ? 1024 + (c->nu[x] - 1) * 64 + (c->nu[y] - 1) : 0;
+    if (c->anc_cf[sp] == ANC_RAW)
+        anchor_compile(c, sp, x, y);
+    const uint8_t *ks = c->anc_ks + sp * 8;
+    if (c->anc_cf[sp] != 1 || ks[AK_CN] != ks[AK_TP])
+        return 0; /* a transport LP, or a closed form of more terms */
+    return 1 + (c->anc_n[sp] - 1) * 16u + (c->anc_nl[sp] - 1);
+}
+
+static size_t key_size(unsigned key)
+{
+    if (key >= 1024)
+        return prec_size(((key - 1024) / 64 + 1) * ((key - 1024) % 64 + 1), 0);
+    return prec_size((key - 1) / 16 + 1, (key - 1) % 16 + 1);
+}
+
+static void prec_write(const compiler *c, size_t sp, uint32_t x, uint32_t y, unsigned key, uint8_t *at)
+{
+    uint32_t n = c->n, na = c->na, N = c->N;
+    prec *r = (prec *)at;
+    r->sp = (uint32_t)sp;
+    r->at = x * n + y;
+    r->size = (uint32_t)key_size(key);
+    r->base = c->cg * c->d0[(size_t)x * n + y];
+    uint32_t *ix;
+    if (key >= 1024) {
+        uint32_t mx = c->nu[x], my = c->nu[y];
+        const uint32_t *ax = c->ua + (size_t)x * na, *ay = c->ua + (size_t)y * na;
+        r->ne = (uint16_t)(mx * my), r->nl = 0, r->mx = (uint8_t)mx, r->my = (uint8_t)my;
+        ix = (uint32_t *)(r + 1);
+        double *w = (double *)(ix + 4 * r->ne);
+        for (uint32_t s = 0; s < mx; s++)
+            for (uint32_t t = 0; t < my; t++, ix += 4, w += 5) {
+                uint32_t i = x * na + ax[s], j = y * na + ay[t];
+                uniform(c, mdpm_tri_index(N, i, j), i, j, ix, w);
+            }
+        return;
+    }
+    uint32_t ne = c->anc_n[sp], nl = c->anc_nl[sp];
+    const uint16_t *cand = c->anc_e + sp * c->acap;
+    r->ne = (uint16_t)ne, r->nl = (uint8_t)nl, r->mx = r->my = 0;
+    uint32_t *lines = (uint32_t *)(r + 1);
+    memcpy(lines, c->anc_l + sp * c->alines, nl * sizeof *lines);
+    if (nl & 1)
+        lines[nl] = 0;
+    ix = lines + ((nl + 1) & ~1u);
+    double *w = (double *)(ix + 4 * ne);
+    for (uint32_t q = 0; q < ne; q++, ix += 4, w += 5) {
+        uint32_t i = x * na + (cand[q] >> 8), j = y * na + (cand[q] & 0xFF);
+        uniform(c, mdpm_tri_index(N, i, j), i, j, ix, w);
+    }
+}
+
+/* Rebuild the store from the present anchors (and, until anchors go on,
+ * the unanchored pairs in full, when they fit p_limit).  Without the memory
+ * the store stays empty: slower, not wrong. */
+static void prog_build(compiler *c)
+{
+    uint32_t n = c->n, *cnt = c->p_count;
+    size_t sp, dense_bytes = 0, sparse_bytes = 0;
+    memset(cnt, 0, PROG_KEYS * sizeof *cnt);
+    c->p_built = 1;
+    c->p_stale = 0;
+    c->p_len = 0;
+    c->p_sparse = 0;
+    sp = 0;
+    for (uint32_t x = 0; x < n; x++)
+        for (uint32_t y = x + 1; y < n; y++, sp++) {
+            unsigned k = prog_key(c, sp, x, y, !c->anc_go);
+            if (k)
+                cnt[k]++, *(k >= 1024 ? &dense_bytes : &sparse_bytes) += key_size(k);
+        }
+    c->p_dense_in = dense_bytes > 0 && dense_bytes + sparse_bytes <= c->p_limit;
+    size_t need = sparse_bytes + (c->p_dense_in ? dense_bytes : 0);
+    if (need == 0 || need > UINT32_MAX)
+        return;
+    if (need > c->p_cap) {
+        mdpm_arena_release(&c->p_arena);
+        mdpm_arena_init(&c->p_arena, c->ctx);
+        c->p_cap = 0;
+        c->p_buf = mdpm_arena_alloc(&c->p_arena, need + need / 4);
+        if (!c->p_buf)
+            return;
+        c->p_cap = need + need / 4;
+    }
+    /* counts become each shape's offset */
+    uint32_t at = 0;
+    for (unsigned k = 1; k < PROG_KEYS; k++) {
+        uint32_t m = k >= 1024 && !c->p_dense_in ? 0 : cnt[k];
+        cnt[k] = at;
+        at += m * (uint32_t)key_size(k);
+    }
+    sp = 0;
+    for (uint32_t x = 0; x < n; x++)
+        for (uint32_t y = x + 1; y < n; y++, sp++) {
+            unsigned k = prog_key(c, sp, x, y, c->p_dense_in);
+            if (!k)
+                continue;
+            prec_write(c, sp, x, y, k, c->p_buf + cnt[k]);
+            cnt[k] += (uint32_t)key_size(k);
+            c->p_sparse += k < 1024;
+        }
+    c->p_len = need;
+}
+
+/* One record's max-min (its deltas into lo): the arithmetic of
+ * anchored_closed() and full_hausdorff(), to the bit. */
+static inline double prog_eval(const prec *r, const double *d, double g, double *lo)
+{
+    uint32_t ne = r->ne, nl = r->nl;
+    const uint32_t *lines = (const uint32_t *)(r + 1), *ix = lines + ((nl + 1) & ~1u);
+    const double *w = (const double *)(ix + 4 * ne), base = r->base;
+    for (uint32_t q = 0; q < ne; q++)
+        lo[q] = base + g * closed2(ix + 4 * q, w + 5 * q, d);
+    return r->mx ? max_min(lo, r->mx, r->my) : lines_max_min(lines, nl, lo);
+}
+
+/* A single-thread pass over the store: every record whose anchor holds and
+ * is not due to narrow (those bounded_row() takes). */
+static void prog_pass(compiler *c, worker *w)
+{
+    const double *d = c->d, g = c->gamma;
+    double *dn = c->dn, change = w->change;
+    double cumk = c->cum[c->iter - 1], slack = c->anc_slack, narrow_at = ANC_NARROW * slack;
+    uint32_t it = c->iter, na2 = c->na * c->na;
+    uint64_t anchored = 0, terms = 0, pairs = 0;
+    for (size_t off = 0; off < c->p_len;) {
+        const prec *r = (const prec *)(c->p_buf + off);
+        uint32_t sp = r->sp;
+        off += r->size;
+        if (!r->mx) {
+            double moved = g * (cumk - c->anc_cum[sp]), H = c->anc_h[sp];
+            moved += 1e-12 * (moved + 1) + 1e-15; /* as bounded_row() */
+            if (!(moved <= H) || (slack > 0 && narrow_at <= H))
+                continue;
+            anchored++;
+        }
+        double h = prog_eval(r, d, g, w->lo);
+        if (r->mx)
+            sample(c, w, sp, w->lo, r->mx, r->my);
+        terms += r->ne;
+        pairs++;
+        c->p_done[sp] = it;
+        dn[r->at] = h;
+        change = dmax(change, fabs(h - d[r->at]));
+    }
+    w->change = change;
+    w->anchored += anchored;
+    w->skipped += terms;
+    w->bounded += pairs * na2 - terms;
+    c->p_all = pairs == (uint64_t)c->n * (c->n - 1) / 2;
+}
+
+/* The store's arrays, for models with closed-form state pairs and no
+ * rewards in delta (else nothing: the store is not used). */
+static int prog_plan(compiler *c, mdpm_arena *arena)
+{
+    size_t ns = anc_pairs(c), sp = 0, ndense = 0;
+    uint32_t n = c->n, na = c->na, N = c->N;
+    if (ns == 0 || c->cr != 0 || c->gamma == 0)
+        return MDPM_OK;
+    c->p_dense = mdpm_arena_array(arena, ns, 1);
+    c->p_done = mdpm_arena_array(arena, ns, sizeof(uint32_t));
+    c->p_count = mdpm_arena_array(arena, PROG_KEYS, sizeof(uint32_t));
+    if (!c->p_dense || !c->p_done || !c->p_count)
+        return MDPM_ERR_NOMEM;
+    for (uint32_t x = 0; x < n; x++)
+        for (uint32_t y = x + 1; y < n; y++, sp++) {
+            int ok = 1;
+            for (uint32_t s = 0; ok && s < c->nu[x]; s++)
+                for (uint32_t t = 0; ok && t < c->nu[y]; t++) {
+                    uint32_t i = x * na + c->ua[(size_t)x * na + s], j = y * na + c->ua[(size_t)y * na + t];
+                    size_t k = mdpm_tri_index(N, i, j);
+                    uint8_t cls = c->lpclass[k];
+                    ok = cls != LP_TRANSPORT && !(cls == LP_CLOSED && c->cf_off[k + 1] - c->cf_off[k] > 2);
+                }
+            c->p_dense[sp] = (uint8_t)ok;
+            ndense += ok;
+        }
+    if (ndense == 0)
+        c->anc_go = 1;
+    /* the unanchored records take 56 bytes per delta: allowed up to four
+     * times the output (the grid's would be seven times) */
+    c->p_limit = 4 * ((size_t)N * (N - 1) / 2 * sizeof(double)) + ((size_t)4 << 20);
     return MDPM_OK;
 }
 
@@ -1263,6 +1586,12 @@ static int run_pass(compiler *c)
     double est = c->final_pass || c->iter_count == 0 ? c->pass_work : c->last_pass;
     int pool = c->threads > 1 && (!c->fast || est >= 1e-3);
     double start = mdpm__now();
+    c->p_skip = !pool && c->p_done && !c->final_pass && c->klast && c->iter <= c->cum_cap;
+    if (c->p_skip) {
+        if (!c->p_built || c->p_stale * 8 > c->p_sparse || (c->p_dense_in && c->anc_go))
+            prog_build(c);
+        prog_pass(c, &c->w[0]);
+    }
 #if MDPM_HAVE_THREADS
     if (pool) {
         if (c->started == 0)
@@ -1276,7 +1605,10 @@ static int run_pass(compiler *c)
         pthread_mutex_unlock(&c->mu);
     }
 #endif
-    work(c, &c->w[0], 1);
+    if (!(c->p_skip && c->p_all))
+        work(c, &c->w[0], 1);
+    else if (report(c, 0))
+        c->w[0].rc = MDPM_ERR_INTERRUPTED;
 #if MDPM_HAVE_THREADS
     if (pool) {
         if (c->spin)
@@ -1652,8 +1984,12 @@ ckpt_field f[CKPT_FIELDS];
         rc = MDPM_ERR_PARSE;
         goto out;
     }
-    for (size_t sp = 0, ns = anc_pairs(c); sp < ns; sp++)
+    for (size_t sp = 0, ns = anc_pairs(c); sp < ns; sp++) {
         c->anc_cf[sp] = ANC_RAW; /* not in the file: compiled when first used */
+        if (c->p_dense && c->p_dense[sp] && c->anc_n[sp] != ANC_NONE)
+            c->anc_go = 1; /* they were anchored: keep on */
+    }
+    c->p_built = 0; /* the store: rebuilt from these anchors */
     *it = h.iter;
     *change = h.change;
     rc = MDPM_OK;
@@ -1715,6 +2051,7 @@ int mdpm_compile(mdpm_ctx *ctx, const mdpm_model *m, const mdpm_compile_opts *o,
      * arena header is copied into itself at the end. */
     mdpm_arena arena;
     mdpm_arena_init(&arena, ctx);
+    mdpm_arena_init(&c.p_arena, ctx);
     size_t nn = (size_t)c.n * c.n;
     size_t ntri_s = (size_t)c.n * (c.n - 1) / 2, ntri_p = (size_t)c.N * (c.N - 1) / 2;
     mdpm_metric *mt = mdpm_arena_alloc(&arena, sizeof *mt);
@@ -1747,6 +2084,7 @@ int mdpm_compile(mdpm_ctx *ctx, const mdpm_model *m, const mdpm_compile_opts *o,
             }
         if (c.dist[p].len == 0) {
             mdpm_arena_release(&arena);
+            mdpm_arena_release(&c.p_arena);
             mdpm__diag(ctx, "", 0, 0, "transition row of pair %u is empty", p);
             return MDPM_ERR_INVAL;
         }
@@ -1784,7 +2122,7 @@ int mdpm_compile(mdpm_ctx *ctx, const mdpm_model *m, const mdpm_compile_opts *o,
         goto fail;
     }
     c.reduce = c.fast && is_metric(c.d0, c.n);
-    if (c.fast && (rc = plan_bases(&c, &arena)))
+    if (c.fast && ((rc = plan_bases(&c, &arena)) || (rc = prog_plan(&c, &arena))))
         goto nomem;
     memcpy(d, c.d0, nn * sizeof(double));
 #if MDPM_HAVE_THREADS
@@ -1833,6 +2171,16 @@ int mdpm_compile(mdpm_ctx *ctx, const mdpm_model *m, const mdpm_compile_opts *o,
         for (uint32_t x = 0; x < c.n; x++)
             for (uint32_t y = x + 1; y < c.n; y++)
                 dn[(size_t)y * c.n + x] = dn[(size_t)x * c.n + y];
+        {
+            uint64_t kept = 0, seen = 0;
+            for (unsigned t = 0; t < c.threads; t++) {
+                kept += c.w[t].samp_c, seen += c.w[t].samp_e;
+                c.p_stale += c.w[t].stale;
+                c.w[t].samp_c = c.w[t].samp_e = c.w[t].stale = 0;
+            }
+            if (seen && (double)kept <= PROG_GO * (double)seen)
+                c.anc_go = 1; /* from the next iteration on */
+        }
         change = 0;
         for (unsigned t = 0; t < c.threads; t++)
             change = dmax(change, c.w[t].change);
@@ -1929,6 +2277,7 @@ done:
         pthread_cond_destroy(&c.idle);
     }
 #endif
+    mdpm_arena_release(&c.p_arena);
     if (rc) {
         mdpm_arena_release(&arena);
         return rc;
