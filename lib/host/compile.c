@@ -171,11 +171,13 @@ struct compiler {
     uint32_t *p_count;     /* PROG_KEYS: records per shape (prog_build()) */
     uint8_t *p_buf;
     size_t p_len, p_cap, p_limit;
-    mdpm_arena p_arena;    /* p_buf alone: dropped when it must grow */
+                           /* p_buf: from the context's allocator, not an
+                            * arena (which would zero it), p_cap bytes */
     uint64_t p_stale;      /* anchors taken or narrowed since the store was built */
     int p_built, p_dense_in; /* built; with the unanchored pairs */
     int p_skip;            /* this pass: bounded_row() skips what prog_pass() did */
     int p_all;             /* prog_pass() did every pair */
+    int p_go;              /* 1: this pass anchors the unanchored records; 2: done */
     uint64_t p_sparse;     /* anchored records in the store */
     int anc_go;            /* p_dense pairs are anchored (until then: in full) */
     uint64_t bounded;      /* Kantorovich terms decided by bounds alone */
@@ -538,12 +540,12 @@ static int grab(compiler *c, worker *w, uint64_t chunk, uint64_t finished, uint6
  * 0.9: f = 2, 4, 9.45, 16: 438, 291, 175, 179 M instructions). */
 #define ANC_SLACK 16.0
 /* An anchor is narrowed when the iteration's slack is this many times smaller. */
-#define ANC_NARROW 4.0
+#define ANC_NARROW 16.0
 /* Pairs whose deltas are all closed forms are evaluated in full, not
  * anchored, until anchors would keep at most PROG_GO of their entries
  * (measured on every PROG_SAMPLE-th pair): before that an anchor keeps
  * nearly all of them and costs more than it saves. */
-#define PROG_SAMPLE 8
+#define PROG_SAMPLE 64
 #define PROG_GO 0.4
 
 /* State pairs with an anchor slot (one spare: never zero-sized); none with
@@ -1164,32 +1166,62 @@ static int bounded_row(compiler *c, worker *w, uint32_t x)
  * a record of uniform 2x2 programs (uniform()), grouped by shape (anchored:
  * candidates and lines; unanchored: rows and columns), so that prog_pass()
  * runs loops of the same length pair after pair and reads memory in order.
- * A record goes stale when its anchor changes; bounded_row() then takes the
- * pair, and the store is rebuilt once an eighth of it is stale.
+ * Anchored records narrow themselves (prog_narrow()); a record goes stale
+ * when its anchor changes (bounded_row() took the pair: its record had run
+ * out of slack), and the store is rebuilt once an eighth of it is stale.
+ * Only single-thread passes use it; results are the same either way, to
+ * the bit, so the thread count still does not change them.
  */
 #define PROG_KEYS 8192
 typedef struct prec {
     uint32_t sp, at;    /* triangle index of the state pair (x, y); x*n + y */
     uint32_t size;      /* bytes, this header included */
     uint16_t ne;        /* programs: the anchor's candidates, or mx*my entries */
-    uint8_t nl, mx, my; /* anchored: nl line masks, mx = 0; else mx rows of my */
+    uint8_t nl, mx, my; /* anchored: nl lines, mx = 0; else mx rows of my */
+    uint8_t part;       /* anchored, lines disjoint: candidates in line order */
     double base;        /* cg * d0(x, y) */
+    double cum, h;      /* anchored: as anc_cum and anc_h (prog_narrow()) */
 } prec;
-/* then nl u32 masks (zeros to 8 bytes), 4 u32 cost indices and 5 weights
- * per program, as closed2() reads them */
+/* One program: closed2()'s cost indices and weights. */
+typedef struct prog {
+    uint32_t ix[4];
+    double w[5];
+} prog;
+/* then (anchored) nl u32 masks or, when part, nl u8 line lengths (zeros to
+ * 8 bytes); 4 u32 cost indices and 5 weights per program, as closed2()
+ * reads them.  On the clusters every anchor's lines are disjoint once
+ * narrowed (a candidate is the minimum of its row or of its column, rarely
+ * of both), and a record of them is a max of mins over runs. */
 
-static size_t prec_size(uint32_t ne, uint32_t nl)
+static size_t prec_size(uint32_t ne, uint32_t nl, int part)
 {
-    return sizeof(prec) + ((4 * (size_t)nl + 7) & ~(size_t)7) + 56 * (size_t)ne;
+    return sizeof(prec) + (((part ? 1 : 4) * (size_t)nl + 7) & ~(size_t)7) + sizeof(prog) * (size_t)ne;
+}
+
+/* Are the anchor's lines disjoint? */
+static int lines_disjoint(const uint32_t *lines, uint32_t nl)
+{
+    uint32_t seen = 0;
+    for (uint32_t l = 0; l < nl; l++) {
+        if (seen & lines[l])
+            return 0;
+        seen |= lines[l];
+    }
+    return 1;
 }
 
 /* LP t (pairs i < j) as a 2x2 form for closed2(), which then computes what
  * closed_value() does, to the bit: the unused weights are zero and add
  * exact zeros (LP_POINTS: 1 * c12; LP_CLOSED, one or two terms: w c12 + w'
  * c21; LP_ZERO: 0). */
-static void uniform(const compiler *c, size_t t, uint32_t i, uint32_t j, uint32_t *ix, double *w)
+static inline void uniform(const compiler *c, size_t t, uint32_t i, uint32_t j, uint32_t *ix, double *w)
 {
     uint32_t a = 0, b = 0;
+    if (c->lpclass[t] == LP_CLOSED2) {
+        memcpy(ix, c->cf_idx + c->cf_off[t], 4 * sizeof *ix);
+        memcpy(w, c->cf_w + c->cf_off[t], 5 * sizeof *w);
+        return;
+    }
     memset(w, 0, 5 * sizeof *w);
     switch (c->lpclass[t]) {
     case LP_POINTS:
@@ -1205,10 +1237,6 @@ static void uniform(const compiler *c, size_t t, uint32_t i, uint32_t j, uint32_
             b = ci[1], w[3] = cw[1];
         break;
     }
-    case LP_CLOSED2:
-        memcpy(ix, c->cf_idx + c->cf_off[t], 4 * sizeof *ix);
-        memcpy(w, c->cf_w + c->cf_off[t], 5 * sizeof *w);
-        return;
     default: /* LP_ZERO */
         break;
     }
@@ -1220,19 +1248,25 @@ static unsigned prog_key(compiler *c, size_t sp, uint32_t x, uint32_t y, int den
 {
     if (c->anc_n[sp] == ANC_NONE)
         return dense && c->p_dense[sp] ? 1024 + (c->nu[x] - 1) * 64 + (c->nu[y] - 1) : 0;
-    if (c->anc_cf[sp] == ANC_RAW)
-        anchor_compile(c, sp, x, y);
-    const uint8_t *ks = c->anc_ks + sp * 8;
-    if (c->anc_cf[sp] != 1 || ks[AK_CN] != ks[AK_TP])
-        return 0; /* a transport LP, or a closed form of more terms */
-    return 1 + (c->anc_n[sp] - 1) * 16u + (c->anc_nl[sp] - 1);
+    /* a p_dense pair's candidates are closed forms of at most 2 terms: its
+     * anchor need not be compiled for the store */
+    if (!c->p_dense[sp]) {
+        if (c->anc_cf[sp] == ANC_RAW)
+            anchor_compile(c, sp, x, y);
+        const uint8_t *ks = c->anc_ks + sp * 8;
+        if (c->anc_cf[sp] != 1 || ks[AK_CN] != ks[AK_TP])
+            return 0; /* a transport LP, or a closed form of more terms */
+    }
+    unsigned part = lines_disjoint(c->anc_l + sp * c->alines, c->anc_nl[sp]) ? 512 : 0;
+    return 1 + part + (c->anc_n[sp] - 1) * 16u + (c->anc_nl[sp] - 1);
 }
 
 static size_t key_size(unsigned key)
 {
     if (key >= 1024)
-        return prec_size(((key - 1024) / 64 + 1) * ((key - 1024) % 64 + 1), 0);
-    return prec_size((key - 1) / 16 + 1, (key - 1) % 16 + 1);
+        return prec_size(((key - 1024) / 64 + 1) * ((key - 1024) % 64 + 1), 0, 0);
+    unsigned k = (key - 1) % 512;
+    return prec_size(k / 16 + 1, k % 16 + 1, key > 512);
 }
 
 static void prec_write(const compiler *c, size_t sp, uint32_t x, uint32_t y, unsigned key, uint8_t *at)
@@ -1243,32 +1277,49 @@ static void prec_write(const compiler *c, size_t sp, uint32_t x, uint32_t y, uns
     r->at = x * n + y;
     r->size = (uint32_t)key_size(key);
     r->base = c->cg * c->d0[(size_t)x * n + y];
+    r->part = 0;
     uint32_t *ix;
     if (key >= 1024) {
         uint32_t mx = c->nu[x], my = c->nu[y];
         const uint32_t *ax = c->ua + (size_t)x * na, *ay = c->ua + (size_t)y * na;
         r->ne = (uint16_t)(mx * my), r->nl = 0, r->mx = (uint8_t)mx, r->my = (uint8_t)my;
-        ix = (uint32_t *)(r + 1);
-        double *w = (double *)(ix + 4 * r->ne);
+        prog *pg = (prog *)(r + 1);
         for (uint32_t s = 0; s < mx; s++)
-            for (uint32_t t = 0; t < my; t++, ix += 4, w += 5) {
+            for (uint32_t t = 0; t < my; t++, pg++) {
                 uint32_t i = x * na + ax[s], j = y * na + ay[t];
-                uniform(c, mdpm_tri_index(N, i, j), i, j, ix, w);
+                uniform(c, mdpm_tri_index(N, i, j), i, j, pg->ix, pg->w);
             }
         return;
     }
-    uint32_t ne = c->anc_n[sp], nl = c->anc_nl[sp];
+    uint32_t ne = c->anc_n[sp], nl = c->anc_nl[sp], order[ANC_CAP], no = 0;
     const uint16_t *cand = c->anc_e + sp * c->acap;
+    const uint32_t *al = c->anc_l + sp * c->alines;
     r->ne = (uint16_t)ne, r->nl = (uint8_t)nl, r->mx = r->my = 0;
-    uint32_t *lines = (uint32_t *)(r + 1);
-    memcpy(lines, c->anc_l + sp * c->alines, nl * sizeof *lines);
-    if (nl & 1)
-        lines[nl] = 0;
-    ix = lines + ((nl + 1) & ~1u);
-    double *w = (double *)(ix + 4 * ne);
-    for (uint32_t q = 0; q < ne; q++, ix += 4, w += 5) {
-        uint32_t i = x * na + (cand[q] >> 8), j = y * na + (cand[q] & 0xFF);
-        uniform(c, mdpm_tri_index(N, i, j), i, j, ix, w);
+    r->part = key > 512;
+    r->cum = c->anc_cum[sp];
+    r->h = c->anc_h[sp];
+    if (r->part) {
+        uint8_t *len = (uint8_t *)(r + 1);
+        memset(len, 0, (nl + 7) & ~7u);
+        for (uint32_t l = 0, was = 0; l < nl; l++, was = no) {
+            for (uint32_t mask = al[l]; mask; mask &= mask - 1)
+                order[no++] = low_bit(mask);
+            len[l] = (uint8_t)(no - was);
+        }
+        ix = (uint32_t *)(len + ((nl + 7) & ~7u));
+    } else {
+        uint32_t *lines = (uint32_t *)(r + 1);
+        memcpy(lines, al, nl * sizeof *lines);
+        if (nl & 1)
+            lines[nl] = 0;
+        for (; no < ne; no++)
+            order[no] = no;
+        ix = lines + ((nl + 1) & ~1u);
+    }
+    prog *pg = (prog *)ix;
+    for (uint32_t k = 0; k < ne; k++, pg++) {
+        uint32_t q = order[k], i = x * na + (cand[q] >> 8), j = y * na + (cand[q] & 0xFF);
+        uniform(c, mdpm_tri_index(N, i, j), i, j, pg->ix, pg->w);
     }
 }
 
@@ -1296,10 +1347,9 @@ static void prog_build(compiler *c)
     if (need == 0 || need > UINT32_MAX)
         return;
     if (need > c->p_cap) {
-        mdpm_arena_release(&c->p_arena);
-        mdpm_arena_init(&c->p_arena, c->ctx);
+        mdpm__free(c->ctx, c->p_buf, c->p_cap);
         c->p_cap = 0;
-        c->p_buf = mdpm_arena_alloc(&c->p_arena, need + need / 4);
+        c->p_buf = mdpm__alloc(c->ctx, need + need / 4);
         if (!c->p_buf)
             return;
         c->p_cap = need + need / 4;
@@ -1309,7 +1359,8 @@ static void prog_build(compiler *c)
     for (unsigned k = 1; k < PROG_KEYS; k++) {
         uint32_t m = k >= 1024 && !c->p_dense_in ? 0 : cnt[k];
         cnt[k] = at;
-        at += m * (uint32_t)key_size(k);
+        if (m)
+            at += m * (uint32_t)key_size(k);
     }
     sp = 0;
     for (uint32_t x = 0; x < n; x++)
@@ -1324,16 +1375,142 @@ static void prog_build(compiler *c)
     c->p_len = need;
 }
 
-/* One record's max-min (its deltas into lo): the arithmetic of
- * anchored_closed() and full_hausdorff(), to the bit. */
+/* One record's max-min: the arithmetic of anchored_closed() and
+ * full_hausdorff(), to the bit.  The max-min is taken over the Kantorovich
+ * terms K and mapped to base + gamma K once: x -> fl(base + fl(g x)) is
+ * nondecreasing (g > 0), so it commutes with min and max exactly.  lo gets
+ * the terms K: of unanchored records only when lo is not NULL, of anchored
+ * ones with disjoint lines not at all. */
 static inline double prog_eval(const prec *r, const double *d, double g, double *lo)
 {
     uint32_t ne = r->ne, nl = r->nl;
-    const uint32_t *lines = (const uint32_t *)(r + 1), *ix = lines + ((nl + 1) & ~1u);
-    const double *w = (const double *)(ix + 4 * ne), base = r->base;
+    const uint32_t *lines = (const uint32_t *)(r + 1);
+    const prog *pg = (const prog *)(lines + ((nl + 1) & ~1u));
+    double best = -INFINITY;
+    if (r->mx) { /* max_min() as the entries come: rows and columns at once */
+        uint32_t mx = r->mx, my = r->my;
+        double col[64];
+        for (uint32_t t = 0; t < my; t++)
+            col[t] = INFINITY;
+        for (uint32_t s = 0; s < mx; s++) {
+            double m = INFINITY;
+            if (lo) /* two loops: no test per entry */
+                for (uint32_t t = 0; t < my; t++, pg++) {
+                    double v = closed2(pg->ix, pg->w, d);
+                    *lo++ = v;
+                    m = dmin(m, v);
+                    col[t] = dmin(col[t], v);
+                }
+            else
+                for (uint32_t t = 0; t < my; t++, pg++) {
+                    double v = closed2(pg->ix, pg->w, d);
+                    m = dmin(m, v);
+                    col[t] = dmin(col[t], v);
+                }
+            best = dmax(best, m);
+        }
+        for (uint32_t t = 0; t < my; t++)
+            best = dmax(best, col[t]);
+    } else {
+        for (uint32_t q = 0; q < ne; q++)
+            lo[q] = closed2(pg[q].ix, pg[q].w, d);
+        best = lines_max_min(lines, nl, lo);
+    }
+    return r->base + g * best;
+}
+
+/* prog_eval() of an anchored record whose lines are disjoint: a max of
+ * mins over runs of programs. */
+static inline double prog_eval_part(const prec *r, const double *d, double g)
+{
+    uint32_t nl = r->nl;
+    const uint8_t *len = (const uint8_t *)(r + 1);
+    const prog *pg = (const prog *)(len + ((nl + 7) & ~7u));
+    double best = -INFINITY;
+    for (uint32_t l = 0; l < nl; l++) {
+        double m = INFINITY;
+        for (uint32_t k = len[l]; k; k--, pg++)
+            m = dmin(m, closed2(pg->ix, pg->w, d));
+        best = dmax(best, m);
+    }
+    return r->base + g * best;
+}
+
+/* Anchor an unanchored record's pair from its deltas w->lo, as
+ * full_hausdorff() would. */
+static void anchor_dense(compiler *c, worker *w, const prec *r)
+{
+    uint32_t na = c->na, x = r->at / c->n, y = r->at % c->n, mx = r->mx, my = r->my;
+    const uint32_t *ax = c->ua + (size_t)x * na, *ay = c->ua + (size_t)y * na;
+    for (uint32_t s = 0; s < mx; s++)
+        for (uint32_t t = 0; t < my; t++)
+            w->code[s * my + t] = ax[s] * na + ay[t];
+    anchor(c, w, r->sp, mx, my, w->code, w->lo, w->lo);
+}
+
+/* Narrow anchored record r in place to slack H2, from cost d (cum: the
+ * cumulative change it is taken at), by anchor_narrow()'s rule (the
+ * argument is there); returns its max-min.  Only the record narrows: its
+ * anchor keeps the wider candidates, still valid, for bounded_row(),
+ * checkpoints and the next prog_build(). */
+static double prog_narrow(prec *r, const double *d, double g, double H2, double cum)
+{
+    uint32_t ne = r->ne, nl = r->nl, nl2 = 0, ne2 = 0, lines[ANC_LINES], keep[ANC_LINES], kept = 0;
+    uint8_t *hdr = (uint8_t *)(r + 1), pos[ANC_CAP];
+    const prog *pg;
+    if (r->part) {
+        for (uint32_t l = 0, at = 0; l < nl; at += hdr[l], l++)
+            lines[l] = (uint32_t)(((UINT64_C(1) << hdr[l]) - 1) << at);
+        pg = (const prog *)(hdr + ((nl + 7) & ~7u));
+    } else {
+        memcpy(lines, hdr, nl * sizeof *lines);
+        pg = (const prog *)(hdr + 4 * ((nl + 1) & ~1u));
+    }
+    double v[ANC_CAP], u[ANC_LINES], B = -INFINITY;
     for (uint32_t q = 0; q < ne; q++)
-        lo[q] = base + g * closed2(ix + 4 * q, w + 5 * q, d);
-    return r->mx ? max_min(lo, r->mx, r->my) : lines_max_min(lines, nl, lo);
+        v[q] = r->base + g * closed2(pg[q].ix, pg[q].w, d); /* as full_closed() */
+    for (uint32_t l = 0; l < nl; l++) {
+        double m = INFINITY;
+        for (uint32_t mask = lines[l]; mask; mask &= mask - 1)
+            m = dmin(m, v[low_bit(mask)]);
+        u[l] = m;
+        B = dmax(B, m);
+    }
+    for (uint32_t l = 0; l < nl; l++) {
+        double lim = u[l] + 2 * H2 + 1e-12 * (1 + fabs(u[l]) + 2 * H2); /* as anchor_try() */
+        if (lim <= B)
+            continue;
+        uint32_t mask = 0;
+        for (uint32_t m = lines[l]; m; m &= m - 1)
+            if (v[low_bit(m)] < lim)
+                mask |= UINT32_C(1) << low_bit(m);
+        keep[nl2++] = mask;
+        kept |= mask;
+    }
+    prog tmp[ANC_CAP];
+    for (uint32_t q = 0; q < ne; q++)
+        if (kept >> q & 1) {
+            pos[q] = (uint8_t)ne2;
+            tmp[ne2++] = pg[q];
+        }
+    remap_lines(keep, nl2, pos);
+    r->ne = (uint16_t)ne2, r->nl = (uint8_t)nl2, r->cum = cum, r->h = H2;
+    prog *dst;
+    if (r->part) { /* positions keep their order: the runs stay runs */
+        memset(hdr, 0, (nl2 + 7) & ~7u);
+        for (uint32_t l = 0; l < nl2; l++)
+            for (uint32_t m = keep[l]; m; m &= m - 1)
+                hdr[l]++;
+        dst = (prog *)(hdr + ((nl2 + 7) & ~7u));
+    } else {
+        uint32_t *m = (uint32_t *)hdr;
+        memcpy(m, keep, nl2 * sizeof *m);
+        if (nl2 & 1)
+            m[nl2] = 0;
+        dst = (prog *)(m + ((nl2 + 1) & ~1u));
+    }
+    memcpy(dst, tmp, ne2 * sizeof *tmp);
+    return B; /* = base + g * (max-min of K): prog_eval() */
 }
 
 /* A single-thread pass over the store: every record whose anchor holds and
@@ -1345,21 +1522,40 @@ static void prog_pass(compiler *c, worker *w)
     double cumk = c->cum[c->iter - 1], slack = c->anc_slack, narrow_at = ANC_NARROW * slack;
     uint32_t it = c->iter, na2 = c->na * c->na;
     uint64_t anchored = 0, terms = 0, pairs = 0;
+    int go = c->p_go == 1;
     for (size_t off = 0; off < c->p_len;) {
-        const prec *r = (const prec *)(c->p_buf + off);
+        prec *r = (prec *)(c->p_buf + off);
         uint32_t sp = r->sp;
+        double h;
         off += r->size;
         if (!r->mx) {
-            double moved = g * (cumk - c->anc_cum[sp]), H = c->anc_h[sp];
+            double moved = g * (cumk - r->cum), H = r->h;
             moved += 1e-12 * (moved + 1) + 1e-15; /* as bounded_row() */
-            if (!(moved <= H) || (slack > 0 && narrow_at <= H))
-                continue;
+            if (!(moved <= H))
+                continue; /* bounded_row(): from the anchor, or anchored afresh */
             anchored++;
+            terms += r->ne;
+            /* the slack it was taken with is far more than is left to move */
+            if (slack > 0 && narrow_at <= H && dmin(slack, H - moved) > 0)
+                h = prog_narrow(r, d, g, dmin(slack, H - moved), cumk);
+            else if (r->part)
+                h = prog_eval_part(r, d, g);
+            else
+                h = prog_eval(r, d, g, w->lo);
+            goto store;
         }
-        double h = prog_eval(r, d, g, w->lo);
-        if (r->mx)
-            sample(c, w, sp, w->lo, r->mx, r->my);
+        int sampled = slack > 0 && (go || sp % PROG_SAMPLE == 0);
+        h = prog_eval(r, d, g, sampled ? w->lo : NULL);
+        if (sampled) {
+            for (uint32_t e = 0; e < r->ne; e++)
+                w->lo[e] = r->base + g * w->lo[e]; /* as full_closed() */
+            if (go)
+                anchor_dense(c, w, r);
+            else
+                sample(c, w, sp, w->lo, r->mx, r->my);
+        }
         terms += r->ne;
+    store:
         pairs++;
         c->p_done[sp] = it;
         dn[r->at] = h;
@@ -1588,9 +1784,15 @@ static int run_pass(compiler *c)
     double start = mdpm__now();
     c->p_skip = !pool && c->p_done && !c->final_pass && c->klast && c->iter <= c->cum_cap;
     if (c->p_skip) {
-        if (!c->p_built || c->p_stale * 8 > c->p_sparse || (c->p_dense_in && c->anc_go))
+        /* the first pass with anchors on anchors the unanchored records
+         * from their own evaluation; the next one rebuilds */
+        if (c->p_dense_in && c->anc_go && c->p_go == 0 && c->anc_slack > 0)
+            c->p_go = 1;
+        else if (!c->p_built || c->p_stale * 8 > c->p_sparse || (c->p_dense_in && c->anc_go))
             prog_build(c);
         prog_pass(c, &c->w[0]);
+        if (c->p_go == 1)
+            c->p_go = 2;
     }
 #if MDPM_HAVE_THREADS
     if (pool) {
@@ -2051,7 +2253,6 @@ int mdpm_compile(mdpm_ctx *ctx, const mdpm_model *m, const mdpm_compile_opts *o,
      * arena header is copied into itself at the end. */
     mdpm_arena arena;
     mdpm_arena_init(&arena, ctx);
-    mdpm_arena_init(&c.p_arena, ctx);
     size_t nn = (size_t)c.n * c.n;
     size_t ntri_s = (size_t)c.n * (c.n - 1) / 2, ntri_p = (size_t)c.N * (c.N - 1) / 2;
     mdpm_metric *mt = mdpm_arena_alloc(&arena, sizeof *mt);
@@ -2084,7 +2285,6 @@ int mdpm_compile(mdpm_ctx *ctx, const mdpm_model *m, const mdpm_compile_opts *o,
             }
         if (c.dist[p].len == 0) {
             mdpm_arena_release(&arena);
-            mdpm_arena_release(&c.p_arena);
             mdpm__diag(ctx, "", 0, 0, "transition row of pair %u is empty", p);
             return MDPM_ERR_INVAL;
         }
@@ -2277,7 +2477,7 @@ done:
         pthread_cond_destroy(&c.idle);
     }
 #endif
-    mdpm_arena_release(&c.p_arena);
+    mdpm__free(ctx, c.p_buf, c.p_cap);
     if (rc) {
         mdpm_arena_release(&arena);
         return rc;
