@@ -1015,6 +1015,55 @@ static void test_memory_limit(void **state)
     mdpm_model_free(ctx, mod);
 }
 
+/* Under a memory limit the cluster world's compile, which keeps a program
+ * store of a few MB for its closed-form pairs, either fails with
+ * MDPM_ERR_NOMEM and gives every byte back, or succeeds with d* and D
+ * identical to the bit to an unlimited compile: a store that cannot be
+ * allocated is slower, not wrong.  The ladder reaches limits some MB below
+ * the unlimited peak, so some successful compiles ran without it. */
+static void test_memory_limit_store(void **state)
+{
+    (void)state;
+    mdpm_ctx *cx = mdpm_ctx_new(NULL, NULL); /* a peak of its own */
+    mdpm_model *mod;
+    assert_non_null(cx);
+    assert_int_equal(mdpm_gen_clusters(cx, 0.3, &mod), 0);
+    size_t N = (size_t)mod->n_states * mod->n_actions, n = mod->n_states;
+    mdpm_compile_opts o;
+    mdpm_compile_opts_default(&o);
+    o.threads = 1;
+    size_t base = mdpm_ctx_mem_used(cx);
+    mdpm_metric *full;
+    assert_int_equal(mdpm_compile(cx, mod, &o, &full), 0);
+    size_t peak = mdpm_ctx_mem_peak(cx) - base, low_ok = SIZE_MAX;
+    int ok = 0, nomem = 0;
+    for (size_t lim = peak; lim > peak / 2; lim -= peak / 24) {
+        mdpm_metric *mt;
+        size_t before = mdpm_ctx_mem_used(cx);
+        mdpm_ctx_set_mem_limit(cx, before + lim);
+        int rc = mdpm_compile(cx, mod, &o, &mt);
+        mdpm_ctx_set_mem_limit(cx, 0);
+        if (rc == MDPM_ERR_NOMEM) {
+            nomem++;
+            assert_int_equal(mdpm_ctx_mem_used(cx), before);
+            continue;
+        }
+        assert_int_equal(rc, 0);
+        assert_memory_equal(mt->D, full->D, N * (N - 1) / 2 * sizeof(double));
+        assert_memory_equal(mt->d, full->d, n * (n - 1) / 2 * sizeof(double));
+        ok++;
+        low_ok = lim;
+        mdpm_metric_free(cx, mt);
+    }
+    fprintf(stderr, "memory limit, clusters: peak %zu bytes; %d compiles identical (lowest limit %zu), %d out of memory\n",
+            peak, ok, low_ok, nomem);
+    assert_true(ok > 0 && nomem > 0);
+    assert_true(low_ok + (1u << 20) < peak); /* ran without its store */
+    mdpm_metric_free(cx, full);
+    mdpm_model_free(cx, mod);
+    mdpm_ctx_free(cx);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -1036,6 +1085,7 @@ int main(void)
         cmocka_unit_test(test_option_checks),
         cmocka_unit_test(test_cancel),
         cmocka_unit_test(test_memory_limit),
+        cmocka_unit_test(test_memory_limit_store),
     };
     return cmocka_run_group_tests(tests, setup, teardown);
 }
