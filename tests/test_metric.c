@@ -480,20 +480,15 @@ static double same_metric(const mdpm_metric *a, const mdpm_metric *b, double eps
         fail_msg("%s: %u iterations against %u", what, a->iterations, b->iterations);
     uint32_t n = a->n_states, N = n * a->n_actions;
     double worst = 0;
-    for (uint32_t x = 0; x < n; x++)
-        for (uint32_t y = 0; y < n; y++) {
-            double u = mdpm_metric_state(a, x, y), v = mdpm_metric_state(b, x, y);
-            if (!(fabs(u - v) <= eps))
-                fail_msg("%s: d*(%u,%u) = %.17g against %.17g", what, x, y, u, v);
-            worst = fmax(worst, fabs(u - v));
-        }
-    for (uint32_t i = 0; i < N; i++)
-        for (uint32_t j = 0; j < N; j++) {
-            double u = mdpm_metric_pair(a, i, j), v = mdpm_metric_pair(b, i, j);
-            if (!(fabs(u - v) <= eps))
-                fail_msg("%s: D(%u,%u) = %.17g against %.17g", what, i, j, u, v);
-            worst = fmax(worst, fabs(u - v));
-        }
+    for (int pairs = 0; pairs < 2; pairs++) /* d*, then D */
+        for (uint32_t i = 0, k = pairs ? N : n; i < k; i++)
+            for (uint32_t j = 0; j < k; j++) {
+                double u = pairs ? mdpm_metric_pair(a, i, j) : mdpm_metric_state(a, i, j);
+                double v = pairs ? mdpm_metric_pair(b, i, j) : mdpm_metric_state(b, i, j);
+                if (!(fabs(u - v) <= eps))
+                    fail_msg("%s: %s(%u,%u) = %.17g against %.17g", what, pairs ? "D" : "d*", i, j, u, v);
+                worst = fmax(worst, fabs(u - v));
+            }
     return worst;
 }
 

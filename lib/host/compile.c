@@ -169,10 +169,9 @@ struct compiler {
     uint8_t *p_dense;      /* per pair: every delta closed, none of more than 2 terms */
     uint32_t *p_done;      /* per pair: the iteration the store evaluated it in */
     uint32_t *p_count;     /* PROG_KEYS: records per shape (prog_build()) */
-    uint8_t *p_buf;
+    uint8_t *p_buf;        /* p_cap bytes from the context's allocator, not an
+                            * arena (which would zero it); p_len used */
     size_t p_len, p_cap, p_limit;
-                           /* p_buf: from the context's allocator, not an
-                            * arena (which would zero it), p_cap bytes */
     uint64_t p_stale;      /* anchors taken or narrowed since the store was built */
     int p_built, p_dense_in; /* built; with the unanchored pairs */
     int p_skip;            /* this pass: bounded_row() skips what prog_pass() did */
@@ -744,6 +743,50 @@ static void anchor_compile(compiler *c, size_t sp, uint32_t x, uint32_t y)
 }
 
 
+/* How far above a line's least upper bound u an entry can be and still be
+ * its minimum while every delta moves by at most H (generous: rounding). */
+static inline double line_lim(double u, double H)
+{
+    return u + 2 * H + 1e-12 * (1 + fabs(u) + 2 * H);
+}
+
+/* anchor_narrow()'s rule on lines (bit masks over positions whose deltas
+ * lie in lo..hi) for slack H2: the kept lines into out, highest lower bound
+ * first, their count returned; the union of their masks in *kept and the
+ * largest line minimum of lo in *Bout. */
+static uint32_t narrow_lines(const uint32_t *lines, uint32_t nl, const double *lo, const double *hi, double H2,
+                             uint32_t *out, uint32_t *kept, double *Bout)
+{
+    double B = -INFINITY, umin[ANC_LINES], key[ANC_LINES], okey[ANC_LINES];
+    uint32_t nl2 = 0;
+    for (uint32_t l = 0; l < nl; l++) {
+        double m = INFINITY, u = INFINITY;
+        for (uint32_t mask = lines[l]; mask; mask &= mask - 1) {
+            m = dmin(m, lo[low_bit(mask)]);
+            u = dmin(u, hi[low_bit(mask)]);
+        }
+        key[l] = m;
+        umin[l] = u;
+        B = dmax(B, m);
+    }
+    *kept = 0;
+    for (uint32_t l = 0; l < nl; l++) {
+        double lim = line_lim(umin[l], H2);
+        if (lim <= B)
+            continue;
+        uint32_t mask = 0;
+        for (uint32_t old = lines[l]; old; old &= old - 1) {
+            unsigned q = low_bit(old);
+            if (lo[q] < lim)
+                mask |= UINT32_C(1) << q;
+        }
+        *kept |= mask;
+        insert_line(out, okey, &nl2, mask, key[l]);
+    }
+    *Bout = B;
+    return nl2;
+}
+
 /*
  * Narrow the anchor of state pair sp from its own candidates, evaluated now
  * (lo/hi per candidate), to slack H2 <= H - moved (H: its slack, moved: how
@@ -757,38 +800,15 @@ static void anchor_compile(compiler *c, size_t sp, uint32_t x, uint32_t y)
  */
 static void anchor_narrow(compiler *c, size_t sp, const double *lo, const double *hi, double H2)
 {
-    uint32_t ne = c->anc_n[sp], nl = c->anc_nl[sp], ne2 = 0, nl2 = 0, all = 1;
+    uint32_t ne = c->anc_n[sp], nl = c->anc_nl[sp], ne2 = 0, all = 1;
     uint16_t *cand = c->anc_e + sp * c->acap;
     uint32_t *lines = c->anc_l + sp * c->alines;
     uint32_t *arg = c->anc_arg + sp * c->acap;
     uint8_t *kind = c->anc_k + sp * c->acap, pos[ANC_CAP];
-    double B = -INFINITY, umin[ANC_LINES], key[ANC_LINES], okey[ANC_LINES];
-    uint32_t out[ANC_LINES];
-    for (uint32_t l = 0; l < nl; l++) {
-        double m = INFINITY, u = INFINITY;
-        for (uint32_t mask = lines[l]; mask; mask &= mask - 1) {
-            m = dmin(m, lo[low_bit(mask)]);
-            u = dmin(u, hi[low_bit(mask)]);
-        }
-        key[l] = m;
-        umin[l] = u;
-        B = dmax(B, m);
-    }
+    uint32_t out[ANC_LINES], kept;
+    double B;
     /* the kept lines (masks over the old positions) and candidates */
-    uint32_t kept = 0;
-    for (uint32_t l = 0; l < nl; l++) {
-        double u = umin[l], lim = u + 2 * H2 + 1e-12 * (1 + fabs(u) + 2 * H2); /* as anchor_try() */
-        if (lim <= B)
-            continue;
-        uint32_t mask = 0;
-        for (uint32_t old = lines[l]; old; old &= old - 1) {
-            unsigned q = low_bit(old);
-            if (lo[q] < lim)
-                mask |= UINT32_C(1) << q;
-        }
-        kept |= mask;
-        insert_line(out, okey, &nl2, mask, key[l]);
-    }
+    uint32_t nl2 = narrow_lines(lines, nl, lo, hi, H2, out, &kept, &B);
     /* candidates keep their order (anchor_compile() sorted them by kind), so
      * they compact in place */
     memset(pos, 0xFF, sizeof pos);
@@ -912,7 +932,7 @@ static int anchor_try(compiler *c, worker *w, size_t sp, uint32_t mx, uint32_t m
     for (int dir = 0; dir < 2; dir++)
         for (uint32_t l = 0, nlines = dir ? my : mx; l < nlines; l++) {
             double u = umin[dir * mx + l];
-            double lim = u + 2 * H + 1e-12 * (1 + fabs(u) + 2 * H); /* generous: rounding */
+            double lim = line_lim(u, H);
             if (lim <= B)
                 continue; /* cannot be the maximum */
             if (nl == c->alines)
@@ -997,18 +1017,18 @@ static int full_closed(const compiler *c, uint32_t x, uint32_t y, uint32_t mx, u
 static inline double max_min(const double *lo, uint32_t mx, uint32_t my)
 {
     double best = -INFINITY;
-        for (uint32_t s = 0; s < mx; s++) {
-            double m = INFINITY;
-            for (uint32_t t = 0; t < my; t++)
-                m = dmin(m, lo[s * my + t]);
-            best = dmax(best, m);
-        }
-        for (uint32_t t = 0; t < my; t++) {
-            double m = INFINITY;
-            for (uint32_t s = 0; s < mx; s++)
-                m = dmin(m, lo[s * my + t]);
-            best = dmax(best, m);
-        }
+    for (uint32_t s = 0; s < mx; s++) {
+        double m = INFINITY;
+        for (uint32_t t = 0; t < my; t++)
+            m = dmin(m, lo[s * my + t]);
+        best = dmax(best, m);
+    }
+    for (uint32_t t = 0; t < my; t++) {
+        double m = INFINITY;
+        for (uint32_t s = 0; s < mx; s++)
+            m = dmin(m, lo[s * my + t]);
+        best = dmax(best, m);
+    }
     return best;
 }
 
@@ -1030,8 +1050,7 @@ static void sample(const compiler *c, worker *w, size_t sp, const double *lo, ui
     uint32_t kept = 0;
     for (uint32_t e = 0; e < mx * my; e++) {
         double u1 = lmin[e / my], u2 = lmin[mx + e % my];
-        double lim1 = u1 + 2 * H + 1e-12 * (1 + fabs(u1) + 2 * H);
-        double lim2 = u2 + 2 * H + 1e-12 * (1 + fabs(u2) + 2 * H);
+        double lim1 = line_lim(u1, H), lim2 = line_lim(u2, H);
         kept += (lim1 > B && lo[e] < lim1) || (lim2 > B && lo[e] < lim2);
     }
     w->samp_c += kept;
@@ -1173,6 +1192,10 @@ static int bounded_row(compiler *c, worker *w, uint32_t x)
  * the bit, so the thread count still does not change them.
  */
 #define PROG_KEYS 8192
+/* Shape keys: anchored records 1 + (ne-1)*16 + (nl-1), plus KEY_PART when
+ * their lines are disjoint; unanchored ones KEY_DENSE + (mx-1)*64 + (my-1). */
+#define KEY_PART 512u
+#define KEY_DENSE 1024u
 typedef struct prec {
     uint32_t sp, at;    /* triangle index of the state pair (x, y); x*n + y */
     uint32_t size;      /* bytes, this header included */
@@ -1193,9 +1216,21 @@ typedef struct prog {
  * narrowed (a candidate is the minimum of its row or of its column, rarely
  * of both), and a record of them is a max of mins over runs. */
 
+/* Bytes between a record's header and its programs. */
+static inline size_t prec_lines(uint32_t nl, int part)
+{
+    return part ? (nl + 7) & ~(size_t)7 : 4 * (((size_t)nl + 1) & ~(size_t)1);
+}
+
+/* A record's programs (after its nl lines; nl and part set). */
+static inline prog *prec_progs(const prec *r)
+{
+    return (prog *)((uintptr_t)(r + 1) + prec_lines(r->nl, r->part));
+}
+
 static size_t prec_size(uint32_t ne, uint32_t nl, int part)
 {
-    return sizeof(prec) + (((part ? 1 : 4) * (size_t)nl + 7) & ~(size_t)7) + sizeof(prog) * (size_t)ne;
+    return sizeof(prec) + prec_lines(nl, part) + sizeof(prog) * (size_t)ne;
 }
 
 /* Are the anchor's lines disjoint? */
@@ -1247,7 +1282,7 @@ static inline void uniform(const compiler *c, size_t t, uint32_t i, uint32_t j, 
 static unsigned prog_key(compiler *c, size_t sp, uint32_t x, uint32_t y, int dense)
 {
     if (c->anc_n[sp] == ANC_NONE)
-        return dense && c->p_dense[sp] ? 1024 + (c->nu[x] - 1) * 64 + (c->nu[y] - 1) : 0;
+        return dense && c->p_dense[sp] ? KEY_DENSE + (c->nu[x] - 1) * 64 + (c->nu[y] - 1) : 0;
     /* a p_dense pair's candidates are closed forms of at most 2 terms: its
      * anchor need not be compiled for the store */
     if (!c->p_dense[sp]) {
@@ -1257,16 +1292,16 @@ static unsigned prog_key(compiler *c, size_t sp, uint32_t x, uint32_t y, int den
         if (c->anc_cf[sp] != 1 || ks[AK_CN] != ks[AK_TP])
             return 0; /* a transport LP, or a closed form of more terms */
     }
-    unsigned part = lines_disjoint(c->anc_l + sp * c->alines, c->anc_nl[sp]) ? 512 : 0;
+    unsigned part = lines_disjoint(c->anc_l + sp * c->alines, c->anc_nl[sp]) ? KEY_PART : 0;
     return 1 + part + (c->anc_n[sp] - 1) * 16u + (c->anc_nl[sp] - 1);
 }
 
 static size_t key_size(unsigned key)
 {
-    if (key >= 1024)
-        return prec_size(((key - 1024) / 64 + 1) * ((key - 1024) % 64 + 1), 0, 0);
-    unsigned k = (key - 1) % 512;
-    return prec_size(k / 16 + 1, k % 16 + 1, key > 512);
+    if (key >= KEY_DENSE)
+        return prec_size(((key - KEY_DENSE) / 64 + 1) * ((key - KEY_DENSE) % 64 + 1), 0, 0);
+    unsigned k = (key - 1) % KEY_PART;
+    return prec_size(k / 16 + 1, k % 16 + 1, key > KEY_PART);
 }
 
 static void prec_write(const compiler *c, size_t sp, uint32_t x, uint32_t y, unsigned key, uint8_t *at)
@@ -1278,8 +1313,7 @@ static void prec_write(const compiler *c, size_t sp, uint32_t x, uint32_t y, uns
     r->size = (uint32_t)key_size(key);
     r->base = c->cg * c->d0[(size_t)x * n + y];
     r->part = 0;
-    uint32_t *ix;
-    if (key >= 1024) {
+    if (key >= KEY_DENSE) {
         uint32_t mx = c->nu[x], my = c->nu[y];
         const uint32_t *ax = c->ua + (size_t)x * na, *ay = c->ua + (size_t)y * na;
         r->ne = (uint16_t)(mx * my), r->nl = 0, r->mx = (uint8_t)mx, r->my = (uint8_t)my;
@@ -1292,31 +1326,26 @@ static void prec_write(const compiler *c, size_t sp, uint32_t x, uint32_t y, uns
         return;
     }
     uint32_t ne = c->anc_n[sp], nl = c->anc_nl[sp], order[ANC_CAP], no = 0;
+    uint8_t *hdr = (uint8_t *)(r + 1);
     const uint16_t *cand = c->anc_e + sp * c->acap;
     const uint32_t *al = c->anc_l + sp * c->alines;
     r->ne = (uint16_t)ne, r->nl = (uint8_t)nl, r->mx = r->my = 0;
-    r->part = key > 512;
+    r->part = key > KEY_PART;
     r->cum = c->anc_cum[sp];
     r->h = c->anc_h[sp];
-    if (r->part) {
-        uint8_t *len = (uint8_t *)(r + 1);
-        memset(len, 0, (nl + 7) & ~7u);
+    memset(hdr, 0, prec_lines(nl, r->part));
+    if (r->part) { /* line lengths, the candidates in line order */
         for (uint32_t l = 0, was = 0; l < nl; l++, was = no) {
             for (uint32_t mask = al[l]; mask; mask &= mask - 1)
                 order[no++] = low_bit(mask);
-            len[l] = (uint8_t)(no - was);
+            hdr[l] = (uint8_t)(no - was);
         }
-        ix = (uint32_t *)(len + ((nl + 7) & ~7u));
-    } else {
-        uint32_t *lines = (uint32_t *)(r + 1);
-        memcpy(lines, al, nl * sizeof *lines);
-        if (nl & 1)
-            lines[nl] = 0;
+    } else { /* line masks, the candidates in anchor order */
+        memcpy(hdr, al, nl * sizeof *al);
         for (; no < ne; no++)
             order[no] = no;
-        ix = lines + ((nl + 1) & ~1u);
     }
-    prog *pg = (prog *)ix;
+    prog *pg = prec_progs(r);
     for (uint32_t k = 0; k < ne; k++, pg++) {
         uint32_t q = order[k], i = x * na + (cand[q] >> 8), j = y * na + (cand[q] & 0xFF);
         uniform(c, mdpm_tri_index(N, i, j), i, j, pg->ix, pg->w);
@@ -1340,7 +1369,7 @@ static void prog_build(compiler *c)
         for (uint32_t y = x + 1; y < n; y++, sp++) {
             unsigned k = prog_key(c, sp, x, y, !c->anc_go);
             if (k)
-                cnt[k]++, *(k >= 1024 ? &dense_bytes : &sparse_bytes) += key_size(k);
+                cnt[k]++, *(k >= KEY_DENSE ? &dense_bytes : &sparse_bytes) += key_size(k);
         }
     c->p_dense_in = dense_bytes > 0 && dense_bytes + sparse_bytes <= c->p_limit;
     size_t need = sparse_bytes + (c->p_dense_in ? dense_bytes : 0);
@@ -1357,7 +1386,7 @@ static void prog_build(compiler *c)
     /* counts become each shape's offset */
     uint32_t at = 0;
     for (unsigned k = 1; k < PROG_KEYS; k++) {
-        uint32_t m = k >= 1024 && !c->p_dense_in ? 0 : cnt[k];
+        uint32_t m = k >= KEY_DENSE && !c->p_dense_in ? 0 : cnt[k];
         cnt[k] = at;
         if (m)
             at += m * (uint32_t)key_size(k);
@@ -1370,7 +1399,7 @@ static void prog_build(compiler *c)
                 continue;
             prec_write(c, sp, x, y, k, c->p_buf + cnt[k]);
             cnt[k] += (uint32_t)key_size(k);
-            c->p_sparse += k < 1024;
+            c->p_sparse += k < KEY_DENSE;
         }
     c->p_len = need;
 }
@@ -1385,7 +1414,7 @@ static inline double prog_eval(const prec *r, const double *d, double g, double 
 {
     uint32_t ne = r->ne, nl = r->nl;
     const uint32_t *lines = (const uint32_t *)(r + 1);
-    const prog *pg = (const prog *)(lines + ((nl + 1) & ~1u));
+    const prog *pg = (const prog *)((const uint8_t *)lines + prec_lines(nl, 0)); /* r->part is 0 */
     double best = -INFINITY;
     if (r->mx) { /* max_min() as the entries come: rows and columns at once */
         uint32_t mx = r->mx, my = r->my;
@@ -1425,7 +1454,7 @@ static inline double prog_eval_part(const prec *r, const double *d, double g)
 {
     uint32_t nl = r->nl;
     const uint8_t *len = (const uint8_t *)(r + 1);
-    const prog *pg = (const prog *)(len + ((nl + 7) & ~7u));
+    const prog *pg = (const prog *)(len + prec_lines(nl, 1));
     double best = -INFINITY;
     for (uint32_t l = 0; l < nl; l++) {
         double m = INFINITY;
@@ -1455,38 +1484,18 @@ static void anchor_dense(compiler *c, worker *w, const prec *r)
  * checkpoints and the next prog_build(). */
 static double prog_narrow(prec *r, const double *d, double g, double H2, double cum)
 {
-    uint32_t ne = r->ne, nl = r->nl, nl2 = 0, ne2 = 0, lines[ANC_LINES], keep[ANC_LINES], kept = 0;
+    uint32_t ne = r->ne, nl = r->nl, ne2 = 0, lines[ANC_LINES], keep[ANC_LINES], kept;
     uint8_t *hdr = (uint8_t *)(r + 1), pos[ANC_CAP];
-    const prog *pg;
-    if (r->part) {
+    const prog *pg = prec_progs(r);
+    if (r->part) /* runs as masks */
         for (uint32_t l = 0, at = 0; l < nl; at += hdr[l], l++)
             lines[l] = (uint32_t)(((UINT64_C(1) << hdr[l]) - 1) << at);
-        pg = (const prog *)(hdr + ((nl + 7) & ~7u));
-    } else {
+    else
         memcpy(lines, hdr, nl * sizeof *lines);
-        pg = (const prog *)(hdr + 4 * ((nl + 1) & ~1u));
-    }
-    double v[ANC_CAP], u[ANC_LINES], B = -INFINITY;
+    double v[ANC_CAP] = {0}, B; /* (zeros: GCC cannot see that only ne are read) */
     for (uint32_t q = 0; q < ne; q++)
         v[q] = r->base + g * closed2(pg[q].ix, pg[q].w, d); /* as full_closed() */
-    for (uint32_t l = 0; l < nl; l++) {
-        double m = INFINITY;
-        for (uint32_t mask = lines[l]; mask; mask &= mask - 1)
-            m = dmin(m, v[low_bit(mask)]);
-        u[l] = m;
-        B = dmax(B, m);
-    }
-    for (uint32_t l = 0; l < nl; l++) {
-        double lim = u[l] + 2 * H2 + 1e-12 * (1 + fabs(u[l]) + 2 * H2); /* as anchor_try() */
-        if (lim <= B)
-            continue;
-        uint32_t mask = 0;
-        for (uint32_t m = lines[l]; m; m &= m - 1)
-            if (v[low_bit(m)] < lim)
-                mask |= UINT32_C(1) << low_bit(m);
-        keep[nl2++] = mask;
-        kept |= mask;
-    }
+    uint32_t nl2 = narrow_lines(lines, nl, v, v, H2, keep, &kept, &B);
     prog tmp[ANC_CAP];
     for (uint32_t q = 0; q < ne; q++)
         if (kept >> q & 1) {
@@ -1495,21 +1504,16 @@ static double prog_narrow(prec *r, const double *d, double g, double H2, double 
         }
     remap_lines(keep, nl2, pos);
     r->ne = (uint16_t)ne2, r->nl = (uint8_t)nl2, r->cum = cum, r->h = H2;
-    prog *dst;
-    if (r->part) { /* positions keep their order: the runs stay runs */
-        memset(hdr, 0, (nl2 + 7) & ~7u);
+    memset(hdr, 0, prec_lines(nl2, r->part));
+    if (r->part) { /* still disjoint, but in narrow_lines()' order: runs again */
+        prog *dst = prec_progs(r);
         for (uint32_t l = 0; l < nl2; l++)
-            for (uint32_t m = keep[l]; m; m &= m - 1)
-                hdr[l]++;
-        dst = (prog *)(hdr + ((nl2 + 7) & ~7u));
+            for (uint32_t m = keep[l]; m; m &= m - 1, hdr[l]++)
+                *dst++ = tmp[low_bit(m)];
     } else {
-        uint32_t *m = (uint32_t *)hdr;
-        memcpy(m, keep, nl2 * sizeof *m);
-        if (nl2 & 1)
-            m[nl2] = 0;
-        dst = (prog *)(m + ((nl2 + 1) & ~1u));
+        memcpy(hdr, keep, nl2 * sizeof *keep);
+        memcpy(prec_progs(r), tmp, ne2 * sizeof *tmp);
     }
-    memcpy(dst, tmp, ne2 * sizeof *tmp);
     return B; /* = base + g * (max-min of K): prog_eval() */
 }
 
@@ -1536,8 +1540,9 @@ static void prog_pass(compiler *c, worker *w)
             anchored++;
             terms += r->ne;
             /* the slack it was taken with is far more than is left to move */
-            if (slack > 0 && narrow_at <= H && dmin(slack, H - moved) > 0)
-                h = prog_narrow(r, d, g, dmin(slack, H - moved), cumk);
+            double H2 = dmin(slack, H - moved);
+            if (slack > 0 && narrow_at <= H && H2 > 0)
+                h = prog_narrow(r, d, g, H2, cumk);
             else if (r->part)
                 h = prog_eval_part(r, d, g);
             else
