@@ -41,7 +41,7 @@ static double now(void)
 
 static double median(double *v, int k)
 {
-    for (int i = 1; i < k; i++) /* insertion sort: k <= 5 */
+    for (int i = 1; i < k; i++) /* insertion sort: k <= 21 */
         for (int j = i; j > 0 && v[j] < v[j - 1]; j--) {
             double t = v[j];
             v[j] = v[j - 1];
@@ -177,13 +177,15 @@ int main(int argc, char **argv)
         fo.ground = MDPM_GROUND_FILE;
         fo.ground_matrix = gm;
         fo.max_iter = 0;
-        /* Times are medians of REPS runs, interleaved (all threads, one
+        /* Times are medians of reps runs, interleaved (all threads, one
          * thread, floor) so that the three see the same machine and the same
          * heap; the first run above warms the heap and is not counted.  Big
-         * models: one run. */
-        enum { REPS = 5 };
-        int reps = tf < 2.0 ? REPS : 1;
-        double ta[REPS], tb[REPS], tc[REPS];
+         * models: one run.  fast/floor is the median of each run's own
+         * ratio: this machine's speed changes by 1.5x from one second to
+         * the next, and a run and the floor after it see the same speed. */
+        enum { REPS = 21 };
+        int reps = tf < 0.5 ? REPS : tf < 2.0 ? 5 : 1;
+        double ta[REPS], tb[REPS], tc[REPS], ratio[REPS];
         ta[0] = tf;
         for (int r = 0; r < reps; r++) {
             mdpm_metric *tmp;
@@ -208,6 +210,9 @@ int main(int argc, char **argv)
                 floor_mt = tmp;
         }
         free(gm);
+        for (int r = 0; r < reps; r++)
+            ratio[r] = ta[r] / tc[r];
+        double tratio = median(ratio, reps);
         tf = median(ta, reps);
         tf1 = median(tb, reps);
         tfloor = median(tc, reps);
@@ -258,7 +263,7 @@ int main(int argc, char **argv)
             mdpm_metric_free(ctx, r);
         }
         printf("%s\t%u\t%u\t%u\t%.3f\t%.3f\t%.3f\t%.2f\t%.1f\t%s\t%.0f\t%llu\t%llu\t%llu\t%llu\t%llu\t%.1f\t%.1f\t%s\t%s\t%.3g\n",
-               s->name, m->n_states, m->n_actions, fast->iterations, tf, tf1, tfloor, tf / tfloor, tr,
+               s->name, m->n_states, m->n_actions, fast->iterations, tf, tf1, tfloor, tratio, tr,
                how, tr / tf, (unsigned long long)fast->lps_solved, (unsigned long long)fast->lps_warm,
                (unsigned long long)fast->lps_bounded, (unsigned long long)fast->lps_skipped,
                (unsigned long long)fast->pairs_anchored,

@@ -1015,10 +1015,13 @@ static void test_memory_limit(void **state)
  * MDPM_ERR_NOMEM and gives every byte back, or succeeds with d* and D
  * identical to the bit to an unlimited compile: a store that cannot be
  * allocated is slower, not wrong.  The ladder reaches limits some MB below
- * the unlimited peak, so some successful compiles ran without it. */
-static void test_memory_limit_store(void **state)
+ * the unlimited peak, so some successful compiles ran without it.  At
+ * gamma 0.9 the store's anchored records last to convergence; at 0.97 the
+ * anchors' slack is capped below how far d still moves, so records run out
+ * by the thousand and hand their pairs back to the row path (bounded_row()),
+ * and the two must still agree to the bit. */
+static void memory_limit_store(double gamma)
 {
-    (void)state;
     mdpm_ctx *cx = mdpm_ctx_new(NULL, NULL); /* a peak of its own */
     mdpm_model *mod;
     assert_non_null(cx);
@@ -1027,6 +1030,7 @@ static void test_memory_limit_store(void **state)
     mdpm_compile_opts o;
     mdpm_compile_opts_default(&o);
     o.threads = 1;
+    o.gamma = gamma;
     size_t base = mdpm_ctx_mem_used(cx);
     mdpm_metric *full;
     assert_int_equal(mdpm_compile(cx, mod, &o, &full), 0);
@@ -1050,13 +1054,21 @@ static void test_memory_limit_store(void **state)
         low_ok = lim;
         mdpm_metric_free(cx, mt);
     }
-    fprintf(stderr, "memory limit, clusters: peak %zu bytes; %d compiles identical (lowest limit %zu), %d out of memory\n",
-            peak, ok, low_ok, nomem);
+    fprintf(stderr,
+            "memory limit, clusters, gamma %g: peak %zu bytes; %d compiles identical (lowest limit %zu), %d out of memory\n",
+            gamma, peak, ok, low_ok, nomem);
     assert_true(ok > 0 && nomem > 0);
     assert_true(low_ok + (1u << 20) < peak); /* ran without its store */
     mdpm_metric_free(cx, full);
     mdpm_model_free(cx, mod);
     mdpm_ctx_free(cx);
+}
+
+static void test_memory_limit_store(void **state)
+{
+    (void)state;
+    memory_limit_store(0.9);
+    memory_limit_store(0.97);
 }
 
 int main(void)

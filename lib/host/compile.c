@@ -280,10 +280,19 @@ static int transport(compiler *c, worker *w, size_t k, const mdpm_dist *p, const
 
 /* K of a 2x2 closed form (closed_form()); never below 0, which it is in
  * exact arithmetic, as the minimum of nonnegative costs. */
-static inline double closed2(const uint32_t *ix, const double *cw, const double *d)
+static inline double closed2_raw(const uint32_t *ix, const double *cw, const double *d)
 {
     double c11 = d[ix[0]], c12 = d[ix[1]], c21 = d[ix[2]], c22 = d[ix[3]], S = c11 - c12 - c21 + c22;
-    return dmax(0.0, cw[2] * c12 + cw[3] * c21 + cw[4] * c22 + dmin(cw[0] * S, cw[1] * S));
+    return cw[2] * c12 + cw[3] * c21 + cw[4] * c22 + dmin(cw[0] * S, cw[1] * S);
+}
+
+/* x -> dmax(0, x) is nondecreasing, so it commutes with min and max, to the
+ * bit (every zero it gives is +0): a max-min of closed2() values is the
+ * clamped max-min of closed2_raw() values, one test instead of one per
+ * term. */
+static inline double closed2(const uint32_t *ix, const double *cw, const double *d)
+{
+    return dmax(0.0, closed2_raw(ix, cw, d));
 }
 
 /* K_d of LP k (pairs i < j) when it has a closed form (not LP_TRANSPORT):
@@ -539,7 +548,7 @@ static int grab(compiler *c, worker *w, uint64_t chunk, uint64_t finished, uint6
  * 0.9: f = 2, 4, 9.45, 16: 438, 291, 175, 179 M instructions). */
 #define ANC_SLACK 16.0
 /* An anchor is narrowed when the iteration's slack is this many times smaller. */
-#define ANC_NARROW 16.0
+#define ANC_NARROW 4.0
 /* Pairs whose deltas are all closed forms are evaluated in full, not
  * anchored, until anchors would keep at most PROG_GO of their entries
  * (measured on every PROG_SAMPLE-th pair): before that an anchor keeps
@@ -620,6 +629,15 @@ static int line_max_min(compiler *c, worker *w, uint32_t x, uint32_t y, const ui
     }
     *best = dmax(*best, cur);
     return MDPM_OK;
+}
+
+/* Set bits of mask (few: a line's candidates). */
+static inline unsigned bit_count(uint32_t mask)
+{
+    unsigned k = 0;
+    for (; mask; mask &= mask - 1)
+        k++;
+    return k;
 }
 
 /* Index of the lowest set bit of mask (not 0). */
@@ -1184,65 +1202,76 @@ static int bounded_row(compiler *c, worker *w, uint32_t x)
  * prog_build() writes every state pair whose deltas are all closed forms as
  * a record of uniform 2x2 programs (uniform()), grouped by shape (anchored:
  * candidates and lines; unanchored: rows and columns), so that prog_pass()
- * runs loops of the same length pair after pair and reads memory in order.
- * Anchored records narrow themselves (prog_narrow()); a record goes stale
- * when its anchor changes (bounded_row() took the pair: its record had run
- * out of slack), and the store is rebuilt once an eighth of it is stale.
+ * reads memory in order.  The pass that anchors the unanchored pairs writes
+ * their anchored records over them (anchor_dense(); those stay in pair
+ * order, which measured the same).  Anchored records narrow themselves
+ * (prog_narrow()); a record goes stale when its anchor changes
+ * (bounded_row() took the pair: its record had run out of slack), and the
+ * store is rebuilt once an eighth of it is stale.
  * Only single-thread passes use it; results are the same either way, to
  * the bit, so the thread count still does not change them.
  */
 #define PROG_KEYS 8192
-/* Shape keys: anchored records 1 + (ne-1)*16 + (nl-1), plus KEY_PART when
- * their lines are disjoint; unanchored ones KEY_DENSE + (mx-1)*64 + (my-1). */
-#define KEY_PART 512u
+/* Shape keys: anchored records 1 + (ne-1)*16 + (nl-1); unanchored ones
+ * KEY_DENSE + (mx-1)*64 + (my-1). */
 #define KEY_DENSE 1024u
 typedef struct prec {
     uint32_t sp, at;    /* triangle index of the state pair (x, y); x*n + y */
     uint32_t size;      /* bytes, this header included */
-    uint16_t ne;        /* programs: the anchor's candidates, or mx*my entries */
-    uint8_t nl, mx, my; /* anchored: nl lines, mx = 0; else mx rows of my */
-    uint8_t part;       /* anchored, lines disjoint: candidates in line order */
+    uint16_t ne;        /* programs: mx*my entries, or those of the nl runs */
+    uint8_t nl, mx, my; /* anchored: nl runs, mx = 0; else mx rows of my */
     double base;        /* cg * d0(x, y) */
     double cum, h;      /* anchored: as anc_cum and anc_h (prog_narrow()) */
+    double lim;         /* anchored: it holds while cum[iter-1] <= lim (stamp()) */
 } prec;
 /* One program: closed2()'s cost indices and weights. */
 typedef struct prog {
     uint32_t ix[4];
     double w[5];
 } prog;
-/* then (anchored) nl u32 masks or, when part, nl u8 line lengths (zeros to
- * 8 bytes); 4 u32 cost indices and 5 weights per program, as closed2()
- * reads them.  On the clusters every anchor's lines are disjoint once
- * narrowed (a candidate is the minimum of its row or of its column, rarely
- * of both), and a record of them is a max of mins over runs. */
+/* A program of an anchored record: its lines are runs of these, one after
+ * the other, and x marks where each ends (+inf at a run's last program,
+ * else -inf), so that the max of mins is one loop with no branch
+ * (run_max_min()); 64 bytes.  A candidate on two lines is in both runs. */
+typedef struct rprog {
+    prog p;
+    double x;
+} rprog;
+/* Unanchored records are followed by their mx*my programs, row by row;
+ * anchored ones by their runs, in line order. */
 
-/* Bytes between a record's header and its programs. */
-static inline size_t prec_lines(uint32_t nl, int part)
+/* Stamp anchored record r as taken at cumulative change cum with slack H:
+ * lim is a cumulative change up to which bounded_row()'s test holds,
+ * gamma (cum[k-1] - cum) plus its rounding allowance <= H.  That test is
+ * nondecreasing in cum[k-1] (every operation in it is), so checking it at
+ * lim checks it below; lim errs low, which only hands a pair to
+ * bounded_row() a little early. */
+static void stamp(prec *r, double cum, double H, double g)
 {
-    return part ? (nl + 7) & ~(size_t)7 : 4 * (((size_t)nl + 1) & ~(size_t)1);
-}
-
-/* A record's programs (after its nl lines; nl and part set). */
-static inline prog *prec_progs(const prec *r)
-{
-    return (prog *)((uintptr_t)(r + 1) + prec_lines(r->nl, r->part));
-}
-
-static size_t prec_size(uint32_t ne, uint32_t nl, int part)
-{
-    return sizeof(prec) + prec_lines(nl, part) + sizeof(prog) * (size_t)ne;
-}
-
-/* Are the anchor's lines disjoint? */
-static int lines_disjoint(const uint32_t *lines, uint32_t nl)
-{
-    uint32_t seen = 0;
-    for (uint32_t l = 0; l < nl; l++) {
-        if (seen & lines[l])
-            return 0;
-        seen |= lines[l];
+    double x = cum + (H - 1e-15 - 1e-12) / (g * (1 + 2e-12)) * (1 - 1e-12);
+    r->cum = cum, r->h = H, r->lim = -INFINITY;
+    for (int i = 0; i < 4 && x >= cum; i++, x = cum + (x - cum) * (1 - 1e-9)) {
+        double moved = g * (x - cum);
+        moved += 1e-12 * (moved + 1) + 1e-15; /* as bounded_row() */
+        if (moved <= H) {
+            r->lim = x;
+            return;
+        }
     }
-    return 1;
+}
+
+static size_t prec_size(uint32_t ne, int anchored)
+{
+    return sizeof(prec) + (anchored ? sizeof(rprog) : sizeof(prog)) * (size_t)ne;
+}
+
+/* Mark the runs of programs p (lines: masks over positions, disjoint and
+ * in order, nl > 0) with their ends. */
+static void mark_runs(rprog *p, const uint32_t *lines, uint32_t nl)
+{
+    for (uint32_t l = 0; l < nl; l++)
+        for (uint32_t mask = lines[l]; mask; mask &= mask - 1)
+            p[low_bit(mask)].x = (mask & (mask - 1)) == 0 ? INFINITY : -INFINITY;
 }
 
 /* LP t (pairs i < j) as a 2x2 form for closed2(), which then computes what
@@ -1292,16 +1321,20 @@ static unsigned prog_key(compiler *c, size_t sp, uint32_t x, uint32_t y, int den
         if (c->anc_cf[sp] != 1 || ks[AK_CN] != ks[AK_TP])
             return 0; /* a transport LP, or a closed form of more terms */
     }
-    unsigned part = lines_disjoint(c->anc_l + sp * c->alines, c->anc_nl[sp]) ? KEY_PART : 0;
-    return 1 + part + (c->anc_n[sp] - 1) * 16u + (c->anc_nl[sp] - 1);
+    const uint32_t *al = c->anc_l + sp * c->alines;
+    unsigned ne = 0;
+    for (uint32_t l = 0; l < c->anc_nl[sp]; l++)
+        ne += bit_count(al[l]);
+    if (ne > ANC_CAP)
+        return 0; /* runs too long for prog_narrow() */
+    return 1 + (ne - 1) * 16u + (c->anc_nl[sp] - 1);
 }
 
 static size_t key_size(unsigned key)
 {
     if (key >= KEY_DENSE)
-        return prec_size(((key - KEY_DENSE) / 64 + 1) * ((key - KEY_DENSE) % 64 + 1), 0, 0);
-    unsigned k = (key - 1) % KEY_PART;
-    return prec_size(k / 16 + 1, k % 16 + 1, key > KEY_PART);
+        return prec_size(((key - KEY_DENSE) / 64 + 1) * ((key - KEY_DENSE) % 64 + 1), 0);
+    return prec_size((key - 1) / 16 + 1, 1);
 }
 
 static void prec_write(const compiler *c, size_t sp, uint32_t x, uint32_t y, unsigned key, uint8_t *at)
@@ -1312,7 +1345,6 @@ static void prec_write(const compiler *c, size_t sp, uint32_t x, uint32_t y, uns
     r->at = x * n + y;
     r->size = (uint32_t)key_size(key);
     r->base = c->cg * c->d0[(size_t)x * n + y];
-    r->part = 0;
     if (key >= KEY_DENSE) {
         uint32_t mx = c->nu[x], my = c->nu[y];
         const uint32_t *ax = c->ua + (size_t)x * na, *ay = c->ua + (size_t)y * na;
@@ -1325,31 +1357,22 @@ static void prec_write(const compiler *c, size_t sp, uint32_t x, uint32_t y, uns
             }
         return;
     }
-    uint32_t ne = c->anc_n[sp], nl = c->anc_nl[sp], order[ANC_CAP], no = 0;
-    uint8_t *hdr = (uint8_t *)(r + 1);
+    uint32_t nl = c->anc_nl[sp], runs[ANC_LINES], ne = 0;
     const uint16_t *cand = c->anc_e + sp * c->acap;
     const uint32_t *al = c->anc_l + sp * c->alines;
-    r->ne = (uint16_t)ne, r->nl = (uint8_t)nl, r->mx = r->my = 0;
-    r->part = key > KEY_PART;
-    r->cum = c->anc_cum[sp];
-    r->h = c->anc_h[sp];
-    memset(hdr, 0, prec_lines(nl, r->part));
-    if (r->part) { /* line lengths, the candidates in line order */
-        for (uint32_t l = 0, was = 0; l < nl; l++, was = no) {
-            for (uint32_t mask = al[l]; mask; mask &= mask - 1)
-                order[no++] = low_bit(mask);
-            hdr[l] = (uint8_t)(no - was);
+    rprog *p = (rprog *)(r + 1);
+    r->nl = (uint8_t)nl, r->mx = r->my = 0;
+    stamp(r, c->anc_cum[sp], c->anc_h[sp], c->gamma);
+    for (uint32_t l = 0; l < nl; l++) {
+        uint32_t was = ne;
+        for (uint32_t mask = al[l]; mask; mask &= mask - 1, ne++) {
+            uint32_t q = low_bit(mask), i = x * na + (cand[q] >> 8), j = y * na + (cand[q] & 0xFF);
+            uniform(c, mdpm_tri_index(N, i, j), i, j, p[ne].p.ix, p[ne].p.w);
         }
-    } else { /* line masks, the candidates in anchor order */
-        memcpy(hdr, al, nl * sizeof *al);
-        for (; no < ne; no++)
-            order[no] = no;
+        runs[l] = (uint32_t)(((UINT64_C(1) << (ne - was)) - 1) << was);
     }
-    prog *pg = prec_progs(r);
-    for (uint32_t k = 0; k < ne; k++, pg++) {
-        uint32_t q = order[k], i = x * na + (cand[q] >> 8), j = y * na + (cand[q] & 0xFF);
-        uniform(c, mdpm_tri_index(N, i, j), i, j, pg->ix, pg->w);
-    }
+    r->ne = (uint16_t)ne;
+    mark_runs(p, runs, nl);
 }
 
 /* Rebuild the store from the present anchors (and, until anchors go on,
@@ -1404,121 +1427,220 @@ static void prog_build(compiler *c)
     c->p_len = need;
 }
 
-/* One record's max-min: the arithmetic of anchored_closed() and
- * full_hausdorff(), to the bit.  The max-min is taken over the Kantorovich
- * terms K and mapped to base + gamma K once: x -> fl(base + fl(g x)) is
- * nondecreasing (g > 0), so it commutes with min and max exactly.  lo gets
- * the terms K: of unanchored records only when lo is not NULL, of anchored
- * ones with disjoint lines not at all. */
+/* An unanchored record's max-min: the arithmetic of full_hausdorff(), to
+ * the bit.  The max-min is taken over the Kantorovich terms K and mapped to
+ * base + gamma K once: x -> fl(base + fl(g x)) is nondecreasing (g > 0), so
+ * it commutes with min and max exactly.  lo, when not NULL, gets the terms
+ * K. */
 static inline double prog_eval(const prec *r, const double *d, double g, double *lo)
 {
-    uint32_t ne = r->ne, nl = r->nl;
-    const uint32_t *lines = (const uint32_t *)(r + 1);
-    const prog *pg = (const prog *)((const uint8_t *)lines + prec_lines(nl, 0)); /* r->part is 0 */
-    double best = -INFINITY;
-    if (r->mx) { /* max_min() as the entries come: rows and columns at once */
-        uint32_t mx = r->mx, my = r->my;
-        double col[64];
-        for (uint32_t t = 0; t < my; t++)
-            col[t] = INFINITY;
-        for (uint32_t s = 0; s < mx; s++) {
-            double m = INFINITY;
-            if (lo) /* two loops: no test per entry */
-                for (uint32_t t = 0; t < my; t++, pg++) {
-                    double v = closed2(pg->ix, pg->w, d);
-                    *lo++ = v;
-                    m = dmin(m, v);
-                    col[t] = dmin(col[t], v);
-                }
-            else
-                for (uint32_t t = 0; t < my; t++, pg++) {
-                    double v = closed2(pg->ix, pg->w, d);
-                    m = dmin(m, v);
-                    col[t] = dmin(col[t], v);
-                }
-            best = dmax(best, m);
-        }
-        for (uint32_t t = 0; t < my; t++)
-            best = dmax(best, col[t]);
-    } else {
-        for (uint32_t q = 0; q < ne; q++)
-            lo[q] = closed2(pg[q].ix, pg[q].w, d);
-        best = lines_max_min(lines, nl, lo);
-    }
-    return r->base + g * best;
-}
-
-/* prog_eval() of an anchored record whose lines are disjoint: a max of
- * mins over runs of programs. */
-static inline double prog_eval_part(const prec *r, const double *d, double g)
-{
-    uint32_t nl = r->nl;
-    const uint8_t *len = (const uint8_t *)(r + 1);
-    const prog *pg = (const prog *)(len + prec_lines(nl, 1));
-    double best = -INFINITY;
-    for (uint32_t l = 0; l < nl; l++) {
+    const prog *pg = (const prog *)(r + 1);
+    uint32_t mx = r->mx, my = r->my;
+    double best = -INFINITY, col[64];
+    /* max_min() as the entries come: rows and columns at once */
+    for (uint32_t t = 0; t < my; t++)
+        col[t] = INFINITY;
+    for (uint32_t s = 0; s < mx; s++) {
         double m = INFINITY;
-        for (uint32_t k = len[l]; k; k--, pg++)
-            m = dmin(m, closed2(pg->ix, pg->w, d));
+        if (lo) /* two loops: no test per entry */
+            for (uint32_t t = 0; t < my; t++, pg++) {
+                double v = closed2(pg->ix, pg->w, d);
+                *lo++ = v;
+                m = dmin(m, v);
+                col[t] = dmin(col[t], v);
+            }
+        else
+            for (uint32_t t = 0; t < my; t++, pg++) {
+                double v = closed2_raw(pg->ix, pg->w, d); /* clamped below */
+                m = dmin(m, v);
+                col[t] = dmin(col[t], v);
+            }
         best = dmax(best, m);
     }
-    return r->base + g * best;
+    for (uint32_t t = 0; t < my; t++)
+        best = dmax(best, col[t]);
+    return r->base + g * dmax(0.0, best);
 }
 
-/* Anchor an unanchored record's pair from its deltas w->lo, as
- * full_hausdorff() would. */
-static void anchor_dense(compiler *c, worker *w, const prec *r)
+/* prog_eval() with its terms K in lo and their line minima in lk (rows,
+ * then columns), for anchor_dense(). */
+static double prog_eval_lines(const prec *r, const double *d, double g, double *lo, double *lk)
 {
-    uint32_t na = c->na, x = r->at / c->n, y = r->at % c->n, mx = r->mx, my = r->my;
+    const prog *pg = (const prog *)(r + 1);
+    uint32_t mx = r->mx, my = r->my;
+    double best = -INFINITY, *col = lk + mx;
+    for (uint32_t t = 0; t < my; t++)
+        col[t] = INFINITY;
+    for (uint32_t s = 0; s < mx; s++) {
+        double m = INFINITY;
+        for (uint32_t t = 0; t < my; t++, pg++) {
+            double v = closed2(pg->ix, pg->w, d);
+            *lo++ = v;
+            m = dmin(m, v);
+            col[t] = dmin(col[t], v);
+        }
+        lk[s] = m;
+        best = dmax(best, m);
+    }
+    for (uint32_t t = 0; t < my; t++)
+        best = dmax(best, col[t]);
+    return r->base + g * best; /* clamped terms: as prog_eval() */
+}
+
+/* The max over an anchored record's runs of their minima of K, as
+ * anchored_closed() takes it over lines (same values, so the same bits: min
+ * and max are exact; the clamp of closed2() once, at the end).  At a run's
+ * end (x = +inf) best sees its minimum, min(m, x) = m, and m starts afresh,
+ * max(m, x) = +inf; elsewhere (x = -inf) best sees -inf and m carries on
+ * (values are finite). */
+static inline double run_max_min(const rprog *p, uint32_t ne, const double *d)
+{
+    double m = INFINITY, best = -INFINITY;
+    for (; ne; ne--, p++) {
+        m = dmin(m, closed2_raw(p->p.ix, p->p.w, d));
+        best = dmax(best, dmin(m, p->x));
+        m = dmax(m, p->x);
+    }
+    return dmax(0.0, best);
+}
+
+/* run_max_min(), and the least and greatest K of the record in lo and hi. */
+static inline double run_span(const rprog *p, uint32_t ne, const double *d, double *lo, double *hi)
+{
+    double m = INFINITY, best = -INFINITY, a = INFINITY, b = -INFINITY;
+    for (; ne; ne--, p++) {
+        double v = closed2_raw(p->p.ix, p->p.w, d);
+        a = dmin(a, v);
+        b = dmax(b, v);
+        m = dmin(m, v);
+        best = dmax(best, dmin(m, p->x));
+        m = dmax(m, p->x);
+    }
+    *lo = dmax(0.0, a), *hi = dmax(0.0, b);
+    return dmax(0.0, best);
+}
+
+/* Anchor unanchored record r's pair from its deltas w->lo (lk: the line
+ * minima of its terms K) as full_hausdorff() would (anchor(), to the bit),
+ * and write its anchored record at dst when it fits in room bytes (dst may
+ * be r itself: r is read first).  Returns the bytes written; 0 leaves the
+ * pair to bounded_row() and the next prog_build(). */
+static size_t anchor_dense(compiler *c, worker *w, const prec *r, const double *lk, uint8_t *dst, size_t room)
+{
+    uint32_t na = c->na, n = c->n, x = r->at / n, y = r->at % n, mx = r->mx, my = r->my, sp = r->sp;
+    uint32_t at = r->at, E = mx * my;
     const uint32_t *ax = c->ua + (size_t)x * na, *ay = c->ua + (size_t)y * na;
+    double lmin[2 * 64], B = -INFINITY, base = r->base, g = c->gamma;
+    /* a line's least delta is its least K mapped (monotone: the same bits) */
+    for (uint32_t l = 0; l < mx + my; l++) {
+        lmin[l] = base + g * lk[l];
+        B = dmax(B, lmin[l]);
+    }
     for (uint32_t s = 0; s < mx; s++)
         for (uint32_t t = 0; t < my; t++)
             w->code[s * my + t] = ax[s] * na + ay[t];
-    anchor(c, w, r->sp, mx, my, w->code, w->lo, w->lo);
+    double H = c->anc_slack;
+    int ok = 0;
+    for (int tries = 0; tries < 4 && !ok; tries++, H /= 4)
+        ok = anchor_try(c, w, sp, mx, my, w->code, w->lo, lmin, lmin, B, H);
+    if (!ok) {
+        c->anc_n[sp] = ANC_NONE;
+        return 0;
+    }
+    c->anc_cf[sp] = ANC_RAW; /* compiled when first used */
+    /* the record: prec_write()'s, its programs taken from r's */
+    uint32_t nl = c->anc_nl[sp], ne = 0, ent[ANC_CAP], runs[ANC_LINES];
+    const uint32_t *al = c->anc_l + sp * c->alines;
+    for (uint32_t l = 0; l < nl; l++)
+        ne += bit_count(al[l]);
+    size_t size = prec_size(ne, 1);
+    if (ne > ANC_CAP || size > room) {
+        w->stale++; /* anchored, not in the store */
+        return 0;
+    }
+    for (uint32_t e = 0; e < E; e++)
+        if (w->mark[e] != 0xFF) /* anchor_try(): position per entry */
+            ent[w->mark[e]] = e;
+    rprog tmp[ANC_CAP];
+    const prog *pg = (const prog *)(r + 1);
+    double cum = c->anc_cum[sp], h = c->anc_h[sp];
+    for (uint32_t l = 0, k = 0; l < nl; l++) {
+        uint32_t was = k;
+        for (uint32_t mask = al[l]; mask; mask &= mask - 1)
+            tmp[k++].p = pg[ent[low_bit(mask)]];
+        runs[l] = (uint32_t)(((UINT64_C(1) << (k - was)) - 1) << was);
+    }
+    prec *a = (prec *)dst;
+    a->sp = sp, a->at = at;
+    a->size = (uint32_t)size;
+    a->ne = (uint16_t)ne, a->nl = (uint8_t)nl, a->mx = a->my = 0;
+    a->base = base;
+    stamp(a, cum, h, g);
+    memcpy(a + 1, tmp, ne * sizeof *tmp);
+    mark_runs((rprog *)(a + 1), runs, nl);
+    return size;
 }
 
 /* Narrow anchored record r in place to slack H2, from cost d (cum: the
  * cumulative change it is taken at), by anchor_narrow()'s rule (the
- * argument is there); returns its max-min.  Only the record narrows: its
- * anchor keeps the wider candidates, still valid, for bounded_row(),
- * checkpoints and the next prog_build(). */
-static double prog_narrow(prec *r, const double *d, double g, double H2, double cum)
+ * argument is there).  Only the record narrows: its anchor keeps the wider
+ * candidates, still valid, for bounded_row(), checkpoints and the next
+ * prog_build(). */
+static void prog_narrow(prec *r, const double *d, double g, double H2, double cum)
 {
-    uint32_t ne = r->ne, nl = r->nl, ne2 = 0, lines[ANC_LINES], keep[ANC_LINES], kept;
-    uint8_t *hdr = (uint8_t *)(r + 1), pos[ANC_CAP];
-    const prog *pg = prec_progs(r);
-    if (r->part) /* runs as masks */
-        for (uint32_t l = 0, at = 0; l < nl; at += hdr[l], l++)
-            lines[l] = (uint32_t)(((UINT64_C(1) << hdr[l]) - 1) << at);
-    else
-        memcpy(lines, hdr, nl * sizeof *lines);
-    double v[ANC_CAP] = {0}, B; /* (zeros: GCC cannot see that only ne are read) */
-    for (uint32_t q = 0; q < ne; q++)
-        v[q] = r->base + g * closed2(pg[q].ix, pg[q].w, d); /* as full_closed() */
-    uint32_t nl2 = narrow_lines(lines, nl, v, v, H2, keep, &kept, &B);
-    prog tmp[ANC_CAP];
-    for (uint32_t q = 0; q < ne; q++)
-        if (kept >> q & 1) {
-            pos[q] = (uint8_t)ne2;
-            tmp[ne2++] = pg[q];
-        }
-    remap_lines(keep, nl2, pos);
-    r->ne = (uint16_t)ne2, r->nl = (uint8_t)nl2, r->cum = cum, r->h = H2;
-    memset(hdr, 0, prec_lines(nl2, r->part));
-    if (r->part) { /* still disjoint, but in narrow_lines()' order: runs again */
-        prog *dst = prec_progs(r);
-        for (uint32_t l = 0; l < nl2; l++)
-            for (uint32_t m = keep[l]; m; m &= m - 1, hdr[l]++)
-                *dst++ = tmp[low_bit(m)];
-    } else {
-        memcpy(hdr, keep, nl2 * sizeof *keep);
-        memcpy(prec_progs(r), tmp, ne2 * sizeof *tmp);
+    uint32_t ne = r->ne, nl = 0, ne2 = 0, lines[ANC_LINES] = {0}, keep[ANC_LINES], kept;
+    rprog *p = (rprog *)(r + 1), tmp[ANC_CAP];
+    double v[ANC_CAP], B;
+    for (uint32_t q = 0; q < ne; q++) {
+        lines[nl] |= UINT32_C(1) << q;
+        nl += p[q].x > 0; /* a run's end */
+        v[q] = r->base + g * closed2(p[q].p.ix, p[q].p.w, d); /* as full_closed() */
     }
-    return B; /* = base + g * (max-min of K): prog_eval() */
+    memcpy(tmp, p, ne * sizeof *p);
+    uint32_t nl2 = narrow_lines(lines, nl, v, v, H2, keep, &kept, &B);
+    /* still runs, but in narrow_lines()' order */
+    for (uint32_t l = 0; l < nl2; l++) {
+        uint32_t was = ne2;
+        for (uint32_t m = keep[l]; m; m &= m - 1)
+            p[ne2++] = tmp[low_bit(m)];
+        keep[l] = (uint32_t)(((UINT64_C(1) << (ne2 - was)) - 1) << was);
+    }
+    mark_runs(p, keep, nl2);
+    r->ne = (uint16_t)ne2, r->nl = (uint8_t)nl2;
+    stamp(r, cum, H2, g);
 }
 
-/* A single-thread pass over the store: every record whose anchor holds and
- * is not due to narrow (those bounded_row() takes). */
+/* prog_pass() on unanchored record r, which ends at off: its max-min,
+ * sampled for PROG_GO or, in the pass that anchors them, anchored and
+ * written at *wp (anchored in place: the records shrink, so what is written
+ * stays behind what is still to be read).  Out of line: prog_pass()'s loop
+ * over anchored records keeps its registers. */
+#if defined(__GNUC__)
+__attribute__((noinline))
+#endif
+static double prog_dense(compiler *c, worker *w, prec *r, size_t off, size_t *wp)
+{
+    const double *d = c->d, g = c->gamma;
+    double lk[2 * 64]; /* go: line minima of K */
+    int go = c->p_go == 1, sampled = c->anc_slack > 0 && (go || r->sp % PROG_SAMPLE == 0);
+    double h = go ? prog_eval_lines(r, d, g, w->lo, lk) : prog_eval(r, d, g, sampled ? w->lo : NULL);
+    if (!sampled)
+        return h;
+    for (uint32_t e = 0; e < r->ne; e++)
+        w->lo[e] = r->base + g * w->lo[e]; /* as full_closed() */
+    if (!go) {
+        sample(c, w, r->sp, w->lo, r->mx, r->my);
+        return h;
+    }
+    if (*wp == SIZE_MAX)
+        *wp = off - r->size;
+    *wp += anchor_dense(c, w, r, lk, c->p_buf + *wp, off - *wp);
+    return h;
+}
+
+/* A single-thread pass over the store: every unanchored record, and every
+ * anchored one whose anchor holds (the others are left to bounded_row()),
+ * narrowed when it is due. */
 static void prog_pass(compiler *c, worker *w)
 {
     const double *d = c->d, g = c->gamma;
@@ -1527,44 +1649,64 @@ static void prog_pass(compiler *c, worker *w)
     uint32_t it = c->iter, na2 = c->na * c->na;
     uint64_t anchored = 0, terms = 0, pairs = 0;
     int go = c->p_go == 1;
+    size_t wp = SIZE_MAX; /* go: where the next anchored record goes */
     for (size_t off = 0; off < c->p_len;) {
         prec *r = (prec *)(c->p_buf + off);
         uint32_t sp = r->sp;
         double h;
         off += r->size;
         if (!r->mx) {
-            double moved = g * (cumk - r->cum), H = r->h;
-            moved += 1e-12 * (moved + 1) + 1e-15; /* as bounded_row() */
-            if (!(moved <= H))
+            if (!(cumk <= r->lim))
                 continue; /* bounded_row(): from the anchor, or anchored afresh */
             anchored++;
             terms += r->ne;
+            const rprog *p = (const rprog *)(r + 1);
+            double H = r->h;
             /* the slack it was taken with is far more than is left to move */
-            double H2 = dmin(slack, H - moved);
-            if (slack > 0 && narrow_at <= H && H2 > 0)
-                h = prog_narrow(r, d, g, H2, cumk);
-            else if (r->part)
-                h = prog_eval_part(r, d, g);
-            else
-                h = prog_eval(r, d, g, w->lo);
+            if (narrow_at <= H && slack > 0) {
+                double moved = g * (cumk - r->cum);
+                moved += 1e-12 * (moved + 1) + 1e-15; /* as bounded_row() */
+                double H2 = dmin(slack, H - moved), lo, hi;
+                h = r->base + g * run_span(p, r->ne, d, &lo, &hi);
+                /* Nothing to drop when every candidate lies below the
+                 * lowest line's limit (line_lim() grows with the line
+                 * minimum, so every line and candidate passes
+                 * narrow_lines()' tests): a new stamp is all.  Three
+                 * narrowings in four on the clusters. */
+                if (!(H2 > 0))
+                    ;
+                else if (r->base + g * hi < line_lim(r->base + g * lo, H2))
+                    stamp(r, cumk, H2, g);
+                else
+                    prog_narrow(r, d, g, H2, cumk);
+            } else {
+                h = r->base + g * run_max_min(p, r->ne, d);
+            }
             goto store;
         }
-        int sampled = slack > 0 && (go || sp % PROG_SAMPLE == 0);
-        h = prog_eval(r, d, g, sampled ? w->lo : NULL);
-        if (sampled) {
-            for (uint32_t e = 0; e < r->ne; e++)
-                w->lo[e] = r->base + g * w->lo[e]; /* as full_closed() */
-            if (go)
-                anchor_dense(c, w, r);
-            else
-                sample(c, w, sp, w->lo, r->mx, r->my);
-        }
+        uint32_t at = r->at; /* (r may be overwritten: prog_dense()) */
         terms += r->ne;
+        if (go || (slack > 0 && sp % PROG_SAMPLE == 0))
+            h = prog_dense(c, w, r, off, &wp);
+        else
+            h = prog_eval(r, d, g, NULL);
+        pairs++;
+        c->p_done[sp] = it;
+        dn[at] = h;
+        change = dmax(change, fabs(h - d[at]));
+        continue;
     store:
         pairs++;
         c->p_done[sp] = it;
         dn[r->at] = h;
         change = dmax(change, fabs(h - d[r->at]));
+    }
+    if (go && wp != SIZE_MAX) { /* the unanchored records are gone */
+        c->p_len = wp;
+        c->p_dense_in = 0;
+        c->p_sparse = 0;
+        for (size_t off = 0; off < c->p_len; off += ((const prec *)(c->p_buf + off))->size)
+            c->p_sparse++;
     }
     w->change = change;
     w->anchored += anchored;
@@ -1783,18 +1925,22 @@ static int run_pass(compiler *c)
      * clusters, with 2 threads, each of 89 passes of 0.1 ms took longer than
      * on one, and so did the 0.6 ms final pass).  The estimate is the last
      * iteration's time (single-thread equivalent), or for the first
-     * iteration and the final pass the cold pass over every LP. */
+     * iteration and the final pass the cold pass over every LP.  A pass
+     * that builds the store or anchors its unanchored records does so once:
+     * its time is not an estimate of the next one (on a slow moment of this
+     * machine the clusters' anchoring pass took over 1 ms, and the next
+     * passes went to the workers and the row path, at twice the time). */
     double est = c->final_pass || c->iter_count == 0 ? c->pass_work : c->last_pass;
-    int pool = c->threads > 1 && (!c->fast || est >= 1e-3);
+    int pool = c->threads > 1 && (!c->fast || est >= 1e-3), once = 0;
     double start = mdpm__now();
     c->p_skip = !pool && c->p_done && !c->final_pass && c->klast && c->iter <= c->cum_cap;
     if (c->p_skip) {
         /* the first pass with anchors on anchors the unanchored records
-         * from their own evaluation; the next one rebuilds */
+         * from their own evaluation, in place */
         if (c->p_dense_in && c->anc_go && c->p_go == 0 && c->anc_slack > 0)
-            c->p_go = 1;
+            c->p_go = 1, once = 1;
         else if (!c->p_built || c->p_stale * 8 > c->p_sparse || (c->p_dense_in && c->anc_go))
-            prog_build(c);
+            prog_build(c), once = 1;
         prog_pass(c, &c->w[0]);
         if (c->p_go == 1)
             c->p_go = 2;
@@ -1826,7 +1972,7 @@ static int run_pass(compiler *c)
         pthread_mutex_unlock(&c->mu);
     }
 #endif
-    if (!c->final_pass) {
+    if (!c->final_pass && !once) {
         double took = mdpm__now() - start;
 #if MDPM_HAVE_THREADS
         if (pool)
