@@ -977,9 +977,24 @@ static int anchor_try(compiler *c, worker *w, size_t sp, uint32_t mx, uint32_t m
     return 1;
 }
 
+/* anchor()'s tries, from the line minima of lo and of hi and their largest
+ * B: the iteration's slack or, when the candidates do not fit, a quarter
+ * of it, and so on; 1 if anchored. */
+static int anchor_lines(compiler *c, worker *w, size_t sp, uint32_t mx, uint32_t my, const uint32_t *code,
+                        const double *lo, const double *lmin, const double *umin, double B)
+{
+    double H = c->anc_slack;
+    for (int tries = 0; tries < 4; tries++, H /= 4)
+        if (anchor_try(c, w, sp, mx, my, code, lo, lmin, umin, B, H)) {
+            c->anc_cf[sp] = ANC_RAW; /* compiled when first used */
+            return 1;
+        }
+    c->anc_n[sp] = ANC_NONE;
+    return 0;
+}
+
 /* Anchor state pair sp (triangle index) from a full evaluation's
- * lo/hi (as for anchor_try()), with the iteration's slack or, when the
- * candidates do not fit, a quarter of it, and so on. */
+ * lo/hi (as for anchor_try()): anchor_lines(). */
 static void anchor(compiler *c, worker *w, size_t sp, uint32_t mx, uint32_t my,
                    const uint32_t *code, const double *lo, const double *hi)
 {
@@ -997,13 +1012,7 @@ static void anchor(compiler *c, worker *w, size_t sp, uint32_t mx, uint32_t my,
             umin[dir * mx + l] = u;
             B = dmax(B, m);
         }
-    double H = c->anc_slack;
-    for (int tries = 0; tries < 4; tries++, H /= 4)
-        if (anchor_try(c, w, sp, mx, my, code, lo, lmin, umin, B, H)) {
-            c->anc_cf[sp] = ANC_RAW; /* compiled when first used */
-            return;
-        }
-    c->anc_n[sp] = ANC_NONE;
+    anchor_lines(c, w, sp, mx, my, code, lo, lmin, umin, B);
 }
 
 /* Every delta of state pair (x, y) over the distinct actions ax, ay when
@@ -1265,13 +1274,22 @@ static size_t prec_size(uint32_t ne, int anchored)
     return sizeof(prec) + (anchored ? sizeof(rprog) : sizeof(prog)) * (size_t)ne;
 }
 
-/* Mark the runs of programs p (lines: masks over positions, disjoint and
- * in order, nl > 0) with their ends. */
+/* The programs of runs copied from these lines, one run per line. */
+static uint32_t lines_bits(const uint32_t *lines, uint32_t nl)
+{
+    uint32_t ne = 0;
+    for (uint32_t l = 0; l < nl; l++)
+        ne += bit_count(lines[l]);
+    return ne;
+}
+
+/* Mark the ends of the runs of programs p, copied one after the other from
+ * these lines (one run per line, as long as the line has bits; nl > 0). */
 static void mark_runs(rprog *p, const uint32_t *lines, uint32_t nl)
 {
     for (uint32_t l = 0; l < nl; l++)
-        for (uint32_t mask = lines[l]; mask; mask &= mask - 1)
-            p[low_bit(mask)].x = (mask & (mask - 1)) == 0 ? INFINITY : -INFINITY;
+        for (uint32_t k = bit_count(lines[l]); k; k--, p++)
+            p->x = k == 1 ? INFINITY : -INFINITY;
 }
 
 /* LP t (pairs i < j) as a 2x2 form for closed2(), which then computes what
@@ -1321,10 +1339,7 @@ static unsigned prog_key(compiler *c, size_t sp, uint32_t x, uint32_t y, int den
         if (c->anc_cf[sp] != 1 || ks[AK_CN] != ks[AK_TP])
             return 0; /* a transport LP, or a closed form of more terms */
     }
-    const uint32_t *al = c->anc_l + sp * c->alines;
-    unsigned ne = 0;
-    for (uint32_t l = 0; l < c->anc_nl[sp]; l++)
-        ne += bit_count(al[l]);
+    uint32_t ne = lines_bits(c->anc_l + sp * c->alines, c->anc_nl[sp]);
     if (ne > ANC_CAP)
         return 0; /* runs too long for prog_narrow() */
     return 1 + (ne - 1) * 16u + (c->anc_nl[sp] - 1);
@@ -1357,22 +1372,19 @@ static void prec_write(const compiler *c, size_t sp, uint32_t x, uint32_t y, uns
             }
         return;
     }
-    uint32_t nl = c->anc_nl[sp], runs[ANC_LINES], ne = 0;
+    uint32_t nl = c->anc_nl[sp], ne = 0;
     const uint16_t *cand = c->anc_e + sp * c->acap;
     const uint32_t *al = c->anc_l + sp * c->alines;
     rprog *p = (rprog *)(r + 1);
     r->nl = (uint8_t)nl, r->mx = r->my = 0;
     stamp(r, c->anc_cum[sp], c->anc_h[sp], c->gamma);
-    for (uint32_t l = 0; l < nl; l++) {
-        uint32_t was = ne;
+    for (uint32_t l = 0; l < nl; l++)
         for (uint32_t mask = al[l]; mask; mask &= mask - 1, ne++) {
             uint32_t q = low_bit(mask), i = x * na + (cand[q] >> 8), j = y * na + (cand[q] & 0xFF);
             uniform(c, mdpm_tri_index(N, i, j), i, j, p[ne].p.ix, p[ne].p.w);
         }
-        runs[l] = (uint32_t)(((UINT64_C(1) << (ne - was)) - 1) << was);
-    }
     r->ne = (uint16_t)ne;
-    mark_runs(p, runs, nl);
+    mark_runs(p, al, nl);
 }
 
 /* Rebuild the store from the present anchors (and, until anchors go on,
@@ -1430,9 +1442,8 @@ static void prog_build(compiler *c)
 /* An unanchored record's max-min: the arithmetic of full_hausdorff(), to
  * the bit.  The max-min is taken over the Kantorovich terms K and mapped to
  * base + gamma K once: x -> fl(base + fl(g x)) is nondecreasing (g > 0), so
- * it commutes with min and max exactly.  lo, when not NULL, gets the terms
- * K. */
-static inline double prog_eval(const prec *r, const double *d, double g, double *lo)
+ * it commutes with min and max exactly. */
+static inline double prog_eval(const prec *r, const double *d, double g)
 {
     const prog *pg = (const prog *)(r + 1);
     uint32_t mx = r->mx, my = r->my;
@@ -1442,19 +1453,11 @@ static inline double prog_eval(const prec *r, const double *d, double g, double 
         col[t] = INFINITY;
     for (uint32_t s = 0; s < mx; s++) {
         double m = INFINITY;
-        if (lo) /* two loops: no test per entry */
-            for (uint32_t t = 0; t < my; t++, pg++) {
-                double v = closed2(pg->ix, pg->w, d);
-                *lo++ = v;
-                m = dmin(m, v);
-                col[t] = dmin(col[t], v);
-            }
-        else
-            for (uint32_t t = 0; t < my; t++, pg++) {
-                double v = closed2_raw(pg->ix, pg->w, d); /* clamped below */
-                m = dmin(m, v);
-                col[t] = dmin(col[t], v);
-            }
+        for (uint32_t t = 0; t < my; t++, pg++) {
+            double v = closed2_raw(pg->ix, pg->w, d); /* clamped below */
+            m = dmin(m, v);
+            col[t] = dmin(col[t], v);
+        }
         best = dmax(best, m);
     }
     for (uint32_t t = 0; t < my; t++)
@@ -1463,7 +1466,7 @@ static inline double prog_eval(const prec *r, const double *d, double g, double 
 }
 
 /* prog_eval() with its terms K in lo and their line minima in lk (rows,
- * then columns), for anchor_dense(). */
+ * then columns), for sample() and anchor_dense(). */
 static double prog_eval_lines(const prec *r, const double *d, double g, double *lo, double *lk)
 {
     const prog *pg = (const prog *)(r + 1);
@@ -1539,20 +1542,12 @@ static size_t anchor_dense(compiler *c, worker *w, const prec *r, const double *
     for (uint32_t s = 0; s < mx; s++)
         for (uint32_t t = 0; t < my; t++)
             w->code[s * my + t] = ax[s] * na + ay[t];
-    double H = c->anc_slack;
-    int ok = 0;
-    for (int tries = 0; tries < 4 && !ok; tries++, H /= 4)
-        ok = anchor_try(c, w, sp, mx, my, w->code, w->lo, lmin, lmin, B, H);
-    if (!ok) {
-        c->anc_n[sp] = ANC_NONE;
+    if (!anchor_lines(c, w, sp, mx, my, w->code, w->lo, lmin, lmin, B))
         return 0;
-    }
-    c->anc_cf[sp] = ANC_RAW; /* compiled when first used */
     /* the record: prec_write()'s, its programs taken from r's */
-    uint32_t nl = c->anc_nl[sp], ne = 0, ent[ANC_CAP], runs[ANC_LINES];
+    uint32_t nl = c->anc_nl[sp], ent[ANC_CAP];
     const uint32_t *al = c->anc_l + sp * c->alines;
-    for (uint32_t l = 0; l < nl; l++)
-        ne += bit_count(al[l]);
+    uint32_t ne = lines_bits(al, nl);
     size_t size = prec_size(ne, 1);
     if (ne > ANC_CAP || size > room) {
         w->stale++; /* anchored, not in the store */
@@ -1564,12 +1559,9 @@ static size_t anchor_dense(compiler *c, worker *w, const prec *r, const double *
     rprog tmp[ANC_CAP];
     const prog *pg = (const prog *)(r + 1);
     double cum = c->anc_cum[sp], h = c->anc_h[sp];
-    for (uint32_t l = 0, k = 0; l < nl; l++) {
-        uint32_t was = k;
+    for (uint32_t l = 0, k = 0; l < nl; l++)
         for (uint32_t mask = al[l]; mask; mask &= mask - 1)
             tmp[k++].p = pg[ent[low_bit(mask)]];
-        runs[l] = (uint32_t)(((UINT64_C(1) << (k - was)) - 1) << was);
-    }
     prec *a = (prec *)dst;
     a->sp = sp, a->at = at;
     a->size = (uint32_t)size;
@@ -1577,7 +1569,7 @@ static size_t anchor_dense(compiler *c, worker *w, const prec *r, const double *
     a->base = base;
     stamp(a, cum, h, g);
     memcpy(a + 1, tmp, ne * sizeof *tmp);
-    mark_runs((rprog *)(a + 1), runs, nl);
+    mark_runs((rprog *)(a + 1), al, nl);
     return size;
 }
 
@@ -1599,19 +1591,17 @@ static void prog_narrow(prec *r, const double *d, double g, double H2, double cu
     memcpy(tmp, p, ne * sizeof *p);
     uint32_t nl2 = narrow_lines(lines, nl, v, v, H2, keep, &kept, &B);
     /* still runs, but in narrow_lines()' order */
-    for (uint32_t l = 0; l < nl2; l++) {
-        uint32_t was = ne2;
+    for (uint32_t l = 0; l < nl2; l++)
         for (uint32_t m = keep[l]; m; m &= m - 1)
             p[ne2++] = tmp[low_bit(m)];
-        keep[l] = (uint32_t)(((UINT64_C(1) << (ne2 - was)) - 1) << was);
-    }
     mark_runs(p, keep, nl2);
     r->ne = (uint16_t)ne2, r->nl = (uint8_t)nl2;
     stamp(r, cum, H2, g);
 }
 
-/* prog_pass() on unanchored record r, which ends at off: its max-min,
- * sampled for PROG_GO or, in the pass that anchors them, anchored and
+/* prog_pass() on unanchored record r, which ends at off, when it is
+ * sampled or anchored (anc_slack > 0): its max-min, sampled for PROG_GO or,
+ * in the pass that anchors them, anchored and
  * written at *wp (anchored in place: the records shrink, so what is written
  * stays behind what is still to be read).  Out of line: prog_pass()'s loop
  * over anchored records keeps its registers. */
@@ -1620,15 +1610,12 @@ __attribute__((noinline))
 #endif
 static double prog_dense(compiler *c, worker *w, prec *r, size_t off, size_t *wp)
 {
-    const double *d = c->d, g = c->gamma;
-    double lk[2 * 64]; /* go: line minima of K */
-    int go = c->p_go == 1, sampled = c->anc_slack > 0 && (go || r->sp % PROG_SAMPLE == 0);
-    double h = go ? prog_eval_lines(r, d, g, w->lo, lk) : prog_eval(r, d, g, sampled ? w->lo : NULL);
-    if (!sampled)
-        return h;
+    const double g = c->gamma;
+    double lk[2 * 64]; /* line minima of K */
+    double h = prog_eval_lines(r, c->d, g, w->lo, lk);
     for (uint32_t e = 0; e < r->ne; e++)
         w->lo[e] = r->base + g * w->lo[e]; /* as full_closed() */
-    if (!go) {
+    if (c->p_go != 1) {
         sample(c, w, r->sp, w->lo, r->mx, r->my);
         return h;
     }
@@ -1652,7 +1639,7 @@ static void prog_pass(compiler *c, worker *w)
     size_t wp = SIZE_MAX; /* go: where the next anchored record goes */
     for (size_t off = 0; off < c->p_len;) {
         prec *r = (prec *)(c->p_buf + off);
-        uint32_t sp = r->sp;
+        uint32_t sp = r->sp, at = r->at; /* (r may be overwritten: prog_dense()) */
         double h;
         off += r->size;
         if (!r->mx) {
@@ -1682,24 +1669,17 @@ static void prog_pass(compiler *c, worker *w)
             } else {
                 h = r->base + g * run_max_min(p, r->ne, d);
             }
-            goto store;
+        } else {
+            terms += r->ne;
+            if (go || (slack > 0 && sp % PROG_SAMPLE == 0))
+                h = prog_dense(c, w, r, off, &wp);
+            else
+                h = prog_eval(r, d, g);
         }
-        uint32_t at = r->at; /* (r may be overwritten: prog_dense()) */
-        terms += r->ne;
-        if (go || (slack > 0 && sp % PROG_SAMPLE == 0))
-            h = prog_dense(c, w, r, off, &wp);
-        else
-            h = prog_eval(r, d, g, NULL);
         pairs++;
         c->p_done[sp] = it;
         dn[at] = h;
         change = dmax(change, fabs(h - d[at]));
-        continue;
-    store:
-        pairs++;
-        c->p_done[sp] = it;
-        dn[r->at] = h;
-        change = dmax(change, fabs(h - d[r->at]));
     }
     if (go && wp != SIZE_MAX) { /* the unanchored records are gone */
         c->p_len = wp;
