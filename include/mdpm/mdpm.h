@@ -53,6 +53,36 @@ void mdpm_ctx_free(mdpm_ctx *ctx);
 /* The last diagnostic (message empty when none). */
 const mdpm_diag *mdpm_last_diag(const mdpm_ctx *ctx);
 
+/*
+ * Text that may reach a terminal.  Names (in model, ground, demonstration
+ * and metric files) and everything printed from them must be printable
+ * UTF-8: no C0 control byte (< 0x20), no DEL (0x7f), no C1 control
+ * (U+0080..U+009F), and no ill-formed sequence (a stray continuation byte,
+ * an overlong form, a surrogate, beyond U+10FFFF, a truncated sequence) --
+ * an 8-bit terminal reads bytes 0x80..0x9f as C1 controls.  The host
+ * readers refuse such names; the runtime, within its flash budget, refuses
+ * only C0 and DEL (MDPM_ERR_NAME_TEXT), so tools escape (mdpm_escape) every
+ * name they print from a metric file.
+ *
+ * mdpm_text_seq: the length of the acceptable character at s[0..n), or 0
+ * when s[0] starts an unacceptable one (or n == 0).
+ * mdpm_text_check: the offset of the first unacceptable byte, or n when
+ * all n bytes are acceptable.
+ */
+size_t mdpm_text_seq(const void *s, size_t n);
+size_t mdpm_text_check(const void *s, size_t n);
+
+/*
+ * Escape untrusted text for a terminal: every byte that mdpm_text_check()
+ * would refuse (C0 and C1 controls, DEL, ill-formed UTF-8) becomes the four
+ * characters \xNN (lower-case hex); everything else is copied.  Writes at
+ * most cap bytes including the terminating NUL, never splitting a character
+ * or an escape; returns the length written (dst != NULL, cap > 0) or, with
+ * dst == NULL, the length the whole escaped text needs.  Every diagnostic
+ * the library leaves (mdpm_last_diag) has been through this.
+ */
+size_t mdpm_escape(char *dst, size_t cap, const void *src, size_t n);
+
 /* Print the diagnostic as "file:line:col: message" (or "file: message" when
  * line is 0, or just the message when file is empty) plus newline. */
 void mdpm_diag_print(const mdpm_ctx *ctx, FILE *f);
@@ -76,7 +106,8 @@ size_t mdpm_ctx_mem_peak(const mdpm_ctx *ctx);
  */
 typedef struct mdpm_model {
     uint32_t n_states, n_actions;
-    double discount;          /* the file's discount (informational) */
+    double discount;          /* the file's `discount:` (1.0 when absent) */
+    int has_discount;         /* 1 when the file had a `discount:` line */
     int values_cost;          /* 1 when the file said "values: cost" */
     char **state_names;       /* n_states entries or NULL */
     char **action_names;      /* n_actions entries or NULL */
@@ -88,6 +119,11 @@ typedef struct mdpm_model {
 
 typedef struct mdpm_parse_opts {
     double prob_tol; /* |row sum - 1| allowed; default 1e-5 */
+    int ignore_observations; /* 1: accept a POMDP, check its `observations:`
+                                and `O:` lines, use the underlying MDP with
+                                observation-dependent rewards folded in as
+                                pomdp-solve does (formats/cassandra-mdp.md);
+                                0 (default): refuse a POMDP */
 } mdpm_parse_opts;
 
 void mdpm_parse_opts_default(mdpm_parse_opts *o);

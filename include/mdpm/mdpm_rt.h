@@ -64,11 +64,13 @@ enum mdpm_error {
     MDPM_ERR_VALUE = -19,     /* a stored distance is NaN, infinite or negative */
     MDPM_ERR_INTERRUPTED = -20, /* cancelled by the caller (signal, callback) */
     MDPM_ERR_LIMIT = -21,     /* input exceeds a documented limit */
-    MDPM_ERR_RANGE = -22      /* index out of range */
+    MDPM_ERR_RANGE = -22,     /* index out of range */
+    MDPM_ERR_NAME_TEXT = -23  /* a name holds a control byte (< 0x20 or 0x7f) */
 };
 
 /* A short English sentence for an error code; never NULL. */
 const char *mdpm_strerror(int err);
+
 
 /* Storage precision of metric values (on-disk numbers). */
 enum mdpm_precision { MDPM_PREC_F32 = 1, MDPM_PREC_U16 = 2, MDPM_PREC_U8 = 3 };

@@ -160,13 +160,18 @@ void mdpm__diag_clear(mdpm_ctx *ctx) { memset(&ctx->diag, 0, sizeof ctx->diag); 
 void mdpm__diag(mdpm_ctx *ctx, const char *file, unsigned line, unsigned col, const char *fmt,
                 ...)
 {
+    /* Diagnostics quote input text; escape it so that a message is always
+     * one line of printable text (mdpm_escape). */
+    char raw[sizeof ctx->diag.message];
     va_list ap;
-    snprintf(ctx->diag.file, sizeof ctx->diag.file, "%s", file ? file : "");
+    file = file ? file : "";
+    mdpm_escape(ctx->diag.file, sizeof ctx->diag.file, file, strlen(file));
     ctx->diag.line = line;
     ctx->diag.col = col;
     va_start(ap, fmt);
-    vsnprintf(ctx->diag.message, sizeof ctx->diag.message, fmt, ap);
+    vsnprintf(raw, sizeof raw, fmt, ap);
     va_end(ap);
+    mdpm_escape(ctx->diag.message, sizeof ctx->diag.message, raw, strlen(raw));
 }
 
 const mdpm_diag *mdpm_last_diag(const mdpm_ctx *ctx) { return &ctx->diag; }

@@ -971,6 +971,7 @@ static int parse_statement(parser *ps)
             return rc;
         if (!(ps->m->discount >= 0 && ps->m->discount <= 1))
             return PERR(ps, &t, "discount %s is out of range [0, 1]", found(&t, fb));
+        ps->m->has_discount = 1;
         return 0;
     case PRE_VALUES:
         if (!tok_is(&t, "reward") && !tok_is(&t, "cost"))
@@ -1041,7 +1042,11 @@ static int finish(parser *ps, const char *text, size_t len)
 
 /* ---------------------------------------------------------------- API */
 
-void mdpm_parse_opts_default(mdpm_parse_opts *o) { o->prob_tol = 1e-5; }
+void mdpm_parse_opts_default(mdpm_parse_opts *o)
+{
+    o->prob_tol = 1e-5;
+    o->ignore_observations = 0;
+}
 
 /* A model and its private part, carved from a fresh arena. */
 static int model_begin(mdpm_ctx *ctx, mdpm_arena *a, mdpm_model **m)

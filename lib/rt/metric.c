@@ -68,23 +68,25 @@ static int tri_bytes(uint32_t k, uint32_t w, uint32_t *out)
     return MDPM_OK;
 }
 
-/* Count NUL-terminated non-empty strings; the payload must end at a NUL. */
-static int names_ok(const uint8_t *p, uint32_t len, uint32_t want)
+/* `want` NUL-terminated non-empty strings without C0 control bytes or DEL
+ * (tools print names; mdpm.h: mdpm_text_check); the payload must end at a
+ * NUL. */
+static int names_check(const uint8_t *p, uint32_t len, uint32_t want)
 {
-    uint32_t count = 0, run = 0;
+    uint32_t count = 0, start = 0;
     if (len == 0 || p[len - 1] != 0)
-        return 0;
+        return MDPM_ERR_NAMES;
     for (uint32_t i = 0; i < len; i++) {
-        if (p[i] == 0) {
-            if (run == 0)
-                return 0;
+        if (p[i] < 0x20u || p[i] == 0x7fu) {
+            if (p[i] != 0)
+                return MDPM_ERR_NAME_TEXT;
+            if (i == start)
+                return MDPM_ERR_NAMES;
             count++;
-            run = 0;
-        } else {
-            run++;
+            start = i + 1;
         }
     }
-    return count == want;
+    return count == want ? MDPM_OK : MDPM_ERR_NAMES;
 }
 
 int mdpm_rt_open(mdpm_rt_metric *m, const void *buf, size_t len)
@@ -178,8 +180,11 @@ int mdpm_rt_open(mdpm_rt_metric *m, const void *buf, size_t len)
     /* Empty metric sections (n = 1 or N = 1) carry offset 0; point them at the
      * header so the view never holds NULL. */
     if (flags & MDPM_FLAG_HAS_NAMES) {
-        if (!names_ok(p + off[2], slen[2], n) || !names_ok(p + off[3], slen[3], na))
-            return MDPM_ERR_NAMES;
+        int rc = names_check(p + off[2], slen[2], n);
+        if (rc == MDPM_OK)
+            rc = names_check(p + off[3], slen[3], na);
+        if (rc != MDPM_OK)
+            return rc;
     } else if (slen[2] || slen[3]) {
         return MDPM_ERR_NAMES;
     }

@@ -2,7 +2,7 @@
  * index, keeps them in .rodata without a table of pointers. */
 #include "mdpm/mdpm_rt.h"
 
-/* The sentences for 0, -1, ..., MDPM_ERR_RANGE in order, then the one for
+/* The sentences for 0, -1, ..., MDPM_ERR_NAME_TEXT in order, then the one for
  * any other code. */
 static const char texts[] =
     "success\0"
@@ -28,12 +28,13 @@ static const char texts[] =
     "interrupted\0"
     "input exceeds a size limit\0"
     "index out of range\0"
+    "control byte in a name\0"
     "unknown error";
 
 const char *mdpm_strerror(int err)
 {
     const char *s = texts;
-    unsigned k = err <= 0 && err >= MDPM_ERR_RANGE ? (unsigned)-err : (unsigned)-MDPM_ERR_RANGE + 1u;
+    unsigned k = err <= 0 && err >= MDPM_ERR_NAME_TEXT ? (unsigned)-err : (unsigned)-MDPM_ERR_NAME_TEXT + 1u;
     while (k--)
         while (*s++ != 0) {
         }
