@@ -1,6 +1,7 @@
 /*
  * file.c -- encoding a compiled metric as a file image
- * (formats/mdpm-metric.md), and the atomic write that puts it on disk.
+ * (formats/mdpm-metric.md), the atomic write that puts it on disk, and
+ * reading a whole file as bytes (through the text readers' reader, scan.c).
  */
 #define _POSIX_C_SOURCE 200809L
 #include <errno.h>
@@ -12,7 +13,7 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
-#include "internal.h"
+#include "scan.h"
 
 static void st16(uint8_t *p, uint32_t v)
 {
@@ -301,52 +302,20 @@ int mdpm_write_atomic(mdpm_ctx *ctx, const char *path, const void *buf, size_t l
 
 int mdpm_read_file(mdpm_ctx *ctx, const char *path, uint8_t **buf, size_t *len)
 {
-    FILE *f = strcmp(path, "-") == 0 ? stdin : fopen(path, "rb");
-    if (!f) {
-        mdpm__diag(ctx, path, 0, 0, "cannot open: %s", strerror(errno));
-        return MDPM_ERR_IO;
-    }
-    size_t cap = 0, n = 0;
-    uint8_t *p = NULL;
-    for (;;) {
-        if (n == cap) {
-            size_t ncap = cap ? 2 * cap : 65536;
-            uint8_t *q = mdpm__alloc(ctx, ncap);
-            if (!q) {
-                mdpm__free(ctx, p, cap);
-                if (f != stdin)
-                    fclose(f);
-                mdpm__diag(ctx, path, 0, 0, "out of memory reading the file");
-                return MDPM_ERR_NOMEM;
-            }
-            if (p)
-                memcpy(q, p, n);
-            mdpm__free(ctx, p, cap);
-            p = q;
-            cap = ncap;
-        }
-        size_t k = fread(p + n, 1, cap - n, f);
-        n += k;
-        if (k == 0)
-            break;
-    }
-    int bad = ferror(f);
-    int err = errno;
-    if (f != stdin)
-        fclose(f);
-    if (bad) {
-        mdpm__free(ctx, p, cap);
-        mdpm__diag(ctx, path, 0, 0, "read error: %s", strerror(err));
-        return MDPM_ERR_IO;
-    }
+    char *text;
+    size_t n, cap;
+    int rc = mdpm__read_text(ctx, path, path, &text, &n, &cap);
+    if (rc)
+        return rc;
     /* Shrink to the exact size so callers can free with (buf, len). */
     uint8_t *q = mdpm__alloc(ctx, n ? n : 1);
     if (!q) {
-        mdpm__free(ctx, p, cap);
+        mdpm__free(ctx, text, cap);
+        mdpm__diag(ctx, path, 0, 0, "out of memory reading the file");
         return MDPM_ERR_NOMEM;
     }
-    memcpy(q, p, n);
-    mdpm__free(ctx, p, cap);
+    memcpy(q, text, n);
+    mdpm__free(ctx, text, cap);
     *buf = q;
     *len = n;
     return MDPM_OK;

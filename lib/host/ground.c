@@ -6,10 +6,9 @@
 #include <math.h>
 #include <string.h>
 
-#include "internal.h"
+#include "scan.h"
 
-
-#define SHOW 60
+#define SHOW MDPM__SHOW
 
 /*
  * Hop distances: BFS from every state over the undirected support graph,
@@ -136,7 +135,7 @@ typedef struct field {
 
 static int is_blank(int c) { return c == ' ' || c == '\t' || c == '\r' || c == '\v' || c == '\f'; }
 
-static unsigned add_sat(unsigned a, size_t b) { return b > UINT_MAX - a ? UINT_MAX : a + (unsigned)b; }
+#define add_sat mdpm__add_sat
 
 static void show(char buf[SHOW + 8], const mdpm_model *m, uint32_t i)
 {
@@ -178,8 +177,17 @@ static int state_field(mdpm_ctx *ctx, const char *file, unsigned line, const fie
     if (buf != small)
         mdpm__free(ctx, buf, f->len + 1);
     if (k < 0) {
+        int rc = mdpm__name_text(ctx, file, line, f->col, f->s, f->len);
+        if (rc)
+            return rc;
+        mdpm__near nr;
+        char nb[SHOW + 24];
+        mdpm__near_init(&nr, f->s, f->len);
+        for (uint32_t i = 0; m->state_names && i < m->n_states; i++)
+            mdpm__near_try(&nr, m->state_names[i], strlen(m->state_names[i]));
         mdpm__diag(ctx, file, line, f->col, "unknown state '%.*s'%s", shown, f->s,
-                   m->state_names ? "" : " (the model's states have no names; use indices)");
+                   m->state_names ? mdpm__near_text(&nr, nb)
+                                  : " (the model's states have no names; use indices)");
         return MDPM_ERR_PARSE;
     }
     *out = (uint32_t)k;
@@ -197,6 +205,9 @@ int mdpm_ground_parse(mdpm_ctx *ctx, const char *text, size_t len, const char *f
         return MDPM_ERR_INVAL;
     }
     const char *file = filename ? filename : "";
+    int rc0 = mdpm__not_metric(ctx, text, len, filename, "a ground-distance file");
+    if (rc0)
+        return rc0;
     uint32_t n = m->n_states;
     char b1[SHOW + 8], b2[SHOW + 8];
 
@@ -305,6 +316,17 @@ int mdpm_ground_parse(mdpm_ctx *ctx, const char *text, size_t len, const char *f
     return 0;
 }
 
+typedef struct load_args {
+    const mdpm_model *m;
+    double *d0;
+} load_args;
+
+static int parse_loaded(mdpm_ctx *ctx, const char *text, size_t len, const char *file, void *arg)
+{
+    load_args *la = arg;
+    return mdpm_ground_parse(ctx, text, len, file, la->m, la->d0);
+}
+
 int mdpm_ground_load(mdpm_ctx *ctx, const char *path, const mdpm_model *m, double *d0)
 {
     if (!ctx)
@@ -313,12 +335,6 @@ int mdpm_ground_load(mdpm_ctx *ctx, const char *path, const mdpm_model *m, doubl
         mdpm__diag(ctx, "", 0, 0, "mdpm_ground_load: NULL path");
         return MDPM_ERR_INVAL;
     }
-    char *buf;
-    size_t len, cap;
-    int rc = mdpm__read_text(ctx, path, &buf, &len, &cap);
-    if (rc)
-        return rc;
-    rc = mdpm_ground_parse(ctx, buf, len, strcmp(path, "-") ? path : "<stdin>", m, d0);
-    mdpm__free(ctx, buf, cap);
-    return rc;
+    load_args la = {m, d0};
+    return mdpm__load_text(ctx, path, parse_loaded, &la);
 }

@@ -48,15 +48,6 @@ void mdpm__diag(mdpm_ctx *ctx, const char *file, unsigned line, unsigned col, co
 #endif
     ;
 
-/* Text-reader helpers shared by the model and ground-distance readers
- * (model.c).  parse_number: a finite decimal number filling the whole token,
- * else MDPM_ERR_PARSE with a diagnostic at file:line:col.  read_text: the
- * whole file ("-" = stdin) in ctx memory, NUL-terminated; free with
- * mdpm__free(ctx, *buf, *cap). */
-int mdpm__parse_number(mdpm_ctx *ctx, const char *file, unsigned line, unsigned col,
-                       const char *s, size_t len, double *v);
-int mdpm__read_text(mdpm_ctx *ctx, const char *path, char **buf, size_t *len, size_t *cap);
-
 /* Monotonic seconds. */
 double mdpm__now(void);
 

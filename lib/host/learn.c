@@ -9,7 +9,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "internal.h"
+#include "scan.h"
 
 const double mdpm_sigma_grid[MDPM_SIGMA_GRID_LEN] = {1e-3, 2e-3, 5e-3, 1e-2, 2e-2, 5e-2, 0.1,
                                                      0.2,  0.5,  1,    2,    5,    10};
@@ -126,13 +126,31 @@ static long lookup(const char *tok, size_t len, uint32_t count, const name_index
     return -1;
 }
 
+/* "; did you mean 'x'?" from a metric file's name list, in file order. */
+static const char *suggest(const char *names, uint32_t len, uint32_t count, const char *tok,
+                           size_t tlen, char buf[MDPM__SHOW + 24])
+{
+    mdpm__near nr;
+    mdpm__near_init(&nr, tok, tlen);
+    for (uint32_t i = 0, k = 0; i < len && k < count; k++) {
+        const char *z = memchr(names + i, 0, len - i);
+        size_t l = z ? (size_t)(z - (names + i)) : len - i;
+        mdpm__near_try(&nr, names + i, l);
+        i += (uint32_t)l + 1;
+    }
+    return mdpm__near_text(&nr, buf);
+}
+
 int mdpm_demo_parse(mdpm_ctx *ctx, const char *text, size_t len, const char *filename,
                     const mdpm_rt_metric *m, mdpm_rt_demo *d)
 {
     unsigned line = 1;
     size_t pos = 0;
     int rc = MDPM_OK;
+    char nb[MDPM__SHOW + 24];
     mdpm__diag_clear(ctx);
+    if ((rc = mdpm__not_metric(ctx, text, len, filename, "a demonstration")))
+        return rc;
     name_index sx, ax;
     if (index_build(ctx, &sx, m->state_names, m->state_names_len, m->n_states) ||
         index_build(ctx, &ax, m->action_names, m->action_names_len, m->n_actions)) {
@@ -156,15 +174,13 @@ int mdpm_demo_parse(mdpm_ctx *ctx, const char *text, size_t len, const char *fil
                 i++;
                 continue;
             }
-            if (c == 0 || c < 0x20) {
-                mdpm__diag(ctx, filename, line, (unsigned)(i - pos + 1),
-                           "unexpected control character 0x%02x", c);
-                { rc = MDPM_ERR_PARSE; goto out; }
-            }
             size_t j = i;
-            while (j < eol && text[j] != ' ' && text[j] != '\t' && text[j] != '\r' && text[j] != '#' &&
-                   (unsigned char)text[j] >= 0x20)
+            while (j < eol && text[j] != ' ' && text[j] != '\t' && text[j] != '\r' && text[j] != '#')
                 j++;
+            /* Control bytes (NUL included) and invalid UTF-8 never reach a
+             * lookup or a message unescaped. */
+            if ((rc = mdpm__name_text(ctx, filename, line, (unsigned)(i - pos + 1), text + i, j - i)))
+                goto out;
             if (nt == 2) {
                 mdpm__diag(ctx, filename, line, (unsigned)(i - pos + 1),
                            "expected 'state action', found a third field");
@@ -190,7 +206,9 @@ int mdpm_demo_parse(mdpm_ctx *ctx, const char *text, size_t len, const char *fil
                 else
                     mdpm__diag(ctx, filename, line, tcol[0], "unknown state '%.*s'%s",
                                (int)(tlen[0] > 64 ? 64 : tlen[0]), tok[0],
-                               m->state_names ? "" : " (the metric file has no names: use indices)");
+                               m->state_names ? suggest(m->state_names, m->state_names_len, m->n_states,
+                                                        tok[0], tlen[0], nb)
+                                              : " (the metric file has no names: use indices)");
                 { rc = MDPM_ERR_PARSE; goto out; }
             }
             if (a < 0) {
@@ -200,7 +218,9 @@ int mdpm_demo_parse(mdpm_ctx *ctx, const char *text, size_t len, const char *fil
                 else
                     mdpm__diag(ctx, filename, line, tcol[1], "unknown action '%.*s'%s",
                                (int)(tlen[1] > 64 ? 64 : tlen[1]), tok[1],
-                               m->action_names ? "" : " (the metric file has no names: use indices)");
+                               m->action_names ? suggest(m->action_names, m->action_names_len,
+                                                         m->n_actions, tok[1], tlen[1], nb)
+                                               : " (the metric file has no names: use indices)");
                 { rc = MDPM_ERR_PARSE; goto out; }
             }
             int arc = mdpm_rt_demo_add(d, m, (uint32_t)s, (uint32_t)a);
@@ -218,16 +238,21 @@ out:
     return rc;
 }
 
+typedef struct load_args {
+    const mdpm_rt_metric *m;
+    mdpm_rt_demo *d;
+} load_args;
+
+static int parse_loaded(mdpm_ctx *ctx, const char *text, size_t len, const char *file, void *arg)
+{
+    load_args *la = arg;
+    return mdpm_demo_parse(ctx, text, len, file, la->m, la->d);
+}
+
 int mdpm_demo_load(mdpm_ctx *ctx, const char *path, const mdpm_rt_metric *m, mdpm_rt_demo *d)
 {
-    uint8_t *buf;
-    size_t len;
-    int rc = mdpm_read_file(ctx, path, &buf, &len);
-    if (rc)
-        return rc;
-    rc = mdpm_demo_parse(ctx, (const char *)buf, len, path, m, d);
-    mdpm_buffer_free(ctx, buf, len);
-    return rc;
+    load_args la = {m, d};
+    return mdpm__load_text(ctx, path, parse_loaded, &la);
 }
 
 /* ---------------------------------------------------------- bandwidth */
