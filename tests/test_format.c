@@ -263,6 +263,16 @@ static void e_empty_name(uint8_t *p, size_t l)
     p[off] = 0; /* "start" -> "" "tart": an empty name and one too many */
 }
 static void e_names_flag(uint8_t *p, size_t l) { (void)l; wr32(p + 44, rd32(p + 44) & ~1u); }
+static void e_name_esc(uint8_t *p, size_t l)
+{
+    (void)l;
+    p[rd32(p + 128 + 32 + 8) + 1] = 0x1b; /* "start" -> "s\x1bart" */
+}
+static void e_name_del(uint8_t *p, size_t l)
+{
+    (void)l;
+    p[rd32(p + 128 + 3 * 16 + 8)] = 0x7f; /* the first action name "go" -> "\x7fo" */
+}
 
 static void test_evil_files(void **state)
 {
@@ -302,6 +312,8 @@ static void test_evil_files(void **state)
         {"name without terminator", e_unterminated, 1, MDPM_ERR_NAMES},
         {"empty name", e_empty_name, 1, MDPM_ERR_NAMES},
         {"names present but flag clear", e_names_flag, 1, MDPM_ERR_NAMES},
+        {"ESC in a state name", e_name_esc, 1, MDPM_ERR_NAME_TEXT},
+        {"DEL in an action name", e_name_del, 1, MDPM_ERR_NAME_TEXT},
         {"CRC mismatch", e_minor, 0, MDPM_ERR_CRC},
     };
     fixture f;
@@ -326,6 +338,148 @@ static void test_evil_files(void **state)
     mdpm_ctx_free(f.ctx);
 }
 
+/* ------------------------------------------------ hostile bytes in the text readers */
+
+/* The last diagnostic is printable one-line UTF-8: no byte < 0x20, no 0x7f,
+ * nothing ill-formed (mdpm_text_check accepts exactly that). */
+static void assert_clean_diag(const mdpm_ctx *ctx, const char *what, int byte)
+{
+    const mdpm_diag *d = mdpm_last_diag(ctx);
+    size_t n = strlen(d->message), f = strlen(d->file);
+    if (!n || mdpm_text_check(d->message, n) != n || mdpm_text_check(d->file, f) != f)
+        fail_msg("%s with byte 0x%02x: diagnostic not clean text", what, byte);
+}
+
+static void expect_name_refused(const mdpm_ctx *ctx, int rc, const char *what, int byte)
+{
+    const char *msg = mdpm_last_diag(ctx)->message;
+    char want[64];
+    snprintf(want, sizeof want, "%s 0x%02x in a name",
+             byte < 0x20 || byte == 0x7f ? "control character" : "invalid UTF-8 byte", byte);
+    if (rc != MDPM_ERR_PARSE || !strstr(msg, want))
+        fail_msg("%s with byte 0x%02x: got %d '%s', want '%s'", what, byte, rc, msg, want);
+}
+
+static int hostile(int b) { return b < 0x20 || b == 0x7f || b >= 0x80; }
+/* Bytes the readers take as field separators (not part of any name). */
+static int model_ws(int b) { return b >= 0x09 && b <= 0x0d; }
+static int demo_ws(int b) { return b == '\t' || b == '\n' || b == '\r'; }
+
+static void test_text_readers_hostile_bytes(void **state)
+{
+    (void)state;
+    fixture f;
+    make(&f);
+    mdpm_ctx *ctx = f.ctx;
+    uint8_t *buf;
+    size_t len;
+    encode(&f, MDPM_PREC_F32, 1, &buf, &len);
+    mdpm_rt_metric v;
+    assert_int_equal(mdpm_rt_open(&v, buf, len), 0);
+    mdpm_rt_demo d;
+    assert_int_equal(mdpm_demo_alloc(ctx, &v, &d), 0);
+    mdpm_model *gm = NULL;
+    const char *gtext = "states: a b\nactions: x\nT: x identity\n";
+    assert_int_equal(mdpm_model_parse(ctx, gtext, strlen(gtext), "g.mdp", NULL, &gm), 0);
+    double d0[4];
+    mdpm_parse_opts po;
+    mdpm_parse_opts_default(&po);
+    po.ignore_observations = 1;
+
+    for (int b = 0; b < 256; b++) {
+        if (!hostile(b))
+            continue;
+        char t[256];
+        int rc, n;
+        mdpm_model *m = NULL;
+        /* model: in a declared name, a referenced name, a number, a keyword,
+         * an observation name */
+        static const char *const model_fmt[] = {
+            "states: a%cb c\nactions: x\nT: x identity\n",
+            "states: ab c\nactions: x\nT: x : a%cb : c 1\n",
+            "states: 2\nactions: 1\nT: 0 : 0 : 1 1%c\n",
+            "states: 2\nactions: 1\nT%c: 0 identity\n",
+            "states: 2\nactions: 1\nobservations: o%cp q\n",
+        };
+        for (size_t k = 0; k < sizeof model_fmt / sizeof model_fmt[0]; k++) {
+            n = snprintf(t, sizeof t, model_fmt[k], b ? b : '?');
+            if (!b) /* snprintf stops at NUL: put it in by hand */
+                *strchr(t, '?') = 0;
+            rc = mdpm_model_parse(ctx, t, (size_t)n, "t.mdp", &po, &m);
+            mdpm_model_free(ctx, m);
+            m = NULL;
+            if (model_ws(b) && (k == 0 || k == 2 || k == 3))
+                continue; /* a separator: these lines are then valid */
+            if (!rc)
+                fail_msg("model line %zu with byte 0x%02x accepted", k, b);
+            assert_clean_diag(ctx, "model", b);
+            if ((k == 0 || k == 1 || k == 4) && b && !model_ws(b))
+                expect_name_refused(ctx, rc, "model name", b);
+        }
+        /* ground: a state name, a distance */
+        n = snprintf(t, sizeof t, "a%cb b 0.5\n", b ? b : '?');
+        if (!b)
+            t[1] = 0;
+        rc = mdpm_ground_parse(ctx, t, (size_t)n, "g.tsv", gm, d0);
+        assert_int_not_equal(rc, 0);
+        assert_clean_diag(ctx, "ground", b);
+        if (b && !model_ws(b) && b != ' ')
+            expect_name_refused(ctx, rc, "ground name", b);
+        n = snprintf(t, sizeof t, "a b 0.5%c\n", b ? b : '?');
+        if (!b)
+            t[7] = 0;
+        rc = mdpm_ground_parse(ctx, t, (size_t)n, "g.tsv", gm, d0);
+        if (!model_ws(b))
+            assert_int_not_equal(rc, 0);
+        if (rc)
+            assert_clean_diag(ctx, "ground number", b);
+        /* demonstration: a state name, an action name, an index */
+        static const char *const demo_fmt[] = {"st%cart go\n", "start g%co\n", "1%c 0\n"};
+        for (size_t k = 0; k < 3; k++) {
+            n = snprintf(t, sizeof t, demo_fmt[k], b ? b : '?');
+            if (!b)
+                *strchr(t, '?') = 0;
+            mdpm_rt_demo_init(&d, d.samples, d.capacity);
+            rc = mdpm_demo_parse(ctx, t, (size_t)n, "d.demo", &v, &d);
+            if (demo_ws(b))
+                continue; /* splits the line: another error, or none */
+            assert_int_not_equal(rc, 0);
+            assert_clean_diag(ctx, "demo", b);
+            if (!demo_ws(b))
+                expect_name_refused(ctx, rc, "demo field", b);
+        }
+    }
+
+    /* A metric file where a text file is expected names itself. */
+    mdpm_model *m = NULL;
+    assert_int_equal(mdpm_model_parse(ctx, (const char *)buf, len, "x.mdpm", NULL, &m),
+                     MDPM_ERR_PARSE);
+    assert_string_equal(mdpm_last_diag(ctx)->message, "x.mdpm is an mdpm metric file, not a model");
+    assert_int_equal(mdpm_ground_parse(ctx, (const char *)buf, len, "x.mdpm", gm, d0),
+                     MDPM_ERR_PARSE);
+    assert_non_null(strstr(mdpm_last_diag(ctx)->message, "is an mdpm metric file, not a ground"));
+    assert_int_equal(mdpm_demo_parse(ctx, (const char *)buf, len, "x.mdpm", &v, &d),
+                     MDPM_ERR_PARSE);
+    assert_non_null(strstr(mdpm_last_diag(ctx)->message, "is an mdpm metric file, not a demo"));
+
+    /* Unknown names in a demonstration suggest the nearest known one. */
+    const char *demo = "start go\nstrat go\n";
+    assert_int_equal(mdpm_demo_parse(ctx, demo, strlen(demo), "d.demo", &v, &d), MDPM_ERR_PARSE);
+    assert_string_equal(mdpm_last_diag(ctx)->message, "unknown state 'strat'; did you mean 'start'?");
+    demo = "left sty\n";
+    assert_int_equal(mdpm_demo_parse(ctx, demo, strlen(demo), "d.demo", &v, &d), MDPM_ERR_PARSE);
+    assert_string_equal(mdpm_last_diag(ctx)->message, "unknown action 'sty'; did you mean 'stay'?");
+    demo = "left xyzzy\n";
+    assert_int_equal(mdpm_demo_parse(ctx, demo, strlen(demo), "d.demo", &v, &d), MDPM_ERR_PARSE);
+    assert_string_equal(mdpm_last_diag(ctx)->message, "unknown action 'xyzzy'");
+
+    mdpm_model_free(ctx, gm);
+    mdpm_demo_release(ctx, &d);
+    mdpm_buffer_free(ctx, buf, len);
+    assert_int_equal(mdpm_ctx_mem_used(ctx), 0);
+    mdpm_ctx_free(ctx);
+}
+
 static void test_strerror(void **state)
 {
     (void)state;
@@ -343,6 +497,7 @@ int main(void)
         cmocka_unit_test(test_roundtrip_u16),     cmocka_unit_test(test_roundtrip_u8),
         cmocka_unit_test(test_no_names_and_tiny), cmocka_unit_test(test_every_byte_corruption),
         cmocka_unit_test(test_evil_files),        cmocka_unit_test(test_strerror),
+        cmocka_unit_test(test_text_readers_hostile_bytes),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -351,7 +351,7 @@ static void test_errors_preamble(void **state)
     bad(ctx, "   # only a comment", 1, 20, "missing 'states:'");
     bad(ctx, "states: 2\n", 2, 1, "missing 'actions:'");
     bad(ctx, "observations: 2\n", 1, 1, "MDP reader");
-    bad(ctx, PRE "observations: 3\n", 3, 1, "POMDP");
+    bad(ctx, PRE "observations: 3\n", 3, 1, "--ignore-observations");
     bad(ctx, PRE "O: 0 : 0 : 0 1.0\n", 3, 1, "POMDP");
     bad(ctx, "states: 2\nstates: 3\n", 2, 1, "duplicate 'states:' line (the first is at line 1)");
     bad(ctx, "discount: 0.5\ndiscount: 0.5\n", 2, 1, "duplicate 'discount:'");
@@ -655,6 +655,7 @@ static void test_model_new(void **state)
     assert_true(r_(m, 0, 0) == -0.5); /* .25*4 + .75*-2 */
     assert_true(r_(m, 1, 0) == 3.0);
     assert_true(m->discount == 1.0);
+    assert_int_equal(m->has_discount, 0);
     assert_null(m->start);
     double both[8];
     memcpy(both, P, sizeof P);
@@ -750,6 +751,149 @@ static void test_load(void **state)
     assert_non_null(strstr(mdpm_last_diag(ctx)->message, "cannot open"));
 }
 
+/* ------------------------------------------------------------- POMDPs */
+
+static int parse_pomdp(mdpm_ctx *ctx, const char *text, mdpm_model **m)
+{
+    mdpm_parse_opts o;
+    mdpm_parse_opts_default(&o);
+    o.ignore_observations = 1;
+    return mdpm_model_parse(ctx, text, strlen(text), "t.mdp", &o, m);
+}
+
+static void bad_pomdp(mdpm_ctx *ctx, const char *text, unsigned line, unsigned col,
+                      const char *needle)
+{
+    mdpm_model *m = NULL;
+    int rc = parse_pomdp(ctx, text, &m);
+    const mdpm_diag *d = mdpm_last_diag(ctx);
+    if (rc != MDPM_ERR_PARSE || d->line != line || d->col != col || !strstr(d->message, needle)) {
+        fprintf(stderr, "on input:\n%s\nwanted %u:%u containing \"%s\", got %d: ", text, line,
+                col, needle, rc);
+        mdpm_diag_print(ctx, stderr);
+    }
+    assert_int_equal(rc, MDPM_ERR_PARSE);
+    assert_null(m);
+    assert_int_equal(d->line, line);
+    assert_int_equal(d->col, col);
+    assert_non_null(strstr(d->message, needle));
+}
+
+/* tests/data/models/obs_rewards.POMDP, worked by hand.  O(go, a) = (.5, .5),
+ * O(go, b) = (.8, .2), O(stay, a) = (.9, .1), O(stay, b) = (.5, .5).  The
+ * last matching R: line sets each R(a, s, t, o), except that a zero in an
+ * `R: a : s` matrix is not stored (pomdp-solve's sparse matrices), so it
+ * leaves the earlier -1.5 in place:
+ *   R(go, a, b)   = .8*10 + .2*4            = 8.8
+ *   R(go, a, a)   = .5*-1.5 + .5*4          = 1.25
+ *   R(go, b, a)   = .5*2 + .5*3             = 2.5
+ *   R(go, b, b)   = .8*-1.5 + .2*4          = -0.4
+ *   R(stay, a, a) = .9*5 + .1*-1.5          = 4.35
+ *   R(stay, a, b) = .5*7 + .5*6             = 6.5   (o2: 8, then 6)
+ *   R(stay, b, .) = 1                              (the last line wins)
+ * and r(s, a) = sum_t P R: r(a, go) = 8.8, r(b, go) = .7*2.5 + .3*-0.4 =
+ * 1.63, r(a, stay) = 4.35, r(b, stay) = 1. */
+static void test_pomdp_file(void **state)
+{
+    mdpm_ctx *ctx = *state;
+    char path[1024];
+    mdpm_model *m = NULL;
+    const char *dir = getenv("MDPM_TEST_DATA");
+    snprintf(path, sizeof path, "%s/models/obs_rewards.POMDP", dir ? dir : "tests/data");
+    assert_int_equal(mdpm_model_load(ctx, path, NULL, &m), MDPM_ERR_PARSE);
+    assert_int_equal(mdpm_last_diag(ctx)->line, 7);
+    assert_non_null(strstr(mdpm_last_diag(ctx)->message, "--ignore-observations"));
+    mdpm_parse_opts o;
+    mdpm_parse_opts_default(&o);
+    o.ignore_observations = 1;
+    int rc = mdpm_model_load(ctx, path, &o, &m);
+    if (rc)
+        mdpm_diag_print(ctx, stderr);
+    assert_int_equal(rc, 0);
+    assert_int_equal(m->n_states, 2);
+    assert_int_equal(m->n_actions, 2);
+    assert_true(m->discount == 0.9 && m->has_discount == 1);
+    const double want_R[2][2][2] = {{{1.25, 8.8}, {4.35, 6.5}}, {{2.5, -0.4}, {1, 1}}};
+    for (uint32_t s = 0; s < 2; s++)
+        for (uint32_t a = 0; a < 2; a++)
+            for (uint32_t t = 0; t < 2; t++)
+                assert_true(fabs(R_(m, s, a, t) - want_R[s][a][t]) < 1e-12);
+    assert_true(fabs(r_(m, 0, 0) - 8.8) < 1e-12);
+    assert_true(fabs(r_(m, 1, 0) - 1.63) < 1e-12);
+    assert_true(fabs(r_(m, 0, 1) - 4.35) < 1e-12);
+    assert_true(fabs(r_(m, 1, 1) - 1.0) < 1e-12);
+    assert_true(P_(m, 1, 0, 0) == 0.7 && P_(m, 1, 0, 1) == 0.3);
+    mdpm_model_free(ctx, m);
+}
+
+#define POMDP "states: 2\nactions: 1\nobservations: x y\nT: 0 identity\n" /* lines 1-4 */
+
+static void test_pomdp_forms(void **state)
+{
+    mdpm_ctx *ctx = *state;
+    mdpm_model *m = NULL;
+    /* O matrix and single entries; a sign as its own token; rows kept as
+     * written (0.999996 stays); cost negates the folded reward. */
+    assert_int_equal(parse_pomdp(ctx,
+                                 "values: cost\nstates: 2\nactions: 1\nobservations: x y\n"
+                                 "T: 0 : 0 : 0 0.999996\nT: 0 : 1 : 1 1\n"
+                                 "O: 0\n0.25 0.75\n1 0\nO: 0 : 1 : y 0\n"
+                                 "R: 0 : 0 : 0 : y - 2\nR: 0 : * : * : x + 4\n",
+                                 &m),
+                     0);
+    assert_true(P_(m, 0, 0, 0) == 0.999996);
+    assert_true(fabs(R_(m, 0, 0, 0) - -(0.25 * 4 + 0.75 * -2)) < 1e-15);
+    assert_true(fabs(R_(m, 1, 0, 1) - -4) < 1e-15);
+    assert_true(fabs(r_(m, 0, 0) - -0.999996 * -0.5) < 1e-15);
+    mdpm_model_free(ctx, m);
+    /* A wildcard observation after a specific one overrides it; a row form. */
+    assert_int_equal(parse_pomdp(ctx, POMDP "O: * : * uniform\nR: 0 : 0 : 0 3 5\n"
+                                          "R: 0 : 1 : 1 : y 7\nR: 0 : 1 : * : * 1\n", &m), 0);
+    assert_true(r_(m, 0, 0) == 4.0 && r_(m, 1, 0) == 1.0);
+    mdpm_model_free(ctx, m);
+    /* reset: back to the start distribution */
+    assert_int_equal(parse_pomdp(ctx, "states: 2\nactions: 1\nobservations: 1\nstart: 0.25 0.75\n"
+                                      "T: 0 : * reset\nO: 0 uniform\n", &m), 0);
+    assert_true(P_(m, 1, 0, 0) == 0.25 && P_(m, 1, 0, 1) == 0.75);
+    mdpm_model_free(ctx, m);
+
+    bad_pomdp(ctx, POMDP "O: 0 : 0 uniform\n", 6, 1, "missing row: no O: line gives action 0 and end state 1");
+    bad_pomdp(ctx, POMDP "O: 0 : * 0.5 0.25\n", 5, 1, "probabilities of O: 0 : 0 sum to 0.75");
+    bad_pomdp(ctx, POMDP "O: 0 identity\n", 5, 6, "not a form of O:");
+    bad_pomdp(ctx, POMDP "O: 0 : 0 : z 1\n", 5, 12, "unknown observation 'z'; did you mean 'x'?");
+    bad_pomdp(ctx, POMDP "O: 0 : 0 1\n", 6, 1, "expected 2 probabilities for row of O: 0 : 0, found 1");
+    bad_pomdp(ctx, POMDP "O: * uniform\nR: 0\n1 2 3 4\n", 7, 1, "MDP form");
+    bad_pomdp(ctx, POMDP "O: * uniform\nR: 0 : 0\n1 2 3\n", 8, 1, "expected 4 values for matrix of R: 0 : 0");
+    bad_pomdp(ctx, "states: 2\nactions: 1\nO: 0 uniform\n", 3, 1, "before the 'observations:' line");
+    bad_pomdp(ctx, "states: 2\nactions: 1\nobservations: x x\n", 3, 17, "duplicate observation name");
+    bad(ctx, PRE "T: 0 : 0 reset\n", 3, 10, "'reset' needs a 'start:' line");
+}
+
+static void test_sign_token_and_suggestions(void **state)
+{
+    mdpm_ctx *ctx = *state;
+    mdpm_model *m = ok(ctx, "discount: + 0.5\nstates: a b\nactions: x\nT: x identity\n"
+                            "R: x : a : a - 1.5\nR: x : b : b -\n2.5\n");
+    assert_true(m->discount == 0.5);
+    assert_true(R_(m, 0, 0, 0) == -1.5 && R_(m, 1, 0, 1) == -2.5);
+    mdpm_model_free(ctx, m);
+    bad(ctx, PRE "T: 0 identity\nR: 0 : 0 : 0 - -1\n", 4, 14, "malformed number '-'");
+    bad(ctx, PRE "T: 0 : 0 : 0 - 0.5\n", 3, 14, "probability '-0.5' is out of range");
+    /* the nearest name within 2 edits (and a third of the length); ties go
+     * to the first declared */
+    bad(ctx, "states: r1c2 r1c3 r2c3\nactions: go\nT: go : r1c3x : r1c3 1\n", 3, 9,
+        "unknown state 'r1c3x'; did you mean 'r1c3'?");
+    bad(ctx, "states: r1c2 r1c3\nactions: go\nT: go : r1c4 : r1c3 1\n", 3, 9,
+        "did you mean 'r1c2'?");
+    bad(ctx, "states: alpha beta\nactions: go\nT: go : zzz : beta 1\n", 3, 9, "unknown state 'zzz'");
+    mdpm_model *m2 = NULL;
+    mdpm_model_parse(ctx, "states: alpha beta\nactions: go\nT: go : zzz : beta 1\n", 51, "t.mdp",
+                     NULL, &m2);
+    assert_null(strstr(mdpm_last_diag(ctx)->message, "did you mean"));
+    bad(ctx, "states: abcdef\nactions: go\nT: go : abcxyz : abcdef 1\n", 3, 9, "'abcxyz'");
+    assert_null(strstr(mdpm_last_diag(ctx)->message, "did you mean")); /* 3 edits: too far */
+}
+
 /* ------------------------------------------------------------ robustness */
 
 static int acceptable(int rc)
@@ -820,6 +964,9 @@ int main(void)
         cmocka_unit_test_setup_teardown(test_model_new, setup, teardown),
         cmocka_unit_test_setup_teardown(test_index_lookup, setup, teardown),
         cmocka_unit_test_setup_teardown(test_load, setup, teardown),
+        cmocka_unit_test_setup_teardown(test_pomdp_file, setup, teardown),
+        cmocka_unit_test_setup_teardown(test_pomdp_forms, setup, teardown),
+        cmocka_unit_test_setup_teardown(test_sign_token_and_suggestions, setup, teardown),
         cmocka_unit_test_setup_teardown(test_prefixes_and_mutations, setup, teardown),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);

@@ -256,13 +256,14 @@ void mdpm__near_try(mdpm__near *nr, const char *name, size_t len)
     size_t m = nr->len;
     if (!nr->limit || len > NEAR_MAX || (len > m ? len - m : m - len) >= nr->best_d)
         return;
-    /* Two rows of the Levenshtein table; a row whose minimum is already
-     * past the best so far cannot lead to a better one. */
-    unsigned row[2][NEAR_MAX + 1];
+    /* Three rows of the edit-distance table (optimal string alignment: a
+     * swap of two neighbours is one edit, the commonest typo); a row whose
+     * minimum is already past the best so far cannot lead to a better one. */
+    unsigned row[3][NEAR_MAX + 1];
     for (size_t j = 0; j <= len; j++)
         row[0][j] = (unsigned)j;
     for (size_t i = 1; i <= m; i++) {
-        unsigned *prev = row[(i - 1) & 1], *cur = row[i & 1], lo;
+        unsigned *prev = row[(i - 1) % 3], *cur = row[i % 3], *pp = row[(i + 1) % 3], lo;
         cur[0] = lo = (unsigned)i;
         for (size_t j = 1; j <= len; j++) {
             unsigned d = prev[j - 1] + (nr->s[i - 1] != name[j - 1]);
@@ -270,6 +271,9 @@ void mdpm__near_try(mdpm__near *nr, const char *name, size_t len)
                 d = prev[j] + 1;
             if (cur[j - 1] + 1 < d)
                 d = cur[j - 1] + 1;
+            if (i > 1 && j > 1 && nr->s[i - 1] == name[j - 2] && nr->s[i - 2] == name[j - 1] &&
+                pp[j - 2] + 1 < d)
+                d = pp[j - 2] + 1;
             cur[j] = d;
             if (d < lo)
                 lo = d;
@@ -277,7 +281,7 @@ void mdpm__near_try(mdpm__near *nr, const char *name, size_t len)
         if (lo >= nr->best_d)
             return;
     }
-    unsigned d = row[m & 1][len];
+    unsigned d = row[m % 3][len];
     if (d < nr->best_d && d > 0) {
         nr->best_d = d;
         nr->best = name;

@@ -82,7 +82,8 @@ long mdpm__nametab_insert(mdpm__nametab *nt, uint32_t idx);
 
 /*
  * "Did you mean": the known name nearest to a misspelt one by edit
- * distance (insertions, deletions, substitutions), offered only when close
+ * distance (insertions, deletions, substitutions, swaps of neighbours),
+ * offered only when close
  * -- at most 2 edits and at most a third of the misspelt name's length
  * (at least 1).  Ties go to the name offered first (the lowest index), so
  * the suggestion is deterministic.
