@@ -181,8 +181,15 @@ FUZZ_UNUSED static void fuzz_check_text_diag(const mdpm_ctx *ctx, int rc, const 
           "unexpected error code %d (%s)", rc, mdpm_strerror(rc));
     CHECK(dg->message[0] != 0, "error %d without a message", rc);
     CHECK(memchr(dg->message, 0, sizeof dg->message) != NULL, "message not terminated");
+    CHECK(mdpm_text_check(dg->message, strlen(dg->message)) == strlen(dg->message),
+          "message holds a control byte or invalid UTF-8");
     if (rc == MDPM_ERR_NOMEM && dg->line == 0)
         return;
+    if (len >= 8 && !memcmp(text, "\x89MDPM\r\n\x1a", 8)) { /* a metric file: named, no position */
+        CHECK(strstr(dg->message, "is an mdpm metric file") != NULL, "metric file not named: %s",
+              dg->message);
+        return;
+    }
     CHECK(strcmp(dg->file, file) == 0, "diagnostic names '%s', not '%s'", dg->file, file);
     CHECK(fuzz_pos_ok(text, len, dg->line, dg->col), "position %u:%u is outside the input (%s)",
           dg->line, dg->col, dg->message);

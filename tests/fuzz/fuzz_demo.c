@@ -140,6 +140,9 @@ static int ref_parse(const mdpm_rt_metric *m, const uint8_t *data, size_t size, 
     uint32_t distinct = 0;
     uint8_t seen[64] = {0}; /* n_pairs of the fixed metrics is at most 15 */
     *npairs = 0;
+    *err_line = 0;
+    if (size >= 8 && memcmp(data, "\x89MDPM\r\n\x1a", 8) == 0)
+        return MDPM_ERR_PARSE; /* a metric file, named as such, no position */
     for (size_t pos = 0; pos < size; line++) {
         const uint8_t *nl = memchr(data + pos, '\n', size - pos);
         size_t eol = nl ? (size_t)(nl - data) : size;
@@ -155,11 +158,11 @@ static int ref_parse(const mdpm_rt_metric *m, const uint8_t *data, size_t size, 
                 i++;
                 continue;
             }
-            if (c < 0x20)
-                return MDPM_ERR_PARSE; /* control character (NUL included) */
             size_t j = i;
-            while (j < eol && data[j] >= 0x20 && data[j] != ' ' && data[j] != '#')
+            while (j < eol && data[j] != ' ' && data[j] != '\t' && data[j] != '\r' && data[j] != '#')
                 j++;
+            if (mdpm_text_check(data + i, j - i) != j - i)
+                return MDPM_ERR_PARSE; /* control byte (NUL included) or invalid UTF-8 */
             if (nt == 3)
                 return MDPM_ERR_PARSE;
             tok[nt] = data + i;

@@ -16,6 +16,8 @@
  *       discount in [0, 1], source_hash the FNV-1a of the input.
  *   M2  (small models) mdpm_model_write() output reads back bit for bit and
  *       writing it again gives the same text.
+ *   P1  with mdpm_parse_opts.ignore_observations an MDP reads the same, and
+ *       a POMDP that reads gives a well-formed MDP (rows within prob_tol).
  *   M3  (tiny models) mdpm_compile() gives finite, non-negative distances (or
  *       fails with MDPM_ERR_LIMIT and a reason), and every encoding of them
  *       is accepted by mdpm_rt_open() (I6) unless the writer refuses values
@@ -48,7 +50,7 @@ static int name_ok(const char *s)
         if (c == ' ' || (c >= '\t' && c <= '\r') || c == ':' || c == '#')
             return 0;
     }
-    return 1;
+    return mdpm_text_check(s, len) == len; /* no control byte, well-formed UTF-8 */
 }
 
 static void check_names(const mdpm_model *m, int action)
@@ -75,7 +77,9 @@ static void check_names(const mdpm_model *m, int action)
     CHECK(index(m, "") == -1 && index(m, "*") == -1, "'' or '*' is found as a name");
 }
 
-static void check_model(const mdpm_model *m, const uint8_t *data, size_t size)
+/* row_tol: how far a row may sum from 1 (rounding only, except in a
+ * POMDP, whose rows are kept as written within prob_tol). */
+static void check_model(const mdpm_model *m, const uint8_t *data, size_t size, double row_tol)
 {
     uint32_t n = m->n_states, na = m->n_actions;
     CHECK(n >= 1 && na >= 1, "accepted %u states, %u actions", n, na);
@@ -95,7 +99,7 @@ static void check_model(const mdpm_model *m, const uint8_t *data, size_t size)
             er += row[t] * rrow[t];
             scale += fabs(row[t] * rrow[t]);
         }
-        CHECK(fabs(sum - 1) <= slack, "row %zu sums to %.17g", p, sum);
+        CHECK(fabs(sum - 1) <= slack + row_tol, "row %zu sums to %.17g", p, sum);
         CHECK(isfinite(m->r[p]), "expected reward r[%zu] = %g is not finite (R finite)", p,
               m->r[p]);
         CHECK(fabs(m->r[p] - er) <= 1e-12 * scale + 1e-300, "r[%zu] = %.17g, sum P R = %.17g", p,
@@ -206,6 +210,19 @@ static void check_compile(mdpm_ctx *ctx, const mdpm_model *m)
     mdpm_metric_free(ctx, mt);
 }
 
+/* Seeds named "errN-pomdp-ok-*" are POMDPs that read with
+ * ignore_observations; "errN-pomdp-*" fail with it too; "ok-*" read. */
+static void expect_pomdp(int rc)
+{
+    const char *base = strrchr(fuzz_current, '/');
+    base = base ? base + 1 : fuzz_current;
+    const char *p = strstr(base, "-pomdp-");
+    if (strncmp(base, "ok-", 3) == 0 || (p && strncmp(p, "-pomdp-ok-", 10) == 0))
+        CHECK(rc == 0, "seed %s is refused with ignore_observations: %d", base, rc);
+    else if (p && strncmp(base, "err", 3) == 0)
+        CHECK(rc == -atoi(base + 3), "seed %s gives %d with ignore_observations", base, rc);
+}
+
 static void fuzz_one(const uint8_t *data, size_t size)
 {
     fuzz_heap h;
@@ -219,10 +236,11 @@ static void fuzz_one(const uint8_t *data, size_t size)
     unsigned long before = h.count;
     int rc = mdpm_model_parse(ctx, text, size, FILE_NAME, NULL, &m);
     unsigned long allocs = h.count - before;
+    int rc_plain = rc;
     fuzz_expect(rc);
     if (rc == 0) {
         CHECK(m != NULL, "success without a model");
-        check_model(m, data, size);
+        check_model(m, data, size, 0);
         size_t cells = (size_t)m->n_states * m->n_states * m->n_actions;
         if (cells <= ROUNDTRIP_CELLS)
             check_roundtrip(ctx, m);
@@ -251,6 +269,34 @@ static void fuzz_one(const uint8_t *data, size_t size)
               mdpm_ctx_mem_used(ctx), h.fail_at - before);
         h.fail_at = 0;
     }
+
+    /* P1: with ignore_observations an MDP reads the same; a POMDP that
+     * reads is a well-formed MDP (rows within prob_tol, as written). */
+    mdpm_parse_opts po;
+    mdpm_parse_opts_default(&po);
+    po.ignore_observations = 1;
+    mdpm_model *mp = (mdpm_model *)&h;
+    int rcp = mdpm_model_parse(ctx, text, size, FILE_NAME, &po, &mp);
+    expect_pomdp(rcp);
+    if (rcp == 0) {
+        check_model(mp, data, size, 1e-5);
+        if (rc_plain == 0) {
+            mdpm_model *m0 = NULL;
+            CHECK(mdpm_model_parse(ctx, text, size, FILE_NAME, NULL, &m0) == 0, "not deterministic");
+            size_t cells = (size_t)m0->n_states * m0->n_states * m0->n_actions;
+            CHECK(mp->n_states == m0->n_states && mp->n_actions == m0->n_actions &&
+                      !memcmp(mp->P, m0->P, 2 * cells * sizeof(double)),
+                  "ignore_observations changes an MDP");
+            mdpm_model_free(ctx, m0);
+        }
+        mdpm_model_free(ctx, mp);
+    } else {
+        CHECK(mp == NULL, "failure %d leaves *out set", rcp);
+        CHECK(rc_plain != 0, "an MDP that reads is refused with ignore_observations");
+        fuzz_check_text_diag(ctx, rcp, data, size, FILE_NAME);
+    }
+    CHECK(mdpm_ctx_mem_used(ctx) == 0, "%zu bytes still held (ignore_observations)",
+          mdpm_ctx_mem_used(ctx));
     mdpm_ctx_free(ctx);
     CHECK(h.live_blocks == 0 && h.live_bytes == 0, "%zu blocks (%zu bytes) never returned",
           h.live_blocks, h.live_bytes);
