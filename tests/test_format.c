@@ -462,7 +462,9 @@ static void test_text_readers_hostile_bytes(void **state)
                      MDPM_ERR_PARSE);
     assert_non_null(strstr(mdpm_last_diag(ctx)->message, "is an mdpm metric file, not a demo"));
 
-    /* Unknown names in a demonstration suggest the nearest known one. */
+    /* Unknown names suggest the nearest known one (ground: names a, b). */
+    assert_int_equal(mdpm_ground_parse(ctx, "c b 0.5\n", 8, "g.tsv", gm, d0), MDPM_ERR_PARSE);
+    assert_string_equal(mdpm_last_diag(ctx)->message, "unknown state 'c'; did you mean 'a'?");
     const char *demo = "start go\nstrat go\n";
     assert_int_equal(mdpm_demo_parse(ctx, demo, strlen(demo), "d.demo", &v, &d), MDPM_ERR_PARSE);
     assert_string_equal(mdpm_last_diag(ctx)->message, "unknown state 'strat'; did you mean 'start'?");
