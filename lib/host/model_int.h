@@ -96,6 +96,12 @@ void mdpm__set_R(mdpm__parser *ps, long a, long s, long t, double v);
 /* A state or action as written, or its index when unnamed. */
 const char *mdpm__label(const mdpm__parser *ps, int action, uint32_t i, char buf[MDPM__SHOW + 8]);
 
+/* model_build.c: `states:` / `actions:` / `observations:` (kind 0, 1, 2)
+ * with the current token just after the ':'; allocates the tables once
+ * the counts are known. */
+int mdpm__parse_decl(mdpm__parser *ps, int kind, const mdpm__tok *kw);
+extern const char *const mdpm__pre_name[PRE_N]; /* "states:", ... for messages */
+
 /* pomdp.c */
 int mdpm__obs_alloc(mdpm__parser *ps, const mdpm__tok *at);
 int mdpm__parse_O(mdpm__parser *ps);
