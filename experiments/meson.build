@@ -1,5 +1,5 @@
 # experiment harness (docs/experiments.md, docs/results.md)
-xp_lib = static_library('mdpm_xp', files('libxp.c', 'xprun.c'),
+xp_lib = static_library('mdpm_xp', files('libxp.c', 'xprun.c', 'xpout.c', 'xptable1.c', 'xpsweep.c', 'xpfig4.c', 'xpdefaults.c'),
   include_directories : inc,
   dependencies : [glpk_dep, m_dep, thread_dep],
   link_with : [mdpm_lib, mdpm_rt_lib])

@@ -1,0 +1,260 @@
+/*
+ * xptable1.c -- table1 (Table 1 of Melo & Lopes: zero-one, transition and
+ * MDP-metric classifiers on random MDPs) and model (the same comparison on
+ * the user's MDP).
+ */
+#define _POSIX_C_SOURCE 200809L
+#include <errno.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "xprun_int.h"
+
+/* ---------------------------------------------------------------- table1 */
+
+enum { T1_ZO, T1_ZO_LOO, T1_TR, T1_TR_LOO, T1_MDP, T1_MDP_LOO, T1_STEPS, T1_STEPS_LOO, T1_RPOL, T1_RREW, T1_NSER };
+
+static const xpr_series t1_series[T1_NSER] = {
+    {"zero-one", "zero-one (oracle {/Symbol s})", 0},
+    {"zero-one-loo", "zero-one (LOO {/Symbol s})", 2},
+    {"transition", "transition (oracle {/Symbol s})", 0},
+    {"transition-loo", "transition (LOO {/Symbol s})", 2},
+    {"mdp", "MDP metric (oracle {/Symbol s})", 0},
+    {"mdp-loo", "MDP metric (LOO {/Symbol s})", 2},
+    {"mdp-steps", "MDP metric, steps ground (oracle)", 0},
+    {"mdp-steps-loo", "MDP metric, steps ground (LOO)", 2},
+    {"random-policy", "random policy", 1},
+    {"random-reward", "optimal policy of a random reward", 1},
+};
+
+typedef struct t1_cfg {
+    const xp_run_opts *o;
+    uint32_t slo, shi, alo, ahi;
+    int reward;
+    int steps_ground;
+    unsigned threads;
+    uint64_t *model_seed;
+    uint32_t *ns, *ms;
+    /* experiment "model": a fixed user model and its metric */
+    const mdpm_model *user;
+    const xp_dist *user_mdp;
+    const double *user_rp;
+} t1_cfg;
+
+static int table1_trial(void *vcfg, uint32_t k, xpr_table *t)
+{
+    t1_cfg *c = vcfg;
+    const xp_run_opts *o = c->o;
+    mdpm_ctx *ctx = mdpm_ctx_new(NULL, NULL);
+    if (!ctx)
+        return MDPM_ERR_NOMEM;
+    mdpm_model *mdl = NULL;
+    int rc;
+    uint64_t ms = xp_trial_seed(o->seed, TAG_MODEL, k) & 0xFFFFFFFFu;
+    if (c->user) {
+        mdl = (mdpm_model *)c->user;
+        rc = MDPM_OK;
+    } else {
+        /* sizes exactly as `mdpm gen random --seed ms --states lo:hi --actions lo:hi` */
+        uint64_t s = ms ^ 0xA5A5A5A5DEADBEEFull;
+        uint32_t n = c->slo + mdpm_rng_below(&s, c->shi - c->slo + 1);
+        uint32_t na = c->alo + mdpm_rng_below(&s, c->ahi - c->alo + 1);
+        rc = mdpm_gen_random(ctx, n, na, 0.2, 0.4, ms, &mdl);
+    }
+    if (rc) {
+        mdpm_ctx_free(ctx);
+        return rc;
+    }
+    uint32_t n = mdl->n_states, m = mdl->n_actions;
+    c->model_seed[k] = c->user ? 0 : ms;
+    c->ns[k] = n;
+    c->ms[k] = m;
+    xp_mdp x;
+    xpr_truth tr;
+    memset(&tr, 0, sizeof tr);
+    xp_dist dz = {0}, dt = {0}, dm = {0}, dsg = {0};
+    xp_sample *smp = malloc(n * sizeof *smp);
+    uint8_t *seen = malloc(n);
+    double *g = NULL;
+    rc = xp_mdp_init(&x, n, m, mdl->P);
+    if (rc || !smp || !seen)
+        goto out;
+    uint64_t rr = xp_trial_seed(o->seed, TAG_REWARD, k), rd = xp_trial_seed(o->seed, TAG_DEMO, k);
+    uint64_t rb = xp_trial_seed(o->seed, TAG_BASE, k);
+    if ((rc = xpr_truth_make(&x, c->reward, c->user_rp, &rr, &tr)))
+        goto out;
+    uint32_t cnt = xpr_frac_count(o->fraction, n);
+    xpr_demo_make(&x, &tr, cnt, o->eta, &rd, smp, seen);
+    double *v0 = xpr_cell(t, k, 0, 0);
+    if ((rc = xp_dist_alloc(&dz, n, m)) || (rc = xp_dist_alloc(&dt, n, m)))
+        goto out;
+    xp_dist_zero_one(&dz);
+    if ((rc = xp_dist_transition(&dt, &x)))
+        goto out;
+    xpr_eval_metric(&dz, smp, cnt, &tr, seen, v0 + 2 * T1_ZO, v0 + 2 * T1_ZO_LOO);
+    xpr_eval_metric(&dt, smp, cnt, &tr, seen, v0 + 2 * T1_TR, v0 + 2 * T1_TR_LOO);
+    mdpm_compile_opts co;
+    xpr_compile_opts(o, &co, c->threads);
+    if (c->user_mdp) {
+        xpr_eval_metric(c->user_mdp, smp, cnt, &tr, seen, v0 + 2 * T1_MDP, v0 + 2 * T1_MDP_LOO);
+    } else {
+        if ((rc = xpr_mdp_dist(ctx, mdl, &co, &dm)))
+            goto out;
+        xpr_eval_metric(&dm, smp, cnt, &tr, seen, v0 + 2 * T1_MDP, v0 + 2 * T1_MDP_LOO);
+    }
+    if (c->steps_ground) {
+        g = malloc((size_t)n * n * sizeof *g);
+        if (!g) {
+            rc = MDPM_ERR_NOMEM;
+            goto out;
+        }
+        xp_ground_steps(&x, g);
+        co.ground = MDPM_GROUND_FILE;
+        co.ground_matrix = g;
+        if ((rc = xpr_mdp_dist(ctx, mdl, &co, &dsg)))
+            goto out;
+        xpr_eval_metric(&dsg, smp, cnt, &tr, seen, v0 + 2 * T1_STEPS, v0 + 2 * T1_STEPS_LOO);
+    }
+    xp_baseline_random_policy(n, m, tr.opt, seen, &v0[2 * T1_RPOL], &v0[2 * T1_RPOL + 1]);
+    if (!c->user_rp)
+        rc = xpr_random_reward_baseline(&x, c->reward, &rb, tr.opt, seen, &v0[2 * T1_RREW], &v0[2 * T1_RREW + 1]);
+out:
+    xp_dist_free(&dz);
+    xp_dist_free(&dt);
+    xp_dist_free(&dm);
+    xp_dist_free(&dsg);
+    free(g);
+    free(smp);
+    free(seen);
+    xpr_truth_free(&tr);
+    xp_mdp_free(&x);
+    if (!c->user)
+        mdpm_model_free(ctx, mdl);
+    mdpm_ctx_free(ctx);
+    return rc;
+}
+
+static int table1_run(const xp_run_opts *o, const char *name, t1_cfg *c, uint32_t trials)
+{
+    xpr_table t;
+    int rc = xpr_table_new(&t, trials, 1, t1_series, T1_NSER);
+    c->model_seed = calloc(trials, sizeof *c->model_seed);
+    c->ns = calloc(trials, sizeof *c->ns);
+    c->ms = calloc(trials, sizeof *c->ms);
+    if (rc || !c->model_seed || !c->ns || !c->ms) {
+        rc = MDPM_ERR_NOMEM;
+        goto out;
+    }
+    unsigned jobs = xpr_job_count(o);
+    c->threads = jobs > 1 ? 1 : 0;
+    t.x[0] = o->fraction;
+    if ((rc = xpr_run_trials(o, name, table1_trial, c, &t)))
+        goto out;
+    xpr_print_tsv(o, &t, 0);
+    if ((rc = xpr_write_csv(o, name, "fraction", &t)))
+        goto out;
+    if ((rc = xpr_write_trials_csv(o, name, &t, c->user ? NULL : c->model_seed, c->ns, c->ms)))
+        goto out;
+    /* bar chart: all states and undemonstrated states, with error bars */
+    {
+        xpr_out w;
+        if ((rc = xpr_out_open(&w, o, name, "_bars.dat")))
+            goto out;
+        FILE *f = w.f;
+        fprintf(f, "# method all_mean all_std unseen_mean unseen_std paper_mean paper_std\n");
+        int is_t1 = !strcmp(name, "table1");
+        for (uint32_t s = 0; s < t.nseries; s++) {
+            double mu, sd, mu2, sd2;
+            uint32_t cnt, cnt2;
+            xpr_stats(&t, 0, s, 0, &mu, &sd, &cnt);
+            xpr_stats(&t, 0, s, 1, &mu2, &sd2, &cnt2);
+            if (!cnt)
+                continue;
+            /* Table 1 of the paper, for the rows it has */
+            double pm = NAN, ps = NAN;
+            if (is_t1 && s == T1_ZO)
+                pm = 57.95, ps = 4.33;
+            else if (is_t1 && s == T1_TR)
+                pm = 60.67, ps = 5.10;
+            else if (is_t1 && s == T1_MDP)
+                pm = 73.92, ps = 6.98;
+            fprintf(f, "\"%s\" %.4f %.4f %.4f %.4f ", t.ser[s].name, 100 * mu, 100 * sd, 100 * mu2, 100 * sd2);
+            if (isnan(pm))
+                fprintf(f, "NaN NaN\n");
+            else
+                fprintf(f, "%.2f %.2f\n", pm, ps);
+        }
+        if ((rc = xpr_out_close(&w)) || (rc = xpr_out_open(&w, o, name, ".gp")))
+            goto out;
+        f = w.f;
+        fprintf(f, "# generated by mdpm-exp experiment %s; run from this directory: gnuplot %s.gp\n", name, name);
+        fprintf(f, "set terminal pngcairo size 1100,600 enhanced font 'Sans,11'\nset output '%s.png'\n", name);
+        fprintf(f, "set title '%s: %u trials, %.0f%% of the states demonstrated'\n", name, trials, 100 * o->fraction);
+        fprintf(f, "set datafile missing 'NaN'\n");
+        fprintf(f, "set style data histograms\nset style histogram errorbars gap 2 lw 1\n");
+        fprintf(f, "set style fill solid 0.7 border -1\nset boxwidth 0.9\nset yrange [0:100]\nset grid ytics\n");
+        fprintf(f, "set ylabel 'correct classification (%%)'\nset xtics rotate by -30 nomirror\nset key top right\n");
+        fprintf(f, "plot '%s_bars.dat' using 2:3:xtic(1) title 'all states' lc rgb '#6a3d9a', '' using 4:5 title 'undemonstrated states' lc rgb '#1b9e77'%s\n",
+                name, is_t1 ? ", '' using 6:7 title 'paper, Table 1 (all states)' lc rgb '#bbbbbb'" : "");
+        if (!(rc = xpr_out_close(&w)))
+            xpr_gnuplot(o, name);
+    }
+out:
+    xpr_table_free(&t);
+    free(c->model_seed);
+    free(c->ns);
+    free(c->ms);
+    return rc;
+}
+
+int xpr_run_table1(const xp_run_opts *o, const char *name)
+{
+    int quick = o->quick;
+    t1_cfg c;
+    memset(&c, 0, sizeof c);
+    c.o = o;
+    c.slo = 20, c.shi = 60, c.alo = 4, c.ahi = 10;
+    if (quick)
+        c.shi = 30, c.ahi = 6;
+    c.reward = o->reward >= 0 ? o->reward : XP_REWARD_GOAL;
+    c.steps_ground = 0; /* == hops on these dense random MDPs; see `defaults` */
+    uint32_t trials = o->trials ? o->trials : quick ? 8 : 50;
+    if (!strcmp(name, "table1"))
+        return table1_run(o, "table1", &c, trials);
+    /* model: the same comparison on the user's MDP */
+    if (!o->model_path) {
+        fprintf(stderr, "mdpm-exp experiment model: needs --model FILE\n");
+        return MDPM_ERR_INVAL;
+    }
+    mdpm_ctx *ctx = mdpm_ctx_new(NULL, NULL);
+    mdpm_model *mdl = NULL;
+    int rc = mdpm_model_load(ctx, o->model_path, NULL, &mdl);
+    if (rc) {
+        mdpm_diag_print(ctx, stderr);
+        mdpm_ctx_free(ctx);
+        return rc;
+    }
+    int has_reward = 0;
+    for (size_t p = 0; p < (size_t)mdl->n_states * mdl->n_actions; p++)
+        has_reward |= mdl->r[p] != 0;
+    xp_dist dm = {0};
+    mdpm_compile_opts co;
+    xpr_compile_opts(o, &co, 0);
+    double t0 = mdpm__now();
+    if (!(rc = xpr_mdp_dist(ctx, mdl, &co, &dm))) {
+        if (o->progress)
+            fprintf(stderr, "mdpm-exp model: metric compiled in %.1f s; reward: %s\n", mdpm__now() - t0,
+                    has_reward && o->reward < 0 ? "the model's own" : xp_reward_name(c.reward));
+        c.user = mdl;
+        c.user_mdp = &dm;
+        c.user_rp = has_reward && o->reward < 0 ? mdl->r : NULL;
+        c.steps_ground = 0;
+        rc = table1_run(o, "model", &c, o->trials ? o->trials : 20);
+    }
+    xp_dist_free(&dm);
+    mdpm_model_free(ctx, mdl);
+    mdpm_ctx_free(ctx);
+    return rc;
+}
