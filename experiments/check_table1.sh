@@ -1,12 +1,12 @@
 #!/bin/sh
-# check_table1.sh MDPM_EXP -- the quick Table 1 reproduction (8 random MDPs of
+# check_table1.sh MDPM -- the quick Table 1 reproduction (8 random MDPs of
 # 20-30 states, 4-6 actions, half the states demonstrated, seed 1) must show
 # the paper's qualitative claim: the MDP metric beats the transition distance
 # and the zero-one distance by clear margins, over all states and over the
 # undemonstrated states; and the run must be reproducible bit for bit,
 # whatever the number of parallel jobs.  Prints "N passed, M failed".
 set -u
-EXP=${1:?usage: check_table1.sh MDPM_EXP}
+EXP=${1:?usage: check_table1.sh MDPM}
 T=$(mktemp -d "${TMPDIR:-/tmp}/mdpm-xp.XXXXXX") || exit 1
 trap 'rm -rf "$T"' EXIT INT TERM
 mkdir "$T/a" "$T/b"

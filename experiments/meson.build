@@ -3,15 +3,8 @@ xp_lib = static_library('mdpm_xp', files('libxp.c', 'xprun.c', 'xpout.c', 'xptab
   include_directories : inc,
   dependencies : [glpk_dep, m_dep, thread_dep],
   link_with : [mdpm_lib, mdpm_rt_lib])
-mdpm_exp = executable('mdpm-exp', files('mdpm_exp.c'),
-  include_directories : inc,
-  dependencies : [glpk_dep, m_dep, thread_dep],
-  link_with : [xp_lib, mdpm_lib, mdpm_rt_lib])
-
 test('xp-unit', executable('test_xp', files('test_xp.c'),
     include_directories : inc,
     dependencies : [glpk_dep, m_dep, thread_dep],
     link_with : [xp_lib, mdpm_lib, mdpm_rt_lib]),
   suite : 'experiments', timeout : 60)
-test('xp-table1-quick', find_program('sh'), args : [files('check_table1.sh'), mdpm_exp],
-  suite : 'experiments', timeout : 120, is_parallel : false)

@@ -208,11 +208,13 @@ typedef struct xp_run_opts {
     uint64_t seed;
     int quick;
     unsigned jobs;          /* parallel trials; 0 = online CPUs.  Results do not depend on it. */
-    const char *out_dir;    /* CSV / PNG / .gp go here; NULL = "." */
+    const char *out_dir;    /* CSV / PNG / .gp go here (created); NULL = "." */
     int reward;             /* -1 = the experiment's default */
-    int no_plot;
+    int no_plot;            /* write the gnuplot scripts, do not run gnuplot (also
+                               when it is not on PATH: one line says so) */
     int progress;           /* progress on stderr */
     const char *model_path; /* experiment "model": the user's MDP */
+    int ignore_observations; /* experiment "model": read a POMDP's underlying MDP */
     double fraction;        /* experiment "model": demonstrated fraction (default 0.5) */
     double eta;             /* experiment "model": label noise (<= 0: optimal) */
     double gamma;           /* metric gamma (NaN = compiler default) */

@@ -100,7 +100,7 @@ static void *worker(void *arg)
         if (r->progress) {
             double el = mdpm__now() - r->t0;
             double rem = el / r->done * (r->trials - r->done);
-            fprintf(stderr, "mdpm-exp %s: trial %u of %u done, %.1f s elapsed, ~%.0f s remaining\n",
+            fprintf(stderr, "mdpm experiment %s: trial %u of %u done, %.1f s elapsed, ~%.0f s remaining\n",
                     r->name, r->done, r->trials, el, rem);
         }
         pthread_mutex_unlock(&r->mu);
@@ -143,7 +143,7 @@ int xpr_run_trials(const xp_run_opts *o, const char *name, xpr_trial_fn fn, void
     free(th);
     pthread_mutex_destroy(&r.mu);
     if (o->progress)
-        fprintf(stderr, "mdpm-exp %s: %u trials in %.1f s\n", name, t->trials, mdpm__now() - r.t0);
+        fprintf(stderr, "mdpm experiment %s: %u trials in %.1f s\n", name, t->trials, mdpm__now() - r.t0);
     return r.rc;
 }
 
@@ -291,7 +291,7 @@ int xpr_mdp_dist(mdpm_ctx *ctx, const mdpm_model *mdl, const mdpm_compile_opts *
     mdpm_metric *mt = NULL;
     int rc = mdpm_compile(ctx, mdl, co, &mt);
     if (rc) {
-        fprintf(stderr, "mdpm-exp: compile failed: %s (%s)\n", mdpm_strerror(rc), mdpm_last_diag(ctx)->message);
+        fprintf(stderr, "mdpm experiment: compile failed: %s (%s)\n", mdpm_strerror(rc), mdpm_last_diag(ctx)->message);
         return rc;
     }
     rc = xp_dist_alloc(d, mdl->n_states, mdl->n_actions);
@@ -340,21 +340,59 @@ static int make_dirs(const char *dir)
     return 0;
 }
 
+/* gnuplot on PATH (an executable file named gnuplot in one of its directories) */
+static int have_gnuplot(void)
+{
+    const char *path = getenv("PATH");
+    char buf[4096];
+    while (path && *path) {
+        const char *e = strchr(path, ':');
+        size_t n = e ? (size_t)(e - path) : strlen(path);
+        if (n == 0)
+            snprintf(buf, sizeof buf, "./gnuplot");
+        else
+            snprintf(buf, sizeof buf, "%.*s/gnuplot", (int)n, path);
+        if (access(buf, X_OK) == 0)
+            return 1;
+        path = e ? e + 1 : NULL;
+    }
+    return 0;
+}
+
 int xp_experiment(const char *name, const xp_run_opts *o)
 {
+    static const char *const names[] = {"table1", "model", "fig2", "fig3a", "fig3b", "fig4", "defaults"};
+    size_t k = 0;
+    while (k < sizeof names / sizeof names[0] && strcmp(name, names[k]))
+        k++;
+    if (k == sizeof names / sizeof names[0]) {
+        char esc[256];
+        mdpm_escape(esc, sizeof esc, name, strlen(name));
+        fprintf(stderr, "mdpm experiment: unknown experiment '%s' (table1, fig2, fig3a, fig3b, fig4, "
+                        "defaults, model)\n", esc);
+        return MDPM_ERR_INVAL;
+    }
     if (o->out_dir && make_dirs(o->out_dir) != 0) {
-        fprintf(stderr, "mdpm experiment: cannot create --out directory %s: %s\n", o->out_dir,
-                strerror(errno));
+        char esc[1024];
+        mdpm_escape(esc, sizeof esc, o->out_dir, strlen(o->out_dir));
+        fprintf(stderr, "mdpm experiment: cannot create --out directory %s: %s\n", esc, strerror(errno));
         return MDPM_ERR_IO;
     }
+    /* without gnuplot: the CSVs and scripts, and one line saying so */
+    xp_run_opts oo = *o;
+    int plots = strcmp(name, "defaults") != 0, skipped = 0;
+    if (plots && !oo.no_plot && !have_gnuplot())
+        oo.no_plot = skipped = 1;
+    int rc;
     if (!strcmp(name, "table1") || !strcmp(name, "model"))
-        return xpr_run_table1(o, name);
-    if (!strcmp(name, "fig2") || !strcmp(name, "fig3a") || !strcmp(name, "fig3b"))
-        return xpr_run_sweep(o, name);
-    if (!strcmp(name, "fig4"))
-        return xpr_run_fig4(o);
-    if (!strcmp(name, "defaults"))
-        return xpr_run_defaults(o);
-    fprintf(stderr, "mdpm-exp: unknown experiment '%s' (table1, fig2, fig3a, fig3b, fig4, defaults, model)\n", name);
-    return MDPM_ERR_INVAL;
+        rc = xpr_run_table1(&oo, name);
+    else if (!strcmp(name, "fig4"))
+        rc = xpr_run_fig4(&oo);
+    else if (!strcmp(name, "defaults"))
+        rc = xpr_run_defaults(&oo);
+    else
+        rc = xpr_run_sweep(&oo, name);
+    if (!rc && skipped)
+        fprintf(stderr, "gnuplot not found: CSVs written, plots skipped\n");
+    return rc;
 }

@@ -114,7 +114,7 @@ static int sweep_run(const xp_run_opts *o, const char *name, const char *title, 
     if ((rc = xpr_mdp_dist(ctx, mdl, &co, &dm)))
         goto out;
     if (o->progress)
-        fprintf(stderr, "mdpm-exp %s: metric of %u states x %u actions compiled in %.1f s\n", name,
+        fprintf(stderr, "mdpm experiment %s: metric of %u states x %u actions compiled in %.1f s\n", name,
                 mdl->n_states, mdl->n_actions, mdpm__now() - t0);
     if ((rc = xp_dist_alloc(&dt, mdl->n_states, mdl->n_actions)) ||
         (rc = xp_dist_alloc(&dz, mdl->n_states, mdl->n_actions)) ||

@@ -5,6 +5,7 @@
 #include <stdarg.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
 
 #include "cli.h"
 
@@ -62,15 +63,100 @@ int cli_is(const char *opt, const char *longname, const char *shortname)
     return (longname && strcmp(opt, longname) == 0) || (shortname && strcmp(opt, shortname) == 0);
 }
 
+static void vmessage(const char *cmd, const char *fmt, va_list ap)
+{
+    char msg[2048];
+    vsnprintf(msg, sizeof msg, fmt, ap);
+    fprintf(stderr, "mdpm %s: %s\n", cmd, cli_esc(msg));
+}
+
 void cli_usage_error(const char *cmd, const char *fmt, ...)
 {
     va_list ap;
-    fprintf(stderr, "mdpm %s: ", cmd);
     va_start(ap, fmt);
-    vfprintf(stderr, fmt, ap);
+    vmessage(cmd, fmt, ap);
     va_end(ap);
-    fprintf(stderr, "\nTry 'mdpm %s --help'.\n", cmd);
+    fprintf(stderr, "Try 'mdpm %s --help'.\n", cmd);
     exit(EXIT_USAGE);
+}
+
+void cli_unknown_option(const cli_args *a) { cli_usage_error(a->cmd, "unknown option %s", a->opt); }
+
+void cli_error(const char *cmd, const char *fmt, ...)
+{
+    va_list ap;
+    va_start(ap, fmt);
+    vmessage(cmd, fmt, ap);
+    va_end(ap);
+}
+
+const char *cli_esc(const char *s)
+{
+    enum { CAP = 4096 };
+    static char bufs[8][CAP];
+    static unsigned next;
+    char *b = bufs[next++ % 8];
+    if (!s)
+        s = "(null)";
+    size_t n = strlen(s);
+    size_t w = mdpm_escape(b, CAP - 3, s, n);
+    if (mdpm_escape(NULL, 0, s, n) > w)
+        memcpy(b + w, "...", 4);
+    return b;
+}
+
+void cli_refuse_same_file(const char *cmd, const char *out, int n, const char *const *inputs)
+{
+    struct stat so, si;
+    if (!out || !strcmp(out, "-") || stat(out, &so) != 0)
+        return;
+    for (int i = 0; i < n; i++) {
+        if (!inputs[i] || !strcmp(inputs[i], "-") || stat(inputs[i], &si) != 0)
+            continue;
+        if (so.st_dev == si.st_dev && so.st_ino == si.st_ino) {
+            fprintf(stderr, "mdpm %s: %s is the same file as %s; refusing to overwrite it\n", cmd,
+                    cli_esc(out), cli_esc(inputs[i]));
+            exit(EXIT_USAGE);
+        }
+    }
+}
+
+const char *cli_shell_line(int argc, char **argv)
+{
+    static char line[8192];
+    size_t k = 0;
+    line[0] = 0;
+    for (int i = 0; i < argc; i++) {
+        const char *s = argv[i];
+        int plain = *s != 0;
+        for (const char *p = s; *p && plain; p++)
+            plain = strchr("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789-_./=:,+@%", *p) != NULL;
+        char q[2048];
+        size_t j = 0;
+        if (plain) {
+            snprintf(q, sizeof q, "%s", s);
+            j = strlen(q);
+        } else {
+            /* single quotes; a ' inside becomes '\'' */
+            q[j++] = '\'';
+            for (const char *p = s; *p && j + 6 < sizeof q; p++) {
+                if (*p == '\'') {
+                    memcpy(q + j, "'\\''", 4);
+                    j += 4;
+                } else
+                    q[j++] = *p;
+            }
+            q[j++] = '\'';
+            q[j] = 0;
+        }
+        if (k + j + 2 >= sizeof line)
+            break;
+        if (i)
+            line[k++] = ' ';
+        memcpy(line + k, q, j + 1);
+        k += j;
+    }
+    return line;
 }
 
 double cli_double(cli_args *a, const char *s)
@@ -94,6 +180,36 @@ uint32_t cli_u32(cli_args *a, const char *s)
     return (uint32_t)v;
 }
 
+/* The first keyword of a Cassandra model file (formats/cassandra-mdp.md),
+ * after blank lines and # comments. */
+static int looks_like_model(const uint8_t *b, size_t n)
+{
+    static const char *const kw[] = {"discount", "values", "states", "actions", "observations",
+                                     "start", "T", "R", "O", "E"};
+    size_t i = 0;
+    for (;;) {
+        while (i < n && (b[i] == ' ' || b[i] == '\t' || b[i] == '\r' || b[i] == '\n'))
+            i++;
+        if (i < n && b[i] == '#') {
+            while (i < n && b[i] != '\n')
+                i++;
+            continue;
+        }
+        break;
+    }
+    for (size_t k = 0; k < sizeof kw / sizeof kw[0]; k++) {
+        size_t l = strlen(kw[k]), j = i + l;
+        if (j > n || memcmp(b + i, kw[k], l))
+            continue;
+        while (j < n && (b[j] == ' ' || b[j] == '\t'))
+            j++;
+        /* "start:", "start include:", "start exclude:" */
+        if (j < n && (b[j] == ':' || (l == 5 && j > i + l)))
+            return 1;
+    }
+    return 0;
+}
+
 int cli_open_metric(mdpm_ctx *ctx, const char *path, uint8_t **buf, size_t *len,
                     mdpm_rt_metric *view)
 {
@@ -103,8 +219,11 @@ int cli_open_metric(mdpm_ctx *ctx, const char *path, uint8_t **buf, size_t *len,
         return rc;
     }
     rc = mdpm_rt_open(view, *buf, *len);
+    if (rc && looks_like_model(*buf, *len))
+        fprintf(stderr, "%s is not a metric file (looks like a Cassandra model)\n", cli_esc(path));
+    else if (rc)
+        fprintf(stderr, "%s: invalid metric file: %s\n", cli_esc(path), mdpm_strerror(rc));
     if (rc) {
-        fprintf(stderr, "%s: invalid metric file: %s\n", path, mdpm_strerror(rc));
         mdpm_buffer_free(ctx, *buf, *len);
         *buf = NULL;
     }

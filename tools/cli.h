@@ -37,12 +37,49 @@ int cli_is(const char *opt, const char *longname, const char *shortname);
 double cli_double(cli_args *a, const char *s);
 uint32_t cli_u32(cli_args *a, const char *s);
 
-/* Print "mdpm CMD: message" plus a hint, exit 2. */
+/* Print "mdpm CMD: message" plus a hint, exit 2.  The whole message goes
+ * through mdpm_escape, so an argument quoted in it cannot reach the
+ * terminal raw. */
 void cli_usage_error(const char *cmd, const char *fmt, ...)
 #if defined(__GNUC__)
     __attribute__((format(printf, 2, 3), noreturn))
 #endif
     ;
+
+/* "mdpm CMD: unknown option --NAME" and the hint; exit 2. */
+void cli_unknown_option(const cli_args *a)
+#if defined(__GNUC__)
+    __attribute__((noreturn))
+#endif
+    ;
+
+/* "mdpm CMD: message\n" on stderr, escaped like cli_usage_error's; no exit. */
+void cli_error(const char *cmd, const char *fmt, ...)
+#if defined(__GNUC__)
+    __attribute__((format(printf, 2, 3)))
+#endif
+    ;
+
+/*
+ * Untrusted text (a name from a file, a path or argument) made safe for a
+ * terminal with mdpm_escape.  The result is one of 8 rotating static
+ * buffers, so one printf may take up to 8 of them; text whose escaped form
+ * exceeds 4 KiB is cut at a character boundary and ends in "...".
+ */
+const char *cli_esc(const char *s);
+
+/*
+ * Nothing a user gave is ever destroyed: exit 2 with "mdpm CMD: OUT is the
+ * same file as INPUT; refusing to overwrite it" when `out` names the same
+ * existing file as any of the n `inputs` (same device and inode: a
+ * symlink, a hard link and ./x vs x all count).  An output that does not
+ * exist yet, "-" and NULL entries are never the same.
+ */
+void cli_refuse_same_file(const char *cmd, const char *out, int n, const char *const *inputs);
+
+/* The arguments as one shell command line, each quoted when needed (for
+ * "run this to continue" hints).  Returns a static buffer. */
+const char *cli_shell_line(int argc, char **argv);
 
 /* Open a metric file into buf/view; prints "path: reason" and returns the
  * error on failure. */
@@ -74,5 +111,8 @@ int cmd_classify(int argc, char **argv);
 int cmd_query(int argc, char **argv);
 int cmd_export_c(int argc, char **argv);
 int cmd_gen(int argc, char **argv);
+int cmd_solve(int argc, char **argv);
+int cmd_demo(int argc, char **argv);
+int cmd_experiment(int argc, char **argv);
 
 #endif

@@ -4,12 +4,6 @@
 
 #include "cli.h"
 
-int mdpm_exp_main(int argc, char **argv); /* experiments/mdpm_exp.c */
-
-/* solve, demo, experiment: the experiment harness (docs/experiments.md),
- * which parses "mdpm CMD ..." itself. */
-static int cmd_xp(int argc, char **argv) { return mdpm_exp_main(argc + 1, argv - 1); }
-
 static const struct {
     const char *name;
     int (*fn)(int, char **);
@@ -23,9 +17,9 @@ static const struct {
     {"query", cmd_query, "suggest the state to demonstrate next"},
     {"export-c", cmd_export_c, "print a metric file as a const C array for firmware"},
     {"gen", cmd_gen, "write a seeded random, grid or cluster model"},
-    {"solve", cmd_xp, "value iteration: V*, Q* and the optimal action sets"},
-    {"demo", cmd_xp, "sample a demonstration from a model's optimal or Boltzmann policy"},
-    {"experiment", cmd_xp, "run the paper's experiments (table1, fig2, fig3a, fig3b, fig4)"},
+    {"solve", cmd_solve, "value iteration: V*, Q* and the optimal action sets"},
+    {"demo", cmd_demo, "sample a demonstration from a model's optimal or Boltzmann policy"},
+    {"experiment", cmd_experiment, "run the paper's experiments (table1, fig2, fig3a, fig3b, fig4)"},
 };
 
 static void usage(FILE *f)
@@ -53,6 +47,8 @@ int main(int argc, char **argv)
                     char *hargv[] = {argv[2], "--help", NULL};
                     return commands[i].fn(2, hargv);
                 }
+            fprintf(stderr, "mdpm help: unknown command '%s'\nTry 'mdpm --help'.\n", cli_esc(argv[2]));
+            return EXIT_USAGE;
         }
         usage(stdout);
         return EXIT_OK;
@@ -65,6 +61,6 @@ int main(int argc, char **argv)
     for (size_t i = 0; i < sizeof commands / sizeof commands[0]; i++)
         if (!strcmp(argv[1], commands[i].name))
             return commands[i].fn(argc - 1, argv + 1);
-    fprintf(stderr, "mdpm: unknown command '%s'\nTry 'mdpm --help'.\n", argv[1]);
+    fprintf(stderr, "mdpm: unknown command '%s'\nTry 'mdpm --help'.\n", cli_esc(argv[1]));
     return EXIT_USAGE;
 }

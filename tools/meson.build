@@ -1,7 +1,11 @@
 mdpm_exe = executable('mdpm', files('mdpm.c', 'cli.c', 'cmd_compile.c', 'cmd_metric.c', 'cmd_learn.c',
-    'cmd_gen.c', '../experiments/mdpm_exp.c'),
+    'cmd_gen.c', 'cmd_xp.c'),
   include_directories : [inc, include_directories('../experiments')],
-  c_args : ['-DMDPM_EXP_EMBED=1'],
   dependencies : [glpk_dep, m_dep, thread_dep],
   link_with : [xp_lib, mdpm_lib, mdpm_rt_lib],
   install : true)
+
+# the quick Table 1 reproduction through the tool (experiments/check_table1.sh)
+test('xp-table1-quick', find_program('sh'),
+  args : [files('../experiments/check_table1.sh'), mdpm_exe],
+  suite : 'experiments', timeout : 120, is_parallel : false)
