@@ -23,15 +23,25 @@ expect() {
 # --- help everywhere, usage errors exit 2 with a hint
 expect 0 "mdpm --help" "$MDPM" --help
 expect 0 "mdpm --version" "$MDPM" --version
-for c in compile inspect verify dump classify query export-c; do
+for c in compile inspect verify dump classify query export-c gen solve demo experiment; do
     expect 0 "mdpm $c --help" "$MDPM" $c --help
     grep -q "^usage: mdpm $c" "$T/out" || bad "mdpm $c --help prints usage"
 done
 expect 2 "no command" "$MDPM"
 expect 2 "unknown command" "$MDPM" frobnicate
+expect 2 "help for an unknown command" "$MDPM" help frobnicate
+grep -q "unknown command" "$T/err" && ok "help NAME says unknown command" || bad "help NAME says unknown command"
+for c in solve demo experiment; do
+    expect 0 "mdpm help $c" "$MDPM" help $c
+    grep -q "^usage: mdpm $c " "$T/out" && ok "$c has its own help page" || bad "$c has its own help page"
+    expect 2 "$c --bogus" "$MDPM" $c "$EX/fig1.mdp" --bogus
+    grep -q "^mdpm $c: unknown option --bogus$" "$T/err" && ok "$c: unknown option --bogus" || bad "$c: unknown option --bogus"
+    grep -q "mdpm-exp\|needs a value" "$T/err" && bad "$c: no mdpm-exp, no 'needs a value'" || ok "$c: no mdpm-exp, no 'needs a value'"
+done
 expect 2 "compile without args" "$MDPM" compile
 grep -q "Try 'mdpm compile --help'" "$T/err" && ok "usage error gives a hint" || bad "usage error gives a hint"
 expect 2 "unknown option" "$MDPM" compile "$EX/fig1.mdp" -o "$T/x" --frob
+grep -q "unknown option --frob" "$T/err" && ok "unknown option named" || bad "unknown option named"
 expect 2 "non-numeric gamma" "$MDPM" compile "$EX/fig1.mdp" -o "$T/x" --gamma abc
 expect 2 "gamma above 1" "$MDPM" compile "$EX/fig1.mdp" -o "$T/x" --gamma 1.5
 expect 2 "weights above 1" "$MDPM" compile "$EX/fig1.mdp" -o "$T/x" --ground-weight 0.7 --reward-weight 0.4
@@ -40,7 +50,7 @@ expect 2 "dump needs a mode" "$MDPM" dump "$T/x"
 [ -e "$T/x" ] && bad "no output after usage errors" || ok "no output after usage errors"
 
 # --- fig1 by hand: d*(s1,s2) = 1 - gamma, the rest 1
-expect 0 "compile fig1" "$MDPM" compile "$EX/fig1.mdp" -o "$T/fig1.mdpm" --precision f32 --tol 1e-9 --quiet
+expect 0 "compile fig1" "$MDPM" compile "$EX/fig1.mdp" -o "$T/fig1.mdpm" --precision f32 --tol 1e-9 --quiet --gamma 0.9
 [ -s "$T/err" ] && bad "--quiet prints nothing" || ok "--quiet prints nothing"
 expect 0 "dump --states" "$MDPM" dump "$T/fig1.mdpm" --states
 if awk -F'\t' 'NR==1 { if ($0 != "x\ty\tdist") exit 1; next }
@@ -59,6 +69,78 @@ grep -q "converged" "$T/out" && ok "inspect says converged" || bad "inspect says
 expect 0 "inspect --json" "$MDPM" inspect "$T/fig1.mdpm" --json
 if command -v python3 >/dev/null && python3 -c 'import json,sys; j=json.load(open(sys.argv[1])); assert j["states"]==3 and j["actions"]==3 and j["precision"]=="f32" and j["state_names"]==["s1","s2","s3"]' "$T/out" 2>/dev/null; then
     ok "inspect --json is valid JSON with the right fields"; else bad "inspect --json is valid JSON with the right fields"; fi
+
+# --- the model's discount: line (fig1 has discount: 0.95) is compile's
+# default gamma, said on stderr and recorded; d*(s1,s2) = 1 - gamma = 0.05
+expect 0 "compile fig1 without --gamma" "$MDPM" compile "$EX/fig1.mdp" -o "$T/fig1d.mdpm" --precision f32 --tol 1e-9
+grep -q "gamma 0.95 from the model's discount" "$T/err" && ok "compile says gamma comes from discount:" || bad "compile says gamma comes from discount:"
+"$MDPM" inspect "$T/fig1d.mdpm" >"$T/out" 2>&1
+grep -q "^gamma: *0.95$" "$T/out" && ok "inspect shows the discount's gamma" || bad "inspect shows the discount's gamma"
+"$MDPM" dump "$T/fig1d.mdpm" --states >"$T/out"
+awk -F'\t' '$1 == 0 && $2 == 1 { d = $3 - 0.05; if (d < 0) d = -d; exit d > 1e-6 }' "$T/out" \
+    && ok "d*(s1,s2) = 1 - 0.95" || bad "d*(s1,s2) = 1 - 0.95"
+grep -v '^discount:' "$EX/fig1.mdp" >"$T/nodisc.mdp"
+expect 0 "compile without discount: keeps 0.9" "$MDPM" compile "$T/nodisc.mdp" -o "$T/nd.mdpm" --quiet
+"$MDPM" inspect "$T/nd.mdpm" | grep -q "^gamma: *0.9$" && ok "no discount: line, default gamma 0.9" || bad "no discount: line, default gamma 0.9"
+grep -q "discount" "$T/err" && bad "no discount message without the line" || ok "no discount message without the line"
+# solve: V(s3) = 1/(1-gamma) at the model's 0.95 (20), at --gamma 0.5 (2); without discount: 0.95
+"$MDPM" solve "$EX/fig1.mdp" >"$T/out" 2>"$T/err"
+awk -F'\t' '$1 == "s3" { d = $2 - 20; if (d < 0) d = -d; exit d > 1e-6 }' "$T/out" && grep -q "model's discount" "$T/err" \
+    && ok "solve uses discount: 0.95" || bad "solve uses discount: 0.95"
+"$MDPM" solve "$EX/fig1.mdp" --gamma 0.5 >"$T/out" 2>"$T/err"
+awk -F'\t' '$1 == "s3" { d = $2 - 2; if (d < 0) d = -d; exit d > 1e-6 }' "$T/out" && ok "solve: --gamma wins" || bad "solve: --gamma wins"
+sed 's/^discount: .*/discount: 0.5/' "$EX/fig1.mdp" >"$T/d5.mdp"
+"$MDPM" solve "$T/d5.mdp" >"$T/out" 2>"$T/err"
+awk -F'\t' '$1 == "s3" { d = $2 - 2; if (d < 0) d = -d; exit d > 1e-6 }' "$T/out" && ok "solve: discount: 0.5 gives V(s3) = 2" || bad "solve: discount: 0.5 gives V(s3) = 2"
+"$MDPM" solve "$T/nodisc.mdp" >"$T/out" 2>"$T/err"
+awk -F'\t' '$1 == "s3" { d = $2 - 20; if (d < 0) d = -d; exit d > 1e-6 }' "$T/out" && ok "solve: no discount:, default 0.95" || bad "solve: no discount:, default 0.95"
+
+# --- a model where a metric is expected says so
+expect 1 "inspect a model" "$MDPM" inspect "$EX/fig1.mdp"
+grep -q "fig1.mdp is not a metric file (looks like a Cassandra model)" "$T/err" && ok "model as metric named" || bad "model as metric named"
+
+# --- nothing a user gave is destroyed: -o (and --checkpoint) naming an input
+cp "$EX/fig1.mdp" "$T/in.mdp"
+cp "$T/in.mdp" "$T/in.orig"
+ln -s "$T/in.mdp" "$T/sym.mdp"
+ln "$T/in.mdp" "$T/hard.mdp"
+cp "$T/fig1.mdpm" "$T/m.mdpm"
+cp "$T/m.mdpm" "$T/m.orig"
+printf 's1 s2 0.5\n' >"$T/g.txt"
+cp "$T/g.txt" "$T/g.orig"
+same() { # same NAME CMD...: exit 2, both paths named, inputs untouched
+    name=$1
+    shift
+    expect 2 "$name" "$@"
+    [ "$(wc -l <"$T/err")" -eq 1 ] && grep -q "is the same file as" "$T/err" && ok "$name: one line naming both" || bad "$name: one line naming both"
+    cmp -s "$T/in.mdp" "$T/in.orig" && cmp -s "$T/m.mdpm" "$T/m.orig" && cmp -s "$T/g.txt" "$T/g.orig" \
+        && ok "$name: inputs untouched" || bad "$name: inputs untouched"
+}
+same "compile -o MODEL" "$MDPM" compile "$T/in.mdp" -o "$T/in.mdp"
+(cd "$T" && same "compile -o ./MODEL" "$MDPM" compile in.mdp -o ./in.mdp)
+same "compile -o symlink to MODEL" "$MDPM" compile "$T/in.mdp" -o "$T/sym.mdp"
+same "compile -o hard link to MODEL" "$MDPM" compile "$T/hard.mdp" -o "$T/in.mdp"
+same "compile -o GROUND" "$MDPM" compile "$T/in.mdp" -o "$T/g.txt" --ground "$T/g.txt"
+same "compile --checkpoint MODEL" "$MDPM" compile "$T/in.mdp" -o "$T/new.mdpm" --checkpoint "$T/sym.mdp"
+same "compile --checkpoint OUT" "$MDPM" compile "$T/in.mdp" -o "$T/new.mdpm" --checkpoint "$T/./new.mdpm"
+same "export-c -o METRIC" "$MDPM" export-c "$T/m.mdpm" -o "$T/m.mdpm"
+(cd "$T" && same "export-c -o ../ METRIC" "$MDPM" export-c m.mdpm -o "../$(basename "$T")/m.mdpm")
+[ -e "$T/new.mdpm" ] && bad "no output when refused" || ok "no output when refused"
+mkdir "$T/xo"
+cp "$T/in.mdp" "$T/xo/model.csv"
+cp "$T/in.mdp" "$T/in.orig"
+expect 2 "experiment model: an output is the model" "$MDPM" experiment model --model "$T/xo/model.csv" --out "$T/xo" --quick --quiet
+cmp -s "$T/xo/model.csv" "$T/in.orig" && ok "experiment: model untouched" || bad "experiment: model untouched"
+
+# --- experiment: never into the current directory by default; no gnuplot
+mkdir "$T/cwd" "$T/bin"
+ln -s "$(command -v sh)" "$T/bin/sh"
+(cd "$T/cwd" && PATH="$T/bin" "$MDPM" experiment table1 --quick --trials 2 --quiet >"$T/out" 2>"$T/err")
+st=$?
+[ $st -eq 0 ] && ok "experiment table1 --quick" || bad "experiment table1 --quick (exit $st)"
+[ "$(ls "$T/cwd")" = "mdpm-experiments" ] && [ -s "$T/cwd/mdpm-experiments/table1.csv" ] \
+    && ok "default output directory mdpm-experiments/" || bad "default output directory mdpm-experiments/"
+[ "$(cat "$T/err")" = "gnuplot not found: CSVs written, plots skipped" ] && ok "one line without gnuplot" || bad "one line without gnuplot"
 
 # --- corrupted and truncated files: verify exits 1 with a reason
 size=$(wc -c <"$T/fig1.mdpm")
@@ -160,6 +242,30 @@ grep -q "FIG1_LEN $size" "$T/out" && ok "export-c length macro" || bad "export-c
 expect 1 "export-c refuses a corrupt file" "$MDPM" export-c "$T/flip.mdpm"
 expect 2 "export-c bad --name" "$MDPM" export-c "$T/fig1.mdpm" --name 9lives
 
+# --- an interrupted compile with a checkpoint says how to continue, and
+# the command it prints does (quoted for a shell: the path has a space)
+"$MDPM" gen random --states 40 --actions 8 --seed 3 -o "$T/ci.mdp"
+"$MDPM" compile "$T/ci.mdp" -o "$T/ci_whole.mdpm" --quiet
+"$MDPM" compile "$T/ci.mdp" -o "$T/ci.mdpm" --checkpoint "$T/c k's.state" --checkpoint-every 1 2>"$T/cierr" &
+pid=$!
+i=0
+while [ $i -lt 200 ] && [ ! -s "$T/c k's.state" ]; do
+    sleep 0.1
+    i=$((i + 1))
+done
+kill -INT $pid 2>/dev/null
+wait $pid
+st=$?
+if [ $st -eq 130 ]; then
+    grep -q "checkpoint .* kept; continue with:" "$T/cierr" && ok "interrupted compile names its checkpoint" || bad "interrupted compile names its checkpoint"
+    line=$(grep -A1 "continue with:" "$T/cierr" | tail -n 1 | sed 's/^  mdpm //')
+    echo "$line" | grep -q -- "--resume" && ok "the hint has --resume" || bad "the hint has --resume"
+    eval "\"\$MDPM\" $line" >/dev/null 2>"$T/err"
+    cmp -s "$T/ci_whole.mdpm" "$T/ci.mdpm" && ok "the printed command continues it bit-identically" || bad "the printed command continues it bit-identically"
+else
+    ok "(compile finished before the interrupt: hint not tested)"
+fi
+
 # --- checkpoints: kill -9 mid-compile, resume, get the very same bytes
 "$MDPM" gen random --states 50 --actions 10 --seed 2 -o "$T/ck.mdp"
 "$MDPM" compile "$T/ck.mdp" -o "$T/ck_whole.mdpm" --quiet
@@ -188,6 +294,7 @@ done
 if command -v script >/dev/null 2>&1; then
     script -qec "$MDPM compile $EX/grid.mdp -o $T/tty.mdpm --tol 1e-3" /dev/null >"$T/tty" 2>&1 </dev/null
     grep -q "iteration" "$T/tty" && ok "progress line on a terminal" || bad "progress line on a terminal"
+    grep -q -- "-1\|~?\|bound -" "$T/tty" && bad "no placeholders in the progress line" || ok "no placeholders in the progress line"
     [ -s "$T/tty.mdpm" ] && ok "compile under a terminal writes" || bad "compile under a terminal writes"
 fi
 

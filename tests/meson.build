@@ -25,7 +25,8 @@ unit_tests = {
 fig1_mdpm = custom_target('fig1.mdpm',
   input : meson.project_source_root() / 'examples' / 'fig1.mdp',
   output : 'fig1.mdpm',
-  command : [mdpm_exe, 'compile', '@INPUT@', '-o', '@OUTPUT@', '--precision', 'f32', '--quiet'])
+  command : [mdpm_exe, 'compile', '@INPUT@', '-o', '@OUTPUT@', '--precision', 'f32', '--quiet',
+    '--gamma', '0.9'])
 fig1_h = custom_target('fig1_metric.h',
   input : fig1_mdpm,
   output : 'fig1_metric.h',

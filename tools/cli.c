@@ -105,19 +105,51 @@ const char *cli_esc(const char *s)
     return b;
 }
 
+const char *cli_c_comment(const char *s)
+{
+    static char buf[8192];
+    const char *e = cli_esc(s);
+    size_t k = 0;
+    for (; *e && k + 3 < sizeof buf; e++) {
+        buf[k++] = *e;
+        if (e[0] == '*' && e[1] == '/')
+            buf[k++] = ' ';
+    }
+    buf[k] = 0;
+    return buf;
+}
+
+/* Same file: same device and inode when both exist; otherwise the same
+ * name in the same directory (so a checkpoint and an output that do not
+ * exist yet still count). */
+static int same_file(const char *a, const char *b)
+{
+    struct stat sa, sb;
+    int ea = stat(a, &sa) == 0, eb = stat(b, &sb) == 0;
+    if (ea && eb)
+        return sa.st_dev == sb.st_dev && sa.st_ino == sb.st_ino;
+    if (ea != eb)
+        return 0;
+    const char *ba = strrchr(a, '/'), *bb = strrchr(b, '/');
+    const char *na = ba ? ba + 1 : a, *nb = bb ? bb + 1 : b;
+    if (strcmp(na, nb) != 0)
+        return 0;
+    char da[4096], db[4096];
+    snprintf(da, sizeof da, "%.*s", ba ? (int)(ba - a + 1) : 1, ba ? a : ".");
+    snprintf(db, sizeof db, "%.*s", bb ? (int)(bb - b + 1) : 1, bb ? b : ".");
+    return stat(da, &sa) == 0 && stat(db, &sb) == 0 && sa.st_dev == sb.st_dev && sa.st_ino == sb.st_ino;
+}
+
 void cli_refuse_same_file(const char *cmd, const char *out, int n, const char *const *inputs)
 {
-    struct stat so, si;
-    if (!out || !strcmp(out, "-") || stat(out, &so) != 0)
+    if (!out || !strcmp(out, "-"))
         return;
     for (int i = 0; i < n; i++) {
-        if (!inputs[i] || !strcmp(inputs[i], "-") || stat(inputs[i], &si) != 0)
+        if (!inputs[i] || !strcmp(inputs[i], "-") || !same_file(out, inputs[i]))
             continue;
-        if (so.st_dev == si.st_dev && so.st_ino == si.st_ino) {
-            fprintf(stderr, "mdpm %s: %s is the same file as %s; refusing to overwrite it\n", cmd,
-                    cli_esc(out), cli_esc(inputs[i]));
-            exit(EXIT_USAGE);
-        }
+        fprintf(stderr, "mdpm %s: %s is the same file as %s; refusing to overwrite it\n", cmd,
+                cli_esc(out), cli_esc(inputs[i]));
+        exit(EXIT_USAGE);
     }
 }
 

@@ -68,12 +68,16 @@ void cli_error(const char *cmd, const char *fmt, ...)
  */
 const char *cli_esc(const char *s);
 
+/* cli_esc's text made safe inside a C comment too ("*" "/" becomes "* /"). */
+const char *cli_c_comment(const char *s);
+
 /*
  * Nothing a user gave is ever destroyed: exit 2 with "mdpm CMD: OUT is the
  * same file as INPUT; refusing to overwrite it" when `out` names the same
- * existing file as any of the n `inputs` (same device and inode: a
- * symlink, a hard link and ./x vs x all count).  An output that does not
- * exist yet, "-" and NULL entries are never the same.
+ * file as any of the n `inputs`: the same device and inode when both
+ * exist (a symlink, a hard link and ./x vs x all count), else the same name
+ * in the same directory (two outputs that do not exist yet, such as a
+ * checkpoint and the metric file).  "-" and NULL entries are never the same.
  */
 void cli_refuse_same_file(const char *cmd, const char *out, int n, const char *const *inputs);
 

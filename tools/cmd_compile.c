@@ -5,6 +5,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include "cli.h"
@@ -15,10 +16,12 @@ static const char compile_help[] =
     "Compute the lax-bisimulation metric of the MDP in MODEL (Cassandra format,\n"
     "formats/cassandra-mdp.md) and write it to OUT (formats/mdpm-metric.md).\n"
     "OUT is replaced atomically: on any error or interruption it is left as it was.\n"
+    "OUT may not be the model or the ground file (refused, exit 2).\n"
     "\n"
     "Options:\n"
     "  -o, --output OUT       metric file to write ('-' for stdout)\n"
-    "  --gamma G              weight of the Kantorovich term, in [0,1] (default 0.9)\n"
+    "  --gamma G              weight of the Kantorovich term, in [0,1] (default: the\n"
+    "                         model's discount: line, else 0.9)\n"
     "  --ground-weight W      weight c_g of the ground distance (default 1-G)\n"
     "  --reward-weight W      weight c_r of |r(x,a)-r(y,b)| (default 0); c_g+c_r <= 1\n"
     "  --ground KIND          hops (default), zero-one, or a file of 'x y d' lines\n"
@@ -27,12 +30,15 @@ static const char compile_help[] =
     "                         0 stores D = delta_{d0} (the ground metric, one pass)\n"
     "  --precision P          f32, u16 (default) or u8 storage of distances\n"
     "  --prob-tol T           allowed |row sum - 1| in the model (default 1e-5)\n"
+    "  --ignore-observations  read a POMDP as its underlying MDP (observation-\n"
+    "                         dependent rewards folded in as pomdp-solve does)\n"
     "  --solver S             fast (default) or reference (a fresh GLPK simplex per\n"
     "                         LP: the ground truth; docs/performance.md)\n"
     "  --threads N            worker threads (default: one per CPU); the output is\n"
     "                         bit-identical for every N\n"
     "  --no-names             do not store state/action names in OUT\n"
-    "  --checkpoint FILE      save the whole state to FILE every N iterations\n"
+    "  --checkpoint FILE      save the whole state to FILE every N iterations (not\n"
+    "                         the model, a ground file or OUT: refused, exit 2)\n"
     "  --checkpoint-every N   N for --checkpoint (default 10)\n"
     "  --resume               continue from --checkpoint FILE if it exists; the\n"
     "                         result is bit-identical to an uninterrupted run.\n"
@@ -55,13 +61,14 @@ static void on_signal(int sig) { got_signal = sig; }
 typedef struct progress_state {
     int show;
     int shown;
+    uint32_t iteration; /* the iteration (or pass) iter_t0 belongs to */
+    int final_pass;
+    double iter_t0;     /* elapsed seconds when it started */
 } progress_state;
 
 static void fmt_time(char *buf, size_t n, double s)
 {
-    if (s < 0)
-        snprintf(buf, n, "?");
-    else if (s < 60)
+    if (s < 60)
         snprintf(buf, n, "%.1fs", s);
     else if (s < 3600)
         snprintf(buf, n, "%dm%02ds", (int)(s / 60), (int)fmod(s, 60));
@@ -69,6 +76,12 @@ static void fmt_time(char *buf, size_t n, double s)
         snprintf(buf, n, "%dh%02dm", (int)(s / 3600), (int)fmod(s / 60, 60));
 }
 
+/*
+ * One line that shows only what is known: the iteration, pairs done of the
+ * pairs in it, the last change once there is one, the bound once it is
+ * defined, elapsed, and the library's estimate of the time left -- or,
+ * before it has one (iteration 1), this iteration's end from its own pace.
+ */
 static int on_progress(void *ud, const mdpm_progress *p)
 {
     progress_state *ps = ud;
@@ -76,23 +89,57 @@ static int on_progress(void *ud, const mdpm_progress *p)
         return 1;
     if (!ps->show)
         return 0;
-    char el[32], rem[32], chg[32];
-    fmt_time(el, sizeof el, p->elapsed);
-    fmt_time(rem, sizeof rem, p->remaining);
-    if (p->change >= 0)
-        snprintf(chg, sizeof chg, "%.3g", p->change);
-    else
-        snprintf(chg, sizeof chg, "-");
+    if (p->iteration != ps->iteration || p->final_pass != ps->final_pass) {
+        ps->iteration = p->iteration;
+        ps->final_pass = p->final_pass;
+        ps->iter_t0 = p->elapsed;
+    }
+    char line[320], t[32];
+    size_t k = 0;
     double pct = p->pairs_total ? 100.0 * (double)p->pairs_done / (double)p->pairs_total : 100.0;
     if (p->final_pass)
-        fprintf(stderr, "\r\033[Kfinal pass %5.1f%%  LPs %llu (+%llu skipped)  elapsed %s  left ~%s",
-                pct, (unsigned long long)p->lps_solved, (unsigned long long)p->lps_skipped, el, rem);
+        k += (size_t)snprintf(line + k, sizeof line - k, "final pass");
     else
-        fprintf(stderr,
-                "\r\033[Kiteration %u %5.1f%%  change %s (stop at %.3g)  bound %.3g  elapsed %s  left ~%s",
-                p->iteration, pct, chg, p->threshold, p->bound, el, rem);
+        k += (size_t)snprintf(line + k, sizeof line - k, "iteration %u", p->iteration);
+    k += (size_t)snprintf(line + k, sizeof line - k, ": %llu of %llu pairs (%.1f%%)",
+                          (unsigned long long)p->pairs_done, (unsigned long long)p->pairs_total, pct);
+    if (!p->final_pass && p->change >= 0)
+        k += (size_t)snprintf(line + k, sizeof line - k, ", change %.3g (stop at %.3g)", p->change,
+                              p->threshold);
+    if (!p->final_pass && p->bound >= 0)
+        k += (size_t)snprintf(line + k, sizeof line - k, ", bound %.3g", p->bound);
+    fmt_time(t, sizeof t, p->elapsed);
+    k += (size_t)snprintf(line + k, sizeof line - k, ", elapsed %s", t);
+    double in_iter = p->elapsed - ps->iter_t0;
+    if (p->remaining >= 0) {
+        fmt_time(t, sizeof t, p->remaining);
+        k += (size_t)snprintf(line + k, sizeof line - k, ", left ~%s", t);
+    } else if (p->pairs_done > 0 && p->pairs_done < p->pairs_total && in_iter > 0.5) {
+        double left = in_iter * (double)(p->pairs_total - p->pairs_done) / (double)p->pairs_done;
+        fmt_time(t, sizeof t, left);
+        k += (size_t)snprintf(line + k, sizeof line - k, ", this %s ends in ~%s",
+                              p->final_pass ? "pass" : "iteration", t);
+    }
+    fprintf(stderr, "\r\033[K%s", line);
     ps->shown = 1;
     return 0;
+}
+
+/* The checkpoint kept and the command line that continues from it. */
+static void resume_hint(const char *ckpt, int argc, char **argv, int has_resume)
+{
+    char **v = malloc(((size_t)argc + 2) * sizeof *v);
+    if (!v)
+        return;
+    int k = 0;
+    v[k++] = "mdpm";
+    for (int i = 0; i < argc; i++)
+        v[k++] = argv[i];
+    if (!has_resume)
+        v[k++] = "--resume";
+    fprintf(stderr, "mdpm compile: checkpoint %s kept; continue with:\n  %s\n", cli_esc(ckpt),
+            cli_esc(cli_shell_line(k, v)));
+    free(v);
 }
 
 static int parse_precision(const char *s)
@@ -110,7 +157,7 @@ int cmd_compile(int argc, char **argv)
 {
     cli_args a;
     const char *opt, *pos, *model_path = NULL, *out_path = NULL, *ground = "hops";
-    int quiet = 0, precision = MDPM_PREC_U16, names = 1;
+    int quiet = 0, precision = MDPM_PREC_U16, names = 1, gamma_given = 0;
     mdpm_compile_opts o;
     mdpm_parse_opts po;
     mdpm_compile_opts_default(&o);
@@ -128,6 +175,7 @@ int cmd_compile(int argc, char **argv)
             out_path = cli_value(&a);
         } else if (cli_is(opt, "--gamma", NULL)) {
             o.gamma = cli_double(&a, cli_value(&a));
+            gamma_given = 1;
         } else if (cli_is(opt, "--ground-weight", NULL)) {
             o.ground_weight = cli_double(&a, cli_value(&a));
         } else if (cli_is(opt, "--reward-weight", NULL)) {
@@ -170,8 +218,10 @@ int cmd_compile(int argc, char **argv)
             o.resume = 1;
         } else if (cli_is(opt, "--no-names", NULL)) {
             names = 0;
+        } else if (cli_is(opt, "--ignore-observations", NULL)) {
+            po.ignore_observations = 1;
         } else {
-            cli_usage_error("compile", "unknown option '%s'", opt);
+            cli_unknown_option(&a);
         }
     }
     if (!model_path)
@@ -180,6 +230,11 @@ int cmd_compile(int argc, char **argv)
         cli_usage_error("compile", "no output file given (-o OUT)");
     if (o.resume && !o.checkpoint_path)
         cli_usage_error("compile", "--resume needs --checkpoint FILE");
+    /* nothing the user gave is overwritten: not by OUT, not by the checkpoint */
+    int file_ground = strcmp(ground, "hops") && strcmp(ground, "zero-one");
+    const char *inputs[] = {model_path, file_ground ? ground : NULL, out_path};
+    cli_refuse_same_file("compile", out_path, 2, inputs);
+    cli_refuse_same_file("compile", o.checkpoint_path, 3, inputs);
 
     mdpm_ctx *ctx = mdpm_ctx_new(NULL, NULL);
     if (!ctx) {
@@ -205,13 +260,26 @@ int cmd_compile(int argc, char **argv)
     double *gm = NULL;
     uint8_t *buf = NULL;
     size_t len = 0;
-    progress_state ps = {!quiet && isatty(2), 0};
+    progress_state ps = {!quiet && isatty(2), 0, 0, 0, 0};
 
     rc = mdpm_model_load(ctx, model_path, &po, &model);
     if (rc) {
         mdpm_diag_print(ctx, stderr);
         status = rc == MDPM_ERR_IO || rc == MDPM_ERR_NOMEM ? EXIT_FAIL : EXIT_USAGE;
         goto done;
+    }
+    if (!gamma_given && model->has_discount) {
+        /* the model's discount is the metric's gamma unless --gamma says otherwise */
+        o.gamma = model->discount;
+        if (mdpm_compile_opts_check(ctx, &o)) {
+            fprintf(stderr, "mdpm compile: gamma %g from %s's discount: line: %s\n", o.gamma,
+                    cli_esc(model_path), mdpm_last_diag(ctx)->message);
+            status = EXIT_USAGE;
+            goto done;
+        }
+        if (!quiet)
+            fprintf(stderr, "mdpm compile: gamma %g from the model's discount: line (--gamma sets another)\n",
+                    o.gamma);
     }
     if (!strcmp(ground, "hops")) {
         o.ground = MDPM_GROUND_HOPS;
@@ -241,7 +309,7 @@ int cmd_compile(int argc, char **argv)
     if (rc == MDPM_ERR_INTERRUPTED || got_signal)
         goto done;
     if (rc) {
-        fprintf(stderr, "mdpm compile: %s: ", model_path);
+        fprintf(stderr, "mdpm compile: %s: ", cli_esc(model_path));
         mdpm_diag_print(ctx, stderr);
         goto done;
     }
@@ -279,7 +347,7 @@ int cmd_compile(int argc, char **argv)
         fprintf(stderr,
                 "mdpm compile: wrote %s (%zu bytes): %u states, %u actions, %u iterations, "
                 "last change %.3g, %s%.3g; %llu LPs solved (%llu by a kept basis), %llu without an LP\n",
-                out_path, len, mt->n_states, mt->n_actions, mt->iterations, mt->last_change,
+                cli_esc(out_path), len, mt->n_states, mt->n_actions, mt->iterations, mt->last_change,
                 mt->bound_valid ? "bound " : "no bound, change ", mt->bound_valid ? mt->bound : mt->last_change,
                 (unsigned long long)mt->lps_solved, (unsigned long long)mt->lps_warm,
                 (unsigned long long)mt->lps_skipped);
@@ -287,7 +355,10 @@ int cmd_compile(int argc, char **argv)
 done:
     if (got_signal) {
         fprintf(stderr, "mdpm compile: interrupted by %s; %s left untouched\n",
-                got_signal == SIGINT ? "SIGINT" : "SIGTERM", out_path);
+                got_signal == SIGINT ? "SIGINT" : "SIGTERM", cli_esc(out_path));
+        struct stat st;
+        if (o.checkpoint_path && stat(o.checkpoint_path, &st) == 0)
+            resume_hint(o.checkpoint_path, argc, argv, o.resume);
         status = got_signal == SIGINT ? EXIT_SIGINT : EXIT_SIGTERM;
     }
     if (buf)

@@ -260,11 +260,12 @@ int cmd_export_c(int argc, char **argv)
         } else if (cli_is(opt, "--output", "-o")) {
             out = cli_value(&a);
         } else {
-            cli_usage_error("export-c", "unknown option '%s'", opt);
+            cli_unknown_option(&a);
         }
     }
     if (!path)
         cli_usage_error("export-c", "no METRIC given");
+    cli_refuse_same_file("export-c", out, 1, &path);
     char ident[128];
     if (!name) {
         const char *b = strrchr(path, '/');
@@ -313,7 +314,7 @@ int cmd_export_c(int argc, char **argv)
                               "#include <stdint.h>\n\n"
                               "#define %s_LEN %zuu\n\n"
                               "const union {\n    uint8_t bytes[%zu];\n    uint64_t align_;\n} %s = {{",
-                              path, v.n_states, v.n_actions, cli_precision_name(v.precision),
+                              cli_c_comment(path), v.n_states, v.n_actions, cli_precision_name(v.precision),
                               MDPM_FORMAT_MAJOR, ident, upper, upper, len, len, ident);
         for (size_t i = 0; i < len; i++)
             n += (size_t)snprintf(text + n, cap - n, "%s0x%02x%s", i % 12 ? " " : "\n    ", buf[i],

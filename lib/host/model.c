@@ -1217,8 +1217,13 @@ int mdpm_model_write(mdpm_ctx *ctx, const mdpm_model *m, FILE *f)
     char num[40], ba[24], bs[24], bt[24];
     const char *sa, *ss, *st;
     int bad = 0;
+    /* a model without a discount: line (has_discount 0: generated, or read
+     * from a file without one) is written without one, so the tools' defaults
+     * apply to it as they did to the original */
     fmt_num(num, m->discount);
-    bad |= fprintf(f, "discount: %s\nvalues: reward\n", num) < 0;
+    if (m->has_discount)
+        bad |= fprintf(f, "discount: %s\n", num) < 0;
+    bad |= fputs("values: reward\n", f) == EOF;
     bad |= write_list(f, "states", m->state_names, n);
     bad |= write_list(f, "actions", m->action_names, na);
     if (m->start) {
