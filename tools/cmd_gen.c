@@ -99,7 +99,7 @@ int cmd_gen(int argc, char **argv)
         else if (!strcmp(kind, "clusters") && cli_is(opt, "--link", NULL))
             link = cli_double(&a, cli_value(&a));
         else
-            cli_usage_error("gen", "unknown option '%s' for 'gen %s'", opt, kind);
+            cli_usage_error("gen", "unknown option %s for 'gen %s'", opt, kind);
     }
     if (!strcmp(kind, "grid") && (w == 0 || h == 0))
         cli_usage_error("gen", "grid needs --width and --height (>= 1)");

@@ -53,7 +53,7 @@ static const char *one_file(cli_args *a, const char *help, const char *const *fl
                 break;
             }
         if (!flags || !flags[k])
-            cli_usage_error(a->cmd, "unknown option '%s'", opt);
+            cli_unknown_option(a);
     }
     if (!file)
         cli_usage_error(a->cmd, "no FILE given");
@@ -66,8 +66,11 @@ static double quant_error(uint32_t prec, float scale)
     return prec == MDPM_PREC_F32 ? 0.0 : scale / 2.0;
 }
 
+/* A JSON string of untrusted text: escaped for a terminal first (cli_esc),
+ * then for JSON. */
 static void json_str(const char *s)
 {
+    s = cli_esc(s);
     putchar('"');
     for (; *s; s++) {
         unsigned char c = (unsigned char)*s;
@@ -134,7 +137,7 @@ int cmd_inspect(int argc, char **argv)
         }
         printf("}\n");
     } else {
-        printf("file:           %s (%u bytes, format %u.%u)\n", path, v.size, major, minor);
+        printf("file:           %s (%u bytes, format %u.%u)\n", cli_esc(path), v.size, major, minor);
         printf("model:          %u states, %u actions, %u state-action pairs (hash %016" PRIx64 ")\n",
                v.n_states, v.n_actions, v.n_pairs, hash);
         printf("precision:      %s", cli_precision_name(v.precision));
@@ -158,10 +161,10 @@ int cmd_inspect(int argc, char **argv)
         if (v.state_names) {
             printf("states:        ");
             for (uint32_t x = 0; x < v.n_states && x < 8; x++)
-                printf(" %s", mdpm_rt_state_name(&v, x));
+                printf(" %s", cli_esc(mdpm_rt_state_name(&v, x)));
             printf("%s\nactions:       ", v.n_states > 8 ? " ..." : "");
             for (uint32_t x = 0; x < v.n_actions && x < 8; x++)
-                printf(" %s", mdpm_rt_action_name(&v, x));
+                printf(" %s", cli_esc(mdpm_rt_action_name(&v, x)));
             printf("%s\n", v.n_actions > 8 ? " ..." : "");
         }
     }
@@ -178,7 +181,7 @@ int cmd_verify(int argc, char **argv)
     if (!cli_metric_load(&cm, path))
         return EXIT_FAIL;
     const mdpm_rt_metric v = cm.v;
-    printf("%s: ok (format %u, %u states, %u actions, %s)\n", path, MDPM_FORMAT_MAJOR, v.n_states,
+    printf("%s: ok (format %u, %u states, %u actions, %s)\n", cli_esc(path), MDPM_FORMAT_MAJOR, v.n_states,
            v.n_actions, cli_precision_name(v.precision));
     cli_metric_close(&cm);
     return EXIT_OK;
