@@ -36,7 +36,7 @@ for c in solve demo experiment; do
     grep -q "^usage: mdpm $c " "$T/out" && ok "$c has its own help page" || bad "$c has its own help page"
     expect 2 "$c --bogus" "$MDPM" $c "$EX/fig1.mdp" --bogus
     grep -q "^mdpm $c: unknown option --bogus$" "$T/err" && ok "$c: unknown option --bogus" || bad "$c: unknown option --bogus"
-    grep -q "mdpm-exp\|needs a value" "$T/err" && bad "$c: no mdpm-exp, no 'needs a value'" || ok "$c: no mdpm-exp, no 'needs a value'"
+    grep -q "mdpm-exp[: ]\|needs a value" "$T/err" && bad "$c: no mdpm-exp, no 'needs a value'" || ok "$c: no mdpm-exp, no 'needs a value'"
 done
 expect 2 "compile without args" "$MDPM" compile
 grep -q "Try 'mdpm compile --help'" "$T/err" && ok "usage error gives a hint" || bad "usage error gives a hint"

@@ -54,6 +54,8 @@ test('bench-models', executable('test_bench_models', files('test_bench_models.c'
 
 sh = find_program('sh')
 test('cli', sh, args : [files('cli_test.sh')], env : test_env, timeout : 300, is_parallel : false)
+# every hostile byte in every input of every command: nothing raw on a terminal
+test('text', find_program('python3'), args : [files('text_test.py')], env : test_env, timeout : 900)
 
 # The independent reference (Python + SciPy's HiGHS): a second solver for the
 # whole metric.  Debian's python3 has SciPy; a pyenv or venv python on PATH

@@ -149,7 +149,7 @@ static void put_state(const mdpm_rt_metric *v, uint32_t x, int names)
 {
     const char *s = names ? mdpm_rt_state_name(v, x) : NULL;
     if (s)
-        fputs(s, stdout);
+        fputs(cli_esc(s), stdout);
     else
         printf("%u", x);
 }
@@ -158,7 +158,7 @@ static void put_action(const mdpm_rt_metric *v, uint32_t a, int names)
 {
     const char *s = names ? mdpm_rt_action_name(v, a) : NULL;
     if (s)
-        fputs(s, stdout);
+        fputs(cli_esc(s), stdout);
     else
         printf("%u", a);
 }
