@@ -95,6 +95,35 @@ awk -F'\t' '$1 == "s3" { d = $2 - 2; if (d < 0) d = -d; exit d > 1e-6 }' "$T/out
 "$MDPM" solve "$T/nodisc.mdp" >"$T/out" 2>"$T/err"
 awk -F'\t' '$1 == "s3" { d = $2 - 20; if (d < 0) d = -d; exit d > 1e-6 }' "$T/out" && ok "solve: no discount:, default 0.95" || bad "solve: no discount:, default 0.95"
 
+# --- a POMDP through --ignore-observations: refused without the flag (the
+# message names it), Q* with it equal to value iteration here, in Python, on
+# r(s,a) worked by hand in tests/test_model.c (r(a,go) 8.8, r(b,go) 1.63,
+# r(a,stay) 4.35, r(b,stay) 1; go: a->b, b->a .7 / b .3; stay stays)
+PO="$MDPM_TEST_DATA/models/obs_rewards.POMDP"
+for c in solve "demo --count 1" "compile -o $T/po.mdpm"; do
+    expect 2 "$c refuses a POMDP" "$MDPM" $c "$PO"
+    grep -q -- "--ignore-observations" "$T/err" && ok "$c: the refusal names the flag" || bad "$c: the refusal names the flag"
+done
+expect 0 "compile --ignore-observations" "$MDPM" compile "$PO" -o "$T/po.mdpm" --ignore-observations --quiet
+expect 0 "demo --ignore-observations" "$MDPM" demo "$PO" --count 1 --ignore-observations
+expect 0 "solve --ignore-observations" "$MDPM" solve "$PO" --ignore-observations --gamma 0.95
+python3 - "$T/out" <<'PY' && ok "POMDP Q* matches value iteration on the hand-worked rewards" || bad "POMDP Q* matches value iteration on the hand-worked rewards"
+import sys
+r = {("a", "go"): 8.8, ("b", "go"): 1.63, ("a", "stay"): 4.35, ("b", "stay"): 1.0}
+P = {("a", "go"): {"b": 1.0}, ("b", "go"): {"a": 0.7, "b": 0.3}, ("a", "stay"): {"a": 1.0}, ("b", "stay"): {"b": 1.0}}
+V = {"a": 0.0, "b": 0.0}
+for _ in range(3000):
+    Q = {k: r[k] + 0.95 * sum(p * V[t] for t, p in P[k].items()) for k in r}
+    V = {s: max(Q[(s, "go")], Q[(s, "stay")]) for s in V}
+rows = [l.split("\t") for l in open(sys.argv[1]).read().splitlines()]
+assert rows[0][:4] == ["state", "V", "Q_go", "Q_stay"], rows[0]
+for row in rows[1:]:
+    for a, v in (("go", row[2]), ("stay", row[3])):
+        want = Q[(row[0], a)]
+        assert abs(float(v) - want) <= 1e-7 * abs(want), (row, a, want)
+PY
+expect 0 "experiment model --ignore-observations" "$MDPM" experiment model --model "$PO" --ignore-observations --quick --trials 1 --quiet --no-plot --out "$T/poxp"
+
 # --- a model where a metric is expected says so
 expect 1 "inspect a model" "$MDPM" inspect "$EX/fig1.mdp"
 grep -q "fig1.mdp is not a metric file (looks like a Cassandra model)" "$T/err" && ok "model as metric named" || bad "model as metric named"
