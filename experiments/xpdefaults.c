@@ -47,15 +47,12 @@ static int df_trial(void *vcfg, uint32_t k, xpr_table *t)
         return MDPM_ERR_NOMEM;
     mdpm_model *mdl = NULL;
     uint64_t ms = xp_trial_seed(o->seed, TAG_MODEL, k) & 0xFFFFFFFFu;
-    uint64_t s = ms ^ 0xA5A5A5A5DEADBEEFull;
-    uint32_t n = c->slo + mdpm_rng_below(&s, c->shi - c->slo + 1);
-    uint32_t na = c->alo + mdpm_rng_below(&s, c->ahi - c->alo + 1);
-    int rc = mdpm_gen_random(ctx, n, na, 0.2, 0.4, ms, &mdl);
+    int rc = xpr_random_model(ctx, ms, c->slo, c->shi, c->alo, c->ahi, &mdl);
     if (rc) {
         mdpm_ctx_free(ctx);
         return rc;
     }
-    uint32_t m = na;
+    uint32_t n = mdl->n_states, m = mdl->n_actions;
     xp_mdp x;
     xpr_truth tr;
     memset(&tr, 0, sizeof tr);

@@ -263,6 +263,16 @@ void xpr_eval_metric(const xp_dist *d, const xp_sample *s, uint32_t len, const x
     free(pred);
 }
 
+int xpr_random_model(mdpm_ctx *ctx, uint64_t ms, uint32_t slo, uint32_t shi, uint32_t alo,
+                     uint32_t ahi, mdpm_model **mdl)
+{
+    /* sizes exactly as `mdpm gen random --seed ms --states lo:hi --actions lo:hi` */
+    uint64_t s = ms ^ 0xA5A5A5A5DEADBEEFull;
+    uint32_t n = slo + mdpm_rng_below(&s, shi - slo + 1);
+    uint32_t na = alo + mdpm_rng_below(&s, ahi - alo + 1);
+    return mdpm_gen_random(ctx, n, na, 0.2, 0.4, ms, mdl);
+}
+
 uint32_t xpr_frac_count(double f, uint32_t n)
 {
     long k = lround(f * n);

@@ -106,6 +106,10 @@ void xpr_demo_make(const xp_mdp *x, const xpr_truth *tr, uint32_t count, double 
 /* Oracle-sigma accuracies into out0[0..1], leave-one-out-sigma ones into out1[0..1]. */
 void xpr_eval_metric(const xp_dist *d, const xp_sample *s, uint32_t len, const xpr_truth *tr,
                      const uint8_t *seen, double *out0, double *out1);
+/* table1's random MDP of model seed ms: sizes drawn from slo..shi states and
+ * alo..ahi actions, branching 0.2..0.4, as `mdpm gen random` does. */
+int xpr_random_model(mdpm_ctx *ctx, uint64_t ms, uint32_t slo, uint32_t shi, uint32_t alo,
+                     uint32_t ahi, mdpm_model **mdl);
 /* round(f n) clamped to 1..n */
 uint32_t xpr_frac_count(double f, uint32_t n);
 /* The compiler's options with the run's --gamma, --ground-weight, --ground. */

@@ -57,11 +57,7 @@ static int table1_trial(void *vcfg, uint32_t k, xpr_table *t)
         mdl = (mdpm_model *)c->user;
         rc = MDPM_OK;
     } else {
-        /* sizes exactly as `mdpm gen random --seed ms --states lo:hi --actions lo:hi` */
-        uint64_t s = ms ^ 0xA5A5A5A5DEADBEEFull;
-        uint32_t n = c->slo + mdpm_rng_below(&s, c->shi - c->slo + 1);
-        uint32_t na = c->alo + mdpm_rng_below(&s, c->ahi - c->alo + 1);
-        rc = mdpm_gen_random(ctx, n, na, 0.2, 0.4, ms, &mdl);
+        rc = xpr_random_model(ctx, ms, c->slo, c->shi, c->alo, c->ahi, &mdl);
     }
     if (rc) {
         mdpm_ctx_free(ctx);

@@ -585,8 +585,8 @@ static void test_write_exact_text(void **state)
     assert_int_equal(mdpm_model_new(ctx, 2, 1, P, R, sn, an, &m), 0);
     size_t len;
     char *text = write_to_string(ctx, m, &len);
-    assert_string_equal(text, "discount: 1.0\n"
-                              "values: reward\n"
+    /* a model from arrays has no discount: (has_discount 0), so none is written */
+    assert_string_equal(text, "values: reward\n"
                               "states: a b\n"
                               "actions: go\n"
                               "T: go : a : a 1.0\n"

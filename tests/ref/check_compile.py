@@ -386,7 +386,13 @@ def run_case(case, tmp, ref_only):
         th = threading.Thread(target=run_tool)
         th.start()
     # reference runs while the tool compiles (two cores)
-    res = ref.compute_metric(model, gamma=case.flags.get("gamma"),
+    # without --gamma the tool takes the file's discount: line as gamma
+    # (docs/metric.md); read it from the text the tool is given
+    gamma = case.flags.get("gamma")
+    disc = re.search(r"^discount:\s*(\S+)", text, re.M)
+    if gamma is None and disc:
+        gamma = float(disc.group(1))
+    res = ref.compute_metric(model, gamma=gamma,
                              ground_weight=case.flags.get("ground_weight"),
                              reward_weight=case.flags.get("reward_weight"),
                              ground=case.flags.get("ground") or "hops", tol=1e-7)
