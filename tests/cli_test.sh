@@ -92,6 +92,10 @@ awk -F'\t' '$1 == "s3" { d = $2 - 2; if (d < 0) d = -d; exit d > 1e-6 }' "$T/out
 sed 's/^discount: .*/discount: 0.5/' "$EX/fig1.mdp" >"$T/d5.mdp"
 "$MDPM" solve "$T/d5.mdp" >"$T/out" 2>"$T/err"
 awk -F'\t' '$1 == "s3" { d = $2 - 2; if (d < 0) d = -d; exit d > 1e-6 }' "$T/out" && ok "solve: discount: 0.5 gives V(s3) = 2" || bad "solve: discount: 0.5 gives V(s3) = 2"
+sed 's/^discount: .*/discount: 1/' "$EX/fig1.mdp" >"$T/d1.mdp"
+expect 2 "solve refuses discount: 1 without --gamma" "$MDPM" solve "$T/d1.mdp"
+grep -q "give --gamma" "$T/err" && ok "discount: 1 refusal says what to do" || bad "discount: 1 refusal says what to do"
+expect 0 "solve discount: 1 with --gamma" "$MDPM" solve "$T/d1.mdp" --gamma 0.9
 "$MDPM" solve "$T/nodisc.mdp" >"$T/out" 2>"$T/err"
 awk -F'\t' '$1 == "s3" { d = $2 - 20; if (d < 0) d = -d; exit d > 1e-6 }' "$T/out" && ok "solve: no discount:, default 0.95" || bad "solve: no discount:, default 0.95"
 
