@@ -61,9 +61,43 @@ subdir('experiments')
 subdir('tools')
 subdir('bench')
 
+# ----------------------------------------------------------------- python
+# The Python package (docs/python.md).  Prefer the Python Meson runs under
+# (Debian's /usr/bin/python3, where apt puts numpy), then python3 on PATH; a
+# Python without numpy or without headers is not one we can build for.
+py_feature = get_option('python')
+py_ok = false
+if not py_feature.disabled()
+  pymod = import('python')
+  foreach cand : ['', 'python3']
+    if not py_ok
+      if cand == ''
+        py = pymod.find_installation(modules : ['numpy'], required : false)
+      else
+        py = pymod.find_installation(cand, modules : ['numpy'], required : false)
+      endif
+      if py.found()
+        py_dep = py.dependency(required : false)
+        py_ok = py_dep.found()
+      endif
+    endif
+  endforeach
+  if not py_ok
+    if py_feature.enabled()
+      error('-Dpython=enabled needs Python 3 headers and numpy: apt-get install python3-dev python3-numpy')
+    endif
+    message('Python 3 with headers and numpy not found: the Python package is not built ' +
+            '(scripts/deps.sh test installs it)')
+  endif
+endif
+if py_ok
+  subdir('python/mdpm')
+endif
+
 if get_option('tests')
   subdir('tests')
   subdir('tests/fuzz')
+  subdir('tests/python')
 endif
 
 install_headers('include/mdpm/mdpm.h', subdir : 'mdpm')

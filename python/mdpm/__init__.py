@@ -1,0 +1,567 @@
+"""mdpm from Python: lax-bisimulation metrics of MDPs, numpy in, numpy out.
+
+The package is a thin layer over the mdpm C library (docs/python.md): the
+metric is computed by the same compiler as ``mdpm compile`` (same answers,
+bit for bit, for the same model and options), with the GIL released while
+it runs.
+
+    >>> import mdpm
+    >>> model = mdpm.Model.read("examples/grid.mdp")      # or mdpm.Model(P, R)
+    >>> met = mdpm.compile(model, gamma=0.9)
+    >>> met.states.shape, met.pairs.shape                 # d* and D
+    ((16, 16), (16, 4, 16, 4))
+    >>> pi = met.classify([(0, 1), (5, 3)])               # Eqs. (5)-(6), (n, m)
+
+Errors are exceptions: :class:`ParseError` (file, line, column) for
+malformed text, :class:`Error` (a ``ValueError``) for everything else the
+library refuses, ``OSError`` for I/O, ``KeyboardInterrupt`` on Ctrl-C.
+"""
+
+import math
+import os
+import warnings
+
+import numpy as np
+
+from . import _mdpm
+from ._mdpm import ConvergenceWarning, Error, ParseError
+
+__version__ = _mdpm.version
+__all__ = ["Model", "Metric", "compile", "load", "solve", "ground_distance", "Error",
+           "ParseError", "ConvergenceWarning", "PROB_TOL", "SIGMA_GRID"]
+
+#: |row sum - 1| a model may have (the CLI's ``--prob-tol`` default); rows
+#: are renormalized to sum to 1 after the check.
+PROB_TOL = 1e-5
+
+#: The bandwidths ``sigma="auto"`` chooses from (the library's grid).
+SIGMA_GRID = (1e-3, 2e-3, 5e-3, 1e-2, 2e-2, 5e-2, 0.1, 0.2, 0.5, 1.0, 2.0, 5.0, 10.0)
+
+_PRECISIONS = {"f32": _mdpm.PREC_F32, "u16": _mdpm.PREC_U16, "u8": _mdpm.PREC_U8}
+_PRECISION_NAMES = {v: k for k, v in _PRECISIONS.items()}
+_GROUNDS = {"hops": _mdpm.GROUND_HOPS, "zero-one": _mdpm.GROUND_ZERO_ONE}
+_GROUND_NAMES = {_mdpm.GROUND_HOPS: "hops", _mdpm.GROUND_ZERO_ONE: "zero-one",
+                 _mdpm.GROUND_FILE: "file"}
+_SOLVERS = {"fast": _mdpm.SOLVER_FAST, "reference": _mdpm.SOLVER_REFERENCE}
+_DTYPES = {_mdpm.PREC_F32: np.dtype("<f4"), _mdpm.PREC_U16: np.dtype("<u2"),
+           _mdpm.PREC_U8: np.dtype("u1")}
+
+
+def _real(x, what):
+    """A float from a Python or numpy number (bool refused)."""
+    if isinstance(x, (bool, np.bool_)) or not isinstance(x, (int, float, np.integer, np.floating)):
+        raise TypeError(f"{what} must be a number, not {type(x).__name__}")
+    return float(x)
+
+
+def _count(x, what, lo=0, hi=2**32 - 1):
+    if isinstance(x, (bool, np.bool_)) or not isinstance(x, (int, np.integer)):
+        raise TypeError(f"{what} must be an integer, not {type(x).__name__}")
+    if not lo <= x <= hi:
+        raise ValueError(f"{what} must be from {lo} to {hi}, got {x}")
+    return int(x)
+
+
+def _floats(a, what):
+    """A C-contiguous float64 copy-if-needed of an array-like of numbers."""
+    arr = np.asarray(a)
+    if arr.dtype.kind not in "biuf":
+        raise TypeError(f"{what} must hold real numbers, got dtype {arr.dtype}")
+    return np.ascontiguousarray(arr, dtype=np.float64)
+
+
+def _readonly(buf, shape, dtype=np.float64):
+    """A read-only array over an immutable bytes object (no copy)."""
+    return np.frombuffer(buf, dtype=dtype).reshape(shape)
+
+
+# ---------------------------------------------------------------- Model
+
+class Model:
+    """A finite MDP: n states, m actions, P(s, a, t) and rewards.
+
+    ``Model(P, R=None, states=None, actions=None, discount=None)`` builds one
+    from arrays (copied):
+
+    * ``P``: shape (n, m, n), ``P[s, a, t]`` = probability of t after a in s.
+      Entries must be finite and in [0, 1], every row ``P[s, a, :]`` must sum
+      to 1 within :data:`PROB_TOL` (the Cassandra reader's rule); rows are
+      then renormalized to sum to 1 exactly as the reader does.
+    * ``R``: None (no rewards), shape (n, m) (``R[s, a]``), (n,) (a reward
+      per state, the same for every action) or (n, m, n) (``R[s, a, t]`` per
+      transition).  Finite.
+    * ``states`` / ``actions``: optional names (printable UTF-8, distinct).
+    * ``discount``: the discount a written file carries, or None.
+
+    ``Model.read(path)`` and ``Model.parse(text)`` read Cassandra's format
+    (formats/cassandra-mdp.md).  Arrays are read-only numpy views.
+    """
+
+    def __init__(self, P, R=None, states=None, actions=None, discount=None):
+        P = _floats(P, "P")
+        if P.ndim != 3 or P.shape[0] != P.shape[2] or P.shape[0] == 0 or P.shape[1] == 0:
+            raise ValueError(f"P must have shape (n, m, n) with n, m >= 1, got {P.shape}")
+        n, m, _ = P.shape
+        full = None
+        if R is not None:
+            R = _floats(R, "R")
+            if R.shape == (n, m, n):
+                full = R
+            elif R.shape == (n, m):
+                full = np.repeat(R[:, :, None], n, axis=2)
+            elif R.shape == (n,):
+                full = np.broadcast_to(R[:, None, None], (n, m, n))
+            else:
+                raise ValueError(f"R must have shape (n, m) = {(n, m)}, (n,) = {(n,)} or "
+                                 f"(n, m, n) = {(n, m, n)}, got {R.shape}")
+            bad = np.argwhere(~np.isfinite(R))
+            if bad.size:
+                where = ", ".join(str(int(i)) for i in bad[0])
+                raise ValueError(f"R[{where}] = {R[tuple(bad[0])]} is not finite")
+            full = np.ascontiguousarray(full, dtype=np.float64)
+        for names, what in ((states, "states"), (actions, "actions")):
+            if isinstance(names, (str, bytes)):
+                raise TypeError(f"{what} must be a sequence of names, not a single string")
+        self._m = _mdpm.model_new(n, m, P, full, states, actions)
+        if discount is not None:
+            self._m.set_discount(_real(discount, "discount"))
+        self._load()
+
+    @classmethod
+    def _wrap(cls, core):
+        self = cls.__new__(cls)
+        self._m = core
+        self._load()
+        return self
+
+    def _load(self):
+        info = self._m.info()
+        n, m = info["n_states"], info["n_actions"]
+        self.n_states, self.n_actions = n, m
+        P, R, r, start = self._m.arrays()
+        #: transition probabilities, (n, m, n), read-only
+        self.P = _readonly(P, (n, m, n))
+        #: reward of each transition R[s, a, t], (n, m, n) (costs negated)
+        self.R = _readonly(R, (n, m, n))
+        #: expected reward r[s, a] = sum_t P[s, a, t] R[s, a, t], (n, m)
+        self.r = _readonly(r, (n, m))
+        #: the file's start distribution, (n,), or None
+        self.start = None if start is None else _readonly(start, (n,))
+        self.states, self.actions = self._m.names()
+        #: the file's `discount:` value, or None when it had none
+        self.discount = info["discount"] if info["has_discount"] else None
+        #: True when the file said "values: cost" (R is then the negated cost)
+        self.values_cost = info["values_cost"]
+        #: FNV-1a 64 of the source text (or of P and R for array models);
+        #: stored in metric files as the model hash
+        self.source_hash = info["source_hash"]
+
+    @classmethod
+    def read(cls, path, prob_tol=PROB_TOL, ignore_observations=False):
+        """Read a model file in Cassandra's format (formats/cassandra-mdp.md).
+
+        ``prob_tol``: allowed |row sum - 1| (``--prob-tol``).
+        ``ignore_observations``: accept a POMDP and use its underlying MDP
+        (the library's ``mdpm_parse_opts.ignore_observations``).
+        Raises :class:`ParseError` (with file, line, column) for malformed
+        text and ``OSError`` when the file cannot be read.
+        """
+        return cls._wrap(_mdpm.model_read(os.fspath(path), _real(prob_tol, "prob_tol"),
+                                          bool(ignore_observations)))
+
+    @classmethod
+    def parse(cls, text, filename="<string>", prob_tol=PROB_TOL, ignore_observations=False):
+        """Parse Cassandra-format text (str or bytes); ``filename`` is used
+        in error messages only.  Otherwise as :meth:`read`."""
+        if isinstance(text, str):
+            text = text.encode("utf-8")
+        return cls._wrap(_mdpm.model_parse(bytes(text), str(filename),
+                                           _real(prob_tol, "prob_tol"), bool(ignore_observations)))
+
+    @property
+    def shape(self):
+        """(n_states, n_actions)"""
+        return (self.n_states, self.n_actions)
+
+    def to_string(self):
+        """The model in Cassandra format (values with 17 significant digits,
+        so that they read back exactly)."""
+        return self._m.write().decode("utf-8")
+
+    def write(self, path):
+        """Write the model in Cassandra format to ``path``, atomically."""
+        _mdpm.write_atomic(os.fspath(path), self._m.write())
+
+    def __repr__(self):
+        return f"<mdpm.Model: {self.n_states} states, {self.n_actions} actions>"
+
+
+def _model_of(model):
+    if isinstance(model, Model):
+        return model
+    if isinstance(model, (str, bytes, os.PathLike)):
+        return Model.read(model)
+    raise TypeError(f"model must be an mdpm.Model or a path, not {type(model).__name__}")
+
+
+def _ground_matrix(g, n):
+    """Check a user ground distance with the rules of a ground file
+    (formats/ground-distance.md): (n, n), in [0, 1], 0 on the diagonal,
+    symmetric."""
+    d = _floats(g, "ground")
+    if d.shape != (n, n):
+        raise ValueError(f"ground must have shape (n, n) = {(n, n)}, got {d.shape}")
+    bad = np.argwhere(~((d >= 0) & (d <= 1)))
+    if bad.size:
+        i, j = (int(v) for v in bad[0])
+        raise ValueError(f"ground[{i}, {j}] = {d[i, j]} is out of range [0, 1]")
+    diag = np.flatnonzero(np.diagonal(d) != 0)
+    if diag.size:
+        i = int(diag[0])
+        raise ValueError(f"ground[{i}, {i}] must be 0, found {d[i, i]}")
+    asym = np.argwhere(d != d.T)
+    if asym.size:
+        i, j = (int(v) for v in asym[0])
+        raise ValueError(f"ground[{i}, {j}] = {d[i, j]} but ground[{j}, {i}] = {d[j, i]}: "
+                         "a ground distance is symmetric")
+    return d
+
+
+def ground_distance(model, kind="hops"):
+    """The ground distance d0 the compiler starts from, (n, n):
+    ``"hops"`` (shortest path in the undirected support graph over its
+    largest finite value; unreachable pairs 1) or ``"zero-one"``."""
+    model = _model_of(model)
+    if kind not in _GROUNDS:
+        raise ValueError(f"kind must be 'hops' or 'zero-one', got {kind!r}")
+    n = model.n_states
+    return _readonly(_mdpm.ground(model._m, _GROUNDS[kind]), (n, n))
+
+
+# -------------------------------------------------------------- compile
+
+def compile(model, gamma=0.9, ground_weight=None, reward_weight=0.0, ground="hops", tol=1e-6,
+            precision="f32", threads=None, max_iter=1000, progress=None, solver="fast",
+            names=True):
+    """Compute the lax-bisimulation metric of ``model`` (docs/metric.md).
+
+    The same computation as ``mdpm compile`` with the same options::
+
+        delta_d((x,a),(y,b)) = c_r |r(x,a) - r(y,b)| + c_g d0(x,y) + gamma K_d(P(x,a), P(y,b))
+        d_{k+1}(x,y) = Hausdorff_{delta_{d_k}}({x} x A, {y} x A),  d_0 = ground
+
+    * ``model``: a :class:`Model` (or a path, read with :meth:`Model.read`).
+    * ``gamma`` in [0, 1]; ``ground_weight`` c_g (None: 1 - gamma);
+      ``reward_weight`` c_r; c_g + c_r <= 1.
+    * ``ground``: ``"hops"``, ``"zero-one"``, an (n, n) array (in [0, 1],
+      symmetric, 0 on the diagonal) or the path of a ground-distance file.
+    * ``tol``: |d - d*| bound to reach (gamma < 1); ``max_iter`` iterations
+      at most (0: D from the ground distance, no iteration); a
+      :class:`ConvergenceWarning` when it stops there.
+    * ``precision``: storage of the metric file, ``"f32"``, ``"u16"`` or ``"u8"``.
+    * ``threads``: worker threads, None for one per CPU; the result is
+      bit-identical for every count.  ``solver``: ``"fast"`` or ``"reference"``.
+    * ``progress``: None or ``f(iteration, change, bound)`` called after each
+      iteration (bound None when gamma = 1); an exception it raises stops
+      the compile and propagates.
+    * ``names``: store the model's names in the file.
+
+    The GIL is released while the compiler runs; Ctrl-C raises
+    ``KeyboardInterrupt`` within about 0.1 s and frees everything.
+    Returns a :class:`Metric`.
+    """
+    model = _model_of(model)
+    g = _real(gamma, "gamma")
+    cg = math.nan if ground_weight is None else _real(ground_weight, "ground_weight")
+    cr = _real(reward_weight, "reward_weight")
+    t = _real(tol, "tol")
+    it = _count(max_iter, "max_iter")
+    th = 0 if threads is None else _count(threads, "threads", 1, 256)
+    if precision not in _PRECISIONS:
+        raise ValueError(f"precision must be f32, u16 or u8, got {precision!r}")
+    if solver not in _SOLVERS:
+        raise ValueError(f"solver must be fast or reference, got {solver!r}")
+    if progress is not None and not callable(progress):
+        raise TypeError("progress must be callable or None")
+    gm = gpath = None
+    if isinstance(ground, str) and ground in _GROUNDS:
+        kind = _GROUNDS[ground]
+    elif isinstance(ground, (str, bytes, os.PathLike)):
+        kind, gpath = _mdpm.GROUND_FILE, os.fspath(ground)
+    else:
+        kind, gm = _mdpm.GROUND_FILE, _ground_matrix(ground, model.n_states)
+    data, stats = _mdpm.compile(model._m, g, cg, cr, t, it, kind, gm, gpath, _SOLVERS[solver], th,
+                                _PRECISIONS[precision], bool(names), progress)
+    met = Metric(data, stats=stats)
+    if stats["iterations"] == 0:
+        warnings.warn("max_iter=0: no iteration; D = delta_{d0} and no bound on |d - d*|",
+                      ConvergenceWarning, stacklevel=2)
+    elif not stats["converged"]:
+        warnings.warn(f"max_iter={stats['iterations']} reached before the tolerance; last change "
+                      f"{stats['last_change']:.3g}", ConvergenceWarning, stacklevel=2)
+    return met
+
+
+# --------------------------------------------------------------- Metric
+
+class Metric:
+    """A compiled metric: the bytes of a metric file (formats/mdpm-metric.md).
+
+    ``Metric(data)`` validates a file image (``bytes``) exactly as the
+    runtime does; :func:`load` reads one from disk and :func:`compile`
+    makes one.  Everything below reads from those bytes, so a compiled
+    metric and the same metric saved and loaded again give equal arrays.
+
+    * :attr:`states` (n, n) and :attr:`pairs` (n, m, n, m): d* and D as
+      float64, decoded once on first use, read-only (``.copy()`` to modify).
+    * :attr:`state_values` / :attr:`pair_values`: the stored strict upper
+      triangles as they are in the file (float32 for f32, the integers
+      q with distance q * scale for u16/u8) -- read-only numpy *views of the
+      file's bytes*, no copy.  A full square matrix cannot be a view of a
+      triangle, so :attr:`states` / :attr:`pairs` are decoded copies.
+    * :attr:`info`: the header (and the compile's statistics).
+    """
+
+    def __init__(self, data, stats=None, name=""):
+        if isinstance(data, (bytearray, memoryview)):
+            data = bytes(data)
+        if not isinstance(data, bytes):
+            raise TypeError(f"data must be bytes, not {type(data).__name__}")
+        self._f = _mdpm.MetricFile(data, str(name))
+        self._h = self._f.header()
+        self._stats = dict(stats) if stats else None
+        self.n_states, self.n_actions = self._h["n_states"], self._h["n_actions"]
+        self.state_names, self.action_names = self._f.names()
+        self._states = self._pairs = None
+
+    @classmethod
+    def load(cls, path):
+        """Read and validate a metric file.  ``mdpm.Error`` (with the
+        runtime's reason: checksum, truncation, ...) when it is not valid."""
+        p = os.fspath(path)
+        with open(p, "rb") as f:
+            data = f.read()
+        return cls(data, name=p)
+
+    @property
+    def data(self):
+        """The file's bytes."""
+        return self._f.data
+
+    def to_bytes(self):
+        """The file's bytes (the same object as :attr:`data`)."""
+        return self._f.data
+
+    def save(self, path):
+        """Write the metric file to ``path`` atomically (temporary file,
+        fsync, rename: an error never leaves a partial file)."""
+        _mdpm.write_atomic(os.fspath(path), self._f.data)
+
+    @property
+    def shape(self):
+        """(n_states, n_actions)"""
+        return (self.n_states, self.n_actions)
+
+    @property
+    def states(self):
+        """d*(x, y), (n, n) float64, read-only; decoded once."""
+        if self._states is None:
+            n = self.n_states
+            self._states = _readonly(self._f.states(), (n, n))
+        return self._states
+
+    @property
+    def pairs(self):
+        """D((x, a), (y, b)) as ``pairs[x, a, y, b]``, (n, m, n, m) float64,
+        read-only; decoded once."""
+        if self._pairs is None:
+            n, m = self.n_states, self.n_actions
+            self._pairs = _readonly(self._f.pairs(), (n, m, n, m))
+        return self._pairs
+
+    def _section(self, key, count):
+        off = self._h[key]
+        if off < 0:
+            return None
+        dt = _DTYPES[self._h["precision"]]
+        return np.frombuffer(self._f.data, dtype=dt, count=count, offset=off)
+
+    @property
+    def state_values(self):
+        """The stored d* triangle (row-major strict upper triangle,
+        n(n-1)/2 values in the file's type): a read-only view of the file."""
+        n = self.n_states
+        return self._section("state_values_offset", n * (n - 1) // 2)
+
+    @property
+    def pair_values(self):
+        """The stored D triangle (N(N-1)/2 values, N = n m), pairs indexed
+        x * m + a: a read-only view of the file, or None when the file
+        does not store D."""
+        N = self.n_states * self.n_actions
+        return self._section("pair_values_offset", N * (N - 1) // 2)
+
+    @property
+    def info(self):
+        """A dict: n_states, n_actions, precision, ground, gamma,
+        ground_weight, reward_weight, tol, iterations, last_change, bound
+        (None when not valid), converged, model_hash, bytes, state_scale,
+        pair_scale; after :func:`compile` also the compiler's statistics
+        (lps_solved, lps_skipped, lps_warm, lps_bounded, pairs_anchored,
+        memory_peak)."""
+        h = self._h
+        bv = bool(h["flags"] & _mdpm.FLAG_BOUND_VALID)
+        out = {
+            "n_states": h["n_states"], "n_actions": h["n_actions"],
+            "precision": _PRECISION_NAMES.get(h["precision"], h["precision"]),
+            "ground": _GROUND_NAMES.get(h["ground_kind"], h["ground_kind"]),
+            "gamma": h["gamma"], "ground_weight": h["ground_weight"],
+            "reward_weight": h["reward_weight"], "tol": h["tol"],
+            "iterations": h["iterations"], "last_change": h["last_change"],
+            "bound": h["bound"] if bv else None,
+            "converged": bool(h["flags"] & _mdpm.FLAG_CONVERGED),
+            "model_hash": h["model_hash"], "bytes": h["bytes"],
+            "state_scale": h["state_scale"], "pair_scale": h["pair_scale"],
+        }
+        if self._stats:
+            for k in ("lps_solved", "lps_skipped", "lps_warm", "lps_bounded", "pairs_anchored",
+                      "memory_peak"):
+                out[k] = self._stats[k]
+        return out
+
+    # ---------------------------------------------------------- learning
+
+    def _demo(self, demo):
+        """(k, 2) int64 (state, action) rows from pairs of indices or names."""
+        rows = list(demo) if not isinstance(demo, np.ndarray) else demo
+        if isinstance(rows, np.ndarray) and rows.dtype.kind in "iu":
+            arr = rows
+        else:
+            if len(rows) == 0:
+                return np.zeros((0, 2), dtype=np.int64)
+            snames = {s: i for i, s in enumerate(self.state_names or ())}
+            anames = {a: i for i, a in enumerate(self.action_names or ())}
+            out = []
+            for k, row in enumerate(rows):
+                try:
+                    s, a = row
+                except (TypeError, ValueError):
+                    raise ValueError(f"demonstration entry {k}: expected a (state, action) pair, "
+                                     f"got {row!r}") from None
+                out.append((self._index(s, snames, "state", k), self._index(a, anames, "action", k)))
+            arr = np.array(out, dtype=np.int64)
+        if arr.ndim != 2 or arr.shape[1] != 2:
+            raise ValueError(f"a demonstration is (k, 2) (state, action) rows, got shape {arr.shape}")
+        return np.ascontiguousarray(arr, dtype=np.int64)
+
+    @staticmethod
+    def _index(v, names, what, k):
+        if isinstance(v, str):
+            if v not in names:
+                raise ValueError(f"demonstration entry {k}: unknown {what} {v!r}")
+            return names[v]
+        if isinstance(v, (bool, np.bool_)) or not isinstance(v, (int, np.integer)):
+            raise TypeError(f"demonstration entry {k}: the {what} must be an index or a name, "
+                            f"not {type(v).__name__}")
+        return int(v)
+
+    @staticmethod
+    def _sigma(sigma):
+        if isinstance(sigma, str):
+            if sigma != "auto":
+                raise ValueError(f"sigma must be > 0 or 'auto', got {sigma!r}")
+            return 0.0
+        s = _real(sigma, "sigma")
+        if not (s > 0 and math.isfinite(s)):
+            raise ValueError(f"sigma must be > 0 or 'auto', got {sigma!r}")
+        return s
+
+    def classify(self, demo, sigma="auto", alpha=1e-3):
+        """Generalize a demonstration to every state (Melo & Lopes Eqs. 5-6)::
+
+            nhat_a(x) = sum_{(x_i, b) in demo} exp(-D((x,a),(x_i,b)) / sigma) n_b(x_i) + alpha
+            pi(x, a)  = nhat_a(x) / sum_b nhat_b(x)
+
+        ``demo``: (state, action) pairs -- a list of tuples (indices or
+        names) or a (k, 2) integer array; repeats count.  ``sigma``: a
+        bandwidth > 0 or ``"auto"`` (the library's rule, as ``mdpm classify
+        --sigma auto``; see :meth:`sigma_auto`).  Returns pi, (n, m);
+        ``pi.argmax(1)`` is the CLI's action column (ties to the lowest index).
+        """
+        pi, _best, _s, _ll = self._f.classify(self._demo(demo), self._sigma(sigma),
+                                              _real(alpha, "alpha"))
+        return np.frombuffer(pi, dtype=np.float64).reshape(self.n_states, self.n_actions).copy()
+
+    def sigma_auto(self, demo, alpha=1e-3):
+        """The bandwidth ``sigma="auto"`` picks for ``demo`` and its
+        leave-one-out log-likelihood: ``(sigma, loglik)``."""
+        return self._f.sigma_auto(self._demo(demo), _real(alpha, "alpha"))
+
+    def query(self, demo, strategy=None, top=1, sigma="auto", alpha=1e-3, seed=1):
+        """The state to demonstrate next (Section 4.1), as ``mdpm query``.
+
+        ``strategy``: None for the CLI's default, or ``"variance"``,
+        ``"random"``, ``"biased"``, ``"permutation"`` (any name the library
+        knows).  ``seed`` fixes the random strategies; ``sigma`` and
+        ``alpha`` as in :meth:`classify` (sigma is not used by random and
+        permutation).  Returns a state index; with ``top=K > 1`` the K
+        states of largest summed posterior variance, best first (variance
+        strategy only).
+        """
+        code = _mdpm.QUERY_DEFAULT if strategy is None else _mdpm.strategy(str(strategy))
+        if code < 0:
+            raise ValueError("strategy must be variance, random, biased or permutation, "
+                             f"got {strategy!r}")
+        k = _count(top, "top", 1, self.n_states)
+        seed = _count(seed, "seed", 0, 2**64 - 1)
+        alpha = _real(alpha, "alpha")
+        arr = self._demo(demo)
+        s = self._sigma(sigma)
+        if code in (_mdpm.strategy("random"), _mdpm.strategy("permutation")):
+            s = 1.0  # sigma plays no part (and an empty demo needs none)
+        if k == 1:
+            return self._f.query(arr, code, s, alpha, seed)[0]
+        if code != _mdpm.strategy("variance"):
+            raise ValueError("top > 1 ranks states by posterior variance: it needs "
+                             "strategy='variance'")
+        scores, _ = self._f.variance(arr, s, alpha)
+        v = np.frombuffer(scores, dtype=np.float64)
+        return [int(x) for x in np.argsort(-v, kind="stable")[:k]]
+
+    def __repr__(self):
+        return (f"<mdpm.Metric: {self.n_states} states, {self.n_actions} actions, "
+                f"{self.info['precision']}, {self._h['iterations']} iterations>")
+
+
+def load(path):
+    """Read and validate a metric file: :meth:`Metric.load`."""
+    return Metric.load(path)
+
+
+# ---------------------------------------------------------------- solve
+
+#: gamma of :func:`solve` when the model has no discount below 1
+SOLVE_GAMMA = 0.95
+
+
+def solve(model, gamma=None, tol=1e-10, max_iter=10_000_000):
+    """Optimal Q values by value iteration (the solver of ``mdpm solve``).
+
+    ``Q[s, a] = r[s, a] + gamma sum_t P[s, a, t] V(t)``, ``V = Q.max(1)``,
+    iterated until |V - V*| <= ``tol``.  ``gamma``: None for the model's
+    ``discount:`` when it has one below 1, else 0.95 (``mdpm solve``'s
+    default).  Rewards are the model's own (all zero gives Q = 0).
+    Returns Q, (n, m) float64.
+    """
+    model = _model_of(model)
+    if gamma is None:
+        d = model.discount
+        gamma = d if d is not None and d < 1 else SOLVE_GAMMA
+    g = _real(gamma, "gamma")
+    if not 0 <= g < 1:
+        raise ValueError(f"gamma must be in [0, 1) for value iteration, got {g}")
+    t = _real(tol, "tol")
+    if not (t > 0 and math.isfinite(t)):
+        raise ValueError(f"tol must be > 0, got {t}")
+    Q, _V, _it = _mdpm.solve(model._m, g, t, _count(max_iter, "max_iter", 1))
+    return np.frombuffer(Q, dtype=np.float64).reshape(model.n_states, model.n_actions).copy()
