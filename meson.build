@@ -72,12 +72,12 @@ if not py_feature.disabled()
   foreach cand : ['', 'python3']
     if not py_ok
       if cand == ''
-        py = pymod.find_installation(modules : ['numpy'], required : false)
+        py_inst = pymod.find_installation(modules : ['numpy'], required : false)
       else
-        py = pymod.find_installation(cand, modules : ['numpy'], required : false)
+        py_inst = pymod.find_installation(cand, modules : ['numpy'], required : false)
       endif
-      if py.found()
-        py_dep = py.dependency(required : false)
+      if py_inst.found()
+        py_dep = py_inst.dependency(required : false)
         py_ok = py_dep.found()
       endif
     endif

@@ -488,7 +488,7 @@ class Metric:
         --sigma auto``; see :meth:`sigma_auto`).  Returns pi, (n, m);
         ``pi.argmax(1)`` is the CLI's action column (ties to the lowest index).
         """
-        pi, _best, _s, _ll = self._f.classify(self._demo(demo), self._sigma(sigma),
+        pi, _best, _var, _s, _ll = self._f.classify(self._demo(demo), self._sigma(sigma),
                                               _real(alpha, "alpha"))
         return np.frombuffer(pi, dtype=np.float64).reshape(self.n_states, self.n_actions).copy()
 
@@ -524,8 +524,7 @@ class Metric:
         if code != _mdpm.strategy("variance"):
             raise ValueError("top > 1 ranks states by posterior variance: it needs "
                              "strategy='variance'")
-        scores, _ = self._f.variance(arr, s, alpha)
-        v = np.frombuffer(scores, dtype=np.float64)
+        v = np.frombuffer(self._f.classify(arr, s, alpha)[2], dtype=np.float64)
         return [int(x) for x in np.argsort(-v, kind="stable")[:k]]
 
     def __repr__(self):

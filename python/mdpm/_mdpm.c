@@ -801,7 +801,10 @@ static int learn_begin(MetricObject *self, PyObject *demo, double sigma, double 
     return 0;
 }
 
-/* classify(demo, sigma, alpha) -> (pi bytes n*m, argmax bytes n*int64, sigma, ll) */
+/* classify(demo, sigma, alpha) -> (pi: n*m doubles, argmax: n int64,
+ * variance: n doubles, sigma, ll): Eqs. (5)-(6) at every state, with the
+ * summed posterior variance (mdpm_rt_variance, the variance strategy's
+ * score) that comes free with nhat. */
 static PyObject *Metric_classify(MetricObject *self, PyObject *args)
 {
     PyObject *demo;
@@ -812,19 +815,20 @@ static PyObject *Metric_classify(MetricObject *self, PyObject *args)
     PyObject *out = NULL;
     if (learn_begin(self, demo, sigma, alpha, &l) == 0) {
         const mdpm_rt_metric *v = &self->v;
-        size_t na = v->n_actions, N = v->n_pairs;
-        double *pi = malloc(N * sizeof *pi);
-        int64_t *best = malloc(v->n_states * sizeof *best);
+        size_t na = v->n_actions, n = v->n_states, N = v->n_pairs;
+        double *pi = malloc((N + n) * sizeof *pi), *var = pi ? pi + N : NULL;
+        int64_t *best = malloc(n * sizeof *best);
         mdpm_real *nhat = malloc(2 * na * sizeof *nhat);
         int rc = pi && best && nhat ? 0 : MDPM_ERR_NOMEM;
         Py_BEGIN_ALLOW_THREADS
-        for (uint32_t x = 0; !rc && x < v->n_states; x++) {
+        for (uint32_t x = 0; !rc && x < n; x++) {
             int b = mdpm_rt_classify(v, &l.d, (mdpm_real)l.sigma, (mdpm_real)alpha, x, nhat, nhat + na);
             if (b < 0) {
                 rc = b;
                 break;
             }
             best[x] = b;
+            var[x] = (double)mdpm_rt_variance(nhat, v->n_actions);
             for (size_t a = 0; a < na; a++)
                 pi[x * na + a] = (double)nhat[na + a];
         }
@@ -834,8 +838,8 @@ static PyObject *Metric_classify(MetricObject *self, PyObject *args)
         else if (rc)
             PyErr_Format(Error, "classify: %s", mdpm_strerror(rc));
         else
-            out = Py_BuildValue("(Ny#dd)", doubles(pi, N), (const char *)best,
-                                (Py_ssize_t)(v->n_states * sizeof *best), l.sigma, l.ll);
+            out = Py_BuildValue("(Ny#Ndd)", doubles(pi, N), (const char *)best,
+                                (Py_ssize_t)(n * sizeof *best), doubles(var, n), l.sigma, l.ll);
         free(pi);
         free(best);
         free(nhat);
@@ -885,42 +889,6 @@ static PyObject *Metric_query(MetricObject *self, PyObject *args)
     return out;
 }
 
-/* variance(demo, sigma, alpha) -> n doubles: the summed posterior variance
- * of every state, the score of the variance strategy (mdpm_rt_variance). */
-static PyObject *Metric_variance(MetricObject *self, PyObject *args)
-{
-    PyObject *demo;
-    double sigma, alpha;
-    if (!PyArg_ParseTuple(args, "Odd", &demo, &sigma, &alpha))
-        return NULL;
-    learn l;
-    PyObject *out = NULL;
-    if (learn_begin(self, demo, sigma, alpha, &l) == 0) {
-        const mdpm_rt_metric *v = &self->v;
-        size_t na = v->n_actions;
-        double *s = malloc(v->n_states * sizeof *s);
-        mdpm_real *nhat = malloc(na * sizeof *nhat);
-        int rc = s && nhat ? 0 : MDPM_ERR_NOMEM;
-        for (uint32_t x = 0; !rc && x < v->n_states; x++) {
-            int b = mdpm_rt_classify(v, &l.d, (mdpm_real)l.sigma, (mdpm_real)alpha, x, nhat, NULL);
-            if (b < 0)
-                rc = b;
-            else
-                s[x] = (double)mdpm_rt_variance(nhat, v->n_actions);
-        }
-        if (rc == MDPM_ERR_NOMEM)
-            PyErr_NoMemory();
-        else if (rc)
-            PyErr_Format(Error, "variance: %s", mdpm_strerror(rc));
-        else
-            out = Py_BuildValue("(Nd)", doubles(s, v->n_states), l.sigma);
-        free(s);
-        free(nhat);
-    }
-    learn_end(&l);
-    return out;
-}
-
 static PyObject *Metric_bytes(MetricObject *self, void *Py_UNUSED(closure))
 {
     Py_INCREF(self->bytes);
@@ -935,7 +903,6 @@ static PyMethodDef Metric_methods[] = {
     {"classify", (PyCFunction)Metric_classify, METH_VARARGS, "Eqs. (5)-(6) at every state"},
     {"sigma_auto", (PyCFunction)Metric_sigma_auto, METH_VARARGS, "the library's sigma rule"},
     {"query", (PyCFunction)Metric_query, METH_VARARGS, "mdpm_query"},
-    {"variance", (PyCFunction)Metric_variance, METH_VARARGS, "summed posterior variance per state"},
     {NULL, NULL, 0, NULL}};
 
 static PyGetSetDef Metric_getset[] = {{"data", (getter)Metric_bytes, NULL, "the file's bytes", NULL},

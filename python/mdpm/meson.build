@@ -1,10 +1,10 @@
 # The Python package (docs/python.md): the C core _mdpm plus the pure-Python
 # layer, laid out as build/python/mdpm/ so that PYTHONPATH=build/python works.
-py_ext = py.extension_module('_mdpm', files('_mdpm.c'),
+py_ext = py_inst.extension_module('_mdpm', files('_mdpm.c'),
   include_directories : [inc, include_directories('../../experiments')],
   dependencies : [py_dep, glpk_dep, m_dep, thread_dep],
   link_with : [xp_lib, mdpm_lib, mdpm_rt_lib],
   install : true,
   subdir : 'mdpm')
 configure_file(input : '__init__.py', output : '__init__.py', copy : true)
-py.install_sources(files('__init__.py'), subdir : 'mdpm')
+py_inst.install_sources(files('__init__.py'), subdir : 'mdpm')

@@ -1,0 +1,126 @@
+"""Timings quoted in docs/python.md (not part of `meson test`).
+
+    PYTHONPATH=build/python /usr/bin/python3 tests/python/bench_python.py cli [--runs 5]
+    PYTHONPATH=build/python /usr/bin/python3 tests/python/bench_python.py rl
+
+cli: `mdpm compile` against mdpm.compile() on `mdpm gen random --states 50
+     --actions 10 --seed 3`, paired runs alternating in one script, wall
+     clock; the Python side includes reading the model, as the CLI does.
+rl:  the lax bisimulation metric of rl_metrics_aaai2021 written in its style
+     (a Python loop calling POT's ot.emd2 for every (s, a, t, b) on every
+     sweep, from d = 0) against mdpm.compile(ground_weight=0,
+     reward_weight=1), on random 10- and 25-state models with rewards.
+"""
+
+import argparse
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+
+import numpy as np
+
+import mdpm
+
+ROOT = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..")
+CLI = os.environ.get("MDPM", os.path.join(ROOT, "build", "tools", "mdpm"))
+
+
+def bench_cli(runs):
+    tmp = tempfile.mkdtemp()
+    model = os.path.join(tmp, "r50.mdp")
+    subprocess.run([CLI, "gen", "random", "--states", "50", "--actions", "10", "--seed", "3",
+                    "-o", model], check=True)
+    out = os.path.join(tmp, "r50.mdpm")
+    t_cli, t_py, ratios = [], [], []
+    for k in range(runs):
+        def run_cli():
+            t = time.perf_counter()
+            subprocess.run([CLI, "compile", model, "-o", out, "--precision", "f32", "--quiet"],
+                           check=True)
+            return time.perf_counter() - t
+
+        def run_py():
+            t = time.perf_counter()
+            met = mdpm.compile(mdpm.Model.read(model), precision="f32")
+            dt = time.perf_counter() - t
+            assert met.data == open(out, "rb").read()
+            return dt
+        # alternate the order so that drift in the machine's load is shared
+        if k % 2:
+            p = run_py()
+            c = run_cli()
+        else:
+            c = run_cli()
+            p = run_py()
+        t_cli.append(c)
+        t_py.append(p)
+        ratios.append(p / c)
+        print(f"run {k}: cli {c:.3f} s  python {p:.3f} s  ratio {p / c:.3f}", flush=True)
+    print(f"median cli {statistics.median(t_cli):.3f} s, python {statistics.median(t_py):.3f} s, "
+          f"median paired ratio python/cli {statistics.median(ratios):.3f}")
+
+
+def lax_bisimulation_pot(P, R, gamma, tol, max_sweeps=None):
+    """The rl_metrics_aaai2021 style: a Python loop over (s, t, a, b) calling
+    ot.emd2 cold on every sweep, from d = 0, Hausdorff over actions."""
+    import ot
+    n, m, _ = P.shape
+    d = np.zeros((n, n))
+    thr = tol * (1 - gamma) / gamma
+    sweeps = 0
+    while True:
+        D = np.zeros((n, m, n, m))
+        new = np.zeros((n, n))
+        for s in range(n):
+            for t in range(n):
+                for a in range(m):
+                    for b in range(m):
+                        emd = ot.emd2(P[s, a], P[t, b], d)
+                        D[s, a, t, b] = abs(R[s, a] - R[t, b]) + gamma * emd
+                new[s, t] = max(np.max(np.min(D[s, :, t, :], axis=1)),
+                                np.max(np.min(D[s, :, t, :], axis=0)))
+        change = np.max(np.abs(new - d))
+        d = new
+        sweeps += 1
+        if change <= thr or sweeps == max_sweeps:
+            return d, D, sweeps
+
+
+def bench_rl():
+    for n, m in ((10, 4), (25, 4)):
+        with tempfile.TemporaryDirectory() as tmp:
+            f = os.path.join(tmp, "m.mdp")
+            subprocess.run([CLI, "gen", "random", "--states", str(n), "--actions", str(m),
+                            "--seed", "1", "-o", f], check=True)
+            P = mdpm.Model.read(f).P
+        R = np.random.default_rng(1).random((n, m))
+        t = time.perf_counter()
+        d_ref, D_ref, sweeps = lax_bisimulation_pot(P, R, 0.9, 1e-6)
+        t_pot = time.perf_counter() - t
+        model = mdpm.Model(P, R)
+        times = []
+        for _ in range(5):
+            t = time.perf_counter()
+            met = mdpm.compile(model, gamma=0.9, ground_weight=0, reward_weight=1)
+            times.append(time.perf_counter() - t)
+        t_mdpm = statistics.median(times)
+        agree = (f"; max |d - d_pot| {np.max(np.abs(met.states - d_ref)):.2g}, "
+                 f"max |D - D_pot| {np.max(np.abs(met.pairs - D_ref)):.2g}")
+        print(f"{n} states x {m} actions: POT loop {t_pot:.2f} s ({sweeps} sweeps), mdpm "
+              f"{t_mdpm * 1e3:.1f} ms (median of 5, {met.info['iterations']} iterations): "
+              f"{t_pot / t_mdpm:.0f}x{agree}", flush=True)
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("what", choices=["cli", "rl"])
+    ap.add_argument("--runs", type=int, default=5)
+    a = ap.parse_args()
+    bench_cli(a.runs) if a.what == "cli" else bench_rl()
+
+
+if __name__ == "__main__":
+    sys.exit(main())
