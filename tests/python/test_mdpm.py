@@ -513,7 +513,8 @@ def test_convergence_warning():
 
 # -------------------------------------------- interrupt, GIL, memory
 
-SLOW = "gen random --states 40 --actions 8 --seed 2"
+# about 3.5 s of CPU for a whole compile, 0.5 s for its first iteration
+SLOW = "gen random --states 50 --actions 10 --seed 3"
 
 
 @pytest.fixture(scope="module")
@@ -539,7 +540,9 @@ def test_ctrl_c_interrupts_compile(slow_model):
                        env=dict(os.environ), timeout=120)
     word, secs = r.stdout.split()
     assert word == "interrupted", r.stdout + r.stderr
-    assert float(secs) < 1.5   # 0.5 s to the signal, then one report interval
+    # 0.5 s to the signal, then one report interval (0.1 s) and the unwinding;
+    # a compile that ignored the signal would take its whole 3.5 s
+    assert float(secs) < 2.0
 
 
 def test_gil_released(slow_model):
@@ -549,10 +552,7 @@ def test_gil_released(slow_model):
 
     def work():
         t = time.perf_counter()
-        try:
-            mdpm.compile(model, threads=1, max_iter=3)
-        except mdpm.ConvergenceWarning:
-            pass
+        mdpm.compile(model, threads=1, max_iter=1)
         out["t"] = time.perf_counter() - t
         done.set()
 
@@ -566,13 +566,32 @@ def test_gil_released(slow_model):
             ticks += 1
             time.sleep(0.001)
         th.join()
-    # with the GIL held for the whole compile the loop could not run at all
-    assert out["t"] > 0.2 and ticks > 0.3 * out["t"] / 0.002
+    # with the GIL held for the whole compile the loop could not run while
+    # it does (a few ticks before and after: 16 in 6.5 s, measured); released,
+    # it ticks every 1-10 ms
+    assert out["t"] > 0.2 and ticks >= max(50, out["t"] / 0.02), (out, ticks)
 
 
 def rss_kb():
     with open("/proc/self/statm") as f:
         return int(f.read().split()[1]) * os.sysconf("SC_PAGE_SIZE") // 1024
+
+
+def heap_bytes():
+    """Bytes malloc holds for the program (glibc's mallinfo2): catches leaks
+    far below a page, which RSS hides while freed heap is reused."""
+    import ctypes
+
+    class MallInfo2(ctypes.Structure):
+        _fields_ = [(k, ctypes.c_size_t) for k in (
+            "arena", "ordblks", "smblks", "hblks", "hblkhd", "usmblks", "fsmblks",
+            "uordblks", "fordblks", "keepcost")]
+    libc = ctypes.CDLL(None)
+    if not hasattr(libc, "mallinfo2"):
+        return None
+    libc.mallinfo2.restype = MallInfo2
+    mi = libc.mallinfo2()
+    return mi.uordblks + mi.hblkhd
 
 
 def test_memory_flat():
@@ -592,11 +611,14 @@ def test_memory_flat():
     for _ in range(20):
         once()
     gc.collect()
-    before = rss_kb()
+    before, heap = rss_kb(), heap_bytes()
     for _ in range(200):
         once()
     gc.collect()
     grown = rss_kb() - before
-    # one leaked compile context (~240 KB) or metric file (~9 KB) per loop
-    # would be 2-50 MB
+    heap = heap_bytes() - heap if heap is not None else 0
+    print("GROWN", grown, heap)
+    # one leaked compile (~240 KB) per loop would be 48 MB; one leaked
+    # context (820 bytes) or metric file (9 KB) per loop 160 KB or 1.8 MB
     assert grown < 1024, f"RSS grew by {grown} KB over 200 compiles"
+    assert heap < 64 * 1024, f"malloc holds {heap} more bytes after 200 compiles"
