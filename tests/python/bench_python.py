@@ -1,11 +1,12 @@
 """Timings quoted in docs/python.md (not part of `meson test`).
 
-    PYTHONPATH=build/python /usr/bin/python3 tests/python/bench_python.py cli [--runs 5]
+    PYTHONPATH=build/python /usr/bin/python3 tests/python/bench_python.py cli [--runs 5] [--threads N]
     PYTHONPATH=build/python /usr/bin/python3 tests/python/bench_python.py rl
 
 cli: `mdpm compile` against mdpm.compile() on `mdpm gen random --states 50
      --actions 10 --seed 3`, paired runs alternating in one script, wall
-     clock; the Python side includes reading the model, as the CLI does.
+     clock and CPU time (user + sys, all threads); the Python side includes
+     reading the model, as the CLI does.
 rl:  the lax bisimulation metric of rl_metrics_aaai2021 written in its style
      (a Python loop calling POT's ot.emd2 for every (s, a, t, b) on every
      sweep, from d = 0) against mdpm.compile(ground_weight=0,
@@ -14,6 +15,7 @@ rl:  the lax bisimulation metric of rl_metrics_aaai2021 written in its style
 
 import argparse
 import os
+import resource
 import statistics
 import subprocess
 import sys
@@ -28,42 +30,51 @@ ROOT = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..")
 CLI = os.environ.get("MDPM", os.path.join(ROOT, "build", "tools", "mdpm"))
 
 
-def bench_cli(runs):
+def bench_cli(runs, threads):
     tmp = tempfile.mkdtemp()
     model = os.path.join(tmp, "r50.mdp")
     subprocess.run([CLI, "gen", "random", "--states", "50", "--actions", "10", "--seed", "3",
                     "-o", model], check=True)
     out = os.path.join(tmp, "r50.mdpm")
-    t_cli, t_py, ratios = [], [], []
+    targs = ["--threads", str(threads)] if threads else []
+    wall = {"cli": [], "py": []}
+    cpu = {"cli": [], "py": []}
+
+    def run_cli():
+        r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
+        t = time.perf_counter()
+        subprocess.run([CLI, "compile", model, "-o", out, "--precision", "f32", "--quiet", *targs],
+                       check=True)
+        w = time.perf_counter() - t
+        r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+        return w, (r1.ru_utime - r0.ru_utime) + (r1.ru_stime - r0.ru_stime)
+
+    def run_py():
+        c = time.process_time()
+        t = time.perf_counter()
+        met = mdpm.compile(mdpm.Model.read(model), precision="f32", threads=threads or None)
+        w = time.perf_counter() - t
+        c = time.process_time() - c
+        assert met.data == open(out, "rb").read()
+        return w, c
+
     for k in range(runs):
-        def run_cli():
-            t = time.perf_counter()
-            subprocess.run([CLI, "compile", model, "-o", out, "--precision", "f32", "--quiet"],
-                           check=True)
-            return time.perf_counter() - t
-
-        def run_py():
-            t = time.perf_counter()
-            met = mdpm.compile(mdpm.Model.read(model), precision="f32")
-            dt = time.perf_counter() - t
-            assert met.data == open(out, "rb").read()
-            return dt
         # alternate the order so that drift in the machine's load is shared
-        if k % 2:
-            p = run_py()
-            c = run_cli()
-        else:
-            c = run_cli()
-            p = run_py()
-        t_cli.append(c)
-        t_py.append(p)
-        ratios.append(p / c)
-        print(f"run {k}: cli {c:.3f} s  python {p:.3f} s  ratio {p / c:.3f}", flush=True)
-    print(f"median cli {statistics.median(t_cli):.3f} s, python {statistics.median(t_py):.3f} s, "
-          f"median paired ratio python/cli {statistics.median(ratios):.3f}")
+        order = (("py", run_py), ("cli", run_cli)) if k % 2 else (("cli", run_cli), ("py", run_py))
+        for name, fn in order:
+            w, c = fn()
+            wall[name].append(w)
+            cpu[name].append(c)
+        print(f"run {k}: wall cli {wall['cli'][-1]:.3f} s python {wall['py'][-1]:.3f} s; "
+              f"cpu cli {cpu['cli'][-1]:.3f} s python {cpu['py'][-1]:.3f} s", flush=True)
+    for what, d in (("wall", wall), ("cpu", cpu)):
+        ratios = [p / c for p, c in zip(d["py"], d["cli"])]
+        print(f"{what}: median cli {statistics.median(d['cli']):.3f} s, python "
+              f"{statistics.median(d['py']):.3f} s, median paired ratio python/cli "
+              f"{statistics.median(ratios):.3f}")
 
 
-def lax_bisimulation_pot(P, R, gamma, tol, max_sweeps=None):
+def lax_bisimulation_pot(P, R, gamma, tol):
     """The rl_metrics_aaai2021 style: a Python loop over (s, t, a, b) calling
     ot.emd2 cold on every sweep, from d = 0, Hausdorff over actions."""
     import ot
@@ -85,7 +96,7 @@ def lax_bisimulation_pot(P, R, gamma, tol, max_sweeps=None):
         change = np.max(np.abs(new - d))
         d = new
         sweeps += 1
-        if change <= thr or sweeps == max_sweeps:
+        if change <= thr:
             return d, D, sweeps
 
 
@@ -118,8 +129,9 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("what", choices=["cli", "rl"])
     ap.add_argument("--runs", type=int, default=5)
+    ap.add_argument("--threads", type=int, default=0, help="0: the default (one per CPU)")
     a = ap.parse_args()
-    bench_cli(a.runs) if a.what == "cli" else bench_rl()
+    bench_cli(a.runs, a.threads) if a.what == "cli" else bench_rl()
 
 
 if __name__ == "__main__":
