@@ -634,6 +634,15 @@ static int Metric_init(MetricObject *self, PyObject *args, PyObject *kw)
     return 0;
 }
 
+/* A MetricFile made by __new__ without __init__ holds no file. */
+static int closed(const MetricObject *self)
+{
+    if (self->bytes)
+        return 0;
+    PyErr_SetString(PyExc_ValueError, "MetricFile holds no file (not initialized)");
+    return 1;
+}
+
 static double param(const mdpm_rt_metric *v, uint32_t off)
 {
     uint64_t bits = mdpm_rt_param_bits(v, off);
@@ -650,6 +659,8 @@ static Py_ssize_t offset_of(const MetricObject *self, const uint8_t *p)
 
 static PyObject *Metric_header(MetricObject *self, PyObject *Py_UNUSED(ignored))
 {
+    if (closed(self))
+        return NULL;
     const mdpm_rt_metric *v = &self->v;
     return Py_BuildValue(
         "{s:I,s:I,s:I,s:I,s:I,s:I,s:I,s:d,s:d,s:d,s:d,s:d,s:d,s:d,s:d,s:K,s:n,s:n}", "n_states",
@@ -685,6 +696,8 @@ static PyObject *walk_names(const char *p, uint32_t count)
 
 static PyObject *Metric_names(MetricObject *self, PyObject *Py_UNUSED(ignored))
 {
+    if (closed(self))
+        return NULL;
     PyObject *s = walk_names(self->v.state_names, self->v.n_states);
     PyObject *a = s ? walk_names(self->v.action_names, self->v.n_actions) : NULL;
     PyObject *r = a ? PyTuple_Pack(2, s, a) : NULL;
@@ -697,6 +710,8 @@ static PyObject *Metric_names(MetricObject *self, PyObject *Py_UNUSED(ignored))
  * runtime's accessors, as bytes of float64. */
 static PyObject *decode(MetricObject *self, int pairs)
 {
+    if (closed(self))
+        return NULL;
     const mdpm_rt_metric *v = &self->v;
     size_t k = pairs ? v->n_pairs : v->n_states;
     PyObject *out = PyBytes_FromStringAndSize(NULL, (Py_ssize_t)(k * k * sizeof(double)));
@@ -774,6 +789,8 @@ static void learn_end(learn *l)
 static int learn_begin(MetricObject *self, PyObject *demo, double sigma, double alpha, learn *l)
 {
     memset(l, 0, sizeof *l);
+    if (closed(self))
+        return -1;
     l->sigma = sigma;
     l->ll = NAN;
     if (!(l->ctx = new_ctx()))
@@ -891,6 +908,8 @@ static PyObject *Metric_query(MetricObject *self, PyObject *args)
 
 static PyObject *Metric_bytes(MetricObject *self, void *Py_UNUSED(closure))
 {
+    if (closed(self))
+        return NULL;
     Py_INCREF(self->bytes);
     return self->bytes;
 }

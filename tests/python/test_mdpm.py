@@ -622,3 +622,16 @@ def test_memory_flat():
     # context (820 bytes) or metric file (9 KB) per loop 160 KB or 1.8 MB
     assert grown < 1024, f"RSS grew by {grown} KB over 200 compiles"
     assert heap < 64 * 1024, f"malloc holds {heap} more bytes after 200 compiles"
+
+
+def test_core_objects_cannot_crash():
+    from mdpm import _mdpm
+    bare = _mdpm.MetricFile.__new__(_mdpm.MetricFile)
+    for call in (bare.states, bare.pairs, bare.header, bare.names, lambda: bare.data,
+                 lambda: bare.classify(np.zeros((0, 2), dtype=np.int64), 1.0, 1e-3)):
+        with pytest.raises(ValueError, match="no file"):
+            call()
+    with pytest.raises(TypeError):
+        _mdpm.Model()
+    with pytest.raises(ValueError, match="buffer sizes"):
+        _mdpm.model_new(2, 1, b"\0" * 8, None, None, None)
