@@ -594,6 +594,9 @@ def heap_bytes():
     return mi.uordblks + mi.hblkhd
 
 
+@pytest.mark.skipif(os.environ.get("MDPM_PY_ASAN") == "1",
+                    reason="ASan's quarantine keeps freed memory: RSS and mallinfo say nothing "
+                           "there; the uninstrumented build runs this check")
 def test_memory_flat():
     model = mdpm.Model.read(GRID)
     demo = DEMO
@@ -617,7 +620,6 @@ def test_memory_flat():
     gc.collect()
     grown = rss_kb() - before
     heap = heap_bytes() - heap if heap is not None else 0
-    print("GROWN", grown, heap)
     # one leaked compile (~240 KB) per loop would be 48 MB; one leaked
     # context (820 bytes) or metric file (9 KB) per loop 160 KB or 1.8 MB
     assert grown < 1024, f"RSS grew by {grown} KB over 200 compiles"
