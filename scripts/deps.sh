@@ -5,7 +5,7 @@
 set -eu
 want="gcc libc6-dev meson ninja-build pkg-config libglpk-dev"
 if [ "${1:-build}" = test ]; then
-    want="$want libcmocka-dev python3 python3-dev python3-numpy python3-scipy python3-pytest python3-pot"
+    want="$want libcmocka-dev python3 python3-dev python3-numpy python3-scipy python3-pytest"
     # the runtime on microcontrollers: cross compilers, QEMU (docs/targets.md)
     want="$want make gcc-arm-none-eabi gcc-riscv64-unknown-elf qemu-system-arm qemu-system-misc"
 fi

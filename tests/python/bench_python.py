@@ -1,7 +1,7 @@
 """Timings quoted in docs/python.md (not part of `meson test`).
 
     PYTHONPATH=build/python /usr/bin/python3 tests/python/bench_python.py cli [--runs 5] [--threads N]
-    PYTHONPATH=build/python /usr/bin/python3 tests/python/bench_python.py rl
+    PYTHONPATH=build/python /usr/bin/python3 tests/python/bench_python.py rl   # apt-get install python3-pot
 
 cli: `mdpm compile` against mdpm.compile() on `mdpm gen random --states 50
      --actions 10 --seed 3`, paired runs alternating in one script, wall
