@@ -94,6 +94,36 @@ uint32_t cli_u32(cli_args *a, const char *s)
     return (uint32_t)v;
 }
 
+/* Solver workspaces of states-store views: a view outlives the calls that
+ * open it in every command, so they are released when the process exits. */
+static void *works[8];
+static unsigned n_works;
+
+static void free_works(void)
+{
+    while (n_works)
+        free(works[--n_works]);
+}
+
+/* Open either store; a states store gets a workspace for the largest
+ * support any file with these counts can have (K <= n). */
+static int open_any(mdpm_rt_metric *view, const uint8_t *buf, size_t len)
+{
+    int rc = mdpm_rt_open(view, buf, len);
+    if (rc != MDPM_ERR_STORE)
+        return rc;
+    uint32_t n = (uint32_t)buf[MDPM_OFF_N_STATES] | (uint32_t)buf[MDPM_OFF_N_STATES + 1] << 8 |
+                 (uint32_t)buf[MDPM_OFF_N_STATES + 2] << 16 | (uint32_t)buf[MDPM_OFF_N_STATES + 3] << 24;
+    size_t wl = MDPM_RT_STATES_WORKSPACE(n);
+    void *w = n_works < sizeof works / sizeof works[0] ? malloc(wl) : NULL;
+    if (!w)
+        return MDPM_ERR_NOMEM;
+    if (n_works == 0)
+        atexit(free_works);
+    works[n_works++] = w;
+    return mdpm_rt_open_states(view, buf, len, w, wl);
+}
+
 int cli_open_metric(mdpm_ctx *ctx, const char *path, uint8_t **buf, size_t *len,
                     mdpm_rt_metric *view)
 {
@@ -102,7 +132,7 @@ int cli_open_metric(mdpm_ctx *ctx, const char *path, uint8_t **buf, size_t *len,
         mdpm_diag_print(ctx, stderr);
         return rc;
     }
-    rc = mdpm_rt_open(view, *buf, *len);
+    rc = open_any(view, *buf, *len);
     if (rc) {
         fprintf(stderr, "%s: invalid metric file: %s\n", path, mdpm_strerror(rc));
         mdpm_buffer_free(ctx, *buf, *len);

@@ -26,6 +26,10 @@ static const char compile_help[] =
     "  --max-iter N           stop after N iterations (default 1000); warns if so;\n"
     "                         0 stores D = delta_{d0} (the ground metric, one pass)\n"
     "  --precision P          f32, u16 (default) or u8 storage of distances\n"
+    "  --store S              pairs (default): d* and D over every pair of pairs;\n"
+    "                         states: d*, d0, rewards and the transition rows, from\n"
+    "                         which the runtime derives D on demand (a file that\n"
+    "                         grows with n^2 + n*m*support, not (n*m)^2)\n"
     "  --prob-tol T           allowed |row sum - 1| in the model (default 1e-5)\n"
     "  --solver S             fast (default) or reference (a fresh GLPK simplex per\n"
     "                         LP: the ground truth; docs/performance.md)\n"
@@ -110,7 +114,7 @@ int cmd_compile(int argc, char **argv)
 {
     cli_args a;
     const char *opt, *pos, *model_path = NULL, *out_path = NULL, *ground = "hops";
-    int quiet = 0, precision = MDPM_PREC_U16, names = 1;
+    int quiet = 0, precision = MDPM_PREC_U16, names = 1, store = MDPM_STORE_PAIRS;
     mdpm_compile_opts o;
     mdpm_parse_opts po;
     mdpm_compile_opts_default(&o);
@@ -146,6 +150,14 @@ int cmd_compile(int argc, char **argv)
             const char *v = cli_value(&a);
             if (!(precision = parse_precision(v)))
                 cli_usage_error("compile", "--precision must be f32, u16 or u8, got '%s'", v);
+        } else if (cli_is(opt, "--store", NULL)) {
+            const char *v = cli_value(&a);
+            if (!strcmp(v, "pairs"))
+                store = MDPM_STORE_PAIRS;
+            else if (!strcmp(v, "states"))
+                store = MDPM_STORE_STATES;
+            else
+                cli_usage_error("compile", "--store must be pairs or states, got '%s'", v);
         } else if (cli_is(opt, "--solver", NULL)) {
             const char *v = cli_value(&a);
             if (!strcmp(v, "fast"))
@@ -260,7 +272,14 @@ int cmd_compile(int argc, char **argv)
                     "last change %.3g (gamma = 1: no bound on |d - d*|)\n",
                     mt->iterations, mt->last_change);
     }
-    rc = mdpm_metric_encode(ctx, mt, names ? model : NULL, precision, &buf, &len);
+    mdpm_encode_opts eo;
+    mdpm_encode_opts_default(&eo);
+    eo.precision = precision;
+    eo.store = store;
+    eo.names = names ? model : NULL;
+    eo.model = model;
+    eo.ground_matrix = gm;
+    rc = mdpm_metric_encode_opts(ctx, mt, &eo, &buf, &len);
     if (rc) {
         fprintf(stderr, "mdpm compile: %s\n", mdpm_last_diag(ctx)->message);
         goto done;

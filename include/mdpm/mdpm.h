@@ -366,6 +366,35 @@ int mdpm_metric_encode(mdpm_ctx *ctx, const mdpm_metric *mt, const mdpm_model *n
                        int precision, uint8_t **buf, size_t *len);
 void mdpm_buffer_free(mdpm_ctx *ctx, void *buf, size_t len);
 
+/* What a metric file stores (formats/mdpm-metric.md). */
+enum mdpm_store {
+    MDPM_STORE_PAIRS = 0,  /* d* and D over every pair of pairs (format 1.0) */
+    MDPM_STORE_STATES = 1  /* d*, d0, rewards and the transition rows; the
+                              runtime derives D on demand (format 1.1) */
+};
+
+typedef struct mdpm_encode_opts {
+    int precision;               /* enum mdpm_precision; default MDPM_PREC_U16 */
+    int store;                   /* enum mdpm_store; default MDPM_STORE_PAIRS */
+    const mdpm_model *names;     /* the model whose names to store, or NULL */
+    const mdpm_model *model;     /* states store: the model the metric was compiled from */
+    const double *ground_matrix; /* states store with a user ground (mt->ground ==
+                                    MDPM_GROUND_FILE): that n*n matrix */
+} mdpm_encode_opts;
+
+void mdpm_encode_opts_default(mdpm_encode_opts *o);
+
+/*
+ * mdpm_metric_encode() with a choice of store.  The pairs store is byte for
+ * byte what mdpm_metric_encode() writes.  The states store takes d* from
+ * `mt` and d0, the expected rewards and the transition rows from o->model
+ * (d0 recomputed for hops and zero-one, o->ground_matrix for a user
+ * ground), and records the bound on |D derived - mt->D| it guarantees
+ * (docs/runtime.md).  MDPM_ERR_INVAL without the model.
+ */
+int mdpm_metric_encode_opts(mdpm_ctx *ctx, const mdpm_metric *mt, const mdpm_encode_opts *o,
+                            uint8_t **buf, size_t *len);
+
 /*
  * Write bytes to `path` atomically: a temporary file in the same
  * directory, fsync, rename.  On any failure the temporary is removed and an

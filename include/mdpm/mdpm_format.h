@@ -1,5 +1,5 @@
 /*
- * mdpm_format.h -- byte layout of the mdpm metric file, format v1.
+ * mdpm_format.h -- byte layout of the mdpm metric file, format v1.1 (pairs-store files are still written as 1.0).
  *
  * This header is the machine-readable twin of formats/mdpm-metric.md: every
  * offset and constant the writer (host library) and the reader (runtime)
@@ -22,7 +22,12 @@
 #define MDPM_MAGIC_BYTES "\x89MDPM\r\n\x1a"
 
 #define MDPM_FORMAT_MAJOR 1u /* readers refuse any other major */
-#define MDPM_FORMAT_MINOR 0u /* readers accept any minor of their major */
+#define MDPM_FORMAT_MINOR 1u /* readers accept any minor of their major */
+/* The minor a writer puts in a file is the smallest that has every feature
+ * the file uses: pairs-store files are 1.0 (byte for byte as before), the
+ * states store (MDPM_FLAG_STATES) is 1.1. */
+#define MDPM_FORMAT_MINOR_PAIRS 0u
+#define MDPM_FORMAT_MINOR_STATES 1u
 
 #define MDPM_ENDIAN_TAG 0x01020304u /* u32 self-test: reads 0x04030201 if swapped */
 #define MDPM_FLOAT_TAG_BITS 0x43B94000u /* f32 370.5: catches non-IEEE floats */
@@ -63,6 +68,9 @@
 #define MDPM_SEC_LENGTH 12
 
 #define MDPM_HEADER_BYTES_V1 192u /* 128 + 4 * 16 */
+/* States store: the directory has 10 entries (kinds 1..10). */
+#define MDPM_SECTION_COUNT_STATES 10u
+#define MDPM_HEADER_BYTES_STATES 288u /* 128 + 10 * 16 */
 #define MDPM_ALIGN 8u
 
 /* Section kinds; entry i of the directory must have kind i + 1. */
@@ -70,12 +78,40 @@
 #define MDPM_SECTION_PAIR_METRIC 2u /* D, strict upper triangle, N(N-1)/2, N = n*m */
 #define MDPM_SECTION_STATE_NAMES 3u /* n NUL-terminated strings, zero padded */
 #define MDPM_SECTION_ACTION_NAMES 4u /* m NUL-terminated strings, zero padded */
+/* States store only (format 1.1, MDPM_FLAG_STATES); the pair metric is empty. */
+#define MDPM_SECTION_STORE_PARAMS 5u /* MDPM_PARAMS_BYTES: widths and coefficients */
+#define MDPM_SECTION_GROUND 6u /* d0 codes, strict upper triangle, bit-packed */
+#define MDPM_SECTION_REWARDS 7u /* N reward codes of w_reward bytes (empty if 0) */
+#define MDPM_SECTION_ROWS 8u /* N + 1 row starts of w_rows bytes */
+#define MDPM_SECTION_SUCCESSORS 9u /* T successor indices of w_index bytes */
+#define MDPM_SECTION_MASSES 10u /* T probability codes of w_mass bytes */
+
+/* The store-parameters section (offsets inside it). */
+#define MDPM_PARAMS_BYTES 56u
+#define MDPM_PAR_MAX_SUPPORT 0 /* u32 K: largest row support, 1..n */
+#define MDPM_PAR_SUCCESSORS 4 /* u32 T: successors in all rows, N..N*K */
+#define MDPM_PAR_GROUND_MAX 8 /* u32: largest ground code; d0 = code / ground_max */
+#define MDPM_PAR_W_ROWS 12 /* u8: 1, 2 or 4 */
+#define MDPM_PAR_W_INDEX 13 /* u8: 1, 2 or 4 */
+#define MDPM_PAR_W_MASS 14 /* u8: 1, 2 or 4; a row's codes sum to 2^(8 w) - 1 */
+#define MDPM_PAR_W_REWARD 15 /* u8: 0 (no reward term), 1, 2 or 4 */
+#define MDPM_PAR_GROUND_BITS 16 /* u8: 0 (zero-one, no section), 1, 2, 4, 8, 16, 32 */
+#define MDPM_PAR_RESERVED1 17 /* 3 bytes, zero */
+#define MDPM_PAR_K_COEF 20 /* f32: gamma * K is k_coef * (sum of flow * cost code) */
+#define MDPM_PAR_CODE_MUL 24 /* f32: f32 files: cost code = round(d* x code_mul); else 0 */
+#define MDPM_PAR_G_COEF 28 /* f32: c_g * d0 is g_coef * ground code */
+#define MDPM_PAR_R_COEF 32 /* f32: c_r |r - r'| is r_coef * |code - code'| */
+#define MDPM_PAR_RESERVED2 36 /* u32, zero */
+#define MDPM_PAR_PROB_TV 40 /* f64: largest total variation, encoded row vs model row */
+#define MDPM_PAR_D_ERROR 48 /* f64: |D derived - D compiled| <= d_error (docs/runtime.md) */
 
 /* Flags. */
 #define MDPM_FLAG_HAS_NAMES 0x1u /* name sections present */
 #define MDPM_FLAG_BOUND_VALID 0x2u /* gamma < 1: `bound` bounds |d - d*| */
 #define MDPM_FLAG_CONVERGED 0x4u /* stopped by tolerance, not by max-iter */
-#define MDPM_FLAG_ALL 0x7u
+/* bit 3 (0x8) is reserved for "produced by policy iteration" */
+#define MDPM_FLAG_STATES 0x10u /* states store: d*, d0, rewards, rows; no D */
+#define MDPM_FLAG_ALL 0x17u
 
 /* Quantization ceilings. */
 #define MDPM_U16_MAX 65535u

@@ -65,7 +65,11 @@ enum mdpm_error {
     MDPM_ERR_INTERRUPTED = -20, /* cancelled by the caller (signal, callback) */
     MDPM_ERR_LIMIT = -21,     /* input exceeds a documented limit */
     MDPM_ERR_RANGE = -22,     /* index out of range */
-    MDPM_ERR_NAME_TEXT = -23  /* a name holds a control byte (< 0x20 or 0x7f) */
+    MDPM_ERR_NAME_TEXT = -23, /* a name holds a control byte (< 0x20 or 0x7f) */
+    MDPM_ERR_STORE = -24,     /* a states-store file given to mdpm_rt_open() */
+    MDPM_ERR_ROWS = -25,      /* transition row table malformed (starts, counts) */
+    MDPM_ERR_SUCCESSOR = -26, /* successor index out of range, repeated or unsorted */
+    MDPM_ERR_MASS = -27       /* transition probabilities zero or not summing to 1 */
 };
 
 /* A short English sentence for an error code; never NULL. */
@@ -99,14 +103,54 @@ typedef struct mdpm_rt_metric {
     const char *state_names;     /* NULL or n strings back to back */
     const char *action_names;    /* NULL or m strings back to back */
     uint32_t state_names_len, action_names_len;
+    /* States store (MDPM_FLAG_STATES): D is computed on demand by the
+     * solver that mdpm_rt_open_states() installs; NULL for a pairs store. */
+    mdpm_real (*pair_fn)(const struct mdpm_rt_metric *m, uint32_t i, uint32_t j);
+    void *states;             /* the solver's state, inside the caller's workspace */
 } mdpm_rt_metric;
 
 /*
- * Validate `len` bytes at `buf` as a metric file and fill `m`.  Checks are
- * those of formats/mdpm-metric.md, in that order; the first failure is
- * returned.  The buffer needs no particular alignment.  O(file size).
+ * Validate `len` bytes at `buf` as a pairs-store metric file and fill `m`.
+ * Checks are those of formats/mdpm-metric.md, in that order; the first
+ * failure is returned and `m` is left untouched.  A valid states-store file
+ * gives MDPM_ERR_STORE: it needs the solver, mdpm_rt_open_states().  The
+ * buffer needs no particular alignment.  O(file size).
  */
 int mdpm_rt_open(mdpm_rt_metric *m, const void *buf, size_t len);
+
+/*
+ * States store (lib/rt/states.c, a separate object: firmware that calls
+ * only mdpm_rt_open() links none of it).
+ *
+ * Open a metric file of either store.  A pairs-store file opens exactly as
+ * with mdpm_rt_open() (work is not used).  A states-store file is validated
+ * completely -- the header and names as mdpm_rt_open() does, then every
+ * section of the store (formats/mdpm-metric.md, "States store") -- and a
+ * transportation solver is installed that derives
+ *   D((x,a),(y,b)) = c_r|r(x,a)-r(y,b)| + c_g d0(x,y) + gamma K_{d*}(P(x,a),P(y,b))
+ * whenever mdpm_rt_pair_dist() (and so classification and queries) needs
+ * an entry.  The solver keeps its state in `work`: at least
+ * MDPM_RT_STATES_WORKSPACE(K) bytes, K the file's largest row support
+ * (`mdpm inspect`, `mdpm export-c` print it; K <= n_states), aligned for a
+ * pointer and an mdpm_real, and owned by the view until it is dropped.
+ * Errors: those of mdpm_rt_open(), MDPM_ERR_ROWS, MDPM_ERR_SUCCESSOR,
+ * MDPM_ERR_MASS, MDPM_ERR_VALUE (a ground code above its maximum, an f32
+ * d* too large for the solver's integer costs), MDPM_ERR_LIMIT (costs that
+ * could overflow the solver's 32-bit potentials), MDPM_ERR_NOMEM (work too
+ * small), MDPM_ERR_INVAL (work misaligned).  `m` is untouched on failure.
+ * A view of a states store is not safe to use from two threads at once
+ * (the solver writes its workspace); give each thread its own view.
+ */
+int mdpm_rt_open_states(mdpm_rt_metric *m, const void *buf, size_t len, void *work,
+                        size_t work_len);
+
+/* Solver workspace in bytes for a largest row support k (a compile-time
+ * constant for constant k): a fixed part for the solver's state plus 16
+ * 32-bit words per support point. */
+#define MDPM_RT_STATES_WORKSPACE(k) ((size_t)128u + (size_t)64u * (size_t)(k))
+
+/* The largest row support K of a states view (0 for a pairs store). */
+uint32_t mdpm_rt_max_support(const mdpm_rt_metric *m);
 
 /*
  * Peek at a buffer that starts with a metric file (say a flash partition
@@ -119,7 +163,8 @@ int mdpm_rt_peek_size(const void *buf, size_t len, uint32_t *size);
  * Quantized values decode as q * scale computed in mdpm_real. */
 mdpm_real mdpm_rt_state_dist(const mdpm_rt_metric *m, uint32_t x, uint32_t y);
 
-/* D(i, j) for pair indices i = x*m + a, j = y*m + b < n_pairs; no checks. */
+/* D(i, j) for pair indices i = x*m + a, j = y*m + b < n_pairs; no checks.
+ * From a states store D is derived on demand (mdpm_rt_open_states). */
 mdpm_real mdpm_rt_pair_dist(const mdpm_rt_metric *m, uint32_t i, uint32_t j);
 
 /* Name of state x / action a, or NULL if the file has no names or the

@@ -102,31 +102,314 @@ static void put_names(uint8_t *dst, char **names, uint32_t k)
     }
 }
 
+/* ------------------------------------------------------------ states store */
+
+/* What the states store holds besides d*, computed from the model. */
+typedef struct states_enc {
+    uint8_t par[MDPM_PARAMS_BYTES];
+    uint8_t *sec[5];  /* ground, rewards, rows, successors, masses */
+    size_t len[5];
+} states_enc;
+
+typedef struct frac_idx {
+    double frac;
+    uint32_t idx;
+} frac_idx;
+
+static int frac_desc(const void *a, const void *b)
+{
+    const frac_idx *x = a, *y = b;
+    if (x->frac != y->frac)
+        return x->frac > y->frac ? -1 : 1;
+    return x->idx < y->idx ? -1 : x->idx > y->idx;
+}
+
+static uint32_t width_for(uint64_t maxval) { return maxval <= 0xFFu ? 1u : maxval <= 0xFFFFu ? 2u : 4u; }
+
+static void stw(uint8_t *p, uint32_t w, uint32_t v)
+{
+    for (uint32_t i = 0; i < w; i++)
+        p[i] = (uint8_t)(v >> (8 * i));
+}
+
+static void states_free(mdpm_ctx *ctx, states_enc *se)
+{
+    for (int i = 0; i < 5; i++)
+        if (se->sec[i])
+            mdpm__free(ctx, se->sec[i], se->len[i] ? se->len[i] : 1);
+}
+
+/* Largest error of the stored d* against the compiled one, as decoded. */
+static double stored_error(const double *v, size_t n, int prec, float scale)
+{
+    double e = 0;
+    for (size_t i = 0; i < n; i++) {
+        double dec;
+        if (prec == MDPM_PREC_F32) {
+            dec = (double)(float)v[i];
+        } else {
+            uint32_t qmax = prec == MDPM_PREC_U16 ? MDPM_U16_MAX : MDPM_U8_MAX;
+            double q = scale > 0 ? nearbyint(v[i] / scale) : 0.0;
+            dec = (q <= 0 ? 0.0 : q >= qmax ? qmax : q) * (double)scale;
+        }
+        e = fmax(e, fabs(dec - v[i]));
+    }
+    return e;
+}
+
+/*
+ * The sections of the states store (formats/mdpm-metric.md, "States
+ * store") and its parameters, with the error bound of docs/runtime.md.
+ * w is the byte width of the precision (4, 2, 1); ss the d* scale.
+ */
+static int states_build(mdpm_ctx *ctx, const mdpm_metric *mt, const mdpm_encode_opts *o, uint32_t w,
+                        float ss, states_enc *se)
+{
+    const mdpm_model *md = o->model;
+    uint32_t n = mt->n_states, na = mt->n_actions, N = n * na;
+    int prec = o->precision, rc = MDPM_OK;
+    memset(se, 0, sizeof *se);
+    if (!md || md->n_states != n || md->n_actions != na) {
+        mdpm__diag(ctx, "", 0, 0, "the states store needs the compiled model (%s)",
+                   md ? "its counts differ from the metric's" : "none given");
+        return MDPM_ERR_INVAL;
+    }
+    if (mt->ground == MDPM_GROUND_FILE && !o->ground_matrix) {
+        mdpm__diag(ctx, "", 0, 0, "the states store of a metric with a user ground distance needs that ground matrix");
+        return MDPM_ERR_INVAL;
+    }
+    size_t ntri = (size_t)n * (n - 1) / 2;
+    double *d0 = mdpm__alloc(ctx, (size_t)n * n * sizeof *d0);
+    frac_idx *fr = mdpm__alloc(ctx, (size_t)n * sizeof *fr);
+    uint32_t *codes = mdpm__alloc(ctx, (size_t)N * n * sizeof *codes); /* mass codes, dense */
+    if (!d0 || !fr || !codes) {
+        rc = MDPM_ERR_NOMEM;
+        mdpm__diag(ctx, "", 0, 0, "out of memory encoding the states store");
+        goto out;
+    }
+    if (mt->ground == MDPM_GROUND_FILE)
+        memcpy(d0, o->ground_matrix, (size_t)n * n * sizeof *d0);
+    else if ((rc = mdpm_ground_compute(ctx, md, mt->ground, d0)))
+        goto out;
+
+    /* Masses: largest remainder to exactly S per row; zero codes dropped. */
+    uint32_t wm = w;
+    double S = wm == 4 ? 4294967295.0 : (double)((1u << (8 * wm)) - 1u), tv = 0;
+    uint64_t T = 0;
+    uint32_t K = 0;
+    for (uint32_t p = 0; p < N; p++) {
+        const double *row = md->P + (size_t)p * n;
+        double used = 0;
+        uint32_t k = 0;
+        for (uint32_t t = 0; t < n; t++) {
+            double x = row[t] * S, f = floor(x);
+            codes[(size_t)p * n + t] = (uint32_t)f;
+            used += f;
+            if (row[t] > 0)
+                fr[k++] = (frac_idx){x - f, t};
+        }
+        qsort(fr, k, sizeof *fr, frac_desc);
+        for (uint32_t i = 0; used < S && i < k; i++, used += 1)
+            codes[(size_t)p * n + fr[i].idx]++;
+        double rtv = 0;
+        uint32_t cnt = 0;
+        for (uint32_t t = 0; t < n; t++) {
+            uint32_t c = codes[(size_t)p * n + t];
+            rtv += fabs(c / S - row[t]);
+            cnt += c > 0;
+        }
+        tv = fmax(tv, rtv / 2);
+        T += cnt;
+        if (cnt > K)
+            K = cnt;
+    }
+    if (T > 0xFFFFFFFFu) {
+        rc = MDPM_ERR_LIMIT;
+        mdpm__diag(ctx, "", 0, 0, "the model has too many transitions for the states store");
+        goto out;
+    }
+    uint32_t wo = width_for(T), wi = width_for(n - 1);
+
+    /* Ground: integer hop counts (or any d0 on a grid 1/H) exactly, else
+     * quantized at the precision's width. */
+    uint32_t gb = 0, gmax = 1;
+    double g_div = 1, e_g = 0, mn = INFINITY;
+    if (mt->ground != MDPM_GROUND_ZERO_ONE) {
+        for (uint32_t x = 0; x < n; x++)
+            for (uint32_t y = x + 1; y < n; y++)
+                if (d0[(size_t)x * n + y] > 0)
+                    mn = fmin(mn, d0[(size_t)x * n + y]);
+        double H = isfinite(mn) ? nearbyint(1 / mn) : 1;
+        int exact = H >= 1 && H <= 65535;
+        for (uint32_t x = 0; exact && x < n; x++)
+            for (uint32_t y = x + 1; y < n; y++) {
+                double c = d0[(size_t)x * n + y] * H;
+                if (fabs(c - nearbyint(c)) > 1e-9 * H)
+                    exact = 0;
+            }
+        if (exact) {
+            gmax = (uint32_t)H;
+            for (gb = 1; ((uint64_t)1 << gb) - 1 < gmax; gb *= 2) {
+            }
+        } else {
+            gb = 8 * w;
+            gmax = gb == 32 ? 0xFFFFFFFFu : (1u << gb) - 1u;
+            e_g = mt->ground_weight * 0.5 / gmax;
+        }
+        g_div = gmax;
+    }
+    float g_coef = (float)(mt->ground_weight / g_div);
+    e_g += fabs((double)g_coef * g_div - mt->ground_weight); /* the coefficient's rounding */
+
+    /* Rewards: c_r (r - r_min) on a grid of the precision's width. */
+    uint32_t wr = 0;
+    float r_coef = 0;
+    double rmin = INFINITY, rmax = -INFINITY, e_r = 0, unit = 0;
+    for (uint32_t p = 0; p < N; p++) {
+        rmin = fmin(rmin, md->r[p]);
+        rmax = fmax(rmax, md->r[p]);
+    }
+    if (mt->reward_weight > 0 && rmax > rmin) {
+        wr = w;
+        double Q = wr == 4 ? 4294967295.0 : (double)((1u << (8 * wr)) - 1u);
+        unit = (rmax - rmin) / Q;
+        r_coef = (float)(mt->reward_weight * unit);
+        if (!(r_coef > 0) || !isfinite(r_coef)) {
+            rc = MDPM_ERR_VALUE;
+            mdpm__diag(ctx, "", 0, 0, "rewards span %g: not representable in the states store", rmax - rmin);
+            goto out;
+        }
+        e_r = mt->reward_weight * unit + fabs((double)r_coef - mt->reward_weight * unit) * Q;
+    }
+
+    /* The Kantorovich term. */
+    double dmax = 0;
+    for (size_t k = 0; k < ntri; k++)
+        dmax = fmax(dmax, mt->d[k]);
+    double e_d = stored_error(mt->d, ntri, prec, ss), unit_d, lim = (double)(0x7FFFFFFFu / (4u * K + 2u));
+    float code_mul = 0, k_coef;
+    if (prec == MDPM_PREC_F32) {
+        code_mul = dmax > 0 ? (float)(0.5 * lim / dmax) : 1.0f;
+        unit_d = 1.0 / code_mul;
+        e_d += 0.5 * unit_d; /* the solver's integer costs */
+    } else {
+        unit_d = ss;
+    }
+    k_coef = (float)(mt->gamma * unit_d / S);
+    double e_k = mt->gamma * (e_d + 2 * dmax * tv) + fabs((double)k_coef - mt->gamma * unit_d / S) * S / unit_d * (dmax + e_d);
+    double d_error = e_k + e_g + e_r;
+
+    /* Sections. */
+    se->len[0] = ((uint64_t)ntri * gb + 7) / 8;
+    se->len[1] = (size_t)N * wr;
+    se->len[2] = ((size_t)N + 1) * wo;
+    se->len[3] = (size_t)T * wi;
+    se->len[4] = (size_t)T * wm;
+    for (int i = 0; i < 5; i++) {
+        se->sec[i] = mdpm__alloc(ctx, se->len[i] ? se->len[i] : 1);
+        if (!se->sec[i]) {
+            rc = MDPM_ERR_NOMEM;
+            mdpm__diag(ctx, "", 0, 0, "out of memory encoding the states store");
+            goto out;
+        }
+        memset(se->sec[i], 0, se->len[i] ? se->len[i] : 1);
+    }
+    size_t k = 0;
+    for (uint32_t x = 0; x < n; x++)
+        for (uint32_t y = x + 1; y < n; y++, k++) {
+            double v = d0[(size_t)x * n + y] * gmax;
+            uint32_t c = v <= 0 ? 0 : v >= gmax ? gmax : (uint32_t)nearbyint(v);
+            if (gb >= 8)
+                stw(se->sec[0] + k * (gb / 8), gb / 8, c);
+            else if (gb)
+                se->sec[0][k * gb / 8] |= (uint8_t)(c << (k * gb % 8));
+        }
+    for (uint32_t p = 0; wr && p < N; p++) {
+        double Q = wr == 4 ? 4294967295.0 : (double)((1u << (8 * wr)) - 1u);
+        double c = nearbyint((md->r[p] - rmin) / unit);
+        stw(se->sec[1] + (size_t)p * wr, wr, (uint32_t)(c < 0 ? 0 : c > Q ? Q : c));
+    }
+    uint64_t t_at = 0;
+    for (uint32_t p = 0; p < N; p++) {
+        stw(se->sec[2] + (size_t)p * wo, wo, (uint32_t)t_at);
+        for (uint32_t t = 0; t < n; t++) {
+            uint32_t c = codes[(size_t)p * n + t];
+            if (!c)
+                continue;
+            stw(se->sec[3] + t_at * wi, wi, t);
+            stw(se->sec[4] + t_at * wm, wm, c);
+            t_at++;
+        }
+    }
+    stw(se->sec[2] + (size_t)N * wo, wo, (uint32_t)t_at);
+
+    uint8_t *q = se->par;
+    st32(q + MDPM_PAR_MAX_SUPPORT, K);
+    st32(q + MDPM_PAR_SUCCESSORS, (uint32_t)T);
+    st32(q + MDPM_PAR_GROUND_MAX, gmax);
+    q[MDPM_PAR_W_ROWS] = (uint8_t)wo;
+    q[MDPM_PAR_W_INDEX] = (uint8_t)wi;
+    q[MDPM_PAR_W_MASS] = (uint8_t)wm;
+    q[MDPM_PAR_W_REWARD] = (uint8_t)wr;
+    q[MDPM_PAR_GROUND_BITS] = (uint8_t)gb;
+    stf32(q + MDPM_PAR_K_COEF, k_coef);
+    stf32(q + MDPM_PAR_CODE_MUL, code_mul);
+    stf32(q + MDPM_PAR_G_COEF, g_coef);
+    stf32(q + MDPM_PAR_R_COEF, r_coef);
+    stf64(q + MDPM_PAR_PROB_TV, tv);
+    stf64(q + MDPM_PAR_D_ERROR, d_error);
+out:
+    mdpm__free(ctx, d0, (size_t)n * n * sizeof *d0);
+    mdpm__free(ctx, fr, (size_t)n * sizeof *fr);
+    mdpm__free(ctx, codes, (size_t)N * n * sizeof *codes);
+    if (rc)
+        states_free(ctx, se);
+    return rc;
+}
+
+void mdpm_encode_opts_default(mdpm_encode_opts *o)
+{
+    memset(o, 0, sizeof *o);
+    o->precision = MDPM_PREC_U16;
+    o->store = MDPM_STORE_PAIRS;
+}
+
 int mdpm_metric_encode(mdpm_ctx *ctx, const mdpm_metric *mt, const mdpm_model *names,
                        int precision, uint8_t **buf, size_t *len)
 {
+    mdpm_encode_opts o;
+    mdpm_encode_opts_default(&o);
+    o.precision = precision;
+    o.names = names;
+    return mdpm_metric_encode_opts(ctx, mt, &o, buf, len);
+}
+
+int mdpm_metric_encode_opts(mdpm_ctx *ctx, const mdpm_metric *mt, const mdpm_encode_opts *o,
+                            uint8_t **buf, size_t *len)
+{
+    int precision = o->precision, states = o->store == MDPM_STORE_STATES;
+    const mdpm_model *names = o->names;
     uint32_t w = precision == MDPM_PREC_F32 ? 4 : precision == MDPM_PREC_U16 ? 2 : precision == MDPM_PREC_U8 ? 1 : 0;
     if (!w) {
         mdpm__diag(ctx, "", 0, 0, "unknown precision %d", precision);
         return MDPM_ERR_INVAL;
     }
+    if (o->store != MDPM_STORE_PAIRS && !states) {
+        mdpm__diag(ctx, "", 0, 0, "unknown store %d", o->store);
+        return MDPM_ERR_INVAL;
+    }
     uint32_t n = mt->n_states, na = mt->n_actions;
     uint64_t N = (uint64_t)n * na;
-    uint64_t ns = (uint64_t)n * (n - 1) / 2, np = N * (N - 1) / 2;
+    uint64_t ns = (uint64_t)n * (n - 1) / 2, np = states ? 0 : N * (N - 1) / 2;
     int with_names = names && (names->state_names || names->action_names);
     if (names && (names->n_states != n || names->n_actions != na))
         return MDPM_ERR_INVAL;
     size_t snl = with_names ? names_len(names->state_names, n) : 0;
     size_t anl = with_names ? names_len(names->action_names, na) : 0;
-    uint64_t off_s = MDPM_HEADER_BYTES_V1, len_s = ns * w;
-    uint64_t off_p = off_s + pad8(len_s), len_p = np * w;
-    uint64_t off_sn = off_p + pad8(len_p), off_an = off_sn + pad8(snl);
-    uint64_t total = off_an + pad8(anl);
-    if (total > 0xFFFFFFFFu) {
-        mdpm__diag(ctx, "", 0, 0,
-                   "metric file would be %llu bytes, over the format's 4 GiB limit; "
-                   "try a lower --precision",
-                   (unsigned long long)total);
+    uint32_t hdr = states ? MDPM_HEADER_BYTES_STATES : MDPM_HEADER_BYTES_V1;
+    uint32_t nsec = states ? MDPM_SECTION_COUNT_STATES : MDPM_SECTION_COUNT;
+    if (states && N > 0xFFFFFFFEu) {
+        mdpm__diag(ctx, "", 0, 0, "%llu state-action pairs: too many for the format", (unsigned long long)N);
         return MDPM_ERR_LIMIT;
     }
     /* Never write a file the reader would refuse: every value finite, >= 0,
@@ -153,27 +436,57 @@ int mdpm_metric_encode(mdpm_ctx *ctx, const mdpm_metric *mt, const mdpm_model *n
             return MDPM_ERR_VALUE;
         }
     }
-    uint8_t *p = mdpm__alloc(ctx, (size_t)total);
-    if (!p) {
-        mdpm__diag(ctx, "", 0, 0, "out of memory encoding %llu bytes", (unsigned long long)total);
-        return MDPM_ERR_NOMEM;
-    }
-    memset(p, 0, (size_t)total);
-
     float ss = 1.0f, ps = 1.0f;
     if (precision != MDPM_PREC_F32) {
         uint32_t qmax = precision == MDPM_PREC_U16 ? MDPM_U16_MAX : MDPM_U8_MAX;
         ss = quant_scale(mt->d, (size_t)ns, qmax);
-        ps = quant_scale(mt->D, (size_t)np, qmax);
+        ps = states ? 0.0f : quant_scale(mt->D, (size_t)np, qmax);
     }
+    states_enc se;
+    memset(&se, 0, sizeof se);
+    int rc;
+    if (states && (rc = states_build(ctx, mt, o, w, ss, &se)))
+        return rc;
+
+    uint64_t offs[MDPM_SECTION_COUNT_STATES], lens[MDPM_SECTION_COUNT_STATES];
+    lens[0] = ns * w;
+    lens[1] = np * w;
+    lens[2] = snl;
+    lens[3] = anl;
+    if (states) {
+        lens[4] = MDPM_PARAMS_BYTES;
+        for (int i = 0; i < 5; i++)
+            lens[5 + i] = se.len[i];
+    }
+    uint64_t total = hdr;
+    for (uint32_t i = 0; i < nsec; i++) {
+        offs[i] = total;
+        total += pad8(lens[i]);
+    }
+    if (total > 0xFFFFFFFFu) {
+        mdpm__diag(ctx, "", 0, 0,
+                   "metric file would be %llu bytes, over the format's 4 GiB limit; "
+                   "try a lower --precision%s",
+                   (unsigned long long)total, states ? "" : " or --store states");
+        states_free(ctx, &se);
+        return MDPM_ERR_LIMIT;
+    }
+    uint8_t *p = mdpm__alloc(ctx, (size_t)total);
+    if (!p) {
+        mdpm__diag(ctx, "", 0, 0, "out of memory encoding %llu bytes", (unsigned long long)total);
+        states_free(ctx, &se);
+        return MDPM_ERR_NOMEM;
+    }
+    memset(p, 0, (size_t)total);
+
     uint32_t flags = (with_names ? MDPM_FLAG_HAS_NAMES : 0) |
                      (mt->bound_valid ? MDPM_FLAG_BOUND_VALID : 0) |
-                     (mt->converged ? MDPM_FLAG_CONVERGED : 0);
+                     (mt->converged ? MDPM_FLAG_CONVERGED : 0) | (states ? MDPM_FLAG_STATES : 0);
 
     memcpy(p + MDPM_OFF_MAGIC, MDPM_MAGIC_BYTES, MDPM_MAGIC_LEN);
     st16(p + MDPM_OFF_MAJOR, MDPM_FORMAT_MAJOR);
-    st16(p + MDPM_OFF_MINOR, MDPM_FORMAT_MINOR);
-    st32(p + MDPM_OFF_HEADER_BYTES, MDPM_HEADER_BYTES_V1);
+    st16(p + MDPM_OFF_MINOR, states ? MDPM_FORMAT_MINOR_STATES : MDPM_FORMAT_MINOR_PAIRS);
+    st32(p + MDPM_OFF_HEADER_BYTES, hdr);
     st32(p + MDPM_OFF_ENDIAN_TAG, MDPM_ENDIAN_TAG);
     st32(p + MDPM_OFF_FLOAT_TAG, MDPM_FLOAT_TAG_BITS);
     st32(p + MDPM_OFF_FILE_BYTES, (uint32_t)total);
@@ -193,19 +506,25 @@ int mdpm_metric_encode(mdpm_ctx *ctx, const mdpm_metric *mt, const mdpm_model *n
     stf32(p + MDPM_OFF_STATE_SCALE, ss);
     stf32(p + MDPM_OFF_PAIR_SCALE, ps);
 
-    const uint64_t offs[4] = {off_s, off_p, off_sn, off_an};
-    const uint64_t lens[4] = {len_s, len_p, snl, anl};
-    for (uint32_t i = 0; i < MDPM_SECTION_COUNT; i++) {
+    for (uint32_t i = 0; i < nsec; i++) {
         uint8_t *e = p + MDPM_OFF_SECTIONS + i * MDPM_SECTION_ENTRY_BYTES;
         st32(e + MDPM_SEC_KIND, i + 1);
         st32(e + MDPM_SEC_OFFSET, lens[i] ? (uint32_t)offs[i] : 0u);
         st32(e + MDPM_SEC_LENGTH, (uint32_t)lens[i]);
     }
-    put_values(p + off_s, mt->d, (size_t)ns, precision, ss);
-    put_values(p + off_p, mt->D, (size_t)np, precision, ps);
+    put_values(p + offs[0], mt->d, (size_t)ns, precision, ss);
+    if (!states)
+        put_values(p + offs[1], mt->D, (size_t)np, precision, ps);
     if (with_names) {
-        put_names(p + off_sn, names->state_names, n);
-        put_names(p + off_an, names->action_names, na);
+        put_names(p + offs[2], names->state_names, n);
+        put_names(p + offs[3], names->action_names, na);
+    }
+    if (states) {
+        memcpy(p + offs[4], se.par, MDPM_PARAMS_BYTES);
+        for (int i = 0; i < 5; i++)
+            if (se.len[i])
+                memcpy(p + offs[5 + i], se.sec[i], se.len[i]);
+        states_free(ctx, &se);
     }
     uint32_t crc = mdpm_crc32(0, p, MDPM_OFF_CRC32);
     crc = mdpm_crc32(crc, p + MDPM_OFF_CRC32 + 4, (size_t)total - (MDPM_OFF_CRC32 + 4));

@@ -8,6 +8,7 @@
  */
 #include "mdpm/mdpm_format.h"
 #include "mdpm/mdpm_rt.h"
+#include "rt_internal.h"
 
 /* Where unaligned word loads exist (Cortex-M3/M4/M7, x86, AArch64) each
  * loader below becomes one load instruction, but GCC's -Os inliner sizes it
@@ -89,7 +90,11 @@ static int names_check(const uint8_t *p, uint32_t len, uint32_t want)
     return count == want ? MDPM_OK : MDPM_ERR_NAMES;
 }
 
-int mdpm_rt_open(mdpm_rt_metric *m, const void *buf, size_t len)
+/* The common part of both stores.  With states == 0 a states-store file
+ * is refused (MDPM_ERR_STORE) after every check this reader makes has
+ * passed; with states == 1 it is accepted and its own sections are left
+ * to states.c. */
+int mdpm__rt_open(mdpm_rt_metric *m, const void *buf, size_t len, int states)
 {
     const uint8_t *p = buf;
     uint32_t size;
@@ -122,11 +127,11 @@ int mdpm_rt_open(mdpm_rt_metric *m, const void *buf, size_t len)
     uint32_t w = prec == MDPM_PREC_F32 ? 4u : prec == MDPM_PREC_U16 ? 2u : prec == MDPM_PREC_U8 ? 1u : 0u;
     if (w == 0)
         return MDPM_ERR_HEADER;
-    uint32_t want_state, want_pair;
-    if ((rc = tri_bytes(n, w, &want_state)) || (rc = tri_bytes((uint32_t)npairs, w, &want_pair)))
-        return rc;
-
     uint32_t flags = ld32(p + MDPM_OFF_FLAGS);
+    uint32_t st = flags & MDPM_FLAG_STATES, want_state, want_pair = 0;
+    /* A states store has no pair metric: N(N-1)/2 need not fit. */
+    if ((rc = tri_bytes(n, w, &want_state)) || (!st && (rc = tri_bytes((uint32_t)npairs, w, &want_pair))))
+        return rc;
     if (flags & ~MDPM_FLAG_ALL)
         return MDPM_ERR_HEADER;
     if (ld32(p + MDPM_OFF_GROUND_KIND) > MDPM_GROUND_FILE)
@@ -195,6 +200,8 @@ int mdpm_rt_open(mdpm_rt_metric *m, const void *buf, size_t len)
                 if (!f32_ok(ld32(p + off[s] + i)))
                     return MDPM_ERR_VALUE;
     }
+    if (st && !states)
+        return MDPM_ERR_STORE;
 
     m->base = p;
     m->size = size;
@@ -213,7 +220,14 @@ int mdpm_rt_open(mdpm_rt_metric *m, const void *buf, size_t len)
     m->action_names = (flags & MDPM_FLAG_HAS_NAMES) ? (const char *)(p + off[3]) : 0;
     m->state_names_len = slen[2];
     m->action_names_len = slen[3];
+    m->pair_fn = 0;
+    m->states = 0;
     return MDPM_OK;
+}
+
+int mdpm_rt_open(mdpm_rt_metric *m, const void *buf, size_t len)
+{
+    return mdpm__rt_open(m, buf, len, 0);
 }
 
 static mdpm_real value_at(const uint8_t *base, uint32_t prec, float scale, uint32_t k)
@@ -247,6 +261,10 @@ mdpm_real mdpm_rt_state_dist(const mdpm_rt_metric *m, uint32_t x, uint32_t y)
 
 mdpm_real mdpm_rt_pair_dist(const mdpm_rt_metric *m, uint32_t i, uint32_t j)
 {
+    /* A states store: the solver (states.c), reached only through the
+     * pointer, so pairs-only firmware does not link it. */
+    if (m->pair_fn)
+        return m->pair_fn(m, i, j);
     return tri_value(m->pair_values, m->precision, m->pair_scale, m->n_pairs, i, j);
 }
 

@@ -2,7 +2,7 @@
  * index, keeps them in .rodata without a table of pointers. */
 #include "mdpm/mdpm_rt.h"
 
-/* The sentences for 0, -1, ..., MDPM_ERR_NAME_TEXT in order, then the one for
+/* The sentences for 0, -1, ..., MDPM_ERR_MASS in order, then the one for
  * any other code. */
 static const char texts[] =
     "success\0"
@@ -29,12 +29,16 @@ static const char texts[] =
     "input exceeds a size limit\0"
     "index out of range\0"
     "control byte in a name\0"
+    "states-store file: open it with mdpm_rt_open_states\0"
+    "transition row table malformed\0"
+    "successor index out of range or unsorted\0"
+    "transition probabilities do not sum to 1\0"
     "unknown error";
 
 const char *mdpm_strerror(int err)
 {
     const char *s = texts;
-    unsigned k = err <= 0 && err >= MDPM_ERR_NAME_TEXT ? (unsigned)-err : (unsigned)-MDPM_ERR_NAME_TEXT + 1u;
+    unsigned k = err <= 0 && err >= MDPM_ERR_MASS ? (unsigned)-err : (unsigned)-MDPM_ERR_MASS + 1u;
     while (k--)
         while (*s++ != 0) {
         }

@@ -1,0 +1,382 @@
+/*
+ * states.c -- the states store (formats/mdpm-metric.md, "States store"):
+ * validate its sections once, then derive any D entry on demand,
+ *
+ *   D((x,a),(y,b)) = c_r|r(x,a) - r(y,b)| + c_g d0(x,y) + gamma K_{d*}(P(x,a), P(y,b)),
+ *
+ * with an exact transportation simplex on the two rows' supports.
+ *
+ * A separate object on purpose: metric.c reaches it only through the
+ * function pointer mdpm_rt_open_states() installs, so firmware that reads
+ * pairs-store files links none of this.
+ *
+ * The solver works in integers: probabilities are integer masses summing
+ * exactly to S = 2^(8 w_mass) - 1 in every row, and costs are d* codes
+ * (u8/u16 files: the stored code itself; f32 files: round(d* x code_mul)).
+ * Flows, potentials and reduced costs are then exact, so Bland's rule
+ * cannot cycle and every target, float or double, takes the same pivots.
+ * Only the final scaling (k_coef * sum of flow x cost) is floating point.
+ */
+#include "mdpm/mdpm_format.h"
+#include "mdpm/mdpm_rt.h"
+#include "rt_internal.h"
+
+#define UNSET 0xFFFFFFFFu
+#define FIXED_BYTES 128u /* the descriptor's share of MDPM_RT_STATES_WORKSPACE */
+#define MAX_PIVOTS 65536u /* never reached in exact arithmetic; a backstop */
+
+/* Little-endian unsigned of w = 1..4 bytes: one loop serves every width. */
+static uint32_t ldw(const uint8_t *p, uint32_t w)
+{
+    uint32_t v = 0;
+    while (w--)
+        v = v << 8 | p[w];
+    return v;
+}
+
+static uint32_t ld32(const uint8_t *p) { return ldw(p, 4); }
+
+static float bits_to_float(uint32_t u)
+{
+    union {
+        uint32_t u;
+        float f;
+    } c;
+    c.u = u;
+    return c.f;
+}
+
+static int f32_ok(uint32_t u) { return (u >> 31) == 0 && ((u >> 23) & 0xFFu) != 0xFFu; }
+/* An f64 by its high word: sign clear, exponent not all ones. */
+static int f64_hi_ok(uint32_t hi) { return (hi >> 31) == 0 && ((hi >> 20) & 0x7FFu) != 0x7FFu; }
+static int width_ok(uint32_t w) { return w == 1 || w == 2 || w == 4; }
+
+typedef struct st_desc {
+    const uint8_t *ground, *reward, *rows, *succ, *mass;
+    mdpm_real k_coef, code_mul, g_coef, r_coef;
+    uint32_t k_max, k_on, g_bits, g_lb, g_mask, w_o, w_i, w_m, w_r;
+} st_desc;
+
+/* sizeof(st_desc) <= FIXED_BYTES, or this array has negative size. */
+typedef char st_desc_fits[sizeof(st_desc) <= FIXED_BYTES ? 1 : -1];
+
+/* The solver's integer cost between states x and y: the d* code. */
+static int32_t cost_code(const mdpm_rt_metric *m, const st_desc *s, uint32_t x, uint32_t y)
+{
+    if (x == y)
+        return 0;
+    if (x > y) {
+        uint32_t t = x;
+        x = y;
+        y = t;
+    }
+    uint32_t k = mdpm_tri_index(m->n_states, x, y);
+    const uint8_t *b = m->state_values;
+    if (m->precision == MDPM_PREC_F32)
+        return (int32_t)((mdpm_real)bits_to_float(ld32(b + 4u * k)) * s->code_mul + (mdpm_real)0.5);
+    return (int32_t)(m->precision == MDPM_PREC_U16 ? ldw(b + 2u * k, 2) : b[k]);
+}
+
+/*
+ * The optimal transport between rows p and q as sum(flow x cost code): the
+ * transportation simplex from the north-west corner, Bland's rule (first
+ * cell in row-major order with a negative reduced cost enters; among the
+ * cells that could leave, the first in that order leaves).  The basis is a
+ * spanning tree of k1 + k2 nodes (rows 0..k1-1, columns k1..k1+k2-1) kept
+ * as a list of k1 + k2 - 1 cells; potentials and the tree (parent cell and
+ * depth of every node) are rebuilt from the list at each pivot, and the
+ * cycle the entering cell closes is the tree path between its row and its
+ * column, found by walking both ends up to their common ancestor.  One
+ * side a single point (point masses included): the corner plan is the only
+ * plan, no pivot.
+ */
+static uint64_t transport(const mdpm_rt_metric *m, const st_desc *s, uint32_t p, uint32_t q)
+{
+    uint32_t K = s->k_max, *ws = (uint32_t *)((uint8_t *)m->states + FIXED_BYTES);
+    uint32_t *u = ws, *v = ws + K, *cr = ws + 2 * K, *cc = ws + 4 * K, *cf = ws + 6 * K;
+    int32_t *cost = (int32_t *)(ws + 8 * K), *pot = (int32_t *)(ws + 10 * K);
+    uint32_t *par = ws + 12 * K, *dep = ws + 14 * K;
+    uint32_t wo = s->w_o, wi = s->w_i, wm = s->w_m;
+    uint32_t a0 = ldw(s->rows + p * wo, wo), k1 = ldw(s->rows + (p + 1) * wo, wo) - a0;
+    uint32_t b0 = ldw(s->rows + q * wo, wo), k2 = ldw(s->rows + (q + 1) * wo, wo) - b0;
+    for (uint32_t i = 0; i < k1; i++)
+        u[i] = ldw(s->succ + (a0 + i) * wi, wi);
+    for (uint32_t j = 0; j < k2; j++)
+        v[j] = ldw(s->succ + (b0 + j) * wi, wi);
+
+    /* North-west corner: exactly k1 + k2 - 1 cells, since the sums agree. */
+    uint32_t nb = 0, i = 0, j = 0, ra = ldw(s->mass + a0 * wm, wm), rb = ldw(s->mass + b0 * wm, wm);
+    for (;;) {
+        uint32_t f = ra < rb ? ra : rb;
+        cr[nb] = i;
+        cc[nb] = k1 + j;
+        cf[nb] = f;
+        cost[nb] = cost_code(m, s, u[i], v[j]);
+        nb++;
+        ra -= f;
+        rb -= f;
+        if (i + 1 == k1 && j + 1 == k2)
+            break;
+        if (ra == 0 && i + 1 < k1)
+            ra = ldw(s->mass + (a0 + ++i) * wm, wm);
+        else
+            rb = ldw(s->mass + (b0 + ++j) * wm, wm);
+    }
+
+    for (uint32_t guard = 0; k1 > 1 && k2 > 1 && guard < MAX_PIVOTS; guard++) {
+        /* Potentials u_i + v_j = cost on every basic cell, root row 0. */
+        for (uint32_t x = 0; x < k1 + k2; x++)
+            dep[x] = UNSET;
+        dep[0] = 0;
+        pot[0] = 0;
+        for (int changed = 1; changed;) {
+            changed = 0;
+            for (uint32_t e = 0; e < nb; e++) {
+                uint32_t a = cr[e], b = cc[e];
+                if ((dep[a] == UNSET) == (dep[b] == UNSET))
+                    continue;
+                if (dep[a] == UNSET) {
+                    a = b;
+                    b = cr[e];
+                }
+                pot[b] = cost[e] - pot[a];
+                dep[b] = dep[a] + 1;
+                par[b] = e;
+                changed = 1;
+            }
+        }
+        /* Entering cell: the first with a negative reduced cost. */
+        uint32_t r = UNSET, c = 0;
+        int32_t rcost = 0;
+        for (i = 0; i < k1 && r == UNSET; i++)
+            for (j = 0; j < k2; j++) {
+                int32_t cij = cost_code(m, s, u[i], v[j]);
+                if (cij - pot[i] - pot[k1 + j] < 0) {
+                    r = i;
+                    c = k1 + j;
+                    rcost = cij;
+                    break;
+                }
+            }
+        if (r == UNSET)
+            break;
+        /* The cycle: the first cell from either end gives up flow, then
+         * they alternate.  Pass 0 finds the step and the leaving cell,
+         * pass 1 moves the flow. */
+        uint32_t theta = UNSET, leave = 0, lidx = UNSET;
+        for (int pass = 0; pass < 2; pass++) {
+            uint32_t x = r, y = c, tx = 0, ty = 0;
+            while (x != y) {
+                uint32_t e, minus;
+                if (dep[x] >= dep[y]) {
+                    e = par[x];
+                    minus = !(tx++ & 1u);
+                    x = cr[e] == x ? cc[e] : cr[e];
+                } else {
+                    e = par[y];
+                    minus = !(ty++ & 1u);
+                    y = cr[e] == y ? cc[e] : cr[e];
+                }
+                if (pass) {
+                    cf[e] = minus ? cf[e] - theta : cf[e] + theta;
+                } else if (minus) {
+                    uint32_t idx = cr[e] * k2 + (cc[e] - k1);
+                    if (cf[e] < theta || (cf[e] == theta && idx < lidx)) {
+                        theta = cf[e];
+                        leave = e;
+                        lidx = idx;
+                    }
+                }
+            }
+        }
+        cr[leave] = r;
+        cc[leave] = c;
+        cf[leave] = theta;
+        cost[leave] = rcost;
+    }
+    uint64_t total = 0;
+    for (uint32_t e = 0; e < nb; e++)
+        total += (uint64_t)cf[e] * (uint32_t)cost[e];
+    return total;
+}
+
+static mdpm_real states_pair_dist(const mdpm_rt_metric *m, uint32_t i, uint32_t j)
+{
+    const st_desc *s = m->states;
+    if (i == j)
+        return 0;
+    uint32_t na = m->n_actions, x = i / na, y = j / na;
+    mdpm_real d = 0;
+    if (x != y) {
+        uint32_t g = 1;
+        if (s->g_bits) {
+            uint32_t k = x < y ? mdpm_tri_index(m->n_states, x, y) : mdpm_tri_index(m->n_states, y, x);
+            if (s->g_bits >= 8)
+                g = ldw(s->ground + k * (s->g_bits / 8u), s->g_bits / 8u);
+            else
+                g = (uint32_t)(s->ground[k >> (3u - s->g_lb)] >> ((k << s->g_lb) & 7u)) & s->g_mask;
+        }
+        d = s->g_coef * (mdpm_real)g;
+    }
+    if (s->w_r) {
+        uint32_t ri = ldw(s->reward + i * s->w_r, s->w_r), rj = ldw(s->reward + j * s->w_r, s->w_r);
+        d += s->r_coef * (mdpm_real)(ri > rj ? ri - rj : rj - ri);
+    }
+    if (s->k_on) {
+        uint64_t t = transport(m, s, i, j);
+        d += s->k_coef * ((mdpm_real)(uint32_t)(t >> 32) * (mdpm_real)4294967296.0 + (mdpm_real)(uint32_t)t);
+    }
+    return d;
+}
+
+uint32_t mdpm_rt_max_support(const mdpm_rt_metric *m)
+{
+    return m->states ? ((const st_desc *)m->states)->k_max : 0;
+}
+
+int mdpm_rt_open_states(mdpm_rt_metric *m, const void *buf, size_t len, void *work, size_t work_len)
+{
+    mdpm_rt_metric v;
+    int rc = mdpm__rt_open(&v, buf, len, 1);
+    if (rc)
+        return rc;
+    if (!(v.flags & MDPM_FLAG_STATES)) {
+        *m = v;
+        return MDPM_OK;
+    }
+    const uint8_t *p = v.base;
+    uint32_t size = v.size, hdr = ld32(p + MDPM_OFF_HEADER_BYTES), n = v.n_states, N = v.n_pairs;
+    if (hdr < MDPM_HEADER_BYTES_STATES)
+        return MDPM_ERR_HEADER;
+
+    /* The whole directory: metric.c checked entries 0-3 among themselves. */
+    uint32_t off[MDPM_SECTION_COUNT_STATES], sl[MDPM_SECTION_COUNT_STATES];
+    for (uint32_t i = 0; i < MDPM_SECTION_COUNT_STATES; i++) {
+        const uint8_t *e = p + MDPM_OFF_SECTIONS + i * MDPM_SECTION_ENTRY_BYTES;
+        if (ld32(e + MDPM_SEC_KIND) != i + 1u || ld32(e + MDPM_SEC_RESERVED) != 0)
+            return MDPM_ERR_HEADER;
+        off[i] = ld32(e + MDPM_SEC_OFFSET);
+        sl[i] = ld32(e + MDPM_SEC_LENGTH);
+        if (sl[i] == 0) {
+            if (off[i] != 0)
+                return MDPM_ERR_OFFSET;
+            continue;
+        }
+        if (off[i] % MDPM_ALIGN)
+            return MDPM_ERR_ALIGN;
+        if (off[i] < hdr || off[i] > size || sl[i] > size - off[i])
+            return MDPM_ERR_OFFSET;
+    }
+    for (uint32_t i = 0; i < MDPM_SECTION_COUNT_STATES; i++)
+        for (uint32_t j = i + 1; j < MDPM_SECTION_COUNT_STATES; j++)
+            if (sl[i] && sl[j] && off[i] < off[j] + sl[j] && off[j] < off[i] + sl[i])
+                return MDPM_ERR_OVERLAP;
+
+    /* Store parameters. */
+    if (sl[4] != MDPM_PARAMS_BYTES)
+        return MDPM_ERR_SIZE;
+    const uint8_t *q = p + off[4];
+    uint32_t K = ld32(q + MDPM_PAR_MAX_SUPPORT), T = ld32(q + MDPM_PAR_SUCCESSORS);
+    uint32_t gmax = ld32(q + MDPM_PAR_GROUND_MAX), wo = q[MDPM_PAR_W_ROWS], wi = q[MDPM_PAR_W_INDEX];
+    uint32_t wm = q[MDPM_PAR_W_MASS], wr = q[MDPM_PAR_W_REWARD], gb = q[MDPM_PAR_GROUND_BITS];
+    uint32_t cmb = ld32(q + MDPM_PAR_CODE_MUL), f32p = v.precision == MDPM_PREC_F32;
+    if ((ldw(q + MDPM_PAR_RESERVED1, 3) | ld32(q + MDPM_PAR_RESERVED2)) || !width_ok(wo) ||
+        !width_ok(wi) || !width_ok(wm) || (wr && !width_ok(wr)) || gb > 32 || (gb & (gb - 1u)))
+        return MDPM_ERR_HEADER;
+    if (K == 0 || K > n || T < N || (uint64_t)T > (uint64_t)N * K)
+        return MDPM_ERR_HEADER;
+    if (gb == 0 ? gmax != 1 : gmax == 0 || (gb < 32 && gmax >> gb))
+        return MDPM_ERR_HEADER;
+    for (uint32_t o = MDPM_PAR_K_COEF; o <= MDPM_PAR_R_COEF; o += 4)
+        if (!f32_ok(ld32(q + o)))
+            return MDPM_ERR_HEADER;
+    if (!f64_hi_ok(ld32(q + MDPM_PAR_PROB_TV + 4)) || !f64_hi_ok(ld32(q + MDPM_PAR_D_ERROR + 4)))
+        return MDPM_ERR_HEADER;
+    if (f32p ? cmb == 0 : cmb != 0)
+        return MDPM_ERR_HEADER;
+
+    /* Section lengths. */
+    uint64_t ntri = (uint64_t)n * (n - 1u) / 2u;
+    const uint64_t want[5] = {(ntri * gb + 7u) / 8u, (uint64_t)N * wr, ((uint64_t)N + 1u) * wo,
+                              (uint64_t)T * wi, (uint64_t)T * wm};
+    for (uint32_t i = 0; i < 5; i++)
+        if (sl[5 + i] != want[i])
+            return MDPM_ERR_SIZE;
+    const uint8_t *ground = p + off[5], *rows = p + off[7], *succ = p + off[8], *mass = p + off[9];
+
+    /* Costs must keep |potentials| and reduced costs inside int32: a tree
+     * path has fewer than 2K cells, so (4K + 2) * max cost < 2^31. */
+    uint32_t lim = 0x7FFFFFFFu / (4u * K + 2u);
+    if (!f32p && (v.precision == MDPM_PREC_U16 ? MDPM_U16_MAX : MDPM_U8_MAX) > lim)
+        return MDPM_ERR_LIMIT;
+    if (f32p) {
+        mdpm_real cm = bits_to_float(cmb), l = (mdpm_real)lim;
+        for (uint64_t k = 0; k < ntri; k++)
+            if (!((mdpm_real)bits_to_float(ld32(v.state_values + 4u * k)) * cm <= l))
+                return MDPM_ERR_VALUE;
+    }
+
+    /* Ground codes <= ground_max (d0 <= 1). */
+    uint32_t lb = gb == 1 ? 0 : gb == 2 ? 1 : 2, mask = gb >= 32 ? UNSET : (1u << gb) - 1u;
+    for (uint64_t k = 0; gb && k < ntri; k++) {
+        uint32_t g = gb >= 8 ? ldw(ground + k * (gb / 8u), gb / 8u)
+                             : (uint32_t)(ground[k >> (3u - lb)] >> ((k << lb) & 7u)) & mask;
+        if (g > gmax)
+            return MDPM_ERR_VALUE;
+    }
+
+    /* Rows: starts from 0 to T, 1..K successors each, indices < n and
+     * strictly increasing, masses >= 1 summing to exactly S. */
+    uint64_t S = wm == 4 ? 0xFFFFFFFFu : (1u << (8u * wm)) - 1u;
+    uint32_t start = ldw(rows, wo);
+    if (start != 0)
+        return MDPM_ERR_ROWS;
+    for (uint32_t r = 0; r < N; r++) {
+        uint32_t end = ldw(rows + (r + 1u) * wo, wo), prev = 0;
+        uint64_t sum = 0;
+        if (end <= start || end - start > K || end > T)
+            return MDPM_ERR_ROWS;
+        for (uint32_t t = start; t < end; t++) {
+            uint32_t x = ldw(succ + t * wi, wi), w = ldw(mass + t * wm, wm);
+            if (x >= n || (t > start && x <= prev))
+                return MDPM_ERR_SUCCESSOR;
+            prev = x;
+            if (w == 0)
+                return MDPM_ERR_MASS;
+            sum += w;
+        }
+        if (sum != S)
+            return MDPM_ERR_MASS;
+        start = end;
+    }
+    if (start != T)
+        return MDPM_ERR_ROWS;
+
+    if (!work || work_len < MDPM_RT_STATES_WORKSPACE(K))
+        return MDPM_ERR_NOMEM;
+    if ((uintptr_t)work % sizeof(void *) || (uintptr_t)work % sizeof(mdpm_real))
+        return MDPM_ERR_INVAL;
+    st_desc *s = work;
+    s->ground = ground;
+    s->reward = p + off[6];
+    s->rows = rows;
+    s->succ = succ;
+    s->mass = mass;
+    s->k_coef = bits_to_float(ld32(q + MDPM_PAR_K_COEF));
+    s->code_mul = bits_to_float(cmb);
+    s->g_coef = bits_to_float(ld32(q + MDPM_PAR_G_COEF));
+    s->r_coef = bits_to_float(ld32(q + MDPM_PAR_R_COEF));
+    s->k_max = K;
+    s->k_on = ld32(q + MDPM_PAR_K_COEF) != 0;
+    s->g_bits = gb;
+    s->g_lb = lb;
+    s->g_mask = mask;
+    s->w_o = wo;
+    s->w_i = wi;
+    s->w_m = wm;
+    s->w_r = wr;
+    *m = v;
+    m->states = s;
+    m->pair_fn = states_pair_dist;
+    return MDPM_OK;
+}
