@@ -329,11 +329,277 @@ static void test_evil_files(void **state)
 static void test_strerror(void **state)
 {
     (void)state;
-    for (int e = 0; e >= MDPM_ERR_RANGE; e--) {
+    for (int e = 0; e >= MDPM_ERR_MASS; e--) {
         assert_non_null(mdpm_strerror(e));
         assert_string_not_equal(mdpm_strerror(e), "unknown error");
     }
     assert_string_equal(mdpm_strerror(-999), "unknown error");
+}
+
+/* ------------------------------------------------------------ states store */
+
+typedef struct states_case {
+    const char *what;
+    int kind; /* 0 random, 1 clusters, 2 grid */
+    uint32_t n, m;
+    double lo, hi, gamma, cr;
+    int user_ground;
+} states_case;
+
+static mdpm_model *states_model(mdpm_ctx *ctx, const states_case *c)
+{
+    mdpm_model *md = NULL;
+    int rc = c->kind == 0   ? mdpm_gen_random(ctx, c->n, c->m, c->lo, c->hi, 7, &md)
+             : c->kind == 1 ? mdpm_gen_clusters(ctx, 0.3, &md)
+                            : mdpm_gen_grid(ctx, c->n, c->m, 0.2, &md);
+    assert_int_equal(rc, 0);
+    /* rewards for the c_r > 0 cases: a deterministic pattern */
+    for (uint32_t p = 0; p < md->n_states * md->n_actions; p++)
+        md->r[p] = (double)((p * 7919u) % 13u) / 4.0 - 1.0;
+    return md;
+}
+
+/* A symmetric user ground in [0,1] that is not on any 1/H grid. */
+static double *user_ground(uint32_t n)
+{
+    double *g = calloc((size_t)n * n, sizeof *g);
+    for (uint32_t x = 0; x < n; x++)
+        for (uint32_t y = x + 1; y < n; y++)
+            g[x * n + y] = g[y * n + x] = 0.05 + 0.95 * urand();
+    return g;
+}
+
+static double rd64d(const uint8_t *p)
+{
+    uint64_t u = 0;
+    for (int i = 7; i >= 0; i--)
+        u = u << 8 | p[i];
+    double d;
+    memcpy(&d, &u, 8);
+    return d;
+}
+
+static const uint8_t *states_params(const uint8_t *buf) { return buf + rd32(buf + 128 + 4 * 16 + 8); }
+
+/* Every D entry the runtime derives from a states-store file against the
+ * compiler's D: within the bound the file states, at every precision; the
+ * f32 bound itself small.  Classification from the states store against
+ * the pairs store at f32: the same action wherever the pairs store's top
+ * two probabilities differ by more than 1e-3, every probability within the
+ * factor exp(2 e / sigma) that a D error e allows. */
+static void test_states_vs_compiler(void **state)
+{
+    (void)state;
+    static const states_case cases[] = {
+        {"random 14x3", 0, 14, 3, 0.2, 0.4, 0.9, 0, 0},
+        {"random 20x4 sparse, rewards", 0, 20, 4, 0.1, 0.1, 0.8, 0.1, 0},
+        {"grid 4x4 slip", 2, 4, 4, 0, 0, 0.9, 0, 0},
+        {"clusters, user ground", 1, 0, 0, 0, 0, 0.7, 0.05, 1},
+        {"random 10x2 dense, gamma 0", 0, 10, 2, 0.9, 0.9, 0.0, 0, 0},
+    };
+    for (size_t c = 0; c < sizeof cases / sizeof cases[0]; c++) {
+        mdpm_ctx *ctx = mdpm_ctx_new(NULL, NULL);
+        mdpm_model *md = states_model(ctx, &cases[c]);
+        uint32_t n = md->n_states, na = md->n_actions, N = n * na;
+        double *g = cases[c].user_ground ? user_ground(n) : NULL;
+        mdpm_compile_opts o;
+        mdpm_compile_opts_default(&o);
+        o.gamma = cases[c].gamma;
+        o.reward_weight = cases[c].cr;
+        o.ground_weight = (1 - o.gamma) * (1 - cases[c].cr);
+        o.threads = 1;
+        if (g) {
+            o.ground = MDPM_GROUND_FILE;
+            o.ground_matrix = g;
+        }
+        mdpm_metric *mt = NULL;
+        assert_int_equal(mdpm_compile(ctx, md, &o, &mt), 0);
+        mdpm_rt_metric pv;
+        uint8_t *pbuf;
+        size_t plen;
+        assert_int_equal(mdpm_metric_encode(ctx, mt, md, MDPM_PREC_F32, &pbuf, &plen), 0);
+        assert_int_equal(mdpm_rt_open(&pv, pbuf, plen), 0);
+        for (int prec = MDPM_PREC_F32; prec <= MDPM_PREC_U8; prec++) {
+            mdpm_encode_opts eo;
+            mdpm_encode_opts_default(&eo);
+            eo.precision = prec;
+            eo.store = MDPM_STORE_STATES;
+            eo.names = md;
+            eo.model = md;
+            eo.ground_matrix = g;
+            uint8_t *buf;
+            size_t len;
+            assert_int_equal(mdpm_metric_encode_opts(ctx, mt, &eo, &buf, &len), 0);
+            mdpm_rt_metric v;
+            assert_int_equal(mdpm_rt_open(&v, buf, len), MDPM_ERR_STORE);
+            size_t wl = MDPM_RT_STATES_WORKSPACE(n);
+            void *work = malloc(wl);
+            assert_int_equal(mdpm_rt_open_states(&v, buf, len, work, wl), 0);
+            double bound = rd64d(states_params(buf) + 48), worst = 0;
+            if (prec == MDPM_PREC_F32 && !(bound < 1e-6))
+                fail_msg("%s: f32 bound %g", cases[c].what, bound);
+            for (uint32_t i = 0; i < N; i++)
+                for (uint32_t j = 0; j < N; j++) {
+                    double want = mdpm_metric_pair(mt, i, j), got = mdpm_rt_pair_dist(&v, i, j);
+                    worst = fmax(worst, fabs(got - want));
+                    if (!(fabs(got - want) <= bound + 1e-9))
+                        fail_msg("%s prec %d: D(%u,%u) = %.12g, compiled %.12g, bound %g", cases[c].what,
+                                 prec, i, j, got, want, bound);
+                }
+            /* d* reads back as stored */
+            for (uint32_t x = 0; x < n; x++)
+                assert_true(fabs(mdpm_rt_state_dist(&v, x, (x + 1) % n) - mdpm_metric_state(mt, x, (x + 1) % n)) <=
+                            (prec == MDPM_PREC_F32 ? 1e-6 : v.state_scale));
+            if (prec == MDPM_PREC_F32) {
+                /* classification from both stores, 20 samples, sigma 0.1 */
+                mdpm_rt_sample st[32], sp[32];
+                mdpm_rt_demo ds, dp;
+                mdpm_rt_demo_init(&ds, st, 32);
+                mdpm_rt_demo_init(&dp, sp, 32);
+                for (int k = 0; k < 20; k++) {
+                    uint32_t x = (uint32_t)(urand() * n), a = (uint32_t)(urand() * na);
+                    assert_int_equal(mdpm_rt_demo_add(&ds, &v, x, a), 0);
+                    assert_int_equal(mdpm_rt_demo_add(&dp, &pv, x, a), 0);
+                }
+                const double sigma = 0.1, slack = exp(2 * (bound + 1e-7) / sigma) - 1;
+                mdpm_real nh[16], ps[16], pp[16];
+                for (uint32_t x = 0; x < n; x++) {
+                    int as = mdpm_rt_classify(&v, &ds, sigma, 1e-3, x, nh, ps);
+                    int ap = mdpm_rt_classify(&pv, &dp, sigma, 1e-3, x, nh, pp);
+                    double top = 0, second = 0;
+                    for (uint32_t a = 0; a < na; a++) {
+                        if (pp[a] > top) {
+                            second = top;
+                            top = pp[a];
+                        } else if (pp[a] > second) {
+                            second = pp[a];
+                        }
+                        if (!(fabs(ps[a] - pp[a]) <= slack * pp[a] + 1e-12))
+                            fail_msg("%s: state %u action %u: pi %.9g vs %.9g", cases[c].what, x, a, ps[a], pp[a]);
+                    }
+                    if (top - second > 1e-3 && as != ap)
+                        fail_msg("%s: state %u: action %d from states, %d from pairs", cases[c].what, x, as, ap);
+                }
+            }
+            (void)worst;
+            free(work);
+            mdpm_buffer_free(ctx, buf, len);
+        }
+        mdpm_buffer_free(ctx, pbuf, plen);
+        mdpm_metric_free(ctx, mt);
+        mdpm_model_free(ctx, md);
+        free(g);
+        mdpm_ctx_free(ctx);
+    }
+}
+
+/* Section of directory entry i (kinds 1..10). */
+static uint8_t *sec(uint8_t *p, int i) { return p + rd32(p + 128 + 16 * i + 8); }
+static void s_params_len(uint8_t *p, size_t l) { (void)l; wr32(p + 128 + 16 * 4 + 12, 48); }
+static void s_width(uint8_t *p, size_t l) { (void)l; sec(p, 4)[MDPM_PAR_W_INDEX] = 3; }
+static void s_k_zero(uint8_t *p, size_t l) { (void)l; wr32(sec(p, 4), 0); }
+static void s_k_big(uint8_t *p, size_t l) { (void)l; wr32(sec(p, 4), 17); }
+static void s_kcoef_nan(uint8_t *p, size_t l) { (void)l; wr32(sec(p, 4) + MDPM_PAR_K_COEF, 0x7FC00000u); }
+static void s_dstar_big(uint8_t *p, size_t l) { (void)l; wr32(sec(p, 4) + MDPM_PAR_CODE_MUL, 0x7E000000u); }
+static void s_reserved(uint8_t *p, size_t l) { (void)l; sec(p, 4)[MDPM_PAR_RESERVED1 + 1] = 1; }
+static void s_hdr(uint8_t *p, size_t l) { (void)l; wr32(p + 12, 192); }
+static void s_kind(uint8_t *p, size_t l) { (void)l; wr32(p + 128 + 16 * 7, 3); }
+static void s_align(uint8_t *p, size_t l) { (void)l; wr32(p + 128 + 16 * 8 + 8, rd32(p + 128 + 16 * 8 + 8) + 4); }
+static void s_overlap(uint8_t *p, size_t l) { (void)l; wr32(p + 128 + 16 * 9 + 8, rd32(p + 128 + 16 * 8 + 8)); }
+static void s_past(uint8_t *p, size_t l) { wr32(p + 128 + 16 * 9 + 8, (uint32_t)l); }
+static void s_rows_len(uint8_t *p, size_t l) { (void)l; wr32(p + 128 + 16 * 7 + 12, rd32(p + 128 + 16 * 7 + 12) - 1); }
+/* grid 4x4: 64 pairs, 16 states: one-byte indices and row starts */
+static void s_row_start(uint8_t *p, size_t l) { (void)l; sec(p, 7)[0] = 1; }
+static void s_row_empty(uint8_t *p, size_t l) { (void)l; sec(p, 7)[2] = sec(p, 7)[1]; }
+static void s_row_end(uint8_t *p, size_t l) { (void)l; sec(p, 7)[64] = (uint8_t)(sec(p, 7)[64] + 1); }
+static void s_succ_range(uint8_t *p, size_t l) { (void)l; sec(p, 8)[sec(p, 7)[1] - 1] = 16; }
+static void s_succ_dup(uint8_t *p, size_t l) { (void)l; sec(p, 8)[1] = sec(p, 8)[0]; }
+static void s_mass_zero(uint8_t *p, size_t l) { (void)l; wr32(sec(p, 9), 0); }
+static void s_mass_sum(uint8_t *p, size_t l) { (void)l; wr32(sec(p, 9), rd32(sec(p, 9)) + 1); }
+static void s_ground(uint8_t *p, size_t l) { (void)l; sec(p, 5)[0] |= 0x0F; }
+
+/* Damaged states-store files: each refused with its own error. */
+static void test_states_evil(void **state)
+{
+    (void)state;
+    static const struct {
+        const char *what;
+        edit_fn edit;
+        int want;
+    } cases[] = {
+        {"params length", s_params_len, MDPM_ERR_SIZE},
+        {"index width 3", s_width, MDPM_ERR_HEADER},
+        {"max support 0", s_k_zero, MDPM_ERR_HEADER},
+        {"max support > n", s_k_big, MDPM_ERR_HEADER},
+        {"k_coef NaN", s_kcoef_nan, MDPM_ERR_HEADER},
+        {"code_mul too large for the costs", s_dstar_big, MDPM_ERR_VALUE},
+        {"params reserved byte", s_reserved, MDPM_ERR_HEADER},
+        {"header without the long directory", s_hdr, MDPM_ERR_HEADER},
+        {"wrong kind", s_kind, MDPM_ERR_HEADER},
+        {"misaligned successors", s_align, MDPM_ERR_ALIGN},
+        {"masses over successors", s_overlap, MDPM_ERR_OVERLAP},
+        {"masses past the end", s_past, MDPM_ERR_OFFSET},
+        {"row table length", s_rows_len, MDPM_ERR_SIZE},
+        {"first row start", s_row_start, MDPM_ERR_ROWS},
+        {"empty row", s_row_empty, MDPM_ERR_ROWS},
+        {"last row start", s_row_end, MDPM_ERR_ROWS},
+        {"successor out of range", s_succ_range, MDPM_ERR_SUCCESSOR},
+        {"repeated successor", s_succ_dup, MDPM_ERR_SUCCESSOR},
+        {"zero mass", s_mass_zero, MDPM_ERR_MASS},
+        {"masses off by one", s_mass_sum, MDPM_ERR_MASS},
+        {"ground code above its maximum", s_ground, MDPM_ERR_VALUE},
+    };
+    mdpm_ctx *ctx = mdpm_ctx_new(NULL, NULL);
+    states_case gc = {"grid", 2, 4, 4, 0, 0, 0.9, 0, 0};
+    mdpm_model *md = states_model(ctx, &gc);
+    mdpm_compile_opts o;
+    mdpm_compile_opts_default(&o);
+    o.threads = 1;
+    mdpm_metric *mt = NULL;
+    assert_int_equal(mdpm_compile(ctx, md, &o, &mt), 0);
+    mdpm_encode_opts eo;
+    mdpm_encode_opts_default(&eo);
+    eo.precision = MDPM_PREC_F32; /* 4-byte masses */
+    eo.store = MDPM_STORE_STATES;
+    eo.model = md;
+    uint8_t *buf;
+    size_t len;
+    assert_int_equal(mdpm_metric_encode_opts(ctx, mt, &eo, &buf, &len), 0);
+    const uint8_t *par = states_params(buf);
+    assert_int_equal(par[MDPM_PAR_W_ROWS], 1);
+    assert_int_equal(par[MDPM_PAR_W_INDEX], 1);
+    assert_int_equal(par[MDPM_PAR_W_MASS], 4);
+    assert_int_equal(par[MDPM_PAR_GROUND_BITS], 4); /* hops up to 6 */
+    size_t wl = MDPM_RT_STATES_WORKSPACE(16);
+    uint64_t *work = malloc(wl + 8);
+    uint8_t *copy = malloc(len);
+    mdpm_rt_metric v;
+    assert_int_equal(mdpm_rt_open_states(&v, buf, len, work, wl), 0);
+    assert_int_equal(mdpm_rt_open_states(&v, buf, len, work, MDPM_RT_STATES_WORKSPACE(rd32(par)) - 1),
+                     MDPM_ERR_NOMEM);
+    assert_int_equal(mdpm_rt_open_states(&v, buf, len, (uint8_t *)work + 1, wl), MDPM_ERR_INVAL);
+    assert_int_equal(mdpm_rt_open(&v, buf, len), MDPM_ERR_STORE);
+    for (size_t i = 0; i < sizeof cases / sizeof cases[0]; i++) {
+        memcpy(copy, buf, len);
+        cases[i].edit(copy, len);
+        fix_crc(copy, len);
+        int rc = mdpm_rt_open_states(&v, copy, len, work, wl);
+        if (rc != cases[i].want)
+            fail_msg("%s: got %d (%s), want %d (%s)", cases[i].what, rc, mdpm_strerror(rc), cases[i].want,
+                     mdpm_strerror(cases[i].want));
+    }
+    /* every single-byte change is caught (the CRC, at least) */
+    for (size_t i = 0; i < len; i += 7) {
+        memcpy(copy, buf, len);
+        copy[i] ^= 0x21;
+        assert_int_not_equal(mdpm_rt_open_states(&v, copy, len, work, wl), 0);
+    }
+    free(copy);
+    free(work);
+    mdpm_buffer_free(ctx, buf, len);
+    mdpm_metric_free(ctx, mt);
+    mdpm_model_free(ctx, md);
+    mdpm_ctx_free(ctx);
 }
 
 int main(void)
@@ -343,6 +609,7 @@ int main(void)
         cmocka_unit_test(test_roundtrip_u16),     cmocka_unit_test(test_roundtrip_u8),
         cmocka_unit_test(test_no_names_and_tiny), cmocka_unit_test(test_every_byte_corruption),
         cmocka_unit_test(test_evil_files),        cmocka_unit_test(test_strerror),
+        cmocka_unit_test(test_states_vs_compiler), cmocka_unit_test(test_states_evil),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
