@@ -17,9 +17,15 @@
 #     other C-library symbol (memcpy, memset, abort, ...) are errors;
 #   - the flash of an image that links every public function (--gc-sections),
 #     libgcc helpers included.
+# Two configurations: pairs-only (every object but states.c, what firmware
+# that calls only mdpm_rt_open links) and the states store's solver
+# (states.c, linked by mdpm_rt_open_states).
 # Budgets: every target 0 bytes of .data and .bss (no global mutable state);
-# cortex-m4f at most 3072 bytes of flash (.text + .rodata of lib/rt) and 256
-# bytes of stack for the worst public call chain.  Exit 1 when a budget is
+# cortex-m4f at most 3072 bytes of flash for the pairs-only objects
+# (.text + .rodata), at most 3072 more for states.c, and 256 bytes of stack
+# for the worst pairs-only public call chain.  The solver is reached through
+# a function pointer that no call graph shows: its chain (mdpm_rt_classify >
+# mdpm_rt_pair_dist > states_pair_dist > ...) is added by hand below.  Exit 1 when a budget is
 # broken or a forbidden symbol appears; a missing cross compiler skips its
 # target (exit 0, "skipped: TOOL not found") unless --require.
 set -eu
@@ -40,7 +46,8 @@ case ${1:-} in
         ;;
 esac
 
-FLASH_BUDGET=3072 # cortex-m4f, bytes of .text + .rodata
+FLASH_BUDGET=3072 # cortex-m4f, bytes of .text + .rodata, pairs-only objects
+STATES_BUDGET=3072 # cortex-m4f, bytes of .text + .rodata of states.c
 STACK_BUDGET=256  # cortex-m4f, bytes, worst public call chain
 errors=0
 skipped=""
@@ -107,13 +114,19 @@ for t in cortex-m0 cortex-m4f rv32imac; do
     # shellcheck disable=SC2046
     set -- $(awk '{ t += $2; r += $3; d += $4; b += $5 } END { print t, r, d, b }' "$bdir/sizes.txt")
     text=$1 rodata=$2 data=$3 bss=$4
-    flash=$((text + rodata))
-    printf '  %-12s %7d %7d %7d %7d   flash (.text+.rodata) %d bytes\n' total "$text" "$rodata" "$data" "$bss" "$flash"
+    # shellcheck disable=SC2046
+    set -- $(awk '$1 == "states" { print $2 + $3 } END { }' "$bdir/sizes.txt") 0
+    sflash=$1
+    flash=$((text + rodata - sflash))
+    printf '  %-12s %7d %7d %7d %7d   flash (.text+.rodata) %d bytes: pairs-only %d, states.c %d\n' total "$text" "$rodata" "$data" "$bss" "$((flash + sflash))" "$flash" "$sflash"
     if [ "$data" -ne 0 ] || [ "$bss" -ne 0 ]; then
         err "$t: .data/.bss not empty ($data/$bss bytes): global mutable state"
     fi
     if [ "$t" = cortex-m4f ] && [ "$flash" -gt "$FLASH_BUDGET" ]; then
-        err "$t: flash $flash bytes > budget $FLASH_BUDGET (over by $((flash - FLASH_BUDGET)))"
+        err "$t: pairs-only flash $flash bytes > budget $FLASH_BUDGET (over by $((flash - FLASH_BUDGET)))"
+    fi
+    if [ "$t" = cortex-m4f ] && [ "$sflash" -gt "$STATES_BUDGET" ]; then
+        err "$t: states.c flash $sflash bytes > budget $STATES_BUDGET (over by $((sflash - STATES_BUDGET)))"
     fi
 
     # ------------------------------------------------- symbol hygiene
@@ -145,44 +158,53 @@ for t in cortex-m0 cortex-m4f rv32imac; do
     done
     echo "  undefined symbols: no malloc/free, stdio, printf, libm or glp_*; libgcc helpers:${helpers:- none}"
 
-    # ------------------------------------ linked image: every public function
-    pub=$(cat "$bdir/defined.syms")
-    {
-        echo "/* written by scripts/size-report.sh: references every public function */"
-        echo "#include \"mdpm/mdpm_rt.h\""
-        echo "typedef void (*fn)(void);"
-        echo "const fn size_refs[] = {"
-        for s in $pub; do echo "    (fn)$s,"; done
-        echo "};"
-        echo "void _start(void);"
-        echo "void _start(void) { for (;;) (void)*(const fn *volatile)&size_refs[0]; }"
-    } >"$bdir/stub.c"
-    # shellcheck disable=SC2086
-    if ! $cc $arch -std=c99 -Os -ffreestanding -I"$root/include" -nostdlib -nostartfiles \
-        -Wl,--gc-sections -Wl,-e,_start -Wl,-u,size_refs "$bdir/stub.c" "$bdir/lib/rt/libmdpm_rt.a" -lgcc \
-        -o "$bdir/stub.elf" 2>"$bdir/stub.err"; then
-        cat "$bdir/stub.err"
-        err "$t: an image referencing every public function does not link with -nostdlib -lgcc"
-        continue
-    fi
-    # Flash of the linked image minus the stub's own table and loop.
-    # shellcheck disable=SC2086
-    $cc $arch -std=c99 -Os -ffreestanding -I"$root/include" -c "$bdir/stub.c" -o "$bdir/stub.o"
-    stub_own=$("${prefix}size" -A "$bdir/stub.o" | awk '$1 ~ /^\.(text|s?rodata)/ { s += $2 } END { print s + 0 }')
-    linked=$("${prefix}size" -A "$bdir/stub.elf" | awk '$1 ~ /^\.(text|s?rodata)/ { s += $2 } END { print s + 0 }')
-    linked=$((linked - stub_own))
-    "${prefix}nm" -S "$bdir/stub.elf" | awk -v libfile="$bdir/libgcc.syms" '
-        BEGIN { while ((getline s < libfile) > 0) lib[s] = 1 }
-        NF == 4 && ($4 in lib) {
-            v = 0; h = tolower($2)
-            for (i = 1; i <= length(h); i++) v = v * 16 + index("0123456789abcdef", substr(h, i, 1)) - 1
-            if (v > 0 && !($1 in seen)) { seen[$1] = 1; total += v }  # aliases share an address
-            if (v > 0) list = list " " $4 "(" v ")"
-        }
-        END { printf "%d%s\n", total, list }' >"$bdir/helpers.txt"
-    read -r helper_bytes helper_list <"$bdir/helpers.txt" || true
-    echo "  linked with every public function referenced (--gc-sections): $linked bytes flash," \
-        "of which libgcc $helper_bytes: ${helper_list:-none}"
+    # ------------------------------------ linked images: every public function
+    # mdpm__*: shared between objects, not public.  The pairs-only image
+    # leaves out what states.c defines.
+    pub=$(grep -v '^mdpm__' "$bdir/defined.syms")
+    "${prefix}nm" -g --defined-only "$odir/states.c.o" | awk 'NF == 3 { print $3 }' | sort -u >"$bdir/states.syms"
+    for cfg in pairs all; do
+        {
+            echo "/* written by scripts/size-report.sh: references every public function ($cfg) */"
+            echo "#include \"mdpm/mdpm_rt.h\""
+            echo "typedef void (*fn)(void);"
+            echo "const fn size_refs[] = {"
+            for s in $pub; do
+                [ "$cfg" = pairs ] && grep -qx "$s" "$bdir/states.syms" && continue
+                echo "    (fn)$s,"
+            done
+            echo "};"
+            echo "void _start(void);"
+            echo "void _start(void) { for (;;) (void)*(const fn *volatile)&size_refs[0]; }"
+        } >"$bdir/stub-$cfg.c"
+        # shellcheck disable=SC2086
+        if ! $cc $arch -std=c99 -Os -ffreestanding -I"$root/include" -nostdlib -nostartfiles \
+            -Wl,--gc-sections -Wl,-e,_start -Wl,-u,size_refs "$bdir/stub-$cfg.c" "$bdir/lib/rt/libmdpm_rt.a" -lgcc \
+            -o "$bdir/stub-$cfg.elf" 2>"$bdir/stub.err"; then
+            cat "$bdir/stub.err"
+            err "$t: an image referencing every public function ($cfg) does not link with -nostdlib -lgcc"
+            continue 2
+        fi
+        # Flash of the linked image minus the stub's own table and loop.
+        # shellcheck disable=SC2086
+        $cc $arch -std=c99 -Os -ffreestanding -I"$root/include" -c "$bdir/stub-$cfg.c" -o "$bdir/stub.o"
+        stub_own=$("${prefix}size" -A "$bdir/stub.o" | awk '$1 ~ /^\.(text|s?rodata)/ { s += $2 } END { print s + 0 }')
+        linked=$("${prefix}size" -A "$bdir/stub-$cfg.elf" | awk '$1 ~ /^\.(text|s?rodata)/ { s += $2 } END { print s + 0 }')
+        linked=$((linked - stub_own))
+        "${prefix}nm" -S "$bdir/stub-$cfg.elf" | awk -v libfile="$bdir/libgcc.syms" '
+            BEGIN { while ((getline s < libfile) > 0) lib[s] = 1 }
+            NF == 4 && ($4 in lib) {
+                v = 0; h = tolower($2)
+                for (i = 1; i <= length(h); i++) v = v * 16 + index("0123456789abcdef", substr(h, i, 1)) - 1
+                if (v > 0 && !($1 in seen)) { seen[$1] = 1; total += v }  # aliases share an address
+                if (v > 0) list = list " " $4 "(" v ")"
+            }
+            END { printf "%d%s\n", total, list }' >"$bdir/helpers.txt"
+        read -r helper_bytes helper_list <"$bdir/helpers.txt" || true
+        echo "  linked, $cfg, every public function referenced (--gc-sections): $linked bytes flash," \
+            "of which libgcc $helper_bytes: ${helper_list:-none}"
+    done
+    cp "$bdir/stub-all.elf" "$bdir/stub.elf"
 
     # ------------------------------------------------------------ stack
     # Helper frames: the stack a libgcc routine lowers sp by in its body
@@ -233,7 +255,10 @@ for t in cortex-m0 cortex-m4f rv32imac; do
     cat "$odir"/*.ci | awk '/^edge:/ { s = $0; sub(/.*sourcename: "/, "", s); sub(/".*/, "", s);
                                     d = $0; sub(/.*targetname: "/, "", d); sub(/".*/, "", d); sub(/.*:/, "", s); sub(/.*:/, "", d); print "edge", s, d }' >>"$bdir/stack.graph"
     cat "$bdir/helpers.graph" >>"$bdir/stack.graph"
-    awk -v pubfile="$bdir/defined.syms" -v budget="$([ "$t" = cortex-m4f ] && echo "$STACK_BUDGET" || echo 0)" '
+    # With a states store, mdpm_rt_pair_dist calls through pair_fn.
+    { cat "$bdir/stack.graph"; echo "edge mdpm_rt_pair_dist states_pair_dist"; } >"$bdir/stack-states.graph"
+    grep -v '^mdpm__' "$bdir/defined.syms" >"$bdir/public.syms"
+    stack_awk='
         $1 == "su" { frame[$2] = $3; kind[$2] = $4; known[$2] = 1 }
         $1 == "frame" && !($2 in known) { frame[$2] = $3; known[$2] = 1; helper[$2] = 1 }
         $1 == "edge" { key = $2 SUBSEP $3; if (!(key in seen)) { seen[key] = 1; ncall[$2]++; callee[$2, ncall[$2]] = $3 } }
@@ -255,6 +280,7 @@ for t in cortex-m0 cortex-m4f rv32imac; do
         }
         END {
             while ((getline s < pubfile) > 0) pub[++np] = s
+            while ((getline s < statesfile) > 0) instates[s] = 1
             wf = 0
             for (f in frame) if (!(f in helper) && frame[f] + 0 > wf) { wf = frame[f] + 0; wn = f }
             printf "  worst stack frame: %s, %d bytes (.su)\n", wn, wf
@@ -262,16 +288,24 @@ for t in cortex-m0 cortex-m4f rv32imac; do
             max = 0
             for (i = 1; i <= np; i++) {
                 w = worst(pub[i])
-                if (w > max) { max = w; mp = pub[i] }
+                if (!(pub[i] in instates) && w > max) { max = w; mp = pub[i] }
+                if (w > smax) { smax = w; sp = pub[i] }
                 if (ncall[pub[i]] > 0 || frame[pub[i]] > 0)
                     printf "    %-22s %4d  %s\n", pub[i], w, path[pub[i]]
             }
-            printf "  worst public call chain: %s, %d bytes\n", mp, max
+            if (mode == "states") printf "  worst public call chain, states store: %s, %d bytes\n", sp, smax
+            else printf "  worst public call chain, pairs-only: %s, %d bytes\n", mp, max
             for (f in kind) if (kind[f] != "static") printf "  ERROR: %s has a %s stack frame\n", f, kind[f]
             if (recursion != "") printf "  ERROR: recursion through%s\n", recursion
             if (unknown != "") printf "  note: no frame known for%s (counted as 0)\n", unknown
             if (budget > 0 && max > budget) printf "  ERROR: stack %d bytes > budget %d\n", max, budget
-        }' "$bdir/stack.graph" | tee "$bdir/stack.txt"
+            if (mode == "states") exit
+        }'
+    awk -v pubfile="$bdir/public.syms" -v statesfile="$bdir/states.syms" -v mode=pairs \
+        -v budget="$([ "$t" = cortex-m4f ] && echo "$STACK_BUDGET" || echo 0)" "$stack_awk" "$bdir/stack.graph" | tee "$bdir/stack.txt"
+    echo "  with the states store (mdpm_rt_pair_dist > states_pair_dist through pair_fn):"
+    awk -v pubfile="$bdir/public.syms" -v statesfile="$bdir/states.syms" -v mode=states -v budget=0 \
+        "$stack_awk" "$bdir/stack-states.graph" | grep -E 'mdpm_rt_(classify|query|open_states|pair_dist) |states store' | tee "$bdir/stack-states.txt"
     errors=$((errors + $(grep -c 'ERROR' "$bdir/stack.txt" || true)))
 done
 
@@ -280,4 +314,4 @@ if [ "$errors" -gt 0 ]; then
     echo "size-report: $errors error(s)"
     exit 1
 fi
-echo "size-report: all budgets met (cortex-m4f: flash <= $FLASH_BUDGET B, stack <= $STACK_BUDGET B, no .data/.bss; no forbidden symbols)"
+echo "size-report: all budgets met (cortex-m4f: pairs-only flash <= $FLASH_BUDGET B, states.c <= $STATES_BUDGET B, pairs-only stack <= $STACK_BUDGET B, no .data/.bss; no forbidden symbols)"

@@ -59,7 +59,11 @@ int mdpm_rt_peek_size(const void *buf, size_t len, uint32_t *size)
     return MDPM_OK;
 }
 
-/* Expected payload length of a triangle of k items at w bytes each. */
+/* Expected payload length of a triangle of k items at w bytes each.  Not
+ * inlined: two inline copies of the 64-bit arithmetic cost flash. */
+#if defined(__GNUC__)
+__attribute__((noinline))
+#endif
 static int tri_bytes(uint32_t k, uint32_t w, uint32_t *out)
 {
     uint64_t v = (uint64_t)k * (k - 1u) / 2u * w;
@@ -268,6 +272,9 @@ mdpm_real mdpm_rt_pair_dist(const mdpm_rt_metric *m, uint32_t i, uint32_t j)
     return tri_value(m->pair_values, m->precision, m->pair_scale, m->n_pairs, i, j);
 }
 
+#if defined(__GNUC__)
+__attribute__((noinline)) /* one copy for both name accessors */
+#endif
 static const char *nth_name(const char *s, uint32_t len, uint32_t k)
 {
     uint32_t i = 0;

@@ -60,6 +60,15 @@ typedef struct st_desc {
 /* sizeof(st_desc) <= FIXED_BYTES, or this array has negative size. */
 typedef char st_desc_fits[sizeof(st_desc) <= FIXED_BYTES ? 1 : -1];
 
+/* Ground code number k: b >= 8 bits byte-aligned, else packed LSB first
+ * (lb = log2 b, so a code never straddles a byte). */
+static uint32_t ground_code(const uint8_t *g, uint32_t b, uint32_t lb, uint32_t mask, uint32_t k)
+{
+    if (b >= 8)
+        return ldw(g + k * (b / 8u), b / 8u);
+    return (uint32_t)(g[k >> (3u - lb)] >> ((k << lb) & 7u)) & mask;
+}
+
 /* The solver's integer cost between states x and y: the d* code. */
 static int32_t cost_code(const mdpm_rt_metric *m, const st_desc *s, uint32_t x, uint32_t y)
 {
@@ -209,13 +218,9 @@ static mdpm_real states_pair_dist(const mdpm_rt_metric *m, uint32_t i, uint32_t 
     mdpm_real d = 0;
     if (x != y) {
         uint32_t g = 1;
-        if (s->g_bits) {
-            uint32_t k = x < y ? mdpm_tri_index(m->n_states, x, y) : mdpm_tri_index(m->n_states, y, x);
-            if (s->g_bits >= 8)
-                g = ldw(s->ground + k * (s->g_bits / 8u), s->g_bits / 8u);
-            else
-                g = (uint32_t)(s->ground[k >> (3u - s->g_lb)] >> ((k << s->g_lb) & 7u)) & s->g_mask;
-        }
+        if (s->g_bits)
+            g = ground_code(s->ground, s->g_bits, s->g_lb, s->g_mask,
+                            x < y ? mdpm_tri_index(m->n_states, x, y) : mdpm_tri_index(m->n_states, y, x));
         d = s->g_coef * (mdpm_real)g;
     }
     if (s->w_r) {
@@ -234,6 +239,16 @@ uint32_t mdpm_rt_max_support(const mdpm_rt_metric *m)
     return m->states ? ((const st_desc *)m->states)->k_max : 0;
 }
 
+/* *d = *s byte by byte: a structure assignment becomes a memcpy call, and
+ * the runtime links no C library. */
+static void view_copy(mdpm_rt_metric *d, const mdpm_rt_metric *s)
+{
+    volatile unsigned char *o = (volatile unsigned char *)d;
+    const unsigned char *i = (const unsigned char *)s;
+    for (size_t k = 0; k < sizeof *d; k++)
+        o[k] = i[k];
+}
+
 int mdpm_rt_open_states(mdpm_rt_metric *m, const void *buf, size_t len, void *work, size_t work_len)
 {
     mdpm_rt_metric v;
@@ -241,7 +256,7 @@ int mdpm_rt_open_states(mdpm_rt_metric *m, const void *buf, size_t len, void *wo
     if (rc)
         return rc;
     if (!(v.flags & MDPM_FLAG_STATES)) {
-        *m = v;
+        view_copy(m, &v);
         return MDPM_OK;
     }
     const uint8_t *p = v.base;
@@ -249,14 +264,17 @@ int mdpm_rt_open_states(mdpm_rt_metric *m, const void *buf, size_t len, void *wo
     if (hdr < MDPM_HEADER_BYTES_STATES)
         return MDPM_ERR_HEADER;
 
-    /* The whole directory: metric.c checked entries 0-3 among themselves. */
+    /* The whole directory (metric.c checked entries 0-3 but not against
+     * the others); the overlap test covers all ten. */
     uint32_t off[MDPM_SECTION_COUNT_STATES], sl[MDPM_SECTION_COUNT_STATES];
     for (uint32_t i = 0; i < MDPM_SECTION_COUNT_STATES; i++) {
         const uint8_t *e = p + MDPM_OFF_SECTIONS + i * MDPM_SECTION_ENTRY_BYTES;
-        if (ld32(e + MDPM_SEC_KIND) != i + 1u || ld32(e + MDPM_SEC_RESERVED) != 0)
-            return MDPM_ERR_HEADER;
         off[i] = ld32(e + MDPM_SEC_OFFSET);
         sl[i] = ld32(e + MDPM_SEC_LENGTH);
+        if (i < MDPM_SECTION_COUNT)
+            continue;
+        if (ld32(e + MDPM_SEC_KIND) != i + 1u || ld32(e + MDPM_SEC_RESERVED) != 0)
+            return MDPM_ERR_HEADER;
         if (sl[i] == 0) {
             if (off[i] != 0)
                 return MDPM_ERR_OFFSET;
@@ -296,12 +314,10 @@ int mdpm_rt_open_states(mdpm_rt_metric *m, const void *buf, size_t len, void *wo
         return MDPM_ERR_HEADER;
 
     /* Section lengths. */
-    uint64_t ntri = (uint64_t)n * (n - 1u) / 2u;
-    const uint64_t want[5] = {(ntri * gb + 7u) / 8u, (uint64_t)N * wr, ((uint64_t)N + 1u) * wo,
-                              (uint64_t)T * wi, (uint64_t)T * wm};
-    for (uint32_t i = 0; i < 5; i++)
-        if (sl[5 + i] != want[i])
-            return MDPM_ERR_SIZE;
+    uint32_t ntri = (uint32_t)((uint64_t)n * (n - 1u) / 2u); /* metric.c: fits */
+    if (sl[5] != ((uint64_t)ntri * gb + 7u) / 8u || sl[6] != (uint64_t)N * wr ||
+        sl[7] != ((uint64_t)N + 1u) * wo || sl[8] != (uint64_t)T * wi || sl[9] != (uint64_t)T * wm)
+        return MDPM_ERR_SIZE;
     const uint8_t *ground = p + off[5], *rows = p + off[7], *succ = p + off[8], *mass = p + off[9];
 
     /* Costs must keep |potentials| and reduced costs inside int32: a tree
@@ -311,19 +327,16 @@ int mdpm_rt_open_states(mdpm_rt_metric *m, const void *buf, size_t len, void *wo
         return MDPM_ERR_LIMIT;
     if (f32p) {
         mdpm_real cm = bits_to_float(cmb), l = (mdpm_real)lim;
-        for (uint64_t k = 0; k < ntri; k++)
+        for (uint32_t k = 0; k < ntri; k++)
             if (!((mdpm_real)bits_to_float(ld32(v.state_values + 4u * k)) * cm <= l))
                 return MDPM_ERR_VALUE;
     }
 
     /* Ground codes <= ground_max (d0 <= 1). */
     uint32_t lb = gb == 1 ? 0 : gb == 2 ? 1 : 2, mask = gb >= 32 ? UNSET : (1u << gb) - 1u;
-    for (uint64_t k = 0; gb && k < ntri; k++) {
-        uint32_t g = gb >= 8 ? ldw(ground + k * (gb / 8u), gb / 8u)
-                             : (uint32_t)(ground[k >> (3u - lb)] >> ((k << lb) & 7u)) & mask;
-        if (g > gmax)
+    for (uint32_t k = 0; gb && k < ntri; k++)
+        if (ground_code(ground, gb, lb, mask, k) > gmax)
             return MDPM_ERR_VALUE;
-    }
 
     /* Rows: starts from 0 to T, 1..K successors each, indices < n and
      * strictly increasing, masses >= 1 summing to exactly S. */
@@ -375,8 +388,8 @@ int mdpm_rt_open_states(mdpm_rt_metric *m, const void *buf, size_t len, void *wo
     s->w_i = wi;
     s->w_m = wm;
     s->w_r = wr;
-    *m = v;
-    m->states = s;
-    m->pair_fn = states_pair_dist;
+    v.states = s;
+    v.pair_fn = states_pair_dist;
+    view_copy(m, &v);
     return MDPM_OK;
 }
