@@ -11,7 +11,7 @@
  * Output (one record per line, fields separated by one space; numbers are
  * the raw bit patterns of mdpm_real in hex, so nothing is lost in printing):
  *   target REAL_BYTES
- *   case NAME open RC n N m M prec P
+ *   case NAME open RC pairs|states n N m M prec P
  *   s NAME STATE ARGMAX PI_0 ... PI_{m-1} VAR    (VAR = mdpm_rt_variance)
  *   q NAME STATE
  *   stack NAME open BYTES classify BYTES query BYTES
@@ -166,10 +166,28 @@ struct call {
     mdpm_real *nhat, *pi;
 };
 
+/* The solver's workspace for states-store cases (mdpm_rt_open_states):
+ * enough for a largest row support of STATES_MAX_SUPPORT. */
+#define STATES_MAX_SUPPORT 32u
+static union {
+    uint8_t b[MDPM_RT_STATES_WORKSPACE(STATES_MAX_SUPPORT)];
+    uint64_t align_;
+} states_work;
+
+/* Either store: a pairs-store file with mdpm_rt_open, a states store (which
+ * mdpm_rt_open refuses with MDPM_ERR_STORE) with mdpm_rt_open_states. */
+static int open_any(mdpm_rt_metric *m, const uint8_t *bytes, uint32_t len)
+{
+    int rc = mdpm_rt_open(m, bytes, len);
+    if (rc == MDPM_ERR_STORE)
+        rc = mdpm_rt_open_states(m, bytes, len, states_work.b, sizeof states_work.b);
+    return rc;
+}
+
 static int call_open(void *a)
 {
     struct call *c = a;
-    return mdpm_rt_open(c->m, c->tc->bytes, c->tc->len);
+    return open_any(c->m, c->tc->bytes, c->tc->len);
 }
 
 static int call_classify(void *a)
@@ -202,6 +220,7 @@ static void run_case(const struct test_case *tc)
     put(" open ");
     put_i(rc);
     if (rc == 0) {
+        put(m.states ? " states" : " pairs");
         put(" n ");
         put_u(m.n_states);
         put(" m ");
@@ -354,7 +373,7 @@ static void edge_checks(void)
     const mdpm_real sigma = (mdpm_real)0.01, alpha = 0;
     uint32_t bad = 0, first_bad = 0, best_x = 0;
     mdpm_real best_v = -1;
-    if (mdpm_rt_open(&m, tc->bytes, tc->len) || m.n_actions > MAX_ACTIONS)
+    if (open_any(&m, tc->bytes, tc->len) || m.n_actions > MAX_ACTIONS)
         return;
     /* one demonstrated pair: most states are far from it */
     mdpm_rt_demo_init(&d, demo_storage, DEMO_CAPACITY);
