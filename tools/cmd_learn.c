@@ -297,6 +297,16 @@ int cmd_export_c(int argc, char **argv)
     const mdpm_rt_metric v = cm.v;
     const uint8_t *buf = cm.buf;
     size_t len = cm.len;
+    /* A states store: the solver and its workspace. */
+    char states_text[1024] = "";
+    if (v.states)
+        snprintf(states_text, sizeof states_text,
+                 "/* States store: open with mdpm_rt_open_states(&metric, %s.bytes, %s_LEN,\n"
+                 " * work, sizeof work), work %s_WORKSPACE bytes aligned for a pointer\n"
+                 " * (docs/runtime.md); mdpm_rt_open refuses it (MDPM_ERR_STORE). */\n"
+                 "#define %s_MAX_SUPPORT %uu\n"
+                 "#define %s_WORKSPACE MDPM_RT_STATES_WORKSPACE(%s_MAX_SUPPORT)\n\n",
+                 ident, upper, upper, upper, mdpm_rt_max_support(&v), upper, upper);
     /* Build the text in memory so -o can be written atomically. */
     size_t cap = len * 6 + 4096, n = 0;
     char *text = malloc(cap);
@@ -311,10 +321,10 @@ int cmd_export_c(int argc, char **argv)
                               " *     mdpm_rt_open(&metric, %s.bytes, %s_LEN);\n"
                               " * The union keeps the bytes 8-byte aligned. */\n"
                               "#include <stdint.h>\n\n"
-                              "#define %s_LEN %zuu\n\n"
+                              "#define %s_LEN %zuu\n\n%s"
                               "const union {\n    uint8_t bytes[%zu];\n    uint64_t align_;\n} %s = {{",
                               path, v.n_states, v.n_actions, cli_precision_name(v.precision),
-                              MDPM_FORMAT_MAJOR, ident, upper, upper, len, len, ident);
+                              MDPM_FORMAT_MAJOR, ident, upper, upper, len, states_text, len, ident);
         for (size_t i = 0; i < len; i++)
             n += (size_t)snprintf(text + n, cap - n, "%s0x%02x%s", i % 12 ? " " : "\n    ", buf[i],
                                   i + 1 < len ? "," : "");

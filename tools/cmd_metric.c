@@ -10,7 +10,9 @@ static const char inspect_help[] =
     "usage: mdpm inspect FILE [--json]\n"
     "\n"
     "Summarize a metric file: format version, counts, precision and its worst-case\n"
-    "quantization error, compile parameters, iterations and the bound |d - d*|.\n"
+    "quantization error, compile parameters, iterations and the bound |d - d*|;\n"
+    "for a states store (compile --store states) also the largest row support, the\n"
+    "solver workspace and the bound on |D derived - D compiled| the file states.\n"
     "  --json     one JSON object on stdout instead of the human summary\n"
     "Exit status: 0 ok, 1 unreadable or invalid file, 2 usage error.\n";
 
@@ -28,7 +30,8 @@ static const char dump_help[] =
     "every ordered pair including the diagonal, values as %.9g (round-trips f32):\n"
     "  --states   x<TAB>y<TAB>dist            d*(x,y), n*n lines\n"
     "  --pairs    x<TAB>a<TAB>y<TAB>b<TAB>dist  D((x,a),(y,b)), (n*m)^2 lines in\n"
-    "             lexicographic order of (x,a,y,b)\n"
+    "             lexicographic order of (x,a,y,b); from a states store D is\n"
+    "             derived on the fly (docs/runtime.md)\n"
     "Exit status: 0 ok, 1 unreadable or invalid file, 2 usage error.\n";
 
 /* Parse "CMD FILE [flags]" where the flags are simple switches. */
@@ -66,6 +69,39 @@ static double quant_error(uint32_t prec, float scale)
     return prec == MDPM_PREC_F32 ? 0.0 : scale / 2.0;
 }
 
+/* The store parameters of a states-store view (formats/mdpm-metric.md). */
+typedef struct store_info {
+    int states;
+    uint32_t max_support, successors;
+    double prob_tv, d_error;
+} store_info;
+
+static double rd_f64(const uint8_t *p)
+{
+    uint64_t u = 0;
+    for (int i = 7; i >= 0; i--)
+        u = u << 8 | p[i];
+    double d;
+    memcpy(&d, &u, sizeof d);
+    return d;
+}
+
+static uint32_t rd_u32(const uint8_t *p) { return p[0] | p[1] << 8 | p[2] << 16 | (uint32_t)p[3] << 24; }
+
+static store_info store_of(const mdpm_rt_metric *v)
+{
+    store_info si = {0, 0, 0, 0, 0};
+    if (!(v->flags & MDPM_FLAG_STATES))
+        return si;
+    const uint8_t *q = v->base + rd_u32(v->base + MDPM_OFF_SECTIONS + 4 * MDPM_SECTION_ENTRY_BYTES + MDPM_SEC_OFFSET);
+    si.states = 1;
+    si.max_support = rd_u32(q + MDPM_PAR_MAX_SUPPORT);
+    si.successors = rd_u32(q + MDPM_PAR_SUCCESSORS);
+    si.prob_tv = rd_f64(q + MDPM_PAR_PROB_TV);
+    si.d_error = rd_f64(q + MDPM_PAR_D_ERROR);
+    return si;
+}
+
 static void json_str(const char *s)
 {
     putchar('"');
@@ -99,6 +135,7 @@ int cmd_inspect(int argc, char **argv)
     unsigned major = v.base[MDPM_OFF_MAJOR] | v.base[MDPM_OFF_MAJOR + 1] << 8;
     unsigned minor = v.base[MDPM_OFF_MINOR] | v.base[MDPM_OFF_MINOR + 1] << 8;
     int bv = (v.flags & MDPM_FLAG_BOUND_VALID) != 0, conv = (v.flags & MDPM_FLAG_CONVERGED) != 0;
+    store_info si = store_of(&v);
     if (set[0]) {
         printf("{\"file\":");
         json_str(path);
@@ -117,6 +154,12 @@ int cmd_inspect(int argc, char **argv)
             printf("null");
         printf(",\"converged\":%s,\"model_hash\":\"%016" PRIx64 "\",\"has_names\":%s",
                conv ? "true" : "false", hash, v.state_names ? "true" : "false");
+        printf(",\"store\":\"%s\"", si.states ? "states" : "pairs");
+        if (si.states)
+            printf(",\"max_support\":%u,\"successors\":%u,\"workspace_bytes\":%zu,\"prob_tv\":%.9g,"
+                   "\"d_error\":%.9g",
+                   si.max_support, si.successors, MDPM_RT_STATES_WORKSPACE(si.max_support), si.prob_tv,
+                   si.d_error);
         if (v.state_names) {
             printf(",\"state_names\":[");
             for (uint32_t x = 0; x < v.n_states; x++) {
@@ -140,10 +183,21 @@ int cmd_inspect(int argc, char **argv)
         printf("precision:      %s", cli_precision_name(v.precision));
         if (v.precision == MDPM_PREC_F32)
             printf(" (relative error <= 2^-24)\n");
+        else if (si.states)
+            printf(" (state scale %.6g, error <= %.3g)\n", v.state_scale,
+                   quant_error(v.precision, v.state_scale));
         else
             printf(" (state scale %.6g, error <= %.3g; pair scale %.6g, error <= %.3g)\n",
                    v.state_scale, quant_error(v.precision, v.state_scale), v.pair_scale,
                    quant_error(v.precision, v.pair_scale));
+        if (si.states)
+            printf("store:          states: D derived on demand; %u successors, largest row support %u\n"
+                   "                (solver workspace %zu bytes); |D derived - D compiled| <= %.3g\n"
+                   "                (probabilities within total variation %.3g of the model's)\n",
+                   si.successors, si.max_support, MDPM_RT_STATES_WORKSPACE(si.max_support), si.d_error,
+                   si.prob_tv);
+        else
+            printf("store:          pairs: D stored for every pair of pairs\n");
         printf("ground:         %s, weight c_g = %.9g\n", cli_ground_name(v.ground_kind), cg);
         printf("reward weight:  c_r = %.9g\n", cr);
         printf("gamma:          %.9g\n", gamma);
@@ -178,8 +232,8 @@ int cmd_verify(int argc, char **argv)
     if (!cli_metric_load(&cm, path))
         return EXIT_FAIL;
     const mdpm_rt_metric v = cm.v;
-    printf("%s: ok (format %u, %u states, %u actions, %s)\n", path, MDPM_FORMAT_MAJOR, v.n_states,
-           v.n_actions, cli_precision_name(v.precision));
+    printf("%s: ok (format %u, %u states, %u actions, %s, %s store)\n", path, MDPM_FORMAT_MAJOR, v.n_states,
+           v.n_actions, cli_precision_name(v.precision), v.states ? "states" : "pairs");
     cli_metric_close(&cm);
     return EXIT_OK;
 }
