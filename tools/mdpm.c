@@ -22,6 +22,7 @@ static const struct {
     {"classify", cmd_classify, "generalize a demonstration to a policy for every state"},
     {"query", cmd_query, "suggest the state to demonstrate next"},
     {"export-c", cmd_export_c, "print a metric file as a const C array for firmware"},
+    {"convert", cmd_convert, "rewrite a metric file in the other store (pairs or states)"},
     {"gen", cmd_gen, "write a seeded random, grid or cluster model"},
     {"solve", cmd_xp, "value iteration: V*, Q* and the optimal action sets"},
     {"demo", cmd_xp, "sample a demonstration from a model's optimal or Boltzmann policy"},
