@@ -295,8 +295,11 @@ static int states_build(mdpm_ctx *ctx, const mdpm_metric *mt, const mdpm_encode_
     } else {
         unit_d = ss;
     }
-    k_coef = (float)(mt->gamma * unit_d / S);
-    double e_k = mt->gamma * (e_d + 2 * dmax * tv) + fabs((double)k_coef - mt->gamma * unit_d / S) * S / unit_d * (dmax + e_d);
+    double k_exact = mt->gamma * unit_d / S;
+    k_coef = (float)k_exact;
+    /* the K term is at most gamma (dmax + e_d); its coefficient's rounding */
+    double e_k = mt->gamma * (e_d + 2 * dmax * tv) +
+                 (k_exact > 0 ? fabs((double)k_coef - k_exact) / k_exact * mt->gamma * (dmax + e_d) : 0);
     double d_error = e_k + e_g + e_r;
 
     /* Sections. */

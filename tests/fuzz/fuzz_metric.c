@@ -1,7 +1,10 @@
 /*
- * fuzz_metric.c -- the runtime's metric-file loader, mdpm_rt_open()
- * (formats/mdpm-metric.md), against arbitrary bytes; then every accessor,
- * classification and the active query over the whole opened file.
+ * fuzz_metric.c -- the runtime's metric-file loaders, mdpm_rt_open() and,
+ * for states-store files (which mdpm_rt_open refuses with MDPM_ERR_STORE),
+ * mdpm_rt_open_states() (formats/mdpm-metric.md), against arbitrary
+ * bytes; then every accessor -- every D entry, derived by the solver for a
+ * states store -- classification and the active query over the whole
+ * opened file.
  *
  * Built twice: with the host's double runtime (plus the host helpers that
  * read a metric: mdpm_query, mdpm_sigma_auto, mdpm_demo_parse), and with
@@ -178,7 +181,9 @@ static void check_view(const mdpm_rt_metric *m, const uint8_t *buf, size_t len, 
     CHECK(m->precision != MDPM_PREC_F32 || (m->state_scale == 1 && m->pair_scale == 1),
           "f32 scales must be 1");
     CHECK(inside(buf, len, m->state_values, (uint64_t)n * (n - 1) / 2 * w), "d* outside the file");
-    CHECK(inside(buf, len, m->pair_values, (uint64_t)N * (N - 1) / 2 * w), "D outside the file");
+    CHECK(inside(buf, len, m->pair_values, m->states ? 0 : (uint64_t)N * (N - 1) / 2 * w),
+          "D outside the file");
+    CHECK(!m->states == !(m->flags & MDPM_FLAG_STATES) && !m->states == !m->pair_fn, "store");
     uint32_t size = 0;
     CHECK(mdpm_rt_peek_size(buf, len, &size) == 0 && size == len, "peek disagrees");
 
@@ -262,7 +267,36 @@ static int known_error(int rc)
            rc == MDPM_ERR_ENDIAN || rc == MDPM_ERR_FLOAT || rc == MDPM_ERR_CRC ||
            rc == MDPM_ERR_HEADER || rc == MDPM_ERR_OVERFLOW || rc == MDPM_ERR_SIZE ||
            rc == MDPM_ERR_ALIGN || rc == MDPM_ERR_OFFSET || rc == MDPM_ERR_OVERLAP ||
-           rc == MDPM_ERR_NAMES || rc == MDPM_ERR_VALUE;
+           rc == MDPM_ERR_NAMES || rc == MDPM_ERR_VALUE || rc == MDPM_ERR_NAME_TEXT ||
+           rc == MDPM_ERR_STORE || rc == MDPM_ERR_ROWS || rc == MDPM_ERR_SUCCESSOR ||
+           rc == MDPM_ERR_MASS || rc == MDPM_ERR_LIMIT;
+}
+
+/* Open either store: mdpm_rt_open, and for a states store (MDPM_ERR_STORE)
+ * mdpm_rt_open_states with a workspace for the largest support the counts
+ * allow (the header passed every common check, so n is sane); *work is the
+ * workspace to free. */
+static int open_any(mdpm_rt_metric *m, const uint8_t *buf, size_t len, void **work)
+{
+    mdpm_rt_metric untouched;
+    memcpy(&untouched, m, sizeof untouched);
+    *work = NULL;
+    int rc = mdpm_rt_open(m, buf, len);
+    if (rc != MDPM_ERR_STORE)
+        return rc;
+    CHECK(!memcmp(m, &untouched, sizeof untouched), "MDPM_ERR_STORE wrote to the view");
+    size_t wl = MDPM_RT_STATES_WORKSPACE(ld32(buf + MDPM_OFF_N_STATES));
+    *work = malloc(wl);
+    CHECK(*work != NULL, "out of memory");
+    rc = mdpm_rt_open_states(m, buf, len, *work, wl);
+    /* one byte less than the largest support needs is always refused */
+    if (rc == 0) {
+        mdpm_rt_metric t;
+        CHECK(mdpm_rt_open_states(&t, buf, len, *work, MDPM_RT_STATES_WORKSPACE(mdpm_rt_max_support(m)) - 1) ==
+                  MDPM_ERR_NOMEM,
+              "a short workspace is accepted");
+    }
+    return rc;
 }
 
 static int open_and_check(const uint8_t *buf, size_t len, uint32_t probe)
@@ -270,10 +304,12 @@ static int open_and_check(const uint8_t *buf, size_t len, uint32_t probe)
     mdpm_rt_metric m, untouched;
     memset(&m, 0xA5, sizeof m);
     memcpy(&untouched, &m, sizeof m);
-    int rc = mdpm_rt_open(&m, buf, len);
+    void *work, *work2;
+    int rc = open_any(&m, buf, len, &work);
     if (rc) {
         CHECK(known_error(rc), "mdpm_rt_open gives %d (%s)", rc, mdpm_strerror(rc));
         CHECK(!memcmp(&m, &untouched, sizeof m), "a failed open wrote to the view");
+        free(work);
         return rc;
     }
     check_view(&m, buf, len, probe);
@@ -283,12 +319,14 @@ static int open_and_check(const uint8_t *buf, size_t len, uint32_t probe)
     CHECK(odd != NULL, "out of memory");
     memcpy(odd + 1, buf, len);
     mdpm_rt_metric m2;
-    CHECK(mdpm_rt_open(&m2, odd + 1, len) == 0, "refused at an odd address");
+    CHECK(open_any(&m2, odd + 1, len, &work2) == 0, "refused at an odd address");
     for (uint32_t i = 0; i < m.n_pairs && i < 64; i++)
         for (uint32_t j = 0; j < m.n_pairs && j < 64; j++)
             CHECK(mdpm_rt_pair_dist(&m, i, j) == mdpm_rt_pair_dist(&m2, i, j),
                   "D(%u, %u) depends on the address", i, j);
     free(odd);
+    free(work);
+    free(work2);
     return 0;
 }
 

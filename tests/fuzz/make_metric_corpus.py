@@ -188,6 +188,44 @@ def main():
     files["ok-param-bits-probe-wraps.bin"] = edit(lambda b: put32(b, s_len - 4, 0xFFFFFFF8),
                                                  src=sixteen)
 
+    # The states store (compile --store states): every precision, then one
+    # edit per reader check of its sections (formats/mdpm-metric.md 11-16).
+    for prec in ("f32", "u16", "u8"):
+        files[f"ok-states-fig1-{prec}.bin"] = compile_model(mdpm, fig1, prec, "--store", "states")
+    files["ok-states-corridor-u8-nonames.bin"] = compile_model(mdpm, CORRIDOR, "u8", "--store", "states",
+                                                               "--no-names")
+    files["ok-states-one-state.bin"] = compile_model(mdpm, ONE, "u16", "--store", "states")
+    files["ok-states-rewards-u16.bin"] = compile_model(mdpm, fig1, "u16", "--store", "states",
+                                                       "--reward-weight", "0.1")
+    sb = compile_model(mdpm, CORRIDOR, "f32", "--store", "states")
+    files["ok-states-corridor-f32.bin"] = sb
+    par = u32(sb, sec(4, 8))
+    rows, succ, mass = u32(sb, sec(7, 8)), u32(sb, sec(8, 8)), u32(sb, sec(9, 8))
+    # the first row with two successors (one-byte row starts and indices)
+    wide = next(r for r in range(u32(sb, 36) * u32(sb, 32)) if sb[rows + r + 1] - sb[rows + r] >= 2)
+    w0 = succ + sb[rows + wide]
+    states_evil = {
+        "err24-pairs-reader.bin": None,  # valid: mdpm_rt_open alone refuses it (the harness opens both)
+        "err12-states-header-short.bin": lambda b: put32(b, 12, 192),
+        "err12-states-kind.bin": lambda b: put32(b, sec(6, 0), 2),
+        "err15-states-misaligned.bin": lambda b: put32(b, sec(8, 8), succ + 4),
+        "err17-states-overlap.bin": lambda b: put32(b, sec(9, 8), succ),
+        "err14-states-params-length.bin": lambda b: put32(b, sec(4, 12), 48),
+        "err12-states-width.bin": lambda b: b.__setitem__(par + 13, 3),
+        "err12-states-support-zero.bin": lambda b: put32(b, par, 0),
+        "err12-states-coef-nan.bin": lambda b: put32(b, par + 20, 0x7FC00000),
+        "err19-states-code-mul-huge.bin": lambda b: put32(b, par + 24, 0x7E000000),
+        "err25-states-first-row.bin": lambda b: b.__setitem__(rows, 1),
+        "err25-states-empty-row.bin": lambda b: b.__setitem__(rows + 2, b[rows + 1]),
+        "err26-states-successor-range.bin": lambda b: b.__setitem__(succ, 3),
+        "err26-states-successor-unsorted.bin": lambda b: b.__setitem__(w0 + 1, b[w0]),
+        "err27-states-mass-zero.bin": lambda b: put32(b, mass, 0),
+        "err27-states-mass-sum.bin": lambda b: put32(b, mass, u32(b, mass) + 1),
+    }
+    for name, fn in states_evil.items():
+        if fn is not None:
+            files[name] = edit(fn, src=sb)
+
     for name, data in sorted(files.items()):
         with open(os.path.join(OUT, name), "wb") as f:
             f.write(bytes(data))
