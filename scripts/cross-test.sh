@@ -233,15 +233,22 @@ if wanted firmware; then
     have arm-none-eabi-gcc || { missing arm-none-eabi-gcc; ok=0; }
     have qemu-system-arm || { missing qemu-system-arm; ok=0; }
     have make || { missing make; ok=0; }
+    for fwstore in pairs states; do
+    [ "$ok" -eq 1 ] || break
     if [ "$ok" -eq 1 ]; then
         fw=$root/build-cross-firmware
+        fwsrc=$data/grid_u16.mdpm
+        if [ "$fwstore" = states ]; then
+            fw=$root/build-cross-firmware-states
+            fwsrc=$data/grid_u16_states.mdpm
+        fi
         mkdir -p "$fw"
-        if "$mdpm" export-c "$data/grid_u16.mdpm" --name grid_metric -o "$fw/grid_metric.h" &&
+        if "$mdpm" export-c "$fwsrc" --name grid_metric -o "$fw/grid_metric.h" &&
             make -C examples/firmware BUILD="$fw" METRIC_DIR="$fw" MDPM_ROOT="$root" EXTRA_CFLAGS=-Werror >"$fw/make.log" 2>&1; then
             rc=0
             cross/qemu-run.sh mps2-an386 "$fw/firmware.elf" >"$fw/run.log" 2>"$fw/qemu.err" || rc=$?
             if [ "$rc" -eq 0 ] && grep -q '^next state to demonstrate: ' "$fw/run.log"; then
-                result "PASS firmware: examples/firmware builds and runs on cortex-m4f ($(arm-none-eabi-size "$fw/firmware.elf" | awk 'NR == 2 { print $1 + $2 " bytes flash, " $2 + $3 " bytes RAM" }'))"
+                result "PASS firmware ($fwstore store): examples/firmware builds and runs on cortex-m4f ($(arm-none-eabi-size "$fw/firmware.elf" | awk 'NR == 2 { print $1 + $2 " bytes flash, " $2 + $3 " bytes RAM" }'))"
             else
                 result "FAIL firmware: examples/firmware exit status $rc
 $(tail -n 10 "$fw/run.log" | sed 's/^/    /')"
@@ -251,6 +258,7 @@ $(tail -n 10 "$fw/run.log" | sed 's/^/    /')"
 $(tail -n 20 "$fw/make.log" 2>/dev/null | sed 's/^/    /')"
         fi
     fi
+    done
 fi
 
 summary

@@ -32,6 +32,19 @@ static mdpm_rt_demo demo;
 static mdpm_real nhat[MAX_ACTIONS], pi[MAX_ACTIONS];
 static mdpm_real query_work[MAX_ACTIONS]; /* mdpm_rt_workspace(&metric) bytes */
 
+/* A states-store metric (mdpm compile --store states) is opened with
+ * mdpm_rt_open_states() and needs the solver's workspace, whose size
+ * export-c defines for such a file (GRID_METRIC_WORKSPACE).  Built with a
+ * pairs-store metric, this firmware neither calls mdpm_rt_open_states()
+ * nor links any of the solver (docs/targets.md). */
+#ifdef GRID_METRIC_WORKSPACE
+static union {
+    uint8_t bytes[GRID_METRIC_WORKSPACE];
+    void *align_p;
+    mdpm_real align_r;
+} solver_work;
+#endif
+
 /* --- printing without printf -------------------------------------- */
 
 static void print_u(uint32_t v)
@@ -87,6 +100,11 @@ static const struct {
 int main(void)
 {
     int rc = mdpm_rt_open(&metric, grid_metric.bytes, GRID_METRIC_LEN);
+#ifdef GRID_METRIC_WORKSPACE
+    if (rc == MDPM_ERR_STORE) /* a states store: D is derived on demand */
+        rc = mdpm_rt_open_states(&metric, grid_metric.bytes, GRID_METRIC_LEN, solver_work.bytes,
+                                 sizeof solver_work.bytes);
+#endif
     if (rc) {
         /* Untrusted input (say a metric received over the air) ends here. */
         board_print("metric rejected: ");
