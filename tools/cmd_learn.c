@@ -308,7 +308,7 @@ int cmd_export_c(int argc, char **argv)
                  "#define %s_WORKSPACE MDPM_RT_STATES_WORKSPACE(%s_MAX_SUPPORT)\n\n",
                  ident, upper, upper, upper, mdpm_rt_max_support(&v), upper, upper);
     /* Build the text in memory so -o can be written atomically. */
-    size_t cap = len * 6 + 4096, n = 0;
+    size_t cap = len * 7 + 4096, n = 0; /* 76 characters per 12 bytes */
     char *text = malloc(cap);
     int status = EXIT_OK;
     if (!text) {

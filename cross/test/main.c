@@ -168,7 +168,7 @@ struct call {
 
 /* The solver's workspace for states-store cases (mdpm_rt_open_states):
  * enough for a largest row support of STATES_MAX_SUPPORT. */
-#define STATES_MAX_SUPPORT 32u
+#define STATES_MAX_SUPPORT 16u
 static union {
     uint8_t b[MDPM_RT_STATES_WORKSPACE(STATES_MAX_SUPPORT)];
     uint64_t align_;

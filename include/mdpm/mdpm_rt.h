@@ -145,9 +145,11 @@ int mdpm_rt_open_states(mdpm_rt_metric *m, const void *buf, size_t len, void *wo
                         size_t work_len);
 
 /* Solver workspace in bytes for a largest row support k (a compile-time
- * constant for constant k): a fixed part for the solver's state plus 16
- * 32-bit words per support point. */
-#define MDPM_RT_STATES_WORKSPACE(k) ((size_t)128u + (size_t)64u * (size_t)(k))
+ * constant for constant k): a fixed part for the solver's state, 16 32-bit
+ * words per support point (the basis and the tree) and the k x k cost
+ * codes of one transport problem. */
+#define MDPM_RT_STATES_WORKSPACE(k) \
+    ((size_t)128u + (size_t)64u * (size_t)(k) + (size_t)4u * (size_t)(k) * (size_t)(k))
 
 /* The largest row support K of a states view (0 for a pairs store). */
 uint32_t mdpm_rt_max_support(const mdpm_rt_metric *m);

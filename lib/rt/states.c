@@ -88,30 +88,36 @@ static int32_t cost_code(const mdpm_rt_metric *m, const st_desc *s, uint32_t x, 
 
 /*
  * The optimal transport between rows p and q as sum(flow x cost code): the
- * transportation simplex from the north-west corner, Bland's rule (first
- * cell in row-major order with a negative reduced cost enters; among the
- * cells that could leave, the first in that order leaves).  The basis is a
- * spanning tree of k1 + k2 nodes (rows 0..k1-1, columns k1..k1+k2-1) kept
- * as a list of k1 + k2 - 1 cells; potentials and the tree (parent cell and
- * depth of every node) are rebuilt from the list at each pivot, and the
- * cycle the entering cell closes is the tree path between its row and its
- * column, found by walking both ends up to their common ancestor.  One
- * side a single point (point masses included): the corner plan is the only
- * plan, no pivot.
+ * transportation simplex from the north-west corner.  The entering cell is
+ * the one with the most negative reduced cost (Dantzig: few pivots) until
+ * k1 + k2 degenerate pivots in a row, then for the rest of the solve
+ * Bland's rule (the first such cell in row-major order enters; among the
+ * cells that could leave, the first in that order leaves), which cannot
+ * cycle.  The basis is a spanning tree of k1 + k2 nodes (rows 0..k1-1,
+ * columns k1..k1+k2-1) kept as a list of k1 + k2 - 1 cells; potentials and
+ * the tree (parent cell and depth of every node) are rebuilt from the list
+ * at each pivot, and the cycle the entering cell closes is the tree path
+ * between its row and its column, found by walking both ends up to their
+ * common ancestor.  One side a single point (point masses included): the
+ * corner plan is the only plan, no pivot.
  */
 static uint64_t transport(const mdpm_rt_metric *m, const st_desc *s, uint32_t p, uint32_t q)
 {
     uint32_t K = s->k_max, *ws = (uint32_t *)((uint8_t *)m->states + FIXED_BYTES);
-    uint32_t *u = ws, *v = ws + K, *cr = ws + 2 * K, *cc = ws + 4 * K, *cf = ws + 6 * K;
-    int32_t *cost = (int32_t *)(ws + 8 * K), *pot = (int32_t *)(ws + 10 * K);
-    uint32_t *par = ws + 12 * K, *dep = ws + 14 * K;
+    uint32_t *cr = ws, *cc = ws + 2 * K, *cf = ws + 4 * K;
+    int32_t *cost = (int32_t *)(ws + 6 * K), *pot = (int32_t *)(ws + 8 * K);
+    uint32_t *par = ws + 10 * K, *dep = ws + 12 * K, *v = ws + 14 * K;
+    int32_t *cm = (int32_t *)(ws + 16 * K); /* k1 x k2 cost codes */
     uint32_t wo = s->w_o, wi = s->w_i, wm = s->w_m;
     uint32_t a0 = ldw(s->rows + p * wo, wo), k1 = ldw(s->rows + (p + 1) * wo, wo) - a0;
     uint32_t b0 = ldw(s->rows + q * wo, wo), k2 = ldw(s->rows + (q + 1) * wo, wo) - b0;
-    for (uint32_t i = 0; i < k1; i++)
-        u[i] = ldw(s->succ + (a0 + i) * wi, wi);
     for (uint32_t j = 0; j < k2; j++)
         v[j] = ldw(s->succ + (b0 + j) * wi, wi);
+    for (uint32_t i = 0; i < k1; i++) {
+        uint32_t u = ldw(s->succ + (a0 + i) * wi, wi);
+        for (uint32_t j = 0; j < k2; j++)
+            cm[i * k2 + j] = cost_code(m, s, u, v[j]);
+    }
 
     /* North-west corner: exactly k1 + k2 - 1 cells, since the sums agree. */
     uint32_t nb = 0, i = 0, j = 0, ra = ldw(s->mass + a0 * wm, wm), rb = ldw(s->mass + b0 * wm, wm);
@@ -120,7 +126,7 @@ static uint64_t transport(const mdpm_rt_metric *m, const st_desc *s, uint32_t p,
         cr[nb] = i;
         cc[nb] = k1 + j;
         cf[nb] = f;
-        cost[nb] = cost_code(m, s, u[i], v[j]);
+        cost[nb] = cm[i * k2 + j];
         nb++;
         ra -= f;
         rb -= f;
@@ -132,7 +138,7 @@ static uint64_t transport(const mdpm_rt_metric *m, const st_desc *s, uint32_t p,
             rb = ldw(s->mass + (b0 + ++j) * wm, wm);
     }
 
-    for (uint32_t guard = 0; k1 > 1 && k2 > 1 && guard < MAX_PIVOTS; guard++) {
+    for (uint32_t guard = 0, degenerate = 0; k1 > 1 && k2 > 1 && guard < MAX_PIVOTS; guard++) {
         /* Potentials u_i + v_j = cost on every basic cell, root row 0. */
         for (uint32_t x = 0; x < k1 + k2; x++)
             dep[x] = UNSET;
@@ -154,17 +160,17 @@ static uint64_t transport(const mdpm_rt_metric *m, const st_desc *s, uint32_t p,
                 changed = 1;
             }
         }
-        /* Entering cell: the first with a negative reduced cost. */
-        uint32_t r = UNSET, c = 0;
-        int32_t rcost = 0;
-        for (i = 0; i < k1 && r == UNSET; i++)
+        /* Entering cell: the most negative reduced cost, or under Bland's
+         * rule the first negative one. */
+        uint32_t r = UNSET, c = 0, bland = degenerate > k1 + k2;
+        int32_t best = 0;
+        for (i = 0; i < k1; i++)
             for (j = 0; j < k2; j++) {
-                int32_t cij = cost_code(m, s, u[i], v[j]);
-                if (cij - pot[i] - pot[k1 + j] < 0) {
+                int32_t rc = cm[i * k2 + j] - pot[i] - pot[k1 + j];
+                if (rc < best && !(bland && r != UNSET)) {
+                    best = rc;
                     r = i;
                     c = k1 + j;
-                    rcost = cij;
-                    break;
                 }
             }
         if (r == UNSET)
@@ -198,10 +204,11 @@ static uint64_t transport(const mdpm_rt_metric *m, const st_desc *s, uint32_t p,
                 }
             }
         }
+        degenerate = theta ? 0 : degenerate + 1;
         cr[leave] = r;
         cc[leave] = c;
         cf[leave] = theta;
-        cost[leave] = rcost;
+        cost[leave] = cm[r * k2 + (c - k1)];
     }
     uint64_t total = 0;
     for (uint32_t e = 0; e < nb; e++)
