@@ -22,8 +22,13 @@
 #include "rt_internal.h"
 
 #define UNSET 0xFFFFFFFFu
+/* Keep one copy of a helper that has two callers (flash, docs/targets.md). */
+#if defined(__GNUC__)
+#define NOINLINE __attribute__((noinline))
+#else
+#define NOINLINE
+#endif
 #define FIXED_BYTES 128u /* the descriptor's share of MDPM_RT_STATES_WORKSPACE */
-#define MAX_PIVOTS 65536u /* never reached in exact arithmetic; a backstop */
 
 /* Little-endian unsigned of w = 1..4 bytes: one loop serves every width. */
 static uint32_t ldw(const uint8_t *p, uint32_t w)
@@ -54,7 +59,7 @@ static int width_ok(uint32_t w) { return w == 1 || w == 2 || w == 4; }
 typedef struct st_desc {
     const uint8_t *ground, *reward, *rows, *succ, *mass;
     mdpm_real k_coef, code_mul, g_coef, r_coef;
-    uint32_t k_max, k_on, g_bits, g_lb, g_mask, w_o, w_i, w_m, w_r;
+    uint32_t k_max, g_bits, g_lb, g_mask, w_o, w_i, w_m, w_r;
 } st_desc;
 
 /* sizeof(st_desc) <= FIXED_BYTES, or this array has negative size. */
@@ -62,7 +67,7 @@ typedef char st_desc_fits[sizeof(st_desc) <= FIXED_BYTES ? 1 : -1];
 
 /* Ground code number k: b >= 8 bits byte-aligned, else packed LSB first
  * (lb = log2 b, so a code never straddles a byte). */
-static uint32_t ground_code(const uint8_t *g, uint32_t b, uint32_t lb, uint32_t mask, uint32_t k)
+static NOINLINE uint32_t ground_code(const uint8_t *g, uint32_t b, uint32_t lb, uint32_t mask, uint32_t k)
 {
     if (b >= 8)
         return ldw(g + k * (b / 8u), b / 8u);
@@ -138,7 +143,9 @@ static uint64_t transport(const mdpm_rt_metric *m, const st_desc *s, uint32_t p,
             rb = ldw(s->mass + (b0 + ++j) * wm, wm);
     }
 
-    for (uint32_t guard = 0, degenerate = 0; k1 > 1 && k2 > 1 && guard < MAX_PIVOTS; guard++) {
+    /* Terminates: a pivot that moves flow lowers the (integer) cost, and
+     * a run of degenerate ones ends in Bland's rule, which cannot cycle. */
+    for (uint32_t degenerate = 0; k1 > 1 && k2 > 1;) {
         /* Potentials u_i + v_j = cost on every basic cell, root row 0. */
         for (uint32_t x = 0; x < k1 + k2; x++)
             dep[x] = UNSET;
@@ -234,7 +241,7 @@ static mdpm_real states_pair_dist(const mdpm_rt_metric *m, uint32_t i, uint32_t 
         uint32_t ri = ldw(s->reward + i * s->w_r, s->w_r), rj = ldw(s->reward + j * s->w_r, s->w_r);
         d += s->r_coef * (mdpm_real)(ri > rj ? ri - rj : rj - ri);
     }
-    if (s->k_on) {
+    if (s->k_coef > 0) {
         uint64_t t = transport(m, s, i, j);
         d += s->k_coef * ((mdpm_real)(uint32_t)(t >> 32) * (mdpm_real)4294967296.0 + (mdpm_real)(uint32_t)t);
     }
@@ -248,7 +255,7 @@ uint32_t mdpm_rt_max_support(const mdpm_rt_metric *m)
 
 /* *d = *s byte by byte: a structure assignment becomes a memcpy call, and
  * the runtime links no C library. */
-static void view_copy(mdpm_rt_metric *d, const mdpm_rt_metric *s)
+static NOINLINE void view_copy(mdpm_rt_metric *d, const mdpm_rt_metric *s)
 {
     volatile unsigned char *o = (volatile unsigned char *)d;
     const unsigned char *i = (const unsigned char *)s;
@@ -387,7 +394,6 @@ int mdpm_rt_open_states(mdpm_rt_metric *m, const void *buf, size_t len, void *wo
     s->g_coef = bits_to_float(ld32(q + MDPM_PAR_G_COEF));
     s->r_coef = bits_to_float(ld32(q + MDPM_PAR_R_COEF));
     s->k_max = K;
-    s->k_on = ld32(q + MDPM_PAR_K_COEF) != 0;
     s->g_bits = gb;
     s->g_lb = lb;
     s->g_mask = mask;
