@@ -113,7 +113,7 @@ static int bench(mdpm_ctx *ctx, const char *name, mdpm_model *md, int timing)
                 mdpm_rt_demo_init(&demo, st, 20);
                 for (uint32_t i = 0; i < 20; i++)
                     mdpm_rt_demo_add(&demo, &v, (i * 37u + 5u) % n, (i * 3u) % m);
-                tm[store][prec] = classify_all(&v, &demo, store ? 5 : 21);
+                tm[store][prec] = classify_all(&v, &demo, store ? 3 : 21);
                 free(work);
             }
             mdpm_buffer_free(ctx, buf, len);
@@ -137,15 +137,19 @@ int main(int argc, char **argv)
 {
     int quick = argc > 1 && !strcmp(argv[1], "--quick");
     mdpm_ctx *ctx = mdpm_ctx_new(NULL, NULL);
+    setvbuf(stdout, NULL, _IOLBF, 0);
     printf("runtime benchmark: file sizes of both stores; classifying every state from a 20-sample\n"
-           "demonstration, sigma 0.1 (median of 21 runs pairs, 5 runs states; host double runtime)\n");
+           "demonstration, sigma 0.1 (median of 21 runs pairs, 3 runs states; host double runtime)\n");
     printf("model\tn x m\tprecision\tpairs_bytes\tstates_bytes\tpairs/states\tmax_support"
            "\tpairs_ms\tstates_ms\tstates/pairs\n");
     for (size_t i = 0; i < BENCH_MODELS; i++) {
         if (quick && !bench_models[i].quick)
             continue;
         mdpm_model *md;
-        if (bench_model_make(ctx, &bench_models[i], &md) || bench(ctx, bench_models[i].name, md, 1))
+        /* Timing where the supports are small (the states store's use);
+         * the 20-40 % branching models have supports of 10-80 states. */
+        int timing = bench_models[i].lo <= 0.05 || bench_models[i].kind != 0 || bench_models[i].n <= 30;
+        if (bench_model_make(ctx, &bench_models[i], &md) || bench(ctx, bench_models[i].name, md, timing))
             return 1;
         mdpm_model_free(ctx, md);
     }
