@@ -105,16 +105,28 @@ static void free_works(void)
         free(works[--n_works]);
 }
 
-/* Open either store; a states store gets a workspace for the largest
- * support any file with these counts can have (K <= n). */
+static uint32_t rd32(const uint8_t *p)
+{
+    return (uint32_t)p[0] | (uint32_t)p[1] << 8 | (uint32_t)p[2] << 16 | (uint32_t)p[3] << 24;
+}
+
+/* Open either store.  A states store gets the workspace its largest row
+ * support K needs, read from its parameters before they are validated
+ * (mdpm_rt_open_states then checks that every row fits that K); anything
+ * implausible falls back to K = n, which always suffices. */
 static int open_any(mdpm_rt_metric *view, const uint8_t *buf, size_t len)
 {
     int rc = mdpm_rt_open(view, buf, len);
     if (rc != MDPM_ERR_STORE)
         return rc;
-    uint32_t n = (uint32_t)buf[MDPM_OFF_N_STATES] | (uint32_t)buf[MDPM_OFF_N_STATES + 1] << 8 |
-                 (uint32_t)buf[MDPM_OFF_N_STATES + 2] << 16 | (uint32_t)buf[MDPM_OFF_N_STATES + 3] << 24;
-    size_t wl = MDPM_RT_STATES_WORKSPACE(n);
+    uint32_t n = rd32(buf + MDPM_OFF_N_STATES), k = n;
+    uint32_t po = rd32(buf + MDPM_OFF_SECTIONS + 4 * MDPM_SECTION_ENTRY_BYTES + MDPM_SEC_OFFSET);
+    if (len >= MDPM_HEADER_BYTES_STATES && po >= MDPM_HEADER_BYTES_STATES && (size_t)po + MDPM_PARAMS_BYTES <= len) {
+        uint32_t kk = rd32(buf + po + MDPM_PAR_MAX_SUPPORT);
+        if (kk >= 1 && kk <= n)
+            k = kk;
+    }
+    size_t wl = MDPM_RT_STATES_WORKSPACE(k);
     void *w = n_works < sizeof works / sizeof works[0] ? malloc(wl) : NULL;
     if (!w)
         return MDPM_ERR_NOMEM;
