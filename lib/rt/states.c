@@ -15,6 +15,8 @@
  * (u8/u16 files: the stored code itself; f32 files: round(d* x code_mul)).
  * Flows, potentials and reduced costs are then exact, so Bland's rule
  * cannot cycle and every target, float or double, takes the same pivots.
+ * (2 x 2 problems need no closed form of their own: the corner plan and
+ * at most one pivot.)
  * Only the final scaling (k_coef * sum of flow x cost) is floating point.
  */
 #include "mdpm/mdpm_format.h"
@@ -94,11 +96,10 @@ static int32_t cost_code(const mdpm_rt_metric *m, const st_desc *s, uint32_t x, 
 /*
  * The optimal transport between rows p and q as sum(flow x cost code): the
  * transportation simplex from the north-west corner.  The entering cell is
- * the one with the most negative reduced cost (Dantzig: few pivots) until
- * k1 + k2 degenerate pivots in a row, then for the rest of the solve
- * Bland's rule (the first such cell in row-major order enters; among the
- * cells that could leave, the first in that order leaves), which cannot
- * cycle.  The basis is a spanning tree of k1 + k2 nodes (rows 0..k1-1,
+ * the one with the most negative reduced cost (Dantzig: few pivots); after
+ * k1 + k2 degenerate pivots in a row, Bland's rule until flow moves again
+ * (the first such cell in row-major order enters; among the cells that
+ * could leave, the first in that order leaves), which cannot cycle.  The basis is a spanning tree of k1 + k2 nodes (rows 0..k1-1,
  * columns k1..k1+k2-1) kept as a list of k1 + k2 - 1 cells; potentials and
  * the tree (parent cell and depth of every node) are rebuilt from the list
  * at each pivot, and the cycle the entering cell closes is the tree path
@@ -143,8 +144,9 @@ static uint64_t transport(const mdpm_rt_metric *m, const st_desc *s, uint32_t p,
             rb = ldw(s->mass + (b0 + ++j) * wm, wm);
     }
 
-    /* Terminates: a pivot that moves flow lowers the (integer) cost, and
-     * a run of degenerate ones ends in Bland's rule, which cannot cycle. */
+    /* Terminates: a pivot that moves flow lowers the (integer) cost, so
+     * there are finitely many; a run of degenerate ones turns into Bland's
+     * rule, under which no basis repeats, so every run ends. */
     for (uint32_t degenerate = 0; k1 > 1 && k2 > 1;) {
         /* Potentials u_i + v_j = cost on every basic cell, root row 0. */
         for (uint32_t x = 0; x < k1 + k2; x++)
