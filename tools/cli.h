@@ -118,5 +118,6 @@ int cmd_gen(int argc, char **argv);
 int cmd_solve(int argc, char **argv);
 int cmd_demo(int argc, char **argv);
 int cmd_experiment(int argc, char **argv);
+int cmd_convert(int argc, char **argv);
 
 #endif
