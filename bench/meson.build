@@ -9,3 +9,9 @@ bench_compile = executable('bench_compile', files('bench_compile.c'),
   dependencies : [glpk_dep, m_dep, thread_dep],
   link_with : [mdpm_lib, mdpm_rt_lib])
 benchmark('compile', bench_compile, args : ['--budget', '20'], timeout : 3600)
+
+# learning quality (docs/results.md): bench_learn sigma|query
+bench_learn = executable('bench_learn', files('bench_learn.c'),
+  include_directories : [inc, include_directories('../experiments')],
+  dependencies : [glpk_dep, m_dep, thread_dep],
+  link_with : [xp_lib, mdpm_lib, mdpm_rt_lib])

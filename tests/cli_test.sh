@@ -23,7 +23,7 @@ expect() {
 # --- help everywhere, usage errors exit 2 with a hint
 expect 0 "mdpm --help" "$MDPM" --help
 expect 0 "mdpm --version" "$MDPM" --version
-for c in compile inspect verify dump classify query export-c; do
+for c in compile inspect verify dump classify query score export-c; do
     expect 0 "mdpm $c --help" "$MDPM" $c --help
     grep -q "^usage: mdpm $c" "$T/out" || bad "mdpm $c --help prints usage"
 done
@@ -142,7 +142,48 @@ expect 0 "classify fig1" "$MDPM" classify "$T/fig1.mdpm" "$T/fig1.demo" --sigma 
 awk -F'\t' '$1 == "s2" { exit ($2 == "c") ? 0 : 1 }' "$T/out" && ok "c in s1 generalizes to s2" || bad "c in s1 generalizes to s2"
 [ "$(wc -l <"$T/out")" -eq 4 ] && ok "classify prints every state" || bad "classify prints every state"
 expect 0 "query fig1" "$MDPM" query "$T/fig1.mdpm" "$T/fig1.demo" --sigma 0.1 --names
-grep -qx "s3" "$T/out" && ok "query asks about the far state s3" || bad "query asks about the far state s3"
+# s1 is demonstrated and s3 absorbing (every action the same): s2 is the one question
+grep -qx "s2" "$T/out" && ok "query asks about s2, not the absorbing s3" || bad "query asks about s2, not the absorbing s3"
+expect 0 "query fig1 variance" "$MDPM" query "$T/fig1.mdpm" "$T/fig1.demo" --sigma 0.1 --names --strategy variance
+grep -qx "s2" "$T/out" && ok "variance skips the absorbing s3" || bad "variance skips the absorbing s3"
+expect 0 "query --top 3" "$MDPM" query "$T/fig1.mdpm" "$T/fig1.demo" --sigma 0.1 --top 3
+[ "$(cut -f1 "$T/out" | tr '\n' ' ')" = "1 " ] && ok "query --top lists only eligible states" || bad "query --top lists only eligible states"
+expect 0 "query an empty demo without --sigma" "$MDPM" query "$T/fig1.mdpm" /dev/null
+grep -qx "[01]" "$T/out" && ok "query from nothing asks s1 or s2" || bad "query from nothing asks s1 or s2"
+# ties are ties: one sample at a tiny sigma reaches nothing; uniform rows print '?'
+expect 0 "classify sigma 0.001" "$MDPM" classify "$T/fig1.mdpm" "$T/fig1.demo" --sigma 0.001
+[ "$(cut -f2 "$T/out" | tr '\n' ' ')" = "action 2 ? ? " ] && ok "uniform rows print ?" || bad "uniform rows print ? ($(cut -f2 "$T/out" | tr '\n' ' '))"
+expect 2 "classify --alpha 1e308 refused" "$MDPM" classify "$T/fig1.mdpm" "$T/fig1.demo" --alpha 1e308
+grep -q "1e200" "$T/err" && ok "alpha range stated" || bad "alpha range stated"
+expect 0 "classify --alpha 1e200" "$MDPM" classify "$T/fig1.mdpm" "$T/fig1.demo" --alpha 1e200
+awk -F'\t' 'NR > 1 { s = 0; for (i = 3; i <= NF; i++) s += $i; if (s < 1 - 1e-9 || s > 1 + 1e-9) bad = 1 }
+    END { exit bad }' "$T/out" && ok "every row a distribution" || bad "every row a distribution"
+# score against an independent count from mdpm solve's optimal sets
+"$MDPM" compile "$EX/grid.mdp" -o "$T/grid.mdpm" --quiet
+printf 'r0c0 east\nr1c2 south\nr3c0 east\n' >"$T/grid.demo"
+"$MDPM" classify "$T/grid.mdpm" "$T/grid.demo" --names >"$T/pol" 2>/dev/null
+"$MDPM" solve "$EX/grid.mdp" --gamma 0.95 >"$T/sol" 2>/dev/null
+wantsc=$(awk -F'\t' 'FNR == 1 { next } NR == FNR { opt[$1] = "," $NF ","; next }
+    { n++; if (index(opt[$1], "," $2 ",")) c++; if ($1 != "r0c0" && $1 != "r1c2" && $1 != "r3c0") { u++; if (index(opt[$1], "," $2 ",")) cu++ } }
+    END { printf "%.9g %.9g", c / n, cu / u }' "$T/sol" "$T/pol")
+expect 0 "score" "$MDPM" score "$EX/grid.mdp" "$T/pol" --demo "$T/grid.demo"
+got=$(awk -F'\t' '{ printf "%s%s", (NR > 1 ? " " : ""), $2 }' "$T/out")
+[ "$got" = "$wantsc" ] && ok "score = an independent count ($got)" || bad "score $got, want $wantsc"
+[ "$(cut -f1 "$T/out" | tr '\n' ' ')" = "all undemonstrated " ] && ok "score lines" || bad "score lines"
+expect 0 "score from stdin" sh -c "\"$MDPM\" score \"$EX/grid.mdp\" - <\"$T/pol\""
+awk -F'\t' '$1 == "all" { exit ($2 == "'"${wantsc%% *}"'") ? 0 : 1 }' "$T/out" && ok "score - reads stdin" || bad "score - reads stdin"
+"$MDPM" gen grid --width 4 --height 4 -o "$T/norew.mdp"
+expect 2 "score a model without rewards" "$MDPM" score "$T/norew.mdp" "$T/pol"
+grep -q "no rewards" "$T/err" && ok "no rewards said" || bad "no rewards said"
+printf 'state\taction\nr0c0\tjump\n' >"$T/badpol"
+expect 2 "score a malformed policy" "$MDPM" score "$EX/grid.mdp" "$T/badpol"
+grep -q "badpol:2:6: unknown action 'jump'" "$T/err" && ok "policy error position" || bad "policy error position"
+# the picture: arrows, demonstrated cells in brackets, SVG written atomically
+expect 0 "classify --layout" "$MDPM" classify "$T/grid.mdpm" "$T/grid.demo" --layout 4x4 --svg "$T/p.svg"
+[ "$(wc -l <"$T/out")" -eq 4 ] && [ "$(grep -o '\[' "$T/out" | wc -l)" -eq 3 ] && ok "layout: 4 rows, 3 demonstrated" || bad "layout: 4 rows, 3 demonstrated"
+head -c 5 "$T/p.svg" | grep -q "<?xml" && [ "$(grep -c '<rect' "$T/p.svg")" -eq 16 ] && ok "svg: 16 cells" || bad "svg: 16 cells"
+expect 2 "layout too small" "$MDPM" classify "$T/grid.mdpm" "$T/grid.demo" --layout 3x3
+expect 0 "score --layout" "$MDPM" score "$EX/grid.mdp" "$T/pol" --layout 4x4
 expect 2 "classify --sigma 0" "$MDPM" classify "$T/fig1.mdpm" "$T/fig1.demo" --sigma 0
 expect 2 "classify without DEMO" "$MDPM" classify "$T/fig1.mdpm"
 expect 1 "classify a corrupt metric" "$MDPM" classify "$T/flip.mdpm" "$T/fig1.demo"

@@ -19,6 +19,7 @@ unit_tests = {
   'kantorovich' : files('test_kantorovich.c'),
   'metric' : files('test_metric.c'),
   'runtime' : files('test_runtime.c'),
+  'learn' : files('test_learn.c'),
 }
 
 # `mdpm export-c` output, generated at build time, must compile and open.

@@ -74,5 +74,6 @@ int cmd_classify(int argc, char **argv);
 int cmd_query(int argc, char **argv);
 int cmd_export_c(int argc, char **argv);
 int cmd_gen(int argc, char **argv);
+int cmd_score(int argc, char **argv);
 
 #endif

@@ -5,34 +5,54 @@
 #include <string.h>
 
 #include "cli.h"
+#include "layout.h"
 
 static const char classify_help[] =
     "usage: mdpm classify METRIC DEMO [--sigma S|auto] [--alpha A] [--names]\n"
+    "                     [--layout COLSxROWS] [--svg FILE]\n"
     "\n"
     "Generalize a demonstration (formats/demo.md) to every state with the kernel\n"
     "rule of Melo & Lopes, Eqs. (5)-(6):\n"
     "  nhat_a(x) = sum_{i,b} exp(-D((x,a),(x_i,b))/S) n_b(x_i) + A\n"
     "  pi(x,a)   = nhat_a(x) / sum_b nhat_b(x)\n"
-    "Prints a header line, then one line per state: state, argmax action (ties to\n"
-    "the lowest index), then pi(x,0) ... pi(x,m-1), tab-separated, %.9g.\n"
-    "  --sigma S|auto  kernel bandwidth (default auto: leave-one-out likelihood\n"
-    "                  over the grid of docs/runtime.md; the choice goes to stderr)\n"
-    "  --alpha A       Dirichlet prior per action (default 1e-3)\n"
+    "Prints a header line, then one line per state: state, the action of largest\n"
+    "pi ('?' when two or more actions share it within 1e-12: no decision), then\n"
+    "pi(x,0) ... pi(x,m-1), tab-separated, %.12g; every row sums to 1.\n"
+    "  --sigma S|auto  kernel bandwidth (default auto: the leave-one-out likelihood\n"
+    "                  over the grid of docs/runtime.md, raised to twice the mean\n"
+    "                  nearest-neighbour distance of the demonstrated states; the\n"
+    "                  choice and why go to stderr)\n"
+    "  --alpha A       Dirichlet prior per action, 0 <= A <= 1e200 (default 1e-3)\n"
     "  --names         print state/action names instead of 0-based indices\n"
+    "  --layout CxR    print the policy as C columns x R rows of arrows instead\n"
+    "                  (state x at row x/C, column x%%C; [ ] marks demonstrated\n"
+    "                  states, ? a tie)\n"
+    "  --svg FILE      also draw that grid as SVG, each cell shaded by its top\n"
+    "                  probability (needs --layout; written atomically)\n"
     "Exit status: 0 ok, 1 invalid metric file, 2 usage error or malformed DEMO.\n";
 
 static const char query_help[] =
-    "usage: mdpm query METRIC DEMO [--strategy variance|random|biased|permutation]\n"
-    "                  [--seed N] [--sigma S|auto] [--alpha A] [--names]\n"
+    "usage: mdpm query METRIC DEMO [--strategy eer|variance|random|biased|permutation|runtime]\n"
+    "                  [--top K] [--seed N] [--sigma S|auto] [--alpha A] [--names]\n"
     "\n"
-    "Print the state whose demonstration would teach most next (Section 4.1):\n"
-    "  variance     largest posterior variance summed over actions (default)\n"
-    "  random       uniform over states not yet demonstrated\n"
+    "Print the state whose demonstration would teach most next (Section 4.1).  No\n"
+    "strategy but runtime asks about a demonstrated state while others remain, nor about a\n"
+    "state whose actions are all equivalent (D((x,a),(x,b)) = 0: an absorbing goal).\n"
+    "  eer          (default) one-step expected error reduction: the state whose\n"
+    "               answer, drawn from the current posterior, most reduces the\n"
+    "               expected number of misclassified states sum_y (1 - max_b pi(y,b))\n"
+    "  variance     largest posterior variance summed over actions (the paper's;\n"
+    "               loses to a random order in docs/results.md)\n"
+    "  random       uniform over the eligible states\n"
     "  biased       like random, weighted by 1/sum_y exp(-d*(x,y)/S): states with\n"
     "               fewer near neighbours first\n"
-    "  permutation  the first undemonstrated state of a random permutation\n"
+    "  permutation  the first eligible state of a random permutation\n"
+    "  runtime      what firmware asks: mdpm_rt_query, the variance rule over every\n"
+    "               state (demonstrated and absorbing ones too; one state)\n"
+    "  --top K      print the K best states, one per line, with their scores\n"
+    "               (state TAB score; random and biased draw K without replacement)\n"
     "--seed (default 1) fixes the random strategies.  --sigma and --alpha as in\n"
-    "'mdpm classify'.  Exit status as for classify.\n";
+    "'mdpm classify'; DEMO may be empty.  Exit status as for classify.\n";
 
 static const char export_help[] =
     "usage: mdpm export-c METRIC [--name IDENT] [-o OUT]\n"
@@ -43,10 +63,14 @@ static const char export_help[] =
     "name with non-identifier characters replaced by '_'.  The file is verified\n"
     "first.  -o writes OUT atomically instead of standard output.\n";
 
+/* alpha above this would overflow n_actions * alpha (and print rows of 0) */
+#define ALPHA_MAX 1e200
+
 typedef struct learn_args {
-    const char *metric, *demo;
+    const char *metric, *demo, *layout, *svg;
     double sigma, alpha;
     int sigma_auto, names, strategy;
+    uint32_t top;
     uint64_t seed;
 } learn_args;
 
@@ -59,6 +83,7 @@ static void parse_learn(const char *cmd, const char *help, int argc, char **argv
     la->sigma_auto = 1;
     la->alpha = 1e-3;
     la->seed = 1;
+    la->strategy = MDPM_QUERY_DEFAULT;
     cli_init(&a, cmd, argc, argv);
     while (cli_next(&a, &opt, &pos)) {
         if (pos) {
@@ -83,22 +108,32 @@ static void parse_learn(const char *cmd, const char *help, int argc, char **argv
             }
         } else if (cli_is(opt, "--alpha", NULL)) {
             la->alpha = cli_double(&a, cli_value(&a));
-            if (!(la->alpha >= 0))
-                cli_usage_error(cmd, "--alpha must be >= 0");
+            if (!(la->alpha >= 0 && la->alpha <= ALPHA_MAX))
+                cli_usage_error(cmd, "--alpha must be in [0, 1e200], got %g", la->alpha);
         } else if (cli_is(opt, "--names", NULL)) {
             la->names = 1;
+        } else if (!with_query && cli_is(opt, "--layout", NULL)) {
+            la->layout = cli_value(&a);
+        } else if (!with_query && cli_is(opt, "--svg", NULL)) {
+            la->svg = cli_value(&a);
         } else if (with_query && cli_is(opt, "--strategy", NULL)) {
             const char *v = cli_value(&a);
             if ((la->strategy = mdpm_query_strategy_parse(v)) < 0)
-                cli_usage_error(cmd, "--strategy must be variance, random, biased or permutation, got '%s'", v);
+                cli_usage_error(cmd, "--strategy must be eer, variance, random, biased, permutation or runtime, got '%s'", v);
         } else if (with_query && cli_is(opt, "--seed", NULL)) {
             la->seed = cli_u32(&a, cli_value(&a));
+        } else if (with_query && cli_is(opt, "--top", NULL)) {
+            la->top = cli_u32(&a, cli_value(&a));
+            if (la->top == 0)
+                cli_usage_error(cmd, "--top must be >= 1");
         } else {
             cli_usage_error(cmd, "unknown option '%s'", opt);
         }
     }
     if (!la->metric || !la->demo)
         cli_usage_error(cmd, "need METRIC and DEMO");
+    if (la->svg && !la->layout)
+        cli_usage_error(cmd, "--svg needs --layout COLSxROWS");
 }
 
 /* Open the metric and read the demonstration; prints errors, returns an exit status. */
@@ -115,18 +150,31 @@ static int load_learn(const char *cmd, mdpm_ctx *ctx, learn_args *la, uint8_t **
         return rc == MDPM_ERR_IO || rc == MDPM_ERR_NOMEM ? EXIT_FAIL : EXIT_USAGE;
     }
     if (la->sigma_auto) {
-        if (d->total == 0) {
-            fprintf(stderr, "mdpm %s: %s: the demonstration is empty; --sigma auto needs samples\n", cmd,
-                    la->demo);
-            return EXIT_USAGE;
-        }
-        double ll;
-        if ((rc = mdpm_sigma_auto(ctx, v, d, la->alpha, &la->sigma, &ll))) {
+        mdpm_sigma_choice c;
+        if ((rc = mdpm_sigma_choose(ctx, v, d, la->alpha, &c))) {
             fprintf(stderr, "mdpm %s: %s\n", cmd, mdpm_last_diag(ctx)->message);
-            return EXIT_USAGE;
+            return rc == MDPM_ERR_NOMEM ? EXIT_FAIL : EXIT_USAGE;
         }
-        fprintf(stderr, "mdpm %s: sigma auto = %g (leave-one-out log-likelihood %.6g)\n", cmd,
-                la->sigma, ll);
+        la->sigma = c.sigma;
+        /* the shortest text that reads back as the same double, so that
+         * --sigma with it reproduces the output exactly */
+        char sg[32];
+        for (int prec = 6; prec <= 17; prec++) {
+            snprintf(sg, sizeof sg, "%.*g", prec, c.sigma);
+            if (strtod(sg, NULL) == c.sigma)
+                break;
+        }
+        if (c.floor == 0)
+            fprintf(stderr, "mdpm %s: sigma auto = %s (%s: every sigma explains it equally, "
+                    "log-likelihood %.6g; the largest grid value)\n", cmd, sg,
+                    d->total ? "one demonstrated state" : "empty demonstration", c.loo_ll);
+        else if (c.floored)
+            fprintf(stderr, "mdpm %s: sigma auto = %s (the demonstration's spacing, twice the mean "
+                    "nearest-neighbour d*; leave-one-out alone chose %g, log-likelihood %.6g)\n", cmd,
+                    sg, c.loo_sigma, c.loo_ll);
+        else
+            fprintf(stderr, "mdpm %s: sigma auto = %s (leave-one-out log-likelihood %.6g; above the "
+                    "demonstration's spacing %.6g)\n", cmd, sg, c.loo_ll, c.floor);
     } else if (la->alpha == 0 && d->total == 0) {
         fprintf(stderr, "mdpm %s: empty demonstration with --alpha 0: nothing to classify from\n", cmd);
         return EXIT_USAGE;
@@ -145,11 +193,28 @@ static void learn_close(mdpm_ctx *ctx, mdpm_rt_demo *d, uint8_t *buf, size_t len
     mdpm_ctx_free(ctx);
 }
 
+/* A name from the metric file, escaped for the terminal (the runtime lets
+ * through bytes >= 0x80 that need not be valid UTF-8). */
+static void put_name(const char *s)
+{
+    char small[256];
+    size_t n = strlen(s), need = mdpm_escape(NULL, 0, s, n) + 1;
+    char *b = need <= sizeof small ? small : malloc(need);
+    if (!b) {
+        fputs("?", stdout);
+        return;
+    }
+    mdpm_escape(b, need, s, n);
+    fputs(b, stdout);
+    if (b != small)
+        free(b);
+}
+
 static void put_state(const mdpm_rt_metric *v, uint32_t x, int names)
 {
     const char *s = names ? mdpm_rt_state_name(v, x) : NULL;
     if (s)
-        fputs(s, stdout);
+        put_name(s);
     else
         printf("%u", x);
 }
@@ -158,7 +223,7 @@ static void put_action(const mdpm_rt_metric *v, uint32_t a, int names)
 {
     const char *s = names ? mdpm_rt_action_name(v, a) : NULL;
     if (s)
-        fputs(s, stdout);
+        put_name(s);
     else
         printf("%u", a);
 }
@@ -173,19 +238,28 @@ int cmd_classify(int argc, char **argv)
     mdpm_rt_metric v;
     mdpm_rt_demo d = {0};
     int status = ctx ? load_learn("classify", ctx, &la, &buf, &len, &v, &d) : EXIT_FAIL;
+    uint32_t cols = 0, rows = 0;
+    if (status == EXIT_OK && la.layout)
+        layout_parse("classify", la.layout, v.n_states, &cols, &rows);
     if (status == EXIT_OK) {
-        size_t na = v.n_actions;
+        size_t na = v.n_actions, n = v.n_states;
         mdpm_real *nhat = malloc(2 * na * sizeof *nhat), *pi = nhat ? nhat + na : NULL;
-        if (!nhat) {
+        int32_t *act = la.layout ? malloc(n * sizeof *act) : NULL;
+        double *top = la.layout ? malloc(n * sizeof *top) : NULL;
+        uint8_t *mark = la.layout ? calloc(n ? n : 1, 1) : NULL;
+        const char **an = la.layout ? calloc(na, sizeof *an) : NULL;
+        if (!nhat || (la.layout && (!act || !top || !mark || !an))) {
             fprintf(stderr, "mdpm classify: out of memory\n");
             status = EXIT_FAIL;
         } else {
-            printf("state\taction");
-            for (uint32_t a = 0; a < v.n_actions; a++) {
-                printf("\tp_");
-                put_action(&v, a, la.names);
+            if (!la.layout) {
+                printf("state\taction");
+                for (uint32_t a = 0; a < v.n_actions; a++) {
+                    printf("\tp_");
+                    put_action(&v, a, la.names);
+                }
+                putchar('\n');
             }
-            putchar('\n');
             for (uint32_t x = 0; x < v.n_states && status == EXIT_OK; x++) {
                 int best = mdpm_rt_classify(&v, &d, (mdpm_real)la.sigma, (mdpm_real)la.alpha, x, nhat, pi);
                 if (best < 0) {
@@ -193,19 +267,42 @@ int cmd_classify(int argc, char **argv)
                     status = EXIT_FAIL;
                     break;
                 }
+                int tie = mdpm_rt_top_count(pi, v.n_actions) > 1;
+                if (la.layout) {
+                    act[x] = tie ? -1 : best;
+                    top[x] = (double)pi[best];
+                    continue;
+                }
                 put_state(&v, x, la.names);
                 putchar('\t');
-                put_action(&v, (uint32_t)best, la.names);
+                if (tie)
+                    putchar('?');
+                else
+                    put_action(&v, (uint32_t)best, la.names);
                 for (uint32_t a = 0; a < v.n_actions; a++)
-                    printf("\t%.9g", (double)pi[a]);
+                    printf("\t%.12g", (double)pi[a]);
                 putchar('\n');
             }
-            free(nhat);
+            if (status == EXIT_OK && la.layout) {
+                for (uint32_t k = 0; k < d.len; k++)
+                    mark[d.samples[k].pair / v.n_actions] = 1;
+                for (uint32_t a = 0; a < v.n_actions; a++)
+                    an[a] = mdpm_rt_action_name(&v, a);
+                layout_policy lp = {v.n_states, v.n_actions, an, act, mark, top};
+                layout_text(stdout, &lp, cols, rows);
+                if (la.svg && layout_svg(ctx, "classify", la.svg, &lp, cols, rows))
+                    status = EXIT_FAIL;
+            }
             if (fflush(stdout) || ferror(stdout)) {
                 fprintf(stderr, "mdpm classify: error writing output\n");
                 status = EXIT_FAIL;
             }
         }
+        free(nhat);
+        free(act);
+        free(top);
+        free(mark);
+        free(an);
     }
     learn_close(ctx, &d, buf, len);
     return status;
@@ -222,21 +319,34 @@ int cmd_query(int argc, char **argv)
     mdpm_rt_demo d = {0};
     int status = ctx ? EXIT_OK : EXIT_FAIL;
     if (status == EXIT_OK) {
-        /* sigma only matters for the variance and biased strategies */
+        /* sigma only matters for the eer, variance and biased strategies */
         if (la.strategy == MDPM_QUERY_RANDOM || la.strategy == MDPM_QUERY_PERMUTATION)
             la.sigma_auto = 0, la.sigma = 1;
         status = load_learn("query", ctx, &la, &buf, &len, &v, &d);
     }
     if (status == EXIT_OK) {
-        uint32_t x;
-        int rc = mdpm_query(ctx, &v, &d, la.strategy, la.sigma, la.alpha, la.seed, &x);
-        if (rc) {
-            fprintf(stderr, "mdpm query: %s\n", mdpm_strerror(rc));
+        uint32_t k = la.top ? (la.top < v.n_states ? la.top : v.n_states) : 1;
+        uint32_t *xs = malloc(k * sizeof *xs);
+        double *sc = malloc(k * sizeof *sc);
+        int got = xs && sc ? mdpm_query_top(ctx, &v, &d, la.strategy, la.sigma, la.alpha, la.seed, k, xs, sc)
+                           : MDPM_ERR_NOMEM;
+        if (got < 0) {
+            fprintf(stderr, "mdpm query: %s\n", mdpm_strerror(got));
             status = EXIT_FAIL;
         } else {
-            put_state(&v, x, la.names);
-            putchar('\n');
+            for (int i = 0; i < got; i++) {
+                put_state(&v, xs[i], la.names);
+                if (la.top)
+                    printf("\t%.9g", sc[i]);
+                putchar('\n');
+            }
+            if (fflush(stdout) || ferror(stdout)) {
+                fprintf(stderr, "mdpm query: error writing output\n");
+                status = EXIT_FAIL;
+            }
         }
+        free(xs);
+        free(sc);
     }
     learn_close(ctx, &d, buf, len);
     return status;

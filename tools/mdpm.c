@@ -21,6 +21,7 @@ static const struct {
     {"dump", cmd_dump, "print a metric file's distances as TSV"},
     {"classify", cmd_classify, "generalize a demonstration to a policy for every state"},
     {"query", cmd_query, "suggest the state to demonstrate next"},
+    {"score", cmd_score, "rate a policy from classify against a model's optimal policy"},
     {"export-c", cmd_export_c, "print a metric file as a const C array for firmware"},
     {"gen", cmd_gen, "write a seeded random, grid or cluster model"},
     {"solve", cmd_xp, "value iteration: V*, Q* and the optimal action sets"},

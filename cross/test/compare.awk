@@ -97,6 +97,11 @@ END {
             continue
         }
         hb = host_best[x]
+        # '?': the host saw a tie at the top; the runtime returns its lowest index
+        if (hb == "?") {
+            hb = 0
+            for (a = 1; a < host_m; a++) if (host_p[x, a] > host_p[x, hb]) hb = a
+        }
         # exact ties on the host (equal printed probabilities): argmax is the lowest index
         for (a = 0; a < host_m; a++)
             if (a != hb && host_p[x, a] == host_p[x, hb]) { ties++; break }

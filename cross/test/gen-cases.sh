@@ -51,7 +51,7 @@ awk '!/^#/ && NF' "$cases" | while read -r name model prec demo sigma alpha; do
         "$mdpm" export-c "$f" --name "metric_$base" -o "$out/metric_$base.h"
     fi
     "$mdpm" classify "$f" "$src/$demo" --sigma "$sigma" --alpha "$alpha" >"$out/$name.classify"
-    "$mdpm" query "$f" "$src/$demo" --sigma "$sigma" --alpha "$alpha" >"$out/$name.query"
+    "$mdpm" query "$f" "$src/$demo" --strategy runtime --sigma "$sigma" --alpha "$alpha" >"$out/$name.query"
     "$mdpm" dump "$f" --pairs | awk 'NR > 1 && $5 > m { m = $5 } END { printf "%.9g\n", m + 0 }' >"$out/$name.dmax"
     echo "$sigma $alpha $(awk '{ sub(/#.*/, "") } NF >= 2 { print $1, $2 }' "$src/$demo" | sort -u | wc -l)" \
         >"$out/$name.params"

@@ -335,23 +335,68 @@ extern const double mdpm_sigma_grid[MDPM_SIGMA_GRID_LEN];
 int mdpm_loo_loglik(mdpm_ctx *ctx, const mdpm_rt_metric *m, mdpm_rt_demo *d, double sigma,
                     double alpha, double *ll);
 
-/* The grid value with the largest leave-one-out log-likelihood; among
- * equal values the largest sigma.  Needs alpha > 0. */
+/*
+ * The bandwidth of `--sigma auto` (docs/runtime.md): the grid value with
+ * the largest leave-one-out log-likelihood (among equal values the
+ * largest), raised to the demonstration's spacing when it is below it --
+ * twice the mean, over the distinct demonstrated states, of the d*
+ * distance to the nearest other demonstrated state.  Without the floor the likelihood
+ * of a small demonstration picks sigma so small that labels do not reach
+ * their neighbours.  Needs alpha > 0.  An empty or one-state demonstration
+ * gets the largest grid value (every sigma explains it equally).
+ * Cost: 13 leave-one-out passes (13 |A| len^2 kernels) plus k^2 look-ups.
+ */
+typedef struct mdpm_sigma_choice {
+    double sigma;     /* the bandwidth to use */
+    double loo_sigma; /* the leave-one-out choice over the grid */
+    double loo_ll;    /* its log-likelihood */
+    double floor;     /* the demonstration's spacing (0 with < 2 states) */
+    int floored;      /* 1 when sigma is the floor, not loo_sigma */
+} mdpm_sigma_choice;
+
+int mdpm_sigma_choose(mdpm_ctx *ctx, const mdpm_rt_metric *m, mdpm_rt_demo *d, double alpha,
+                      mdpm_sigma_choice *c);
+
+/* mdpm_sigma_choose()'s sigma, and the leave-one-out log-likelihood of its
+ * grid choice in *best_ll (may be NULL). */
 int mdpm_sigma_auto(mdpm_ctx *ctx, const mdpm_rt_metric *m, mdpm_rt_demo *d, double alpha,
                     double *sigma, double *best_ll);
 
-/* Query strategies (Section 5, Fig. 4). */
+/*
+ * Query strategies (Section 4.1, Fig. 4; docs/runtime.md).  Every strategy
+ * but MDPM_QUERY_RUNTIME asks only about states not yet demonstrated whose actions are not all
+ * equivalent under the metric (D((x,a),(x,b)) > 0 for some a, b); when
+ * none is left, about every such state; when there is none, about all.
+ */
 enum mdpm_query_strategy {
-    MDPM_QUERY_VARIANCE = 0,   /* largest summed posterior variance (runtime) */
-    MDPM_QUERY_RANDOM = 1,     /* uniform over undemonstrated states */
-    MDPM_QUERY_BIASED = 2,     /* weight 1/sum_y exp(-d*(x,y)/sigma) over undemonstrated states */
-    MDPM_QUERY_PERMUTATION = 3 /* first undemonstrated state of a seeded permutation */
+    MDPM_QUERY_VARIANCE = 0,   /* largest summed posterior variance (the paper's; runtime rule) */
+    MDPM_QUERY_RANDOM = 1,     /* uniform */
+    MDPM_QUERY_BIASED = 2,     /* weight 1/sum_y exp(-d*(x,y)/sigma) */
+    MDPM_QUERY_PERMUTATION = 3,/* first eligible state of a seeded permutation */
+    MDPM_QUERY_EER = 4,        /* one-step expected error reduction (the default) */
+    MDPM_QUERY_RUNTIME = 5     /* mdpm_rt_query() itself: variance over every state,
+                                  demonstrated and absorbing ones included (what
+                                  firmware asks; one state, no --top) */
 };
+#define MDPM_QUERY_DEFAULT MDPM_QUERY_EER
 int mdpm_query_strategy_parse(const char *s); /* -1 when unknown */
 
-/* Pick the next state to demonstrate.  Random strategies depend only on
- * `seed` and the set of demonstrated states; when every state has been
- * demonstrated they draw from all states. */
+/*
+ * The k best states to ask about next, best first, into states[] with each
+ * one's score in scores[] (may be NULL); returns how many (< k when fewer
+ * states are eligible) or a negative error.  Scores: eer the expected
+ * reduction of the number of misclassified states, sum_y (1 - max_b pi(y,b)),
+ * if x is answered (the answer drawn from the posterior at x); variance the
+ * summed Dirichlet variance; biased and random the sampling weight (states
+ * are drawn in proportion, without replacement, from `seed`); permutation
+ * n minus the state's position in the seeded permutation.  Ties to the
+ * lowest index.  eer costs O((n m)^2) kernels and n m doubles.
+ */
+int mdpm_query_top(mdpm_ctx *ctx, const mdpm_rt_metric *m, const mdpm_rt_demo *d, int strategy,
+                   double sigma, double alpha, uint64_t seed, uint32_t k, uint32_t *states,
+                   double *scores);
+
+/* The first state of mdpm_query_top(). */
 int mdpm_query(mdpm_ctx *ctx, const mdpm_rt_metric *m, const mdpm_rt_demo *d, int strategy,
                double sigma, double alpha, uint64_t seed, uint32_t *state);
 

@@ -177,6 +177,32 @@ int mdpm_rt_classify(const mdpm_rt_metric *m, const mdpm_rt_demo *d, mdpm_real s
                      mdpm_real alpha, uint32_t state, mdpm_real *nhat, mdpm_real *pi);
 
 /*
+ * Ties are ties: how many actions share the top posterior probability,
+ * i.e. have pi[a] >= max_b pi[b] - MDPM_RT_TIE_TOL, for the pi that
+ * mdpm_rt_classify() filled.  1 means the classifier decided; more means
+ * its return value is only the lowest index of a tie, and n_actions means
+ * "no evidence" (a uniform posterior: nothing demonstrated in reach, every
+ * kernel underflowed).  `mdpm classify` prints '?' for the action then.
+ * Inline so that firmware that does not ask pays no flash; it adds a
+ * negative constant instead of subtracting (no libgcc subtraction routine
+ * on FPU-less cores, see lib/rt/classify.c).  Cost: 2 n_actions
+ * comparisons.
+ */
+#define MDPM_RT_TIE_TOL 1e-12
+static inline uint32_t mdpm_rt_top_count(const mdpm_real *pi, uint32_t n_actions)
+{
+    mdpm_real top = 0;
+    uint32_t k = 0;
+    for (uint32_t a = 0; a < n_actions; a++)
+        if (pi[a] > top)
+            top = pi[a];
+    top += (mdpm_real)(-MDPM_RT_TIE_TOL);
+    for (uint32_t a = 0; a < n_actions; a++)
+        k += pi[a] >= top;
+    return k;
+}
+
+/*
  * Posterior variance at a state, summed over actions: pi is the mean of a
  * Dirichlet with parameters nhat, and
  *   sum_a Var[p_a] = (1 - sum_a pi_a^2) / (sum_a nhat_a + 1).

@@ -269,8 +269,39 @@ int mdpm_loo_loglik(mdpm_ctx *ctx, const mdpm_rt_metric *m, mdpm_rt_demo *d, dou
     return rc;
 }
 
-int mdpm_sigma_auto(mdpm_ctx *ctx, const mdpm_rt_metric *m, mdpm_rt_demo *d, double alpha,
-                    double *sigma, double *best_ll)
+/* Spacing of the demonstrated states: twice the mean, over the distinct
+ * demonstrated states, of the d* distance to the nearest other one (0 with
+ * fewer than two).  O(k^2) look-ups for k distinct states. */
+static int demo_spacing(mdpm_ctx *ctx, const mdpm_rt_metric *m, const mdpm_rt_demo *d, double *out)
+{
+    size_t bytes = (size_t)(d->len ? d->len : 1) * sizeof(uint32_t);
+    uint32_t *st = mdpm__alloc(ctx, bytes), k = 0;
+    if (!st)
+        return MDPM_ERR_NOMEM;
+    for (uint32_t i = 0; i < d->len; i++) {
+        uint32_t x = d->samples[i].pair / m->n_actions, j = 0;
+        while (j < k && st[j] != x)
+            j++;
+        if (j == k)
+            st[k++] = x;
+    }
+    double sum = 0;
+    for (uint32_t i = 0; i < k; i++) {
+        double nn = INFINITY;
+        for (uint32_t j = 0; j < k; j++) {
+            double v = j == i ? INFINITY : (double)mdpm_rt_state_dist(m, st[i], st[j]);
+            if (v < nn)
+                nn = v;
+        }
+        sum += nn;
+    }
+    *out = k >= 2 ? 2 * sum / k : 0;
+    mdpm__free(ctx, st, bytes);
+    return MDPM_OK;
+}
+
+int mdpm_sigma_choose(mdpm_ctx *ctx, const mdpm_rt_metric *m, mdpm_rt_demo *d, double alpha,
+                      mdpm_sigma_choice *c)
 {
     double best = -INFINITY, bs = mdpm_sigma_grid[MDPM_SIGMA_GRID_LEN - 1];
     if (!(alpha > 0)) {
@@ -288,9 +319,31 @@ int mdpm_sigma_auto(mdpm_ctx *ctx, const mdpm_rt_metric *m, mdpm_rt_demo *d, dou
             bs = mdpm_sigma_grid[i];
         }
     }
-    *sigma = bs;
+    c->loo_sigma = bs;
+    c->loo_ll = best;
+    int rc = demo_spacing(ctx, m, d, &c->floor);
+    if (rc)
+        return rc;
+    /* With few samples the likelihood is maximised by a sigma so small that
+     * each label covers only its own pair (every left-out sample is far from
+     * the rest, so any sigma explains it equally badly, and the smallest
+     * wins by a rounding hair).  The floor keeps every demonstrated label
+     * reaching at least its typical neighbour. */
+    c->floored = c->floor > bs;
+    c->sigma = c->floored ? c->floor : bs;
+    return MDPM_OK;
+}
+
+int mdpm_sigma_auto(mdpm_ctx *ctx, const mdpm_rt_metric *m, mdpm_rt_demo *d, double alpha,
+                    double *sigma, double *best_ll)
+{
+    mdpm_sigma_choice c;
+    int rc = mdpm_sigma_choose(ctx, m, d, alpha, &c);
+    if (rc)
+        return rc;
+    *sigma = c.sigma;
     if (best_ll)
-        *best_ll = best;
+        *best_ll = c.loo_ll;
     return MDPM_OK;
 }
 
@@ -308,99 +361,217 @@ static double unif(uint64_t *s) { return (double)(splitmix(s) >> 11) / 900719925
 
 int mdpm_query_strategy_parse(const char *s)
 {
-    if (!strcmp(s, "variance"))
-        return MDPM_QUERY_VARIANCE;
-    if (!strcmp(s, "random"))
-        return MDPM_QUERY_RANDOM;
-    if (!strcmp(s, "biased"))
-        return MDPM_QUERY_BIASED;
-    if (!strcmp(s, "permutation"))
-        return MDPM_QUERY_PERMUTATION;
+    static const char *const names[] = {"variance", "random", "biased", "permutation", "eer", "runtime"};
+    for (int i = 0; i < (int)(sizeof names / sizeof names[0]); i++)
+        if (!strcmp(s, names[i]))
+            return i;
     return -1;
+}
+
+/* Which states a strategy may ask about: not demonstrated, and not a state
+ * whose actions are all equivalent under the metric (D((x,a),(x,b)) = 0
+ * for every a, b: an absorbing goal teaches nothing).  When no such state
+ * is left, every informative state; when none is informative, all. */
+static void eligible(const mdpm_rt_metric *m, const mdpm_rt_demo *d, uint8_t *ok)
+{
+    uint32_t n = m->n_states, na = m->n_actions, left = 0, informative = 0;
+    for (uint32_t x = 0; x < n; x++) {
+        ok[x] = 0;
+        for (uint32_t a = 1; a < na && !ok[x]; a++)
+            for (uint32_t b = 0; b < a && !ok[x]; b++)
+                ok[x] = mdpm_rt_pair_dist(m, x * na + a, x * na + b) > 0;
+        informative += ok[x];
+    }
+    for (uint32_t k = 0; k < d->len; k++) {
+        uint32_t x = d->samples[k].pair / na;
+        if (ok[x] == 1)
+            ok[x] = 2; /* informative but demonstrated */
+    }
+    for (uint32_t x = 0; x < n; x++)
+        left += ok[x] == 1;
+    for (uint32_t x = 0; x < n; x++)
+        ok[x] = left ? ok[x] == 1 : informative ? ok[x] != 0 : 1;
+}
+
+/* One-step expected error reduction: the model's expected number of
+ * misclassified states, sum_y (1 - max_b pi(y,b)), now minus its
+ * expectation after the answer at x, the answer drawn from the model's own
+ * posterior pi(x,.).  An answer (x,a) adds exp(-D((y,b),(x,a))/sigma) to
+ * every nhat(y,b), so the update is exact without reclassifying.  Cost
+ * O((n m)^2) kernels per call; n m values of scratch. */
+static int eer_scores(mdpm_ctx *ctx, const mdpm_rt_metric *m, const mdpm_rt_demo *d, double sigma,
+                      double alpha, const uint8_t *ok, double *score)
+{
+    uint32_t n = m->n_states, na = m->n_actions;
+    size_t N = (size_t)n * na, bytes = (N + 2 * (size_t)n + na) * sizeof(double) +
+                                       2 * (size_t)na * sizeof(mdpm_real);
+    double *nh = mdpm__alloc(ctx, bytes);
+    if (!nh)
+        return MDPM_ERR_NOMEM;
+    double *tot = nh + N, *err = tot + n, *k = err + n;
+    mdpm_real *rn = (mdpm_real *)(void *)(k + na), *rp = rn + na;
+    double base = 0;
+    for (uint32_t y = 0; y < n; y++) {
+        int rc = mdpm_rt_classify(m, d, (mdpm_real)sigma, (mdpm_real)alpha, y, rn, rp);
+        if (rc < 0) {
+            mdpm__free(ctx, nh, bytes);
+            return rc;
+        }
+        double t = 0, top = 0;
+        for (uint32_t b = 0; b < na; b++) {
+            nh[(size_t)y * na + b] = rn[b];
+            t += rn[b];
+            top = rn[b] > top ? rn[b] : top;
+        }
+        tot[y] = t;
+        err[y] = t > 0 ? 1 - top / t : 1 - 1.0 / na;
+        base += err[y];
+    }
+    for (uint32_t x = 0; x < n; x++) {
+        score[x] = -INFINITY;
+        if (!ok[x])
+            continue;
+        double expect = 0;
+        for (uint32_t a = 0; a < na; a++) {
+            size_t j = (size_t)x * na + a;
+            double p = tot[x] > 0 ? nh[j] / tot[x] : 1.0 / na;
+            if (!(p > 0))
+                continue;
+            double e = 0;
+            for (uint32_t y = 0; y < n; y++) {
+                double t = tot[y], top = 0;
+                for (uint32_t b = 0; b < na; b++) {
+                    k[b] = nh[(size_t)y * na + b] +
+                           exp(-(double)mdpm_rt_pair_dist(m, y * na + b, (uint32_t)j) / sigma);
+                    t += k[b] - nh[(size_t)y * na + b];
+                    top = k[b] > top ? k[b] : top;
+                }
+                e += t > 0 ? 1 - top / t : 1 - 1.0 / na;
+            }
+            expect += p * e;
+        }
+        score[x] = base - expect;
+    }
+    mdpm__free(ctx, nh, bytes);
+    return MDPM_OK;
+}
+
+int mdpm_query_top(mdpm_ctx *ctx, const mdpm_rt_metric *m, const mdpm_rt_demo *d, int strategy,
+                   double sigma, double alpha, uint64_t seed, uint32_t k, uint32_t *states,
+                   double *scores)
+{
+    uint32_t n = m->n_states;
+    if (strategy < MDPM_QUERY_VARIANCE || strategy > MDPM_QUERY_RUNTIME)
+        return MDPM_ERR_INVAL;
+    if (strategy == MDPM_QUERY_RUNTIME) {
+        /* exactly what firmware asks: mdpm_rt_query over every state */
+        void *work = mdpm__alloc(ctx, mdpm_rt_workspace(m));
+        if (!work)
+            return MDPM_ERR_NOMEM;
+        int rc = mdpm_rt_query(m, d, (mdpm_real)sigma, (mdpm_real)alpha, work);
+        if (rc >= 0 && k > 0) {
+            states[0] = (uint32_t)rc;
+            if (scores) {
+                int r = mdpm_rt_classify(m, d, (mdpm_real)sigma, (mdpm_real)alpha, (uint32_t)rc, work, NULL);
+                scores[0] = r < 0 ? NAN : (double)mdpm_rt_variance(work, m->n_actions);
+            }
+        }
+        mdpm__free(ctx, work, mdpm_rt_workspace(m));
+        return rc < 0 ? rc : k > 0;
+    }
+    if ((strategy == MDPM_QUERY_EER || strategy == MDPM_QUERY_VARIANCE || strategy == MDPM_QUERY_RUNTIME ||
+         strategy == MDPM_QUERY_BIASED) && !(sigma > 0 && sigma < INFINITY))
+        return MDPM_ERR_INVAL;
+    size_t bytes = (size_t)n * (2 * sizeof(double) + 1) + mdpm_rt_workspace(m) + sizeof(double);
+    double *w = mdpm__alloc(ctx, bytes);
+    if (!w)
+        return MDPM_ERR_NOMEM;
+    double *draw = w + n;
+    void *work = draw + n;
+    uint8_t *ok = (uint8_t *)work + mdpm_rt_workspace(m) + sizeof(double);
+    eligible(m, d, ok);
+    int rc = MDPM_OK, sampled = strategy == MDPM_QUERY_RANDOM || strategy == MDPM_QUERY_BIASED;
+    uint64_t rs = seed;
+    if (strategy == MDPM_QUERY_EER) {
+        rc = eer_scores(ctx, m, d, sigma, alpha, ok, w);
+    } else if (strategy == MDPM_QUERY_PERMUTATION) {
+        /* Fisher-Yates on the state list; the score is n minus the position,
+         * so the first eligible state of the permutation wins.  The
+         * permutation depends on the seed only: successive queries with one
+         * seed walk one fixed order. */
+        uint32_t *perm = (uint32_t *)(void *)draw;
+        for (uint32_t i = 0; i < n; i++)
+            perm[i] = i;
+        for (uint32_t i = n; i > 1; i--) {
+            uint32_t j = (uint32_t)(unif(&rs) * i), t = perm[i - 1];
+            perm[i - 1] = perm[j];
+            perm[j] = t;
+        }
+        for (uint32_t i = 0; i < n; i++)
+            w[perm[i]] = ok[perm[i]] ? (double)(n - i) : -INFINITY;
+    } else {
+        for (uint32_t x = 0; x < n && rc == MDPM_OK; x++) {
+            w[x] = -INFINITY;
+            if (!ok[x])
+                continue;
+            if (strategy == MDPM_QUERY_RANDOM) {
+                w[x] = 1;
+            } else if (strategy == MDPM_QUERY_BIASED) {
+                /* weight 1 / sum_y exp(-d*(x,y)/sigma): few near neighbours first */
+                double dens = 0;
+                for (uint32_t y = 0; y < n; y++)
+                    dens += exp(-(double)mdpm_rt_state_dist(m, x, y) / sigma);
+                w[x] = 1 / dens;
+            } else {
+                mdpm_real *nhat = work;
+                int r = mdpm_rt_classify(m, d, (mdpm_real)sigma, (mdpm_real)alpha, x, nhat, NULL);
+                if (r < 0)
+                    rc = r;
+                else
+                    w[x] = (double)mdpm_rt_variance(nhat, m->n_actions);
+            }
+        }
+    }
+    uint32_t got = 0;
+    while (rc == MDPM_OK && got < k) {
+        long pick = -1;
+        if (sampled) {
+            /* random, biased: draw in proportion to the weight, without
+             * replacement for --top */
+            double total = 0, acc = 0;
+            for (uint32_t x = 0; x < n; x++)
+                total += w[x] > 0 ? w[x] : 0;
+            if (!(total > 0))
+                break;
+            double u = unif(&rs) * total;
+            for (uint32_t x = 0; x < n; x++) {
+                if (!(w[x] > 0))
+                    continue;
+                acc += w[x];
+                pick = x;
+                if (u < acc)
+                    break;
+            }
+        } else {
+            for (uint32_t x = 0; x < n; x++)
+                if (w[x] > -INFINITY && (pick < 0 || w[x] > w[pick]))
+                    pick = x;
+        }
+        if (pick < 0)
+            break;
+        states[got] = (uint32_t)pick;
+        if (scores)
+            scores[got] = w[pick];
+        got++;
+        w[pick] = -INFINITY;
+    }
+    mdpm__free(ctx, w, bytes);
+    return rc < 0 ? rc : (int)got;
 }
 
 int mdpm_query(mdpm_ctx *ctx, const mdpm_rt_metric *m, const mdpm_rt_demo *d, int strategy,
                double sigma, double alpha, uint64_t seed, uint32_t *state)
 {
-    uint32_t n = m->n_states;
-    size_t bytes = n * sizeof(double) + n;
-    if (strategy == MDPM_QUERY_VARIANCE) {
-        void *work = mdpm__alloc(ctx, mdpm_rt_workspace(m));
-        if (!work)
-            return MDPM_ERR_NOMEM;
-        int rc = mdpm_rt_query(m, d, (mdpm_real)sigma, (mdpm_real)alpha, work);
-        mdpm__free(ctx, work, mdpm_rt_workspace(m));
-        if (rc < 0)
-            return rc;
-        *state = (uint32_t)rc;
-        return MDPM_OK;
-    }
-    if (strategy < MDPM_QUERY_RANDOM || strategy > MDPM_QUERY_PERMUTATION)
-        return MDPM_ERR_INVAL;
-    double *w = mdpm__alloc(ctx, bytes);
-    if (!w)
-        return MDPM_ERR_NOMEM;
-    uint8_t *seen = (uint8_t *)(w + n);
-    memset(seen, 0, n);
-    uint32_t unseen = n;
-    for (uint32_t k = 0; k < d->len; k++) {
-        uint32_t x = d->samples[k].pair / m->n_actions;
-        if (!seen[x]) {
-            seen[x] = 1;
-            unseen--;
-        }
-    }
-    int all = unseen == 0; /* everything demonstrated: draw from all states */
-    uint64_t rs = seed;
-    if (strategy == MDPM_QUERY_PERMUTATION) {
-        /* Fisher-Yates on the state list; the first state not yet shown wins.
-         * The permutation depends on the seed only, so successive queries
-         * with one seed walk one fixed order. */
-        uint32_t *perm = (uint32_t *)w;
-        for (uint32_t i = 0; i < n; i++)
-            perm[i] = i;
-        for (uint32_t i = n; i > 1; i--) {
-            uint32_t j = (uint32_t)(unif(&rs) * i);
-            uint32_t t = perm[i - 1];
-            perm[i - 1] = perm[j];
-            perm[j] = t;
-        }
-        *state = perm[0];
-        for (uint32_t i = 0; i < n; i++)
-            if (all || !seen[perm[i]]) {
-                *state = perm[i];
-                break;
-            }
-        mdpm__free(ctx, w, bytes);
-        return MDPM_OK;
-    }
-    /* random: uniform weights; biased: weight 1 / sum_y exp(-d*(x,y)/sigma),
-     * large where a state has few near neighbours. */
-    double total = 0;
-    for (uint32_t x = 0; x < n; x++) {
-        w[x] = 0;
-        if (!all && seen[x])
-            continue;
-        if (strategy == MDPM_QUERY_RANDOM) {
-            w[x] = 1;
-        } else {
-            double dens = 0;
-            for (uint32_t y = 0; y < n; y++)
-                dens += exp(-(double)mdpm_rt_state_dist(m, x, y) / sigma);
-            w[x] = 1 / dens;
-        }
-        total += w[x];
-    }
-    double u = unif(&rs) * total, acc = 0;
-    *state = n - 1;
-    for (uint32_t x = 0; x < n; x++) {
-        if (w[x] <= 0)
-            continue;
-        acc += w[x];
-        *state = x;
-        if (u < acc)
-            break;
-    }
-    mdpm__free(ctx, w, bytes);
-    return MDPM_OK;
+    int rc = mdpm_query_top(ctx, m, d, strategy, sigma, alpha, seed, 1, state, NULL);
+    return rc < 0 ? rc : rc == 1 ? MDPM_OK : MDPM_ERR_INVAL;
 }

@@ -275,7 +275,7 @@ static void consume(mdpm_ctx *ctx, fuzz_heap *h, const mdpm_rt_metric *m, mdpm_r
     int q = mdpm_rt_query(m, d, 0.5, 1e-3, work);
     CHECK(q >= 0 && (uint32_t)q < m->n_states, "query returned %d", q);
     free(work);
-    for (int s = MDPM_QUERY_VARIANCE; s <= MDPM_QUERY_PERMUTATION; s++) {
+    for (int s = MDPM_QUERY_VARIANCE; s <= MDPM_QUERY_RUNTIME; s++) {
         uint32_t st = UINT32_MAX;
         int rc = mdpm_query(ctx, m, d, s, 0.5, 1e-3, seed, &st);
         CHECK(rc == 0 && st < m->n_states, "strategy %d: rc %d, state %u", s, rc, st);
@@ -288,10 +288,13 @@ static void consume(mdpm_ctx *ctx, fuzz_heap *h, const mdpm_rt_metric *m, mdpm_r
         int rc = mdpm_sigma_auto(ctx, m, d, 1e-3, &sigma, &ll);
         CHECK(rc == 0, "sigma auto failed: %d", rc);
         CHECK(ll <= 0 && isfinite(ll), "log-likelihood %g", ll);
+        mdpm_sigma_choice c;
+        CHECK(mdpm_sigma_choose(ctx, m, d, 1e-3, &c) == 0 && c.sigma == sigma, "sigma choose");
         int on_grid = 0;
         for (int i = 0; i < MDPM_SIGMA_GRID_LEN; i++)
-            on_grid |= sigma == mdpm_sigma_grid[i];
-        CHECK(on_grid, "sigma %g is not on the grid", sigma);
+            on_grid |= c.loo_sigma == mdpm_sigma_grid[i];
+        CHECK(on_grid, "sigma %g is not on the grid", c.loo_sigma);
+        CHECK(sigma == (c.floor > c.loo_sigma ? c.floor : c.loo_sigma), "sigma %g is not max(loo, floor)", sigma);
         CHECK(d->len == len && d->total == total && !memcmp(before, d->samples, len * sizeof *before),
               "sigma auto changed the demonstration");
         /* The same with an allocation failure somewhere inside. */

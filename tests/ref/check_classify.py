@@ -11,19 +11,25 @@ demonstration files and (sigma, alpha):
       nhat_a(x) = sum_{i,b} exp(-D((x,a),(x_i,b))/sigma) n_b(x_i) + alpha
       pi(x,a)   = nhat_a(x) / sum_b nhat_b(x)
 
-  computed here from the dumped D (argmax ties to the lowest index;
-  probabilities within 1e-7 absolute);
-* ``query`` (variance strategy): the state with the largest summed Dirichlet
+  computed here from the dumped D (argmax ties to the lowest index, and
+  ``?`` exactly where two or more actions share the top probability within
+  1e-12; probabilities within 1e-7 absolute; every row sums to 1 within 1e-9);
+* ``query`` (default, expected error reduction): the state whose answer,
+  drawn from the posterior, most reduces sum_y (1 - max_b pi(y,b)),
+  recomputed here by adding each answer and classifying from scratch;
+* ``query --strategy variance``: the state with the largest summed Dirichlet
   variance sum_a nhat_a (a0 - nhat_a) / (a0^2 (a0 + 1)), ties to the lowest;
-* ``--sigma auto``: the reported sigma is the grid value with the largest
-  leave-one-out log-likelihood (ties to the larger sigma), computed here by
-  removing each demonstrated occurrence in turn; the reported
-  log-likelihood matches too;
+  both among the undemonstrated states whose actions are not all at D = 0;
+* ``--sigma auto``: the leave-one-out choice is the grid value with the
+  largest leave-one-out log-likelihood (ties to the larger sigma), computed
+  here by removing each demonstrated occurrence in turn, its
+  log-likelihood matches, and the sigma used is the larger of it and twice
+  the mean nearest-neighbour d* of the demonstrated states (from the dump);
 * ``query --strategy random|biased|permutation``: never a demonstrated
   state while undemonstrated ones remain; the same answer for the same seed;
 * the same demonstrations written with state/action names classify exactly
   as with indices; an empty demonstration gives the uniform prior with
-  argmax 0, and is refused (exit 2) with ``--alpha 0``;
+  ``?`` everywhere, and is refused (exit 2) with ``--alpha 0``;
 * malformed demonstration files exit with status 2, print nothing on
   stdout, and start stderr with ``<path>:<line>:<col>: `` naming the bad line.
 
@@ -100,6 +106,18 @@ class Metric:
             raise RuntimeError("dumped D is not symmetric with a zero diagonal")
         self.D = D
         self.N = N
+        rc, out, err = run("dump", path, "--states")
+        if rc:
+            raise RuntimeError("dump --states failed: " + err)
+        d = np.zeros((self.n, self.n))
+        for ln in out.splitlines()[1:]:
+            x, y, v = ln.split("\t")
+            d[int(x), int(y)] = float(np.float32(v))
+        self.d = d
+        # states whose actions are all equivalent: never asked about
+        self.absorbing = [all(D[x * self.m + a, x * self.m + b] == 0
+                              for a in range(self.m) for b in range(self.m))
+                          for x in range(self.n)]
         # nhat is a sum of <= N + 1 non-negative terms, each kernel good to
         # 2 eps: two sums closer than this (relative) may be ordered either
         # way by rounding alone
@@ -120,6 +138,47 @@ class Metric:
             nh = K @ c + alpha
             ll += counts[p] * math.log(nh[a] / nh.sum())
         return ll
+
+
+def floor_of(met, counts):
+    """Twice the mean nearest-neighbour d* of the demonstrated states."""
+    shown = sorted({int(p) // met.m for p in np.nonzero(counts)[0]})
+    if len(shown) < 2:
+        return 0.0
+    nn = [min(met.d[x, y] for y in shown if y != x) for x in shown]
+    return 2 * sum(nn) / len(nn)
+
+
+def eligible(met, counts):
+    shown = {int(p) // met.m for p in np.nonzero(counts)[0]}
+    info = [x for x in range(met.n) if not met.absorbing[x]]
+    left = [x for x in info if x not in shown]
+    return left if left else (info if info else list(range(met.n)))
+
+
+def post(nh):
+    tot = nh.sum(axis=1, keepdims=True)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        pi = np.where(tot > 0, nh / np.where(tot > 0, tot, 1), 1.0 / nh.shape[1])
+    return pi
+
+
+def eer(met, counts, sigma, alpha):
+    """Expected error reduction of every eligible state (NaN elsewhere)."""
+    def err(c):
+        return float((1 - post(met.nhat(c, sigma, alpha)).max(axis=1)).sum())
+    pi = post(met.nhat(counts, sigma, alpha))
+    base = err(counts)
+    sc = np.full(met.n, np.nan)
+    for x in eligible(met, counts):
+        e = 0.0
+        for a in range(met.m):
+            if pi[x, a] > 0:
+                c = counts.copy()
+                c[x * met.m + a] += 1
+                e += pi[x, a] * err(c)
+        sc[x] = base - e
+    return sc
 
 
 def variance(nh):
@@ -164,7 +223,7 @@ def parse_classify(out, met):
         f = ln.split("\t")
         if len(f) != met.m + 2 or int(f[0]) != x:
             raise ValueError("line %r" % ln)
-        arg[x] = int(f[1])
+        arg[x] = -1 if f[1] == "?" else int(f[1])
         pi[x] = [float(v) for v in f[2:]]
     return arg, pi
 
@@ -178,8 +237,19 @@ def check_classify(name, met, counts, sigma, alpha, out):
     nh = met.nhat(counts, sigma, alpha)
     want_pi = nh / nh.sum(axis=1, keepdims=True)
     why = []
+    rows = np.abs(pi.sum(axis=1) - 1).max()
+    if rows > 1e-9:
+        why.append("a row sums to 1 %+.3g" % rows)
     for x in range(met.n):
         first, near = pick(nh[x], met.tie)
+        srt = np.sort(want_pi[x])[::-1]
+        gap = srt[0] - srt[1] if met.m > 1 else 1.0
+        if arg[x] == -1:
+            if gap > 1e-12 + 1e-14:
+                why.append("state %d: '?' but the top is %.3g ahead" % (x, gap))
+            continue
+        if gap < 1e-12 - 1e-14:
+            why.append("state %d: action %d but a tie (gap %.3g)" % (x, arg[x], gap))
         if arg[x] != first:
             if arg[x] in near:
                 notes["argmax near-ties"] += 1
@@ -199,8 +269,29 @@ def check_classify(name, met, counts, sigma, alpha, out):
     return pi
 
 
-def check_query(name, met, mpath, dpath, counts, sigma, alpha):
+def check_eer(name, met, mpath, dpath, counts, sigma, alpha):
     rc, out, err = run("query", mpath, dpath, "--sigma", repr(sigma), "--alpha", repr(alpha))
+    if rc != 0:
+        bad(name, "exit %d: %s" % (rc, err.strip()))
+        return
+    try:
+        q = int(out.strip())
+    except ValueError:
+        bad(name, "output %r" % out)
+        return
+    sc = eer(met, counts, sigma, alpha)
+    best = np.nanmax(sc)
+    if not 0 <= q < met.n or np.isnan(sc[q]):
+        bad(name, "query %d is not eligible (demonstrated or absorbing)" % q)
+    elif sc[q] >= best - 1e-9 * (1 + abs(best)):
+        ok(name + " (state %d)" % q)
+    else:
+        bad(name, "query %d (eer %.12g), want %d (eer %.12g)" % (q, sc[q], int(np.nanargmax(sc)), best))
+
+
+def check_query(name, met, mpath, dpath, counts, sigma, alpha):
+    rc, out, err = run("query", mpath, dpath, "--strategy", "variance", "--sigma", repr(sigma),
+                       "--alpha", repr(alpha))
     if rc != 0:
         bad(name, "exit %d: %s" % (rc, err.strip()))
         return
@@ -211,6 +302,8 @@ def check_query(name, met, mpath, dpath, counts, sigma, alpha):
         return
     nh = met.nhat(counts, sigma, alpha)
     var = variance(nh)
+    out_of = [x for x in range(met.n) if x not in eligible(met, counts)]
+    var[out_of] = -1.0
     # the library uses (1 - sum pi^2)/(a0 + 1): good to ~m eps/(a0 + 1) absolutely
     slack = met.tie * var + 8 * met.m * EPS / (nh.sum(axis=1) + 1)
     first, _ = pick(var, met.tie)
@@ -224,19 +317,25 @@ def check_query(name, met, mpath, dpath, counts, sigma, alpha):
             (q, var[q] if 0 <= q < met.n else float("nan"), first, var[first]))
 
 
-AUTO_RE = re.compile(r"sigma auto = (\S+) \(leave-one-out log-likelihood (\S+)\)")
+AUTO_RE = re.compile(r"sigma auto = (\S+) \(")
+LOO_RE = re.compile(r"(?:chose (\S+), )?log-likelihood ([^;)\s]+)")
 
 
 def check_auto(name, met, mpath, dpath, counts, alpha):
     rc, out, err = run("classify", mpath, dpath, "--sigma", "auto", "--alpha", repr(alpha))
     mt = AUTO_RE.search(err)
-    if rc != 0 or not mt:
+    ml = LOO_RE.search(err)
+    if rc != 0 or not mt or not ml:
         bad(name, "exit %d, stderr %r" % (rc, err))
         return
-    got_s, got_ll = float(mt.group(1)), float(mt.group(2))
+    used, got_ll = float(mt.group(1)), float(ml.group(2))
+    got_s = float(ml.group(1)) if ml.group(1) else used
     g, near, lls = sigma_choice(met, counts, alpha)
     gi = [i for i, s in enumerate(GRID) if abs(s - got_s) <= 1e-6 * s]
+    fl = floor_of(met, counts)
     why = []
+    if abs(used - max(got_s, fl)) > 1e-9 * used:
+        why.append("sigma used %.17g, want max(%g, floor %.17g)" % (used, got_s, fl))
     if not gi:
         why.append("sigma %g is not on the grid" % got_s)
     elif gi[0] != g:
@@ -253,19 +352,19 @@ def check_auto(name, met, mpath, dpath, counts, alpha):
     if why:
         bad(name, "; ".join(why))
         return
-    ok(name + " (sigma %g, ll %.6g)" % (got_s, got_ll))
+    ok(name + " (sigma %.6g: loo %g, floor %.6g, ll %.6g)" % (used, got_s, fl, got_ll))
     # the classification printed with auto is the one at the chosen sigma
-    check_classify(name + " output", met, counts, GRID[gi[0]], alpha, out)
-    rc2, out2, _ = run("classify", mpath, dpath, "--sigma", repr(GRID[gi[0]]), "--alpha",
+    check_classify(name + " output", met, counts, used, alpha, out)
+    rc2, out2, _ = run("classify", mpath, dpath, "--sigma", mt.group(1), "--alpha",
                        repr(alpha))
     if rc2 != 0 or out2 != out:
-        bad(name + " = explicit sigma", "output differs from --sigma %g" % GRID[gi[0]])
+        bad(name + " = explicit sigma", "output differs from --sigma %s" % mt.group(1))
     else:
         ok(name + " = explicit sigma")
     # query prints the same choice
     rc3, _, err3 = run("query", mpath, dpath, "--sigma", "auto", "--alpha", repr(alpha))
     m3 = AUTO_RE.search(err3)
-    if rc3 != 0 or not m3 or float(m3.group(1)) != got_s:
+    if rc3 != 0 or not m3 or float(m3.group(1)) != used:
         bad(name + " (query)", "exit %d, stderr %r" % (rc3, err3))
     else:
         ok(name + " (query)")
@@ -291,7 +390,7 @@ def check_strategies(name, met, mpath, dpath, pairs):
                     why.append("%s seed %d: %d then %d" % (strat, seed, got[0], got[1]))
                 if not 0 <= got[0] < met.n:
                     why.append("%s seed %d: state %d" % (strat, seed, got[0]))
-                elif len(shown) < met.n and got[0] in shown:
+                elif got[0] not in eligible(met, counts_of(met, pairs)):
                     why.append("%s seed %d: demonstrated state %d" % (strat, seed, got[0]))
     if why:
         bad(name, "; ".join(why[:3]))
@@ -361,14 +460,16 @@ def check_model(tmp, label, model, names, demos, sigmas, alphas, auto_alphas):
                 if not pairs and pi is not None:
                     if np.all(np.abs(pi - 1.0 / met.m) <= 1e-9):
                         arg, _ = parse_classify(out, met)
-                        if np.all(arg == 0):
-                            ok(name + " uniform, argmax 0")
+                        if np.all(arg == -1):
+                            ok(name + " uniform, '?' everywhere")
                         else:
-                            bad(name, "empty demo: argmax not 0 everywhere")
+                            bad(name, "empty demo: not '?' everywhere")
                     else:
                         bad(name, "empty demo: pi not uniform")
                 check_query("%s query %s sigma=%g alpha=%g" % (label, dname, s, a),
                             met, mpath, dpath, counts, s, a)
+                check_eer("%s query eer %s sigma=%g alpha=%g" % (label, dname, s, a),
+                          met, mpath, dpath, counts, s, a)
         if pairs:
             check_strategies("%s query strategies %s" % (label, dname), met, mpath, dpath,
                              pairs)

@@ -1,0 +1,307 @@
+/* cmd_score.c -- `mdpm score`: a policy from `mdpm classify` against the
+ * optimal policy of a model with rewards. */
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "cli.h"
+#include "layout.h"
+#include "xp.h"
+
+static const char score_help[] =
+    "usage: mdpm score MODEL POLICY [--demo DEMO] [--gamma G] [--ignore-observations]\n"
+    "                  [--layout COLSxROWS] [--svg FILE]\n"
+    "\n"
+    "Score a policy against MODEL's optimal policy.  POLICY is the output of\n"
+    "'mdpm classify' (TSV: a header line, then state, action, probabilities; a\n"
+    "file or - for standard input), with indices or --names.  MODEL is solved by\n"
+    "value iteration (as 'mdpm solve': |V - V*| <= 1e-10) with its own rewards and\n"
+    "its discount (0.95 when the file has no discount line; --gamma G in [0,1)\n"
+    "overrides).  A state is correct when its action is one of its optimal actions\n"
+    "(within 1e-7 of the best Q); '?' (a tie) is never correct.  Prints TSV:\n"
+    "  all             RATE   over every state\n"
+    "  undemonstrated  RATE   with --demo, over the states DEMO does not show\n"
+    "                         (nan when it shows them all)\n"
+    "RATE is in [0,1].  MODEL must have rewards (R: lines).\n"
+    "  --layout CxR  then print the policy and an optimal policy as grids of arrows\n"
+    "                (see 'mdpm classify --help'); --svg FILE draws the policy\n"
+    "  --ignore-observations  accept a POMDP file and score its underlying MDP\n"
+    "Exit status: 0 ok, 1 failure, 2 usage error or malformed input.\n";
+
+/* Names of a model's states and actions as a metric view, so that the
+ * demonstration reader resolves names exactly as `mdpm classify` does. */
+static char *names_blob(char **names, uint32_t count, uint32_t *len)
+{
+    size_t total = 0;
+    for (uint32_t i = 0; i < count; i++)
+        total += strlen(names[i]) + 1;
+    char *b = malloc(total ? total : 1), *p = b;
+    if (!b)
+        return NULL;
+    for (uint32_t i = 0; i < count; i++) {
+        size_t k = strlen(names[i]) + 1;
+        memcpy(p, names[i], k);
+        p += k;
+    }
+    *len = (uint32_t)total;
+    return b;
+}
+
+/* One field of a TSV line: [*pos, end) up to a tab. */
+static size_t field(const char *t, size_t pos, size_t eol)
+{
+    while (pos < eol && t[pos] != '\t')
+        pos++;
+    return pos;
+}
+
+static long lookup(const char *tok, size_t n, char **names, uint32_t count)
+{
+    if (n && tok[0] >= '0' && tok[0] <= '9') {
+        unsigned long long v = 0;
+        for (size_t i = 0; i < n; i++) {
+            if (tok[i] < '0' || tok[i] > '9' || (v = v * 10 + (unsigned)(tok[i] - '0')) >= count)
+                return -1;
+        }
+        return (long)v;
+    }
+    for (uint32_t i = 0; names && i < count; i++)
+        if (strlen(names[i]) == n && !memcmp(names[i], tok, n))
+            return i;
+    return -1;
+}
+
+static void bad_token(const char *file, unsigned line, size_t col, const char *what, const char *tok,
+                      size_t n)
+{
+    char esc[200];
+    mdpm_escape(esc, sizeof esc, tok, n > 64 ? 64 : n);
+    fprintf(stderr, "%s:%u:%zu: unknown %s '%s'\n", file, line, col, what, esc);
+}
+
+/* Read classify's TSV: act[x] (-1 for '?'), top[x]; 0 ok, else exit status. */
+static int read_policy(mdpm_ctx *ctx, const char *path, const mdpm_model *mdl, int32_t *act,
+                       double *top)
+{
+    uint8_t *buf;
+    size_t len;
+    const char *file = strcmp(path, "-") ? path : "<stdin>";
+    if (mdpm_read_file(ctx, path, &buf, &len)) {
+        mdpm_diag_print(ctx, stderr);
+        return EXIT_FAIL;
+    }
+    const char *t = (const char *)buf;
+    uint32_t n = mdl->n_states, m = mdl->n_actions;
+    uint8_t *seen = calloc(n ? n : 1, 1);
+    int status = seen ? EXIT_OK : EXIT_FAIL;
+    unsigned line = 0;
+    for (size_t pos = 0; pos < len && status == EXIT_OK;) {
+        size_t eol = pos;
+        while (eol < len && t[eol] != '\n')
+            eol++;
+        line++;
+        size_t e = eol > pos && t[eol - 1] == '\r' ? eol - 1 : eol;
+        size_t f1 = field(t, pos, e);
+        if (line == 1 && f1 - pos == 5 && !memcmp(t + pos, "state", 5)) {
+            pos = eol + 1;
+            continue; /* the header */
+        }
+        if (e == pos || t[pos] == '#') {
+            pos = eol + 1;
+            continue;
+        }
+        if (f1 >= e) {
+            fprintf(stderr, "%s:%u:%zu: expected 'state<TAB>action', found one field\n", file, line,
+                    f1 - pos + 1);
+            status = EXIT_USAGE;
+            break;
+        }
+        size_t f2 = field(t, f1 + 1, e);
+        long x = lookup(t + pos, f1 - pos, mdl->state_names, n);
+        int tie = f2 - f1 - 1 == 1 && t[f1 + 1] == '?';
+        long a = tie ? -1 : lookup(t + f1 + 1, f2 - f1 - 1, mdl->action_names, m);
+        if (x < 0 || (!tie && a < 0)) {
+            if (x < 0)
+                bad_token(file, line, 1, "state", t + pos, f1 - pos);
+            else
+                bad_token(file, line, f1 - pos + 2, "action", t + f1 + 1, f2 - f1 - 1);
+            status = EXIT_USAGE;
+            break;
+        }
+        if (seen[x]) {
+            fprintf(stderr, "%s:%u:1: state %ld given twice\n", file, line, x);
+            status = EXIT_USAGE;
+            break;
+        }
+        seen[x] = 1;
+        act[x] = (int32_t)a;
+        /* the largest probability, for shading; 1 without probabilities */
+        top[x] = f2 < e ? 0 : 1;
+        for (size_t p = f2; p < e;) {
+            char *end;
+            double v = strtod(t + p + 1, &end);
+            if (v > top[x])
+                top[x] = v;
+            p = field(t, p + 1, e);
+        }
+        pos = eol + 1;
+    }
+    for (uint32_t x = 0; x < n && status == EXIT_OK; x++)
+        if (!seen[x]) {
+            fprintf(stderr, "%s: no line for state %u (the model has %u states)\n", file, x, n);
+            status = EXIT_USAGE;
+        }
+    free(seen);
+    mdpm_buffer_free(ctx, buf, len);
+    return status;
+}
+
+int cmd_score(int argc, char **argv)
+{
+    cli_args a;
+    const char *opt, *pos, *model = NULL, *policy = NULL, *demo = NULL, *layout = NULL, *svg = NULL;
+    double gamma = NAN;
+    mdpm_parse_opts po;
+    mdpm_parse_opts_default(&po);
+    cli_init(&a, "score", argc, argv);
+    while (cli_next(&a, &opt, &pos)) {
+        if (pos) {
+            if (!model)
+                model = pos;
+            else if (!policy)
+                policy = pos;
+            else
+                cli_usage_error("score", "unexpected argument '%s'", pos);
+        } else if (cli_is(opt, "--help", "-h")) {
+            fputs(score_help, stdout);
+            return EXIT_OK;
+        } else if (cli_is(opt, "--demo", NULL)) {
+            demo = cli_value(&a);
+        } else if (cli_is(opt, "--gamma", NULL)) {
+            gamma = cli_double(&a, cli_value(&a));
+            if (!(gamma >= 0 && gamma < 1))
+                cli_usage_error("score", "--gamma must be in [0,1)");
+        } else if (cli_is(opt, "--ignore-observations", NULL)) {
+            po.ignore_observations = 1;
+        } else if (cli_is(opt, "--layout", NULL)) {
+            layout = cli_value(&a);
+        } else if (cli_is(opt, "--svg", NULL)) {
+            svg = cli_value(&a);
+        } else {
+            cli_usage_error("score", "unknown option '%s'", opt);
+        }
+    }
+    if (!model || !policy)
+        cli_usage_error("score", "need MODEL and POLICY");
+    if (svg && !layout)
+        cli_usage_error("score", "--svg needs --layout COLSxROWS");
+    mdpm_ctx *ctx = mdpm_ctx_new(NULL, NULL);
+    if (!ctx)
+        return EXIT_FAIL;
+    mdpm_model *mdl = NULL;
+    int rc = mdpm_model_load(ctx, model, &po, &mdl);
+    if (rc) {
+        mdpm_diag_print(ctx, stderr);
+        mdpm_ctx_free(ctx);
+        return rc == MDPM_ERR_IO || rc == MDPM_ERR_NOMEM ? EXIT_FAIL : EXIT_USAGE;
+    }
+    uint32_t n = mdl->n_states, m = mdl->n_actions, cols = 0, rows = 0;
+    size_t N = (size_t)n * m;
+    if (layout)
+        layout_parse("score", layout, n, &cols, &rows);
+    int status = EXIT_OK, has = 0;
+    for (size_t p = 0; p < N; p++)
+        has |= mdl->r[p] != 0;
+    if (!has) {
+        fprintf(stderr, "mdpm score: %s has no rewards (every R is 0): there is no optimal policy "
+                        "to score against; add R: lines\n", model);
+        status = EXIT_USAGE;
+    }
+    if (status == EXIT_OK && isnan(gamma)) {
+        if (!mdl->has_discount) {
+            gamma = XP_SOLVE_GAMMA;
+            fprintf(stderr, "mdpm score: %s has no discount line; solving with gamma %g\n", model, gamma);
+        } else if (!(mdl->discount < 1)) {
+            fprintf(stderr, "mdpm score: %s has discount %g; value iteration needs < 1: give --gamma\n",
+                    model, mdl->discount);
+            status = EXIT_USAGE;
+        } else {
+            gamma = mdl->discount;
+        }
+    }
+    int32_t *act = malloc(n * sizeof *act), *best = malloc(n * sizeof *best);
+    double *top = malloc(n * sizeof *top), *Q = malloc(N * sizeof *Q), *V = calloc(n, sizeof *V);
+    uint8_t *optset = malloc(N ? N : 1), *mark = calloc(n ? n : 1, 1);
+    xp_mdp x;
+    memset(&x, 0, sizeof x);
+    if (status == EXIT_OK && (!act || !best || !top || !Q || !V || !optset || !mark)) {
+        fprintf(stderr, "mdpm score: out of memory\n");
+        status = EXIT_FAIL;
+    }
+    if (status == EXIT_OK)
+        status = read_policy(ctx, policy, mdl, act, top);
+    if (status == EXIT_OK && demo) {
+        mdpm_rt_metric v;
+        memset(&v, 0, sizeof v);
+        v.n_states = n, v.n_actions = m, v.n_pairs = (uint32_t)N;
+        char *sb = mdl->state_names ? names_blob(mdl->state_names, n, &v.state_names_len) : NULL;
+        char *ab = mdl->action_names ? names_blob(mdl->action_names, m, &v.action_names_len) : NULL;
+        v.state_names = sb, v.action_names = ab;
+        mdpm_rt_demo d = {0};
+        rc = (mdl->state_names && !sb) || (mdl->action_names && !ab) ? MDPM_ERR_NOMEM
+                                                                    : mdpm_demo_alloc(ctx, &v, &d);
+        if (!rc)
+            rc = mdpm_demo_load(ctx, demo, &v, &d);
+        if (rc) {
+            mdpm_diag_print(ctx, stderr);
+            status = rc == MDPM_ERR_IO || rc == MDPM_ERR_NOMEM ? EXIT_FAIL : EXIT_USAGE;
+        }
+        for (uint32_t k = 0; k < d.len; k++)
+            mark[d.samples[k].pair / m] = 1;
+        mdpm_demo_release(ctx, &d);
+        free(sb);
+        free(ab);
+    }
+    if (status == EXIT_OK) {
+        uint32_t it;
+        if (xp_mdp_init(&x, n, m, mdl->P) ||
+            xp_solve(&x, mdl->r, gamma, XP_SOLVE_TOL, 10000000, V, Q, &it)) {
+            fprintf(stderr, "mdpm score: value iteration did not converge\n");
+            status = EXIT_FAIL;
+        }
+    }
+    if (status == EXIT_OK) {
+        xp_optimal_set(n, m, Q, XP_TIE_TOL, optset);
+        uint32_t ok = 0, ok_u = 0, un = 0;
+        for (uint32_t s = 0; s < n; s++) {
+            int c = act[s] >= 0 && optset[(size_t)s * m + (uint32_t)act[s]];
+            ok += c;
+            if (!mark[s])
+                un++, ok_u += c;
+            best[s] = (int32_t)xp_greedy(m, Q + (size_t)s * m);
+        }
+        printf("all\t%.9g\n", n ? (double)ok / n : 0);
+        if (demo)
+            printf("undemonstrated\t%.9g\n", un ? (double)ok_u / un : NAN);
+        if (layout) {
+            layout_policy lp = {n, m, (const char *const *)mdl->action_names, act, demo ? mark : NULL, top};
+            printf("\npolicy (%u of %u states optimal)\n", ok, n);
+            layout_text(stdout, &lp, cols, rows);
+            layout_policy lo = {n, m, (const char *const *)mdl->action_names, best, NULL, NULL};
+            printf("\noptimal (one optimal action per state)\n");
+            layout_text(stdout, &lo, cols, rows);
+            if (svg && layout_svg(ctx, "score", svg, &lp, cols, rows))
+                status = EXIT_FAIL;
+        }
+        if (fflush(stdout) || ferror(stdout)) {
+            fprintf(stderr, "mdpm score: error writing output\n");
+            status = EXIT_FAIL;
+        }
+    }
+    xp_mdp_free(&x);
+    free(act), free(best), free(top), free(Q), free(V), free(optset), free(mark);
+    mdpm_model_free(ctx, mdl);
+    mdpm_ctx_free(ctx);
+    return status;
+}
