@@ -5,6 +5,7 @@
  *
  *   bench_learn sigma [--trials T] [--seed S] [--worlds LIST]
  *   bench_learn query [--trials T] [--seed S] [--worlds LIST]
+ *   bench_learn fig4 [--trials T] [--seed S] [--worlds LIST] [--eta E]
  *
  * sigma: for each world and demonstration size (5, 10, 20, 30, 50 % of the
  * states, optimal labels, one random goal per trial) the all-state correct
@@ -13,11 +14,15 @@
  * query: active learning from one random start state, every strategy
  * labelled by the optimal policy, classified with mdpm_sigma_auto at every
  * step; the all-state rate averaged over 10-50 % demonstrated.
+ * fig4: the same loop to the whole state space, the rate at 5 10 20 30 50
+ * 70 100 % demonstrated (the paper's Fig. 4), optimal or Boltzmann labels.
  * A state counts as correct when the classifier's action is optimal; a tie
  * at the top of the posterior (`?` in `mdpm classify`) is not correct.
  * Worlds: grid (6x6, slip 0.1), clusters (link 0.3) -- the worlds the rules
  * were chosen on -- and the held-out fourrooms (11x11 walls, 4 doors),
- * obstacles (7x7 with 9 blocked cells) and random (30 states, 4 actions).
+ * obstacles (7x7 with 9 blocked cells) and random (30 states, 4 actions);
+ * file:PATH loads any model (held out; its own rewards are ignored: the
+ * goal is drawn per trial like the others).
  */
 #include <math.h>
 #include <stdio.h>
@@ -99,6 +104,8 @@ static int world_make(mdpm_ctx *ctx, const char *name, world *w)
         w->held_out = 1, rc = gen_map(ctx, fourrooms, 13, &w->model);
     else if (!strcmp(name, "obstacles"))
         w->held_out = 1, rc = gen_map(ctx, obstacles, 7, &w->model);
+    else if (!strncmp(name, "file:", 5))
+        w->held_out = 1, rc = mdpm_model_load(ctx, name + 5, NULL, &w->model);
     else
         return MDPM_ERR_INVAL;
     if (rc)
@@ -276,55 +283,112 @@ static const int strategies[] = {MDPM_QUERY_EER, MDPM_QUERY_VARIANCE, MDPM_QUERY
 
 enum { N_STRAT = 5 };
 
+/* One active-learning walk: from `start`, strategy `s` asks and the
+ * labeller answers (optimal, or Boltzmann with eta > 0) until `last`
+ * states are demonstrated; acc[k-1] is the all-state rate with k
+ * demonstrated, at sigma auto, where want[k-1] is set.  Returns the number
+ * of queries for a state already demonstrated. */
+static uint32_t walk(mdpm_ctx *ctx, world *w, mdpm_rt_demo *d, int s, uint32_t start,
+                     const double *Q, const uint8_t *opt, double eta, uint64_t lrng, uint64_t qseed,
+                     uint32_t last, const uint8_t *want, double *acc)
+{
+    uint32_t m = w->v.n_actions, x = start, repeats = 0;
+    mdpm_rt_demo_init(d, d->samples, d->capacity);
+    /* random and permutation need sigma only where they are scored */
+    int need = strategies[s] != MDPM_QUERY_RANDOM && strategies[s] != MDPM_QUERY_PERMUTATION;
+    for (uint32_t k = 1; k <= last; k++) {
+        mdpm_rt_demo_add(d, &w->v, x, xp_demo_label(m, Q + (size_t)x * m, opt + (size_t)x * m, eta, &lrng));
+        double sg = 1;
+        if (need || want[k - 1])
+            mdpm_sigma_auto(ctx, &w->v, d, XP_ALPHA, &sg, NULL);
+        if (want[k - 1])
+            acc[k - 1] = accuracy(w, d, sg, opt);
+        if (k == last)
+            break;
+        int rc = mdpm_query(ctx, &w->v, d, strategies[s], sg, XP_ALPHA, xp_trial_seed(qseed, k, 0), &x);
+        if (rc) {
+            fprintf(stderr, "query failed: %s\n", mdpm_strerror(rc));
+            exit(1);
+        }
+        /* the contract: never a demonstrated state while others remain */
+        for (uint32_t i = 0; i < d->len; i++)
+            repeats += d->samples[i].pair / m == x;
+    }
+    return repeats;
+}
+
 static void run_query(mdpm_ctx *ctx, world *w, uint32_t trials, uint64_t seed, double *out)
 {
     uint32_t n = w->v.n_states, m = w->v.n_actions;
-    uint32_t lo = (uint32_t)lround(0.1 * n), hi = (uint32_t)lround(0.5 * n);
-    double *Q = malloc((size_t)n * m * sizeof *Q);
-    uint8_t *opt = malloc((size_t)n * m);
+    uint32_t lo = (uint32_t)lround(0.1 * n), hi = (uint32_t)lround(0.5 * n), bad = 0;
+    double *Q = malloc((size_t)n * m * sizeof *Q), *acc = malloc(n * sizeof *acc), sum[N_STRAT] = {0};
+    uint8_t *opt = malloc((size_t)n * m), *want = calloc(n, 1);
+    for (uint32_t k = lo; k <= hi; k++)
+        want[k - 1] = 1;
     mdpm_rt_demo d;
     mdpm_demo_alloc(ctx, &w->v, &d);
-    double sum[N_STRAT] = {0}, worst[N_STRAT];
-    uint32_t bad = 0;
-    for (int s = 0; s < N_STRAT; s++)
-        worst[s] = 0;
     for (uint32_t t = 0; t < trials; t++) {
         uint64_t rng = xp_trial_seed(seed, 100, t);
         truth(w, &rng, Q, opt);
         uint32_t start = mdpm_rng_below(&rng, n);
         for (int s = 0; s < N_STRAT; s++) {
-            uint64_t lrng = xp_trial_seed(seed, 200, t);
-            mdpm_rt_demo_init(&d, d.samples, d.capacity);
-            uint32_t x = start;
-            double acc = 0;
-            for (uint32_t k = 1; k <= hi; k++) {
-                mdpm_rt_demo_add(&d, &w->v, x, xp_demo_label(m, Q + (size_t)x * m, opt + (size_t)x * m, 0, &lrng));
-                double sg;
-                mdpm_sigma_auto(ctx, &w->v, &d, XP_ALPHA, &sg, NULL);
-                if (k >= lo)
-                    acc += accuracy(w, &d, sg, opt);
-                if (k == hi)
-                    break;
-                int rc = mdpm_query(ctx, &w->v, &d, strategies[s], sg, XP_ALPHA, xp_trial_seed(seed, 300 + k, t), &x);
-                if (rc) {
-                    fprintf(stderr, "query failed: %s\n", mdpm_strerror(rc));
-                    exit(1);
-                }
-                /* the contract: never a demonstrated state while others remain */
-                for (uint32_t i = 0; i < d.len; i++)
-                    if (d.samples[i].pair / m == x)
-                        bad++;
-            }
-            sum[s] += acc / (hi - lo + 1) / trials;
+            bad += walk(ctx, w, &d, s, start, Q, opt, 0, xp_trial_seed(seed, 200, t),
+                        xp_trial_seed(seed, 300, t), hi, want, acc);
+            for (uint32_t k = lo; k <= hi; k++)
+                sum[s] += acc[k - 1] / (hi - lo + 1) / trials;
         }
     }
     printf("%s%s", w->name, w->held_out ? "*" : "");
     for (int s = 0; s < N_STRAT; s++)
         printf("\t%.1f", 100 * sum[s]), out[s] = sum[s];
     printf("\t%+.1f\t%u\n", 100 * (sum[0] - sum[2]), bad);
-    (void)worst;
     mdpm_demo_release(ctx, &d);
-    free(Q), free(opt);
+    free(Q), free(acc), free(opt), free(want);
+}
+
+/* Fig. 4 of the paper: all-state rate against the demonstrated fraction
+ * for every strategy, from one random start state, labels optimal (eta 0)
+ * or Boltzmann (eta > 0, Eq. 2); sigma auto at every step. */
+static void run_fig4(mdpm_ctx *ctx, world *w, uint32_t trials, uint64_t seed, double eta)
+{
+    static const double fr[] = {0.05, 0.1, 0.2, 0.3, 0.5, 0.7, 1.0};
+    enum { NFR = 7 };
+    uint32_t n = w->v.n_states, m = w->v.n_actions, at[NFR];
+    double *Q = malloc((size_t)n * m * sizeof *Q), *acc = malloc(n * sizeof *acc);
+    double sum[N_STRAT][NFR] = {{0}}, sq[N_STRAT][NFR] = {{0}};
+    uint8_t *opt = malloc((size_t)n * m), *want = calloc(n, 1);
+    for (int f = 0; f < NFR; f++) {
+        at[f] = (uint32_t)lround(fr[f] * n);
+        at[f] = at[f] < 1 ? 1 : at[f];
+        want[at[f] - 1] = 1;
+    }
+    mdpm_rt_demo d;
+    mdpm_demo_alloc(ctx, &w->v, &d);
+    for (uint32_t t = 0; t < trials; t++) {
+        uint64_t rng = xp_trial_seed(seed, 400, t);
+        truth(w, &rng, Q, opt);
+        uint32_t start = mdpm_rng_below(&rng, n);
+        for (int s = 0; s < N_STRAT; s++) {
+            walk(ctx, w, &d, s, start, Q, opt, eta, xp_trial_seed(seed, 500, t), xp_trial_seed(seed, 600, t),
+                 n, want, acc);
+            for (int f = 0; f < NFR; f++) {
+                double a = acc[at[f] - 1];
+                sum[s][f] += a, sq[s][f] += a * a;
+            }
+        }
+    }
+    printf("# fig4 %s, %s labels, %u trials: all-state %% (mean +- std)\nfraction\teer\tvariance\trandom\tbiased\tpermutation\n",
+           w->name, eta > 0 ? "eta 3" : "optimal", trials);
+    for (int f = 0; f < NFR; f++) {
+        printf("%g", fr[f]);
+        for (int s = 0; s < N_STRAT; s++) {
+            double mu = sum[s][f] / trials, var = trials > 1 ? (sq[s][f] - trials * mu * mu) / (trials - 1) : 0;
+            printf("\t%.1f +- %.1f", 100 * mu, 100 * sqrt(var > 0 ? var : 0));
+        }
+        printf("\n");
+    }
+    mdpm_demo_release(ctx, &d);
+    free(Q), free(acc), free(opt), free(want);
 }
 
 int main(int argc, char **argv)
@@ -341,8 +405,12 @@ int main(int argc, char **argv)
         else if (!strcmp(argv[i], "--worlds"))
             list = argv[i + 1];
     }
-    if (strcmp(mode, "sigma") && strcmp(mode, "query")) {
-        fprintf(stderr, "usage: bench_learn sigma|query [--trials T] [--seed S] [--worlds a,b]\n");
+    double eta = 0;
+    for (int i = 2; i + 1 < argc; i += 2)
+        if (!strcmp(argv[i], "--eta"))
+            eta = atof(argv[i + 1]);
+    if (strcmp(mode, "sigma") && strcmp(mode, "query") && strcmp(mode, "fig4")) {
+        fprintf(stderr, "usage: bench_learn sigma|query|fig4 [--trials T] [--seed S] [--worlds a,b] [--eta E]\n");
         return 2;
     }
     mdpm_ctx *ctx = mdpm_ctx_new(NULL, NULL);
@@ -364,8 +432,10 @@ int main(int argc, char **argv)
         wn[nw] = w.name;
         if (!strcmp(mode, "sigma"))
             run_sigma(ctx, &w, trials, seed, table[nw], table[nw] + N_FIXED);
-        else
+        else if (!strcmp(mode, "query"))
             run_query(ctx, &w, trials, seed, table[nw]);
+        else
+            run_fig4(ctx, &w, trials, seed, eta);
         nw++;
         xp_mdp_free(&w.x);
         mdpm_buffer_free(ctx, w.buf, w.len);

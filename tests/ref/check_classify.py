@@ -269,15 +269,22 @@ def check_classify(name, met, counts, sigma, alpha, out):
     return pi
 
 
-def check_eer(name, met, mpath, dpath, counts, sigma, alpha):
-    rc, out, err = run("query", mpath, dpath, "--sigma", repr(sigma), "--alpha", repr(alpha))
+def query_state(name, mpath, dpath, *args):
+    """The state `mdpm query` prints, or None after reporting why not."""
+    rc, out, err = run("query", mpath, dpath, *args)
     if rc != 0:
         bad(name, "exit %d: %s" % (rc, err.strip()))
-        return
+        return None
     try:
-        q = int(out.strip())
+        return int(out.strip())
     except ValueError:
         bad(name, "output %r" % out)
+        return None
+
+
+def check_eer(name, met, mpath, dpath, counts, sigma, alpha):
+    q = query_state(name, mpath, dpath, "--sigma", repr(sigma), "--alpha", repr(alpha))
+    if q is None:
         return
     sc = eer(met, counts, sigma, alpha)
     best = np.nanmax(sc)
@@ -290,15 +297,9 @@ def check_eer(name, met, mpath, dpath, counts, sigma, alpha):
 
 
 def check_query(name, met, mpath, dpath, counts, sigma, alpha):
-    rc, out, err = run("query", mpath, dpath, "--strategy", "variance", "--sigma", repr(sigma),
-                       "--alpha", repr(alpha))
-    if rc != 0:
-        bad(name, "exit %d: %s" % (rc, err.strip()))
-        return
-    try:
-        q = int(out.strip())
-    except ValueError:
-        bad(name, "output %r" % out)
+    q = query_state(name, mpath, dpath, "--strategy", "variance", "--sigma", repr(sigma),
+                    "--alpha", repr(alpha))
+    if q is None:
         return
     nh = met.nhat(counts, sigma, alpha)
     var = variance(nh)
