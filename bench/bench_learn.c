@@ -217,11 +217,14 @@ static double nn_stat(const world *w, const mdpm_rt_demo *d, int which)
     return r;
 }
 
+static int dense; /* --dense: the sigma study at 70, 90, 100 % demonstrated */
+
 static void run_sigma(mdpm_ctx *ctx, world *w, uint32_t trials, uint64_t seed, double *out_fixed,
                       double *out_rules)
 {
-    static const double fracs[] = {0.05, 0.1, 0.2, 0.3, 0.5};
-    enum { NF = 5 };
+    static const double few[] = {0.05, 0.1, 0.2, 0.3, 0.5}, many[] = {0.7, 0.9, 1.0};
+    const double *fracs = dense ? many : few;
+    const int NF = dense ? 3 : 5;
     uint32_t n = w->v.n_states, m = w->v.n_actions;
     double *Q = malloc((size_t)n * m * sizeof *Q);
     uint8_t *opt = malloc((size_t)n * m);
@@ -404,6 +407,8 @@ int main(int argc, char **argv)
             seed = (uint64_t)atoll(argv[i + 1]);
         else if (!strcmp(argv[i], "--worlds"))
             list = argv[i + 1];
+        else if (!strcmp(argv[i], "--dense"))
+            dense = atoi(argv[i + 1]);
     }
     double eta = 0;
     for (int i = 2; i + 1 < argc; i += 2)

@@ -36,6 +36,52 @@ static double ref_floor(const tmet *t, const uint32_t *cnt)
     return 2 * sum / k;
 }
 
+/* Does every demonstrated state with a strict majority label keep it at
+ * sigma (a unique argmax, pi ahead by more than 1e-12)? */
+static int ref_keeps(const tmet *t, const uint32_t *cnt, double sigma, double alpha)
+{
+    double nhat[16], pi[16];
+    for (uint32_t x = 0; x < t->n; x++) {
+        uint32_t best = 0, strict = 0, any = 0;
+        for (uint32_t a = 0; a < t->m; a++) {
+            uint32_t c = cnt[x * t->m + a];
+            any |= c > 0;
+            if (c > cnt[x * t->m + best] || a == 0)
+                best = a, strict = 1;
+            else if (c == cnt[x * t->m + best])
+                strict = 0;
+        }
+        if (!any || !strict)
+            continue;
+        ref_classify(t, cnt, sigma, alpha, x, nhat, pi);
+        for (uint32_t a = 0; a < t->m; a++)
+            if (a != best && pi[a] >= pi[best] - 1e-12)
+                return 0;
+    }
+    return 1;
+}
+
+/* The whole rule of docs/runtime.md from its text: max(loo, floor); with at
+ * least half of the states demonstrated, halved until every label is kept
+ * (down to the grid's smallest value; loo when nothing keeps them). */
+static double ref_rule(const tmet *t, const uint32_t *cnt, double loo, double floor, double alpha)
+{
+    uint32_t k = 0;
+    for (uint32_t x = 0; x < t->n; x++)
+        for (uint32_t a = 0; a < t->m; a++)
+            if (cnt[x * t->m + a]) {
+                k++;
+                break;
+            }
+    double f = floor > loo ? floor : loo;
+    if (2 * k < t->n)
+        return f;
+    for (; f > 1e-3; f /= 2)
+        if (ref_keeps(t, cnt, f, alpha))
+            return f;
+    return loo;
+}
+
 /* ---------------------------------------------------- leave-one-out */
 
 static void test_loo_hand(void **state)
@@ -219,9 +265,10 @@ static void test_sigma_auto(void **state)
             double l2 = ref_loo(&t, cnt, c.loo_sigma, al);
             CHECK_CLOSE(l2, want_ll, 1e-10, 1e-10);
         }
-        /* the floor: sigma is the larger of the two */
-        assert_int_equal(c.floored, c.floor > c.loo_sigma);
-        assert_true(c.sigma == (c.floored ? c.floor : c.loo_sigma));
+        /* the floor and, at least half demonstrated, the halving */
+        double want_s = ref_rule(&t, cnt, c.loo_sigma, fl, al);
+        CHECK_CLOSE(c.sigma, want_s, 1e-9, 0);
+        assert_int_equal(c.floored, c.sigma != c.loo_sigma);
         floored += c.floored;
         free(st);
         free(cnt);
@@ -411,22 +458,27 @@ static void test_query_strategies(void **state)
  * d*(0,2) = d*(1,2) = 1/2: nearest neighbours 1/4, 1/4, 1/2, floor
  * 2 (1/3) = 2/3.  Labels that disagree with their neighbours make
  * leave-one-out prefer the smallest sigma, so the floor decides. */
+static void make_floor_world(tmet *t, tview *tv, uint32_t n)
+{
+    tm_init(t, n, 2);
+    for (uint32_t x = 0; x < n; x++)
+        for (uint32_t y = x + 1; y < n; y++)
+            set_d(t, x, y, x == 0 && y == 1 ? 0.25 : 0.5);
+    for (uint32_t i = 0; i < 2 * n; i++)
+        for (uint32_t j = i + 1; j < 2 * n; j++)
+            set_D(t, i, j, t->d[(i / 2) * n + j / 2] + (i % 2 != j % 2 ? 0.25 : 0));
+    tm_encode(t, MDPM_PREC_F32, tv);
+}
+
 static void test_sigma_floor(void **state)
 {
     (void)state;
     tmet t;
     tview tv;
-    tm_init(&t, 4, 2);
-    for (uint32_t x = 0; x < 4; x++)
-        for (uint32_t y = x + 1; y < 4; y++)
-            set_d(&t, x, y, x == 0 && y == 1 ? 0.25 : 0.5);
-    for (uint32_t i = 0; i < 8; i++)
-        for (uint32_t j = i + 1; j < 8; j++)
-            set_D(&t, i, j, t.d[(i / 2) * 4 + j / 2] + (i % 2 != j % 2 ? 0.25 : 0));
-    tm_encode(&t, MDPM_PREC_F32, &tv);
-    mdpm_rt_sample s[8];
+    make_floor_world(&t, &tv, 8); /* 3 of 8 states shown: below half, no halving */
+    mdpm_rt_sample s[16];
     mdpm_rt_demo d;
-    mdpm_rt_demo_init(&d, s, 8);
+    mdpm_rt_demo_init(&d, s, 16);
     assert_int_equal(mdpm_rt_demo_add(&d, &tv.v, 0, 0), 0);
     assert_int_equal(mdpm_rt_demo_add(&d, &tv.v, 1, 1), 0);
     assert_int_equal(mdpm_rt_demo_add(&d, &tv.v, 2, 0), 0);
@@ -440,6 +492,26 @@ static void test_sigma_floor(void **state)
     assert_int_equal(mdpm_rt_demo_add(&d, &tv.v, 2, 1), 0);
     assert_int_equal(mdpm_sigma_choose(t.ctx, &tv.v, &d, 1e-3, &c), 0);
     CHECK_CLOSE(c.floor, 2.0 / 3.0, 1e-12, 0);
+    assert_int_equal(c.halved, 0);
+    tv_free(&t, &tv);
+    tm_free(&t);
+
+    /* the same three samples among 4 states (at least half): at sigma 2/3
+     * state 1 is outvoted (alpha aside, action 1: 1 + e^{-3/4} + e^{-9/8} =
+     * 1.797 against action 0: 2 e^{-3/8} + e^{-3/4} = 1.846); at 1/3 every
+     * state keeps its label (state 1: 1.328 against 1.168). */
+    make_floor_world(&t, &tv, 4);
+    mdpm_rt_demo_init(&d, s, 16);
+    assert_int_equal(mdpm_rt_demo_add(&d, &tv.v, 0, 0), 0);
+    assert_int_equal(mdpm_rt_demo_add(&d, &tv.v, 1, 1), 0);
+    assert_int_equal(mdpm_rt_demo_add(&d, &tv.v, 2, 0), 0);
+    assert_int_equal(mdpm_sigma_choose(t.ctx, &tv.v, &d, 1e-3, &c), 0);
+    CHECK_CLOSE(c.floor, 2.0 / 3.0, 1e-12, 0);
+    assert_true(c.loo_sigma < 1.0 / 3.0);
+    assert_int_equal(c.halved, 1);
+    assert_true(c.floored);
+    CHECK_CLOSE(c.sigma, 1.0 / 3.0, 1e-12, 0);
+
     /* empty and one-state demonstrations: no spacing, the largest grid sigma */
     mdpm_rt_demo_init(&d, s, 8);
     assert_int_equal(mdpm_sigma_choose(t.ctx, &tv.v, &d, 1e-3, &c), 0);

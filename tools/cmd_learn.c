@@ -20,12 +20,13 @@ static const char classify_help[] =
     "pi(x,0) ... pi(x,m-1), tab-separated, %.12g; every row sums to 1.\n"
     "  --sigma S|auto  kernel bandwidth (default auto: the leave-one-out likelihood\n"
     "                  over the grid of docs/runtime.md, raised to twice the mean\n"
-    "                  nearest-neighbour distance of the demonstrated states; the\n"
-    "                  choice and why go to stderr)\n"
+    "                  nearest-neighbour distance of the demonstrated states, and\n"
+    "                  when half the states or more are demonstrated halved until\n"
+    "                  each keeps its label; the choice and why go to stderr)\n"
     "  --alpha A       Dirichlet prior per action, 0 <= A <= 1e200 (default 1e-3)\n"
     "  --names         print state/action names instead of 0-based indices\n"
     "  --layout CxR    print the policy as C columns x R rows of arrows instead\n"
-    "                  (state x at row x/C, column x%%C; [ ] marks demonstrated\n"
+    "                  (state x at row x/C, column x%C; [ ] marks demonstrated\n"
     "                  states, ? a tie)\n"
     "  --svg FILE      also draw that grid as SVG, each cell shaded by its top\n"
     "                  probability (needs --layout; written atomically)\n"
@@ -164,17 +165,21 @@ static int load_learn(const char *cmd, mdpm_ctx *ctx, learn_args *la, uint8_t **
             if (strtod(sg, NULL) == c.sigma)
                 break;
         }
-        if (c.floor == 0)
-            fprintf(stderr, "mdpm %s: sigma auto = %s (%s: every sigma explains it equally, "
-                    "log-likelihood %.6g; the largest grid value)\n", cmd, sg,
-                    d->total ? "one demonstrated state" : "empty demonstration", c.loo_ll);
+        if (c.floored && c.halved)
+            fprintf(stderr, "mdpm %s: sigma auto = %s (max(leave-one-out %g, spacing %.6g) halved %u "
+                    "times: at least half of the states are demonstrated, and each keeps its label; "
+                    "log-likelihood %.6g)\n", cmd, sg, c.loo_sigma, c.floor, c.halved, c.loo_ll);
         else if (c.floored)
             fprintf(stderr, "mdpm %s: sigma auto = %s (the demonstration's spacing, twice the mean "
                     "nearest-neighbour d*; leave-one-out alone chose %g, log-likelihood %.6g)\n", cmd,
                     sg, c.loo_sigma, c.loo_ll);
+        else if (c.floor == 0)
+            fprintf(stderr, "mdpm %s: sigma auto = %s (%s: every sigma explains it equally, "
+                    "log-likelihood %.6g; the largest grid value)\n", cmd, sg,
+                    d->total ? "one demonstrated state" : "empty demonstration", c.loo_ll);
         else
-            fprintf(stderr, "mdpm %s: sigma auto = %s (leave-one-out log-likelihood %.6g; above the "
-                    "demonstration's spacing %.6g)\n", cmd, sg, c.loo_ll, c.floor);
+            fprintf(stderr, "mdpm %s: sigma auto = %s (leave-one-out log-likelihood %.6g; at or above "
+                    "the demonstration's spacing %.6g)\n", cmd, sg, c.loo_ll, c.floor);
     } else if (la->alpha == 0 && d->total == 0) {
         fprintf(stderr, "mdpm %s: empty demonstration with --alpha 0: nothing to classify from\n", cmd);
         return EXIT_USAGE;

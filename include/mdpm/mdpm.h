@@ -342,16 +342,24 @@ int mdpm_loo_loglik(mdpm_ctx *ctx, const mdpm_rt_metric *m, mdpm_rt_demo *d, dou
  * twice the mean, over the distinct demonstrated states, of the d*
  * distance to the nearest other demonstrated state.  Without the floor the likelihood
  * of a small demonstration picks sigma so small that labels do not reach
- * their neighbours.  Needs alpha > 0.  An empty or one-state demonstration
+ * their neighbours.  When at least half of the states are demonstrated,
+ * the larger of the two is halved (down to the grid's smallest value)
+ * until every demonstrated state with a strict majority label is
+ * classified with that label: a dense demonstration must not be outvoted
+ * by its neighbours.  Needs alpha > 0.  An empty or one-state demonstration
  * gets the largest grid value (every sigma explains it equally).
- * Cost: 13 leave-one-out passes (13 |A| len^2 kernels) plus k^2 look-ups.
+ * Cost: 13 leave-one-out passes (13 |A| len^2 kernels) plus k^2 look-ups,
+ * plus k |A| len kernels per halving (at most 14).
  */
 typedef struct mdpm_sigma_choice {
     double sigma;     /* the bandwidth to use */
     double loo_sigma; /* the leave-one-out choice over the grid */
     double loo_ll;    /* its log-likelihood */
     double floor;     /* the demonstration's spacing (0 with < 2 states) */
-    int floored;      /* 1 when sigma is the floor, not loo_sigma */
+    int floored;      /* 1 when sigma is max(floor, loo_sigma) / 2^halved, not
+                         loo_sigma itself */
+    uint32_t halved;  /* times max(floor, loo_sigma) was halved so that every
+                         demonstrated state keeps its majority label */
 } mdpm_sigma_choice;
 
 int mdpm_sigma_choose(mdpm_ctx *ctx, const mdpm_rt_metric *m, mdpm_rt_demo *d, double alpha,

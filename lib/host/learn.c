@@ -300,6 +300,50 @@ static int demo_spacing(mdpm_ctx *ctx, const mdpm_rt_metric *m, const mdpm_rt_de
     return MDPM_OK;
 }
 
+/* Does every demonstrated state with a strict majority label come out of
+ * the classifier at `sigma` with exactly that label (no tie)?  *keeps is 1
+ * or 0.  O(k |A| len) kernels for k distinct states. */
+static int keeps_labels(mdpm_ctx *ctx, const mdpm_rt_metric *m, const mdpm_rt_demo *d, double sigma,
+                        double alpha, int *keeps)
+{
+    uint32_t na = m->n_actions;
+    size_t bytes = 2 * (size_t)na * sizeof(mdpm_real) + (size_t)na * sizeof(uint32_t);
+    mdpm_real *nhat = mdpm__alloc(ctx, bytes), *pi = nhat ? nhat + na : NULL;
+    if (!nhat)
+        return MDPM_ERR_NOMEM;
+    uint32_t *cnt = (uint32_t *)(void *)(pi + na);
+    int rc = MDPM_OK;
+    uint32_t states = 0, kept = 0;
+    for (uint32_t i = 0; i < d->len && rc == MDPM_OK; i++) {
+        uint32_t x = d->samples[i].pair / na, best = 0, j = 0;
+        while (j < i && d->samples[j].pair / na != x)
+            j++;
+        if (j < i)
+            continue; /* this state was checked at its first sample */
+        memset(cnt, 0, na * sizeof *cnt);
+        for (j = i; j < d->len; j++)
+            if (d->samples[j].pair / na == x)
+                cnt[d->samples[j].pair % na] += d->samples[j].count;
+        int strict = 1;
+        for (uint32_t a = 1; a < na; a++)
+            if (cnt[a] > cnt[best])
+                best = a, strict = 1;
+            else if (cnt[a] == cnt[best])
+                strict = 0;
+        if (!strict)
+            continue;
+        int r = mdpm_rt_classify(m, d, (mdpm_real)sigma, (mdpm_real)alpha, x, nhat, pi);
+        if (r < 0)
+            rc = r;
+        else
+            kept += (uint32_t)r == best && mdpm_rt_top_count(pi, na) == 1;
+        states++;
+    }
+    *keeps = kept == states;
+    mdpm__free(ctx, nhat, bytes);
+    return rc;
+}
+
 int mdpm_sigma_choose(mdpm_ctx *ctx, const mdpm_rt_metric *m, mdpm_rt_demo *d, double alpha,
                       mdpm_sigma_choice *c)
 {
@@ -328,9 +372,31 @@ int mdpm_sigma_choose(mdpm_ctx *ctx, const mdpm_rt_metric *m, mdpm_rt_demo *d, d
      * each label covers only its own pair (every left-out sample is far from
      * the rest, so any sigma explains it equally badly, and the smallest
      * wins by a rounding hair).  The floor keeps every demonstrated label
-     * reaching at least its typical neighbour. */
-    c->floored = c->floor > bs;
-    c->sigma = c->floored ? c->floor : bs;
+     * reaching at least its typical neighbour.  When most states are
+     * demonstrated the opposite risk dominates: the spacing is small, but
+     * neighbours still outvote a state's own label.  Then sigma is halved
+     * (from the larger of the two, down to the grid's smallest value) until
+     * every demonstrated state with a strict majority label keeps it. */
+    uint32_t k = 0;
+    for (uint32_t i = 0; i < d->len; i++) {
+        uint32_t j = 0;
+        while (j < i && d->samples[j].pair / m->n_actions != d->samples[i].pair / m->n_actions)
+            j++;
+        k += j == i;
+    }
+    int dense = 2 * (uint64_t)k >= m->n_states;
+    c->halved = 0;
+    c->sigma = bs;
+    for (double f = c->floor > bs ? c->floor : bs; f > mdpm_sigma_grid[0]; f /= 2, c->halved++) {
+        int keeps = 1;
+        if (dense && (rc = keeps_labels(ctx, m, d, f, alpha, &keeps)))
+            return rc;
+        if (keeps) {
+            c->sigma = f;
+            break;
+        }
+    }
+    c->floored = c->sigma != bs;
     return MDPM_OK;
 }
 

@@ -24,7 +24,9 @@ demonstration files and (sigma, alpha):
   largest leave-one-out log-likelihood (ties to the larger sigma), computed
   here by removing each demonstrated occurrence in turn, its
   log-likelihood matches, and the sigma used is the larger of it and twice
-  the mean nearest-neighbour d* of the demonstrated states (from the dump);
+  the mean nearest-neighbour d* of the demonstrated states (from the dump),
+  halved, when half of the states or more are demonstrated, until every
+  strict-majority label is kept;
 * ``query --strategy random|biased|permutation``: never a demonstrated
   state while undemonstrated ones remain; the same answer for the same seed;
 * the same demonstrations written with state/action names classify exactly
@@ -147,6 +149,31 @@ def floor_of(met, counts):
         return 0.0
     nn = [min(met.d[x, y] for y in shown if y != x) for x in shown]
     return 2 * sum(nn) / len(nn)
+
+
+def rule_of(met, counts, loo, fl, alpha):
+    """max(loo, floor); with half of the states or more demonstrated, halved
+    until every strict-majority label is the classifier's unique choice."""
+    c = counts.reshape(met.n, met.m)
+    shown = [x for x in range(met.n) if c[x].sum() > 0]
+    f = max(loo, fl)
+    if 2 * len(shown) < met.n:
+        return f
+    while f > GRID[0]:
+        pi = post(met.nhat(counts, f, alpha))
+        keeps = True
+        for x in shown:
+            top = c[x].max()
+            if (c[x] == top).sum() > 1:
+                continue
+            b = int(c[x].argmax())
+            if any(pi[x, a] >= pi[x, b] - 1e-12 for a in range(met.m) if a != b):
+                keeps = False
+                break
+        if keeps:
+            return f
+        f /= 2
+    return loo
 
 
 def eligible(met, counts):
@@ -334,9 +361,10 @@ def check_auto(name, met, mpath, dpath, counts, alpha):
     g, near, lls = sigma_choice(met, counts, alpha)
     gi = [i for i, s in enumerate(GRID) if abs(s - got_s) <= 1e-6 * s]
     fl = floor_of(met, counts)
+    want_used = rule_of(met, counts, got_s, fl, alpha)
     why = []
-    if abs(used - max(got_s, fl)) > 1e-9 * used:
-        why.append("sigma used %.17g, want max(%g, floor %.17g)" % (used, got_s, fl))
+    if abs(used - want_used) > 1e-9 * used:
+        why.append("sigma used %.17g, want %.17g (loo %g, floor %.17g)" % (used, want_used, got_s, fl))
     if not gi:
         why.append("sigma %g is not on the grid" % got_s)
     elif gi[0] != g:
