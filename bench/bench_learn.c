@@ -22,7 +22,8 @@
  * were chosen on -- and the held-out fourrooms (11x11 walls, 4 doors),
  * obstacles (7x7 with 9 blocked cells) and random (30 states, 4 actions);
  * file:PATH loads any model (held out; its own rewards are ignored: the
- * goal is drawn per trial like the others).
+ * goal is drawn per trial like the others); the default list ends with
+ * file:examples/grid.mdp, so run it from the repository's root.
  */
 #include <math.h>
 #include <stdio.h>
@@ -399,7 +400,7 @@ int main(int argc, char **argv)
     const char *mode = argc > 1 ? argv[1] : "";
     uint32_t trials = 16;
     uint64_t seed = 1;
-    const char *list = "grid,clusters,fourrooms,obstacles,random";
+    const char *list = "grid,clusters,fourrooms,obstacles,random,file:examples/grid.mdp";
     for (int i = 2; i + 1 < argc; i += 2) {
         if (!strcmp(argv[i], "--trials"))
             trials = (uint32_t)atoi(argv[i + 1]);

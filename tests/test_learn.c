@@ -37,7 +37,7 @@ static double ref_floor(const tmet *t, const uint32_t *cnt)
 }
 
 /* Does every demonstrated state with a strict majority label keep it at
- * sigma (a unique argmax, pi ahead by more than 1e-12)? */
+ * sigma (no action's pi more than 1e-12 above the label's)? */
 static int ref_keeps(const tmet *t, const uint32_t *cnt, double sigma, double alpha)
 {
     double nhat[16], pi[16];
@@ -55,7 +55,7 @@ static int ref_keeps(const tmet *t, const uint32_t *cnt, double sigma, double al
             continue;
         ref_classify(t, cnt, sigma, alpha, x, nhat, pi);
         for (uint32_t a = 0; a < t->m; a++)
-            if (a != best && pi[a] >= pi[best] - 1e-12)
+            if (pi[a] > pi[best] + 1e-12)
                 return 0;
     }
     return 1;

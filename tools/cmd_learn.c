@@ -166,9 +166,10 @@ static int load_learn(const char *cmd, mdpm_ctx *ctx, learn_args *la, uint8_t **
                 break;
         }
         if (c.floored && c.halved)
-            fprintf(stderr, "mdpm %s: sigma auto = %s (max(leave-one-out %g, spacing %.6g) halved %u "
-                    "times: at least half of the states are demonstrated, and each keeps its label; "
-                    "log-likelihood %.6g)\n", cmd, sg, c.loo_sigma, c.floor, c.halved, c.loo_ll);
+            fprintf(stderr, "mdpm %s: sigma auto = %s (the larger of the spacing %.6g and the "
+                    "leave-one-out choice, halved %u times: half of the states or more are "
+                    "demonstrated, and each keeps its label; leave-one-out alone chose %g, "
+                    "log-likelihood %.6g)\n", cmd, sg, c.floor, c.halved, c.loo_sigma, c.loo_ll);
         else if (c.floored)
             fprintf(stderr, "mdpm %s: sigma auto = %s (the demonstration's spacing, twice the mean "
                     "nearest-neighbour d*; leave-one-out alone chose %g, log-likelihood %.6g)\n", cmd,

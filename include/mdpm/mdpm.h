@@ -344,8 +344,8 @@ int mdpm_loo_loglik(mdpm_ctx *ctx, const mdpm_rt_metric *m, mdpm_rt_demo *d, dou
  * of a small demonstration picks sigma so small that labels do not reach
  * their neighbours.  When at least half of the states are demonstrated,
  * the larger of the two is halved (down to the grid's smallest value)
- * until every demonstrated state with a strict majority label is
- * classified with that label: a dense demonstration must not be outvoted
+ * until every demonstrated state with a strict majority label has that
+ * label among its top actions: a dense demonstration must not be outvoted
  * by its neighbours.  Needs alpha > 0.  An empty or one-state demonstration
  * gets the largest grid value (every sigma explains it equally).
  * Cost: 13 leave-one-out passes (13 |A| len^2 kernels) plus k^2 look-ups,

@@ -301,8 +301,8 @@ static int demo_spacing(mdpm_ctx *ctx, const mdpm_rt_metric *m, const mdpm_rt_de
 }
 
 /* Does every demonstrated state with a strict majority label come out of
- * the classifier at `sigma` with exactly that label (no tie)?  *keeps is 1
- * or 0.  O(k |A| len) kernels for k distinct states. */
+ * the classifier at `sigma` with that label among its top actions (not
+ * outvoted)?  *keeps is 1 or 0.  O(k |A| len) kernels for k distinct states. */
 static int keeps_labels(mdpm_ctx *ctx, const mdpm_rt_metric *m, const mdpm_rt_demo *d, double sigma,
                         double alpha, int *keeps)
 {
@@ -336,7 +336,9 @@ static int keeps_labels(mdpm_ctx *ctx, const mdpm_rt_metric *m, const mdpm_rt_de
         if (r < 0)
             rc = r;
         else
-            kept += (uint32_t)r == best && mdpm_rt_top_count(pi, na) == 1;
+            /* among the top: a tie with an action the metric cannot tell
+             * apart (D = 0 at this state) stays a tie at every sigma */
+            kept += pi[best] >= pi[r] + (mdpm_real)(-MDPM_RT_TIE_TOL);
         states++;
     }
     *keeps = kept == states;

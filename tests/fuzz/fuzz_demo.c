@@ -294,7 +294,13 @@ static void consume(mdpm_ctx *ctx, fuzz_heap *h, const mdpm_rt_metric *m, mdpm_r
         for (int i = 0; i < MDPM_SIGMA_GRID_LEN; i++)
             on_grid |= c.loo_sigma == mdpm_sigma_grid[i];
         CHECK(on_grid, "sigma %g is not on the grid", c.loo_sigma);
-        CHECK(sigma == (c.floor > c.loo_sigma ? c.floor : c.loo_sigma), "sigma %g is not max(loo, floor)", sigma);
+        {
+            double top = c.floor > c.loo_sigma ? c.floor : c.loo_sigma;
+            for (uint32_t h = 0; h < c.halved; h++)
+                top /= 2;
+            CHECK(sigma == top || (sigma == c.loo_sigma && !c.floored),
+                  "sigma %g is not max(loo, floor) / 2^%u", sigma, c.halved);
+        }
         CHECK(d->len == len && d->total == total && !memcmp(before, d->samples, len * sizeof *before),
               "sigma auto changed the demonstration");
         /* The same with an allocation failure somewhere inside. */

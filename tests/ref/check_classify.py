@@ -153,7 +153,7 @@ def floor_of(met, counts):
 
 def rule_of(met, counts, loo, fl, alpha):
     """max(loo, floor); with half of the states or more demonstrated, halved
-    until every strict-majority label is the classifier's unique choice."""
+    until no action is more probable than any strict-majority label."""
     c = counts.reshape(met.n, met.m)
     shown = [x for x in range(met.n) if c[x].sum() > 0]
     f = max(loo, fl)
@@ -167,7 +167,7 @@ def rule_of(met, counts, loo, fl, alpha):
             if (c[x] == top).sum() > 1:
                 continue
             b = int(c[x].argmax())
-            if any(pi[x, a] >= pi[x, b] - 1e-12 for a in range(met.m) if a != b):
+            if any(pi[x, a] > pi[x, b] + 1e-12 for a in range(met.m)):
                 keeps = False
                 break
         if keeps:
