@@ -26,7 +26,8 @@ unit_tests = {
 fig1_mdpm = custom_target('fig1.mdpm',
   input : meson.project_source_root() / 'examples' / 'fig1.mdp',
   output : 'fig1.mdpm',
-  command : [mdpm_exe, 'compile', '@INPUT@', '-o', '@OUTPUT@', '--precision', 'f32', '--quiet'])
+  command : [mdpm_exe, 'compile', '@INPUT@', '-o', '@OUTPUT@', '--precision', 'f32', '--quiet',
+    '--gamma', '0.9'])
 fig1_h = custom_target('fig1_metric.h',
   input : fig1_mdpm,
   output : 'fig1_metric.h',
@@ -54,6 +55,8 @@ test('bench-models', executable('test_bench_models', files('test_bench_models.c'
 
 sh = find_program('sh')
 test('cli', sh, args : [files('cli_test.sh')], env : test_env, timeout : 300, is_parallel : false)
+# every hostile byte in every input of every command: nothing raw on a terminal
+test('text', find_program('python3'), args : [files('text_test.py')], env : test_env, timeout : 900)
 
 # The independent reference (Python + SciPy's HiGHS): a second solver for the
 # whole metric.  Debian's python3 has SciPy; a pyenv or venv python on PATH
