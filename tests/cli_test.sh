@@ -299,6 +299,8 @@ expect 0 "classify --layout" "$MDPM" classify "$T/grid.mdpm" "$T/grid.demo" --la
 head -c 5 "$T/p.svg" | grep -q "<?xml" && [ "$(grep -c '<rect' "$T/p.svg")" -eq 16 ] && ok "svg: 16 cells" || bad "svg: 16 cells"
 expect 2 "layout too small" "$MDPM" classify "$T/grid.mdpm" "$T/grid.demo" --layout 3x3
 expect 0 "score --layout" "$MDPM" score "$EX/grid.mdp" "$T/pol" --layout 4x4
+expect 0 "solve --layout" "$MDPM" solve "$EX/grid.mdp" --layout 4x4
+[ "$(sed -n 4p "$T/out")" = " $(printf '\342\206\222')  $(printf '\342\206\222')  $(printf '\342\206\222')  $(printf '\342\206\221') " ] && ok "solve --layout: the last row goes right to the goal" || bad "solve --layout: the last row goes right to the goal"
 expect 2 "classify --sigma 0" "$MDPM" classify "$T/fig1.mdpm" "$T/fig1.demo" --sigma 0
 expect 2 "classify without DEMO" "$MDPM" classify "$T/fig1.mdpm"
 expect 1 "classify a corrupt metric" "$MDPM" classify "$T/flip.mdpm" "$T/fig1.demo"

@@ -8,6 +8,7 @@
 #include <string.h>
 
 #include "cli.h"
+#include "layout.h"
 #include "xp.h"
 
 static const char solve_help[] =
@@ -21,6 +22,8 @@ static const char solve_help[] =
     "  --gamma G      discount in [0,1); default: the model's discount: line, else 0.95\n"
     "  --tol T        bound on |V - V*| (default 1e-10)\n"
     "  --tie T        actions within T of the best are optimal (default 1e-7)\n"
+    "  --layout CxR   instead, the greedy policy as C columns x R rows of arrows\n"
+    "                 (as 'mdpm classify --layout')\n"
     "  --reward KIND  ignore the model's rewards and draw one with --seed: uniform\n"
     "                 (r(x) ~ U[0,1)), goal (r = 1 at one state) or sparse (n/10\n"
     "                 states U[0,1)); the default when the model has no reward\n"
@@ -198,7 +201,7 @@ static void print_solution(const mdpm_model *mdl, const double *V, const double 
 static int cmd_solve_demo(int demo, int argc, char **argv)
 {
     const char *cmd = demo ? "demo" : "solve";
-    const char *path = NULL, *opt, *pos;
+    const char *path = NULL, *opt, *pos, *layout = NULL;
     double gamma = XP_SOLVE_GAMMA, tol = XP_SOLVE_TOL, tie = XP_TIE_TOL, frac = -1, eta = 0;
     uint64_t seed = 1, count = 0;
     int reward = -1, gamma_given = 0;
@@ -223,6 +226,8 @@ static int cmd_solve_demo(int demo, int argc, char **argv)
             tol = cli_double(&a, cli_value(&a));
             if (!(tol > 0))
                 cli_usage_error(cmd, "--tol must be > 0, got %g", tol);
+        } else if (!demo && cli_is(opt, "--layout", NULL)) {
+            layout = cli_value(&a);
         } else if (!demo && cli_is(opt, "--tie", NULL)) {
             tie = cli_double(&a, cli_value(&a));
             if (tie < 0)
@@ -269,7 +274,17 @@ static int cmd_solve_demo(int demo, int argc, char **argv)
                         &Q, &V, &opt_set);
     if (!rc) {
         uint32_t n = mdl->n_states, m = mdl->n_actions;
-        if (!demo) {
+        if (!demo && layout) {
+            uint32_t cols, rows;
+            layout_parse(cmd, layout, n, &cols, &rows);
+            int32_t *best = malloc((n ? n : 1) * sizeof *best);
+            for (uint32_t st = 0; best && st < n; st++)
+                best[st] = (int32_t)xp_greedy(m, Q + (size_t)st * m);
+            layout_policy lp = {n, m, (const char *const *)mdl->action_names, best, NULL, NULL};
+            if (!best || layout_text(stdout, &lp, cols, rows))
+                rc = EXIT_FAIL;
+            free(best);
+        } else if (!demo) {
             print_solution(mdl, V, Q, opt_set);
         } else {
             char b1[16], b2[16];
