@@ -13,15 +13,16 @@
 
 /* ------------------------------------------------------------------ fig4 */
 
-enum { F4_VAR, F4_RAND, F4_BIAS, F4_PERM, F4_NSER };
+enum { F4_VAR, F4_RAND, F4_BIAS, F4_PERM, F4_EER, F4_NSER };
 static const xpr_series f4_series[F4_NSER] = {
     {"variance", "posterior variance (active)", 0},
     {"random", "random", 0},
     {"biased", "biased (fewer neighbours first)", 0},
     {"permutation", "permutation", 0},
+    {"eer", "expected error reduction (mdpm query's default)", 0},
 };
 static const int f4_strategy[F4_NSER] = {MDPM_QUERY_VARIANCE, MDPM_QUERY_RANDOM, MDPM_QUERY_BIASED,
-                                         MDPM_QUERY_PERMUTATION};
+                                         MDPM_QUERY_PERMUTATION, MDPM_QUERY_EER};
 
 typedef struct f4_cfg {
     const xp_run_opts *o;

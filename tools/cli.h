@@ -115,6 +115,7 @@ int cmd_classify(int argc, char **argv);
 int cmd_query(int argc, char **argv);
 int cmd_export_c(int argc, char **argv);
 int cmd_gen(int argc, char **argv);
+int cmd_score(int argc, char **argv);
 int cmd_solve(int argc, char **argv);
 int cmd_demo(int argc, char **argv);
 int cmd_experiment(int argc, char **argv);

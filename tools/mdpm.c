@@ -15,6 +15,7 @@ static const struct {
     {"dump", cmd_dump, "print a metric file's distances as TSV"},
     {"classify", cmd_classify, "generalize a demonstration to a policy for every state"},
     {"query", cmd_query, "suggest the state to demonstrate next"},
+    {"score", cmd_score, "rate a policy from classify against a model's optimal policy"},
     {"export-c", cmd_export_c, "print a metric file as a const C array for firmware"},
     {"convert", cmd_convert, "rewrite a metric file in the other store (pairs or states)"},
     {"gen", cmd_gen, "write a seeded random, grid or cluster model"},

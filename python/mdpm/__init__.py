@@ -240,7 +240,11 @@ def ground_distance(model, kind="hops"):
 
 # -------------------------------------------------------------- compile
 
-def compile(model, gamma=0.9, ground_weight=None, reward_weight=0.0, ground="hops", tol=1e-6,
+#: gamma of :func:`compile` when the model has no ``discount:`` line
+COMPILE_GAMMA = 0.9
+
+
+def compile(model, gamma=None, ground_weight=None, reward_weight=0.0, ground="hops", tol=1e-6,
             precision="f32", threads=None, max_iter=1000, progress=None, solver="fast",
             names=True):
     """Compute the lax-bisimulation metric of ``model`` (docs/metric.md).
@@ -251,7 +255,9 @@ def compile(model, gamma=0.9, ground_weight=None, reward_weight=0.0, ground="hop
         d_{k+1}(x,y) = Hausdorff_{delta_{d_k}}({x} x A, {y} x A),  d_0 = ground
 
     * ``model``: a :class:`Model` (or a path, read with :meth:`Model.read`).
-    * ``gamma`` in [0, 1]; ``ground_weight`` c_g (None: 1 - gamma);
+    * ``gamma`` in [0, 1]; None: the model's ``discount:`` when it has one,
+      else 0.9 (as ``mdpm compile`` without ``--gamma``);
+      ``ground_weight`` c_g (None: 1 - gamma);
       ``reward_weight`` c_r; c_g + c_r <= 1.
     * ``ground``: ``"hops"``, ``"zero-one"``, an (n, n) array (in [0, 1],
       symmetric, 0 on the diagonal) or the path of a ground-distance file.
@@ -271,6 +277,8 @@ def compile(model, gamma=0.9, ground_weight=None, reward_weight=0.0, ground="hop
     Returns a :class:`Metric`.
     """
     model = _model_of(model)
+    if gamma is None:
+        gamma = model.discount if model.discount is not None else COMPILE_GAMMA
     g = _real(gamma, "gamma")
     cg = math.nan if ground_weight is None else _real(ground_weight, "ground_weight")
     cr = _real(reward_weight, "reward_weight")
@@ -539,7 +547,7 @@ def load(path):
 
 # ---------------------------------------------------------------- solve
 
-#: gamma of :func:`solve` when the model has no discount below 1
+#: gamma of :func:`solve` when the model has no ``discount:`` line
 SOLVE_GAMMA = 0.95
 
 
@@ -548,14 +556,17 @@ def solve(model, gamma=None, tol=1e-10, max_iter=10_000_000):
 
     ``Q[s, a] = r[s, a] + gamma sum_t P[s, a, t] V(t)``, ``V = Q.max(1)``,
     iterated until |V - V*| <= ``tol``.  ``gamma``: None for the model's
-    ``discount:`` when it has one below 1, else 0.95 (``mdpm solve``'s
-    default).  Rewards are the model's own (all zero gives Q = 0).
+    ``discount:`` when it has one (as ``mdpm solve``; a discount of 1 is
+    refused, value iteration needs gamma < 1), else 0.95.  Rewards are the model's own (all zero gives Q = 0).
     Returns Q, (n, m) float64.
     """
     model = _model_of(model)
     if gamma is None:
         d = model.discount
-        gamma = d if d is not None and d < 1 else SOLVE_GAMMA
+        if d is not None and not d < 1:
+            raise ValueError(f"the model has discount: {d:g}; value iteration needs a discount "
+                             "below 1: give gamma")
+        gamma = d if d is not None else SOLVE_GAMMA
     g = _real(gamma, "gamma")
     if not 0 <= g < 1:
         raise ValueError(f"gamma must be in [0, 1) for value iteration, got {g}")

@@ -1039,7 +1039,7 @@ PyMODINIT_FUNC PyInit__mdpm(void)
         PyModule_AddIntConstant(mod, "FLAG_CONVERGED", MDPM_FLAG_CONVERGED) ||
         PyModule_AddIntConstant(mod, "SIGMA_GRID_LEN", MDPM_SIGMA_GRID_LEN) ||
         /* what `mdpm query` does without --strategy (tools/cmd_learn.c) */
-        PyModule_AddIntConstant(mod, "QUERY_DEFAULT", MDPM_QUERY_VARIANCE)) {
+        PyModule_AddIntConstant(mod, "QUERY_DEFAULT", MDPM_QUERY_DEFAULT)) {
         Py_DECREF(mod);
         return NULL;
     }
