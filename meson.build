@@ -49,7 +49,6 @@ if not glpk_dep.found()
 endif
 m_dep = cc.find_library('m', required : false)
 thread_dep = dependency('threads', required : false)
-thread_args = thread_dep.found() ? ['-DMDPM_HAVE_THREADS=1'] : ['-DMDPM_HAVE_THREADS=0']
 
 subdir('lib/host')
 

@@ -1,7 +1,19 @@
-mdpm_src = files('ctx.c', 'model.c', 'ground.c', 'compile.c', 'kantorovich.c', 'transport.c', 'file.c', 'learn.c', 'gen.c', 'text.c')
-mdpm_lib = static_library('mdpm', mdpm_src,
+# The build's settings as a generated header (mdpm_config.h.in), not -D
+# flags, so that a build of these files outside Meson fails at the missing
+# header instead of reading MDPM_HAVE_THREADS as 0.
+mdpm_conf = configuration_data()
+mdpm_conf.set10('MDPM_HAVE_THREADS', thread_dep.found())
+mdpm_config_h = configure_file(input : 'mdpm_config.h.in', output : 'mdpm_config.h',
+  configuration : mdpm_conf)
+
+# The compiler's files (compile_int.h) are one translation unit,
+# compile_all.c; each is listed for the build to track.
+mdpm_compiler_parts = files('compile.c', 'lpterm.c', 'anchor.c', 'store.c', 'pool.c', 'checkpoint.c',
+  'compile_int.h')
+mdpm_src = files('ctx.c', 'model.c', 'ground.c', 'compile_all.c', 'kantorovich.c', 'transport.c', 'file.c', 'learn.c', 'gen.c', 'text.c')
+mdpm_lib = static_library('mdpm', mdpm_src, mdpm_config_h,
   include_directories : inc,
   dependencies : [glpk_dep, m_dep, thread_dep],
-  c_args : thread_args,
+  extra_files : mdpm_compiler_parts,
   link_with : mdpm_rt_lib,
   install : true)
