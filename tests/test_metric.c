@@ -14,6 +14,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include "mdpm/mdpm.h"
@@ -842,6 +843,81 @@ static int stop_after(void *ud, uint32_t k, const double *d_prev, const double *
     return k >= *(const uint32_t *)ud;
 }
 
+/* The format's versions (formats/checkpoint.md): a checkpoint written as
+ * version 3 (magic MDPMCKP1, the same layout) resumes to the same bytes as
+ * one run; version 2 under either magic is refused.  And a checkpoint that
+ * exists but cannot be read -- here a directory, which fails for root too
+ * -- fails the compile instead of silently starting over. */
+static void test_checkpoint_versions(void **state)
+{
+    (void)state;
+    rng = 11;
+    mdpm_model *mod = random_model(8, 3, 1);
+    char path[] = "/tmp/mdpm-test-ckpt-XXXXXX";
+    temp_path(path);
+    mdpm_compile_opts o;
+    mdpm_compile_opts_default(&o);
+    o.tol = 1e-9;
+    mdpm_metric *whole, *resumed;
+    assert_int_equal(mdpm_compile(ctx, mod, &o, &whole), 0);
+    uint32_t stop = 7;
+    o.checkpoint_path = path;
+    o.checkpoint_every = 3;
+    o.on_iterate = stop_after;
+    o.on_iterate_ud = &stop;
+    assert_int_equal(mdpm_compile(ctx, mod, &o, &resumed), MDPM_ERR_INTERRUPTED);
+    o.on_iterate = NULL;
+    o.resume = 1;
+    /* the file as version 3 wrote it: old magic, version 3, CRC fixed up */
+    FILE *f = fopen(path, "rb");
+    assert_non_null(f);
+    static uint8_t buf[1 << 20];
+    size_t len = fread(buf, 1, sizeof buf, f);
+    fclose(f);
+    assert_true(len > 100 && len < sizeof buf);
+    assert_memory_equal(buf, "MDPMCKPT", 8);
+    uint32_t v;
+    memcpy(&v, buf + 8, 4);
+    assert_int_equal(v, 4);
+    for (int variant = 0; variant < 3; variant++) {
+        /* 0: version 3 with its magic (resumes); 1: version 2 with the
+         * magic of 1-3, 2: version 3 with the new magic (both refused) */
+        memcpy(buf, variant == 2 ? "MDPMCKPT" : "MDPMCKP1", 8);
+        v = variant == 1 ? 2 : 3;
+        memcpy(buf + 8, &v, 4);
+        uint32_t crc = mdpm_crc32(0, buf, len - 4);
+        memcpy(buf + len - 4, &crc, 4);
+        f = fopen(path, "wb");
+        assert_non_null(f);
+        assert_int_equal(fwrite(buf, 1, len, f), len);
+        fclose(f);
+        int rc = mdpm_compile(ctx, mod, &o, &resumed);
+        if (variant) {
+            assert_int_equal(rc, MDPM_ERR_PARSE);
+            assert_non_null(strstr(mdpm_last_diag(ctx)->message, "of this version"));
+            continue;
+        }
+        assert_int_equal(rc, 0);
+        assert_int_equal(resumed->iterations, whole->iterations);
+        assert_memory_equal(resumed->D, whole->D, (size_t)24 * 23 / 2 * sizeof(double));
+        assert_memory_equal(resumed->d, whole->d, (size_t)8 * 7 / 2 * sizeof(double));
+        mdpm_metric_free(ctx, resumed);
+    }
+    remove(path);
+    /* unreadable: a directory where the checkpoint should be */
+    assert_int_equal(mkdir(path, 0700), 0);
+    o.checkpoint_every = 1000; /* no save would fail first */
+    assert_int_equal(mdpm_compile(ctx, mod, &o, &resumed), MDPM_ERR_IO);
+    assert_non_null(strstr(mdpm_last_diag(ctx)->message, "read error"));
+    assert_int_equal(rmdir(path), 0);
+    /* missing: starts from the beginning, the same metric */
+    assert_int_equal(mdpm_compile(ctx, mod, &o, &resumed), 0);
+    assert_memory_equal(resumed->D, whole->D, (size_t)24 * 23 / 2 * sizeof(double));
+    mdpm_metric_free(ctx, resumed);
+    mdpm_metric_free(ctx, whole);
+    mdpm_model_free(ctx, mod);
+}
+
 /* Resuming late in a run on a model with duplicate actions (the clusters:
  * noop and walks into walls) gives the bytes of an uninterrupted run.  By
  * iteration 40 the fast solver's anchors have been taken over distinct
@@ -1088,6 +1164,7 @@ int main(void)
         cmocka_unit_test(test_threads_bit_identical),
         cmocka_unit_test(test_checkpoint_resume),
         cmocka_unit_test(test_checkpoint_resume_late),
+        cmocka_unit_test(test_checkpoint_versions),
         cmocka_unit_test(test_checkpoint_crafted),
         cmocka_unit_test(test_option_checks),
         cmocka_unit_test(test_cancel),

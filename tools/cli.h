@@ -7,7 +7,7 @@
 
 #include "mdpm/mdpm.h"
 
-/* Exit codes (docs/cli.md). */
+/* Exit codes (README.md, "Every command has --help"). */
 enum {
     EXIT_OK = 0,
     EXIT_FAIL = 1,      /* the operation failed: invalid metric file, I/O, LP */

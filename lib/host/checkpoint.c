@@ -10,7 +10,13 @@
  */
 #include "compile_int.h"
 
-#define CKPT_MAGIC "MDPMCKP1"
+/* The signature and layout revision.  Versions 1-3 were written with the
+ * magic MDPMCKP1, whose 1 was never a version; from version 4 (version 3's
+ * layout, unchanged) the magic carries no number.  A version-3 file still
+ * resumes: same layout, same state, so the same bytes at the end. */
+#define CKPT_MAGIC "MDPMCKPT"
+#define CKPT_VERSION 4
+#define CKPT_MAGIC_V3 "MDPMCKP1"
 
 typedef struct ckpt_head {
     char magic[8];
@@ -68,7 +74,7 @@ static void ckpt_head_fill(const compiler *c, ckpt_head *h, uint32_t it, double 
 {
     memset(h, 0, sizeof *h);
     memcpy(h->magic, CKPT_MAGIC, 8);
-    h->version = 3;
+    h->version = CKPT_VERSION;
     h->solver = (uint32_t)c->o->solver;
     h->model_hash = c->m->source_hash;
     h->d0_hash = mdpm_fnv1a64(c->d0, (size_t)c->n * c->n * sizeof(double));
@@ -140,12 +146,17 @@ static int ckpt_state_ok(const compiler *c, uint32_t it)
 }
 
 /* Restore a checkpoint into d and the solver state; *it and *change get the
- * iteration it was taken after.  MDPM_ERR_IO when the file does not exist. */
+ * iteration it was taken after.  CKPT_MISSING when there is no such file;
+ * a file that exists but cannot be read (EACCES, EISDIR, ...) is an error
+ * like a corrupt one: resuming must not silently start over. */
 MDPM_CF int ckpt_load(compiler *c, double *d, uint32_t *it, double *change)
 {
     const char *path = c->o->checkpoint_path;
     uint8_t *buf;
     size_t len;
+    struct stat st;
+    if (stat(path, &st) != 0 && errno == ENOENT)
+        return CKPT_MISSING;
     int rc = mdpm_read_file(c->ctx, path, &buf, &len);
     if (rc)
         return rc;
@@ -158,7 +169,8 @@ MDPM_CF int ckpt_load(compiler *c, double *d, uint32_t *it, double *change)
     memcpy(&h, buf, sizeof h);
     uint32_t crc;
     memcpy(&crc, buf + len - 4, 4);
-    if (memcmp(h.magic, CKPT_MAGIC, 8) || h.version != 3) {
+    if (!(memcmp(h.magic, CKPT_MAGIC, 8) == 0 && h.version == CKPT_VERSION) &&
+        !(memcmp(h.magic, CKPT_MAGIC_V3, 8) == 0 && h.version == 3)) {
         mdpm__diag(c->ctx, path, 0, 0, "not an mdpm checkpoint of this version");
         goto out;
     }
@@ -167,6 +179,8 @@ MDPM_CF int ckpt_load(compiler *c, double *d, uint32_t *it, double *change)
         goto out;
     }
     ckpt_head_fill(c, &want, h.iter, h.change);
+    memcpy(want.magic, h.magic, 8); /* either signature: checked above */
+    want.version = h.version;
     if (memcmp(&h, &want, sizeof h) != 0) {
         mdpm__diag(c->ctx, path, 0, 0,
                    "checkpoint was made for another model or other parameters; "

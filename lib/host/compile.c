@@ -233,7 +233,7 @@ int mdpm_compile(mdpm_ctx *ctx, const mdpm_model *m, const mdpm_compile_opts *o,
             first = done_it + 1; /* checkpoints are only taken before convergence */
             prev_change = change;
             c.prog.change = change;
-        } else if (rc != MDPM_ERR_IO) {
+        } else if (rc != CKPT_MISSING) {
             goto fail; /* exists but unusable: say so rather than start over */
         }
         rc = MDPM_OK;
