@@ -60,7 +60,28 @@ subdir('experiments')
 subdir('tools')
 subdir('bench')
 
-if get_option('tests')
+# The test suite: 'auto' (the default) builds it when CMocka is installed,
+# and otherwise says so and leaves it out, so that a plain `meson setup
+# build` works on a machine without the test tools; 'enabled' (scripts/test,
+# CI) makes a missing tool an error.
+tests_opt = get_option('tests')
+cmocka_dep = dependency('cmocka', required : false)
+if not cmocka_dep.found() and not tests_opt.disabled()
+  cmocka_lib = cc.find_library('cmocka', required : false)
+  if cmocka_lib.found() and cc.has_header('cmocka.h',
+      prefix : '#include <stdarg.h>\n#include <stddef.h>\n#include <stdint.h>\n#include <setjmp.h>')
+    cmocka_dep = declare_dependency(dependencies : cmocka_lib)
+  endif
+endif
+if tests_opt.disabled()
+  message('tests: not built (-Dtests=disabled)')
+elif not cmocka_dep.found()
+  if tests_opt.enabled()
+    error('CMocka not found: install it with `apt-get install libcmocka-dev` (or scripts/deps.sh test)')
+  endif
+  message('tests SKIPPED: CMocka not found, so `meson test` runs no unit tests ' +
+          '(apt-get install libcmocka-dev, or scripts/deps.sh test)')
+else
   subdir('tests')
   subdir('tests/fuzz')
 endif

@@ -10,7 +10,7 @@ command -v gnuplot >/dev/null 2>&1 || {
     if [ "$(id -u)" -eq 0 ]; then SUDO=""; else SUDO="sudo"; fi
     $SUDO apt-get install -y -qq gnuplot-nox >/dev/null
 }
-[ -d build ] || meson setup build -Dtests=false >/dev/null
+[ -d build ] || meson setup build -Dtests=disabled >/dev/null
 meson compile -C build >/dev/null
 mkdir -p docs/results
 build/bench/bench_compile --plot docs/results/bench-plot.tsv "$@" | tee docs/results/bench.tsv

@@ -91,7 +91,7 @@ for t in meson ninja cc awk timeout; do
     fi
 done
 if [ ! -d build ]; then
-    meson setup build -Dtests=false >/dev/null
+    meson setup build -Dtests=disabled >/dev/null
 fi
 if ! ninja -C build tools/mdpm >/dev/null; then
     result "FAIL host: ninja -C build tools/mdpm"

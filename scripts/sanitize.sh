@@ -59,7 +59,7 @@ if [ -n "${SANITIZE_SKIP_VALGRIND:-}" ]; then
     exit 0
 fi
 [ -d build-valgrind ] ||
-    meson setup build-valgrind -Dtests=false -Dbuildtype=debugoptimized >/dev/null
+    meson setup build-valgrind -Dtests=disabled -Dbuildtype=debugoptimized >/dev/null
 meson compile -C build-valgrind tools/mdpm:executable >/dev/null || meson compile -C build-valgrind tools/mdpm:executable
 MDPM=$root/build-valgrind/tools/mdpm
 T=$(mktemp -d)

@@ -1,11 +1,4 @@
-cmocka_dep = dependency('cmocka', required : false)
-if not cmocka_dep.found()
-  cmocka_lib = cc.find_library('cmocka', required : false)
-  if not cmocka_lib.found() or not cc.has_header('cmocka.h', prefix : '#include <stdarg.h>\n#include <stddef.h>\n#include <stdint.h>\n#include <setjmp.h>')
-    error('CMocka not found: install it with `apt-get install libcmocka-dev`')
-  endif
-  cmocka_dep = declare_dependency(dependencies : cmocka_lib)
-endif
+# cmocka_dep: the top-level meson.build (the 'tests' feature).
 
 test_env = environment()
 test_env.set('MDPM_TEST_DATA', meson.current_source_dir() / 'data')
@@ -17,6 +10,7 @@ unit_tests = {
   'ground' : files('test_ground.c'),
   'format' : files('test_format.c'),
   'kantorovich' : files('test_kantorovich.c'),
+  'transport' : files('test_transport.c'),
   'metric' : files('test_metric.c'),
   'runtime' : files('test_runtime.c'),
 }
@@ -58,12 +52,16 @@ test('cli', sh, args : [files('cli_test.sh')], env : test_env, timeout : 300, is
 # whole metric.  Debian's python3 has SciPy; a pyenv or venv python on PATH
 # may not, so prefer the system one.
 py = find_program('/usr/bin/python3', 'python3')
-if run_command(py, '-c', 'import scipy, numpy', check : false).returncode() != 0
-  error('the reference test needs SciPy: apt-get install python3-scipy (scripts/test does this)')
+if run_command(py, '-c', 'import scipy, numpy', check : false).returncode() == 0
+  test('classify', py, args : [files('ref/check_classify.py')], env : test_env, timeout : 120)
+  test('reference', py, args : [files('ref/check_compile.py'), '--quick'], env : test_env,
+    timeout : 600)
+elif get_option('tests').enabled()
+  error('the reference tests need SciPy: apt-get install python3-scipy (scripts/deps.sh test does this)')
+else
+  message('tests "classify" and "reference" SKIPPED: SciPy not found ' +
+          '(apt-get install python3-scipy, or scripts/deps.sh test)')
 endif
-test('classify', py, args : [files('ref/check_classify.py')], env : test_env, timeout : 120)
-test('reference', py, args : [files('ref/check_compile.py'), '--quick'], env : test_env,
-  timeout : 600)
 
 # mdpm as a subproject and as an installed library (pkg-config).
 test('consumer', sh, args : [files('consumer/consumer_test.sh'), meson.project_source_root()],

@@ -294,7 +294,7 @@ int mdpm__tp_solve(mdpm_tp *w, uint32_t m, uint32_t n, const double *a, const do
             return MDPM_ERR_LP; /* cannot happen for a staircase */
     }
     tree_flows(w, m, n, a, b);
-    uint32_t np = 0, degenerate = 0, cap = 50u * nodes + 1000u, gen = 0;
+    uint32_t np = 0, degenerate = 0, cap = w->pivot_cap ? w->pivot_cap : 50u * nodes + 1000u, gen = 0;
     for (;;) {
         tree_duals(w, n, nodes);
         int bland = degenerate > nodes, found = 0;

@@ -14,7 +14,7 @@ bad() { fail=$((fail + 1)); echo "FAIL $1"; }
 mkdir -p "$T/sub/subprojects"
 cp "$src/tests/consumer/meson.build" "$src/tests/consumer/consumer.c" "$T/sub/"
 ln -s "$src" "$T/sub/subprojects/mdpm"
-if meson setup "$T/sub/b" "$T/sub" -Dmdpm:runtime_only=true -Dmdpm:rt_real=float -Dmdpm:tests=false \
+if meson setup "$T/sub/b" "$T/sub" -Dmdpm:runtime_only=true -Dmdpm:rt_real=float -Dmdpm:tests=disabled \
         >"$T/sub.log" 2>&1 && meson compile -C "$T/sub/b" >>"$T/sub.log" 2>&1 &&
     "$T/sub/b/consumer" >"$T/out" 2>&1 && grep -q "sizeof(mdpm_real) = 4" "$T/out"; then
     ok "subproject build (runtime only, float) links and runs"
@@ -24,7 +24,7 @@ fi
 grep -q "glpk" "$T/sub/b/build.ninja" && bad "runtime-only subproject pulls in GLPK" || ok "runtime-only subproject needs no GLPK"
 
 # 2. installed: headers, libraries, tool and pkg-config files
-if meson setup "$T/inst-b" "$src" -Dtests=false --prefix=/usr >"$T/inst.log" 2>&1 &&
+if meson setup "$T/inst-b" "$src" -Dtests=disabled --prefix=/usr >"$T/inst.log" 2>&1 &&
     meson compile -C "$T/inst-b" >>"$T/inst.log" 2>&1 &&
     DESTDIR="$T/root" meson install -C "$T/inst-b" >>"$T/inst.log" 2>&1; then
     ok "meson install"
