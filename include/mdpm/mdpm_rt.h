@@ -33,11 +33,20 @@ extern "C" {
  * uses), float otherwise (microcontrollers; meson option rt_real=float).
  * The define travels with the library's pkg-config Cflags and Meson
  * dependency, so a caller always sees the type the library was built with.
+ *
+ * A caller built with the other type would pass floats where the library
+ * reads doubles, silently.  So the open function's symbol names the type:
+ * mdpm_rt_open is mdpm_rt_open_f64 or mdpm_rt_open_f32, and such a caller
+ * fails to link ("undefined reference to mdpm_rt_open_f32") instead.  It
+ * costs no byte.  Bindings that look symbols up by name (dlsym, ctypes) use
+ * the suffixed name of the library they load.
  */
 #if defined(MDPM_RT_DOUBLE) && MDPM_RT_DOUBLE
 typedef double mdpm_real;
+#define mdpm_rt_open mdpm_rt_open_f64
 #else
 typedef float mdpm_real;
+#define mdpm_rt_open mdpm_rt_open_f32
 #endif
 
 /* Error codes.  Stable: the numbers are part of the API. */
