@@ -209,8 +209,8 @@ int mdpm_ground_parse(mdpm_ctx *ctx, const char *text, size_t len, const char *f
 typedef struct mdpm_progress {
     uint32_t iteration;       /* 1-based; the final pass reports the number of
                                  iterations run + 1 (mdpm_metric.iterations
-                                 + 1: max_iter + 1 only when the iteration
-                                 did not converge before max_iter) */
+                                 + 1; max_iter + 1 only when all max_iter
+                                 iterations ran) */
     int final_pass;           /* 1 while computing D from d* */
     uint64_t pairs_done, pairs_total; /* within this iteration / pass */
     double change;            /* last completed iteration's sup change, or -1 */
