@@ -764,6 +764,41 @@ static int cancel_at_fourth(void *ud, const mdpm_progress *p)
     return !p->final_pass && p->iteration >= 4 && p->pairs_done == p->pairs_total;
 }
 
+/* progress: the iteration the final pass reports. */
+static int record_final(void *ud, const mdpm_progress *p)
+{
+    if (p->final_pass)
+        *(uint32_t *)ud = p->iteration;
+    return 0;
+}
+
+/* mdpm.h: the final pass reports the number of iterations run + 1, which
+ * is max_iter + 1 only when every one of them ran. */
+static void test_progress_final_iteration(void **state)
+{
+    (void)state;
+    rng = 12;
+    mdpm_model *mod = random_model(6, 2, 0);
+    for (uint32_t max_iter = 3; max_iter <= 1000; max_iter += 997) {
+        mdpm_compile_opts o;
+        mdpm_compile_opts_default(&o);
+        o.max_iter = max_iter;
+        o.progress = record_final;
+        o.progress_interval = 0;
+        uint32_t seen = 0;
+        o.progress_ud = &seen;
+        mdpm_metric *mt;
+        assert_int_equal(mdpm_compile(ctx, mod, &o, &mt), 0);
+        assert_int_equal(seen, mt->iterations + 1);
+        if (max_iter == 3)
+            assert_int_equal(mt->iterations, 3); /* did not converge in 3 */
+        else
+            assert_true(mt->converged && mt->iterations < max_iter);
+        mdpm_metric_free(ctx, mt);
+    }
+    mdpm_model_free(ctx, mod);
+}
+
 /* Interrupt after a checkpoint, resume: bit-identical to one run (both solvers). */
 static void test_checkpoint_resume(void **state)
 {
@@ -1162,6 +1197,7 @@ int main(void)
         cmocka_unit_test(test_fast_equals_reference),
         cmocka_unit_test(test_duplicate_actions),
         cmocka_unit_test(test_threads_bit_identical),
+        cmocka_unit_test(test_progress_final_iteration),
         cmocka_unit_test(test_checkpoint_resume),
         cmocka_unit_test(test_checkpoint_resume_late),
         cmocka_unit_test(test_checkpoint_versions),
