@@ -18,6 +18,7 @@ unit_tests = {
   'format' : files('test_format.c'),
   'kantorovich' : files('test_kantorovich.c'),
   'metric' : files('test_metric.c'),
+  'pi' : files('test_pi.c'),
   'runtime' : files('test_runtime.c'),
 }
 

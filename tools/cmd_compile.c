@@ -27,8 +27,10 @@ static const char compile_help[] =
     "                         0 stores D = delta_{d0} (the ground metric, one pass)\n"
     "  --precision P          f32, u16 (default) or u8 storage of distances\n"
     "  --prob-tol T           allowed |row sum - 1| in the model (default 1e-5)\n"
-    "  --solver S             fast (default) or reference (a fresh GLPK simplex per\n"
-    "                         LP: the ground truth; docs/performance.md)\n"
+    "  --solver S             fast (default), reference (a fresh GLPK simplex per\n"
+    "                         LP: the ground truth) or pi (policy iteration: few\n"
+    "                         passes, for 1-action chains and gamma near 1;\n"
+    "                         no checkpoints; docs/performance.md)\n"
     "  --threads N            worker threads (default: one per CPU); the output is\n"
     "                         bit-identical for every N\n"
     "  --no-names             do not store state/action names in OUT\n"
@@ -152,8 +154,10 @@ int cmd_compile(int argc, char **argv)
                 o.solver = MDPM_SOLVER_FAST;
             else if (!strcmp(v, "reference"))
                 o.solver = MDPM_SOLVER_REFERENCE;
+            else if (!strcmp(v, "pi"))
+                o.solver = MDPM_SOLVER_PI;
             else
-                cli_usage_error("compile", "--solver must be fast or reference, got '%s'", v);
+                cli_usage_error("compile", "--solver must be fast, reference or pi, got '%s'", v);
         } else if (cli_is(opt, "--threads", NULL)) {
             o.threads = cli_u32(&a, cli_value(&a));
             if (o.threads == 0 || o.threads > 256)

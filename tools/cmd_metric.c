@@ -117,6 +117,7 @@ int cmd_inspect(int argc, char **argv)
             printf("null");
         printf(",\"converged\":%s,\"model_hash\":\"%016" PRIx64 "\",\"has_names\":%s",
                conv ? "true" : "false", hash, v.state_names ? "true" : "false");
+        printf(",\"policy_iteration\":%s", v.flags & MDPM_FLAG_POLICY_ITERATION ? "true" : "false");
         if (v.state_names) {
             printf(",\"state_names\":[");
             for (uint32_t x = 0; x < v.n_states; x++) {
@@ -149,6 +150,8 @@ int cmd_inspect(int argc, char **argv)
         printf("gamma:          %.9g\n", gamma);
         printf("iterations:     %u (%s), last change %.6g\n", v.iterations,
                conv ? "converged" : "stopped by --max-iter", chg);
+        printf("solver:         %s\n", v.flags & MDPM_FLAG_POLICY_ITERATION
+                                            ? "policy iteration (--solver pi)" : "value iteration");
         if (bv)
             printf("bound:          |d - d*| <= %.6g (tolerance %.6g)\n", bound, tol);
         else if (v.iterations == 0)

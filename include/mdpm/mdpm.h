@@ -221,9 +221,12 @@ typedef struct mdpm_progress {
 /* Return non-zero to cancel: mdpm_compile() then returns MDPM_ERR_INTERRUPTED. */
 typedef int (*mdpm_progress_fn)(void *ud, const mdpm_progress *p);
 
-/* Kantorovich solvers: both exact; the reference path is the ground truth
- * (a fresh GLPK simplex per LP), the fast path is the default. */
-enum mdpm_solver { MDPM_SOLVER_REFERENCE = 0, MDPM_SOLVER_FAST = 1 };
+/* Solvers: all exact; the reference path is the ground truth (a fresh GLPK
+ * simplex per LP), the fast path is the default.  MDPM_SOLVER_PI reaches
+ * the same fixed point by policy iteration (docs/performance.md, "Policy
+ * iteration"): fewer passes, each followed by a linear solve; it refuses
+ * checkpoints.  Its metric file carries MDPM_FLAG_POLICY_ITERATION. */
+enum mdpm_solver { MDPM_SOLVER_REFERENCE = 0, MDPM_SOLVER_FAST = 1, MDPM_SOLVER_PI = 2 };
 
 typedef struct mdpm_compile_opts {
     double gamma;             /* default 0.9 */
@@ -277,6 +280,8 @@ typedef struct mdpm_metric {
     uint64_t lps_bounded;     /* fast path: terms bounds showed could not matter */
     uint64_t pairs_anchored;  /* fast path: state-pair evaluations that looked only
                                  at an anchor's candidates (docs/performance.md) */
+    int policy_iteration;     /* 1: computed by MDPM_SOLVER_PI */
+    uint64_t matvecs;         /* pi: products with a policy's matrix, in all */
     void *priv_;
 } mdpm_metric;
 

@@ -75,7 +75,8 @@
 #define MDPM_FLAG_HAS_NAMES 0x1u /* name sections present */
 #define MDPM_FLAG_BOUND_VALID 0x2u /* gamma < 1: `bound` bounds |d - d*| */
 #define MDPM_FLAG_CONVERGED 0x4u /* stopped by tolerance, not by max-iter */
-#define MDPM_FLAG_ALL 0x7u
+#define MDPM_FLAG_POLICY_ITERATION 0x8u /* computed by policy iteration (--solver pi) */
+#define MDPM_FLAG_ALL 0xFu
 
 /* Quantization ceilings. */
 #define MDPM_U16_MAX 65535u

@@ -24,6 +24,7 @@
 #endif
 
 #include "kantorovich.h"
+#include "pi.h"
 #include "transport.h"
 
 void mdpm_compile_opts_default(mdpm_compile_opts *o)
@@ -79,7 +80,8 @@ int mdpm_compile_opts_check(mdpm_ctx *ctx, const mdpm_compile_opts *o)
         mdpm__diag(ctx, "", 0, 0, "ground kind 'file' needs a ground matrix");
         return MDPM_ERR_INVAL;
     }
-    if (o->solver != MDPM_SOLVER_REFERENCE && o->solver != MDPM_SOLVER_FAST) {
+    if (o->solver != MDPM_SOLVER_REFERENCE && o->solver != MDPM_SOLVER_FAST &&
+        o->solver != MDPM_SOLVER_PI) {
         mdpm__diag(ctx, "", 0, 0, "unknown solver %d", o->solver);
         return MDPM_ERR_INVAL;
     }
@@ -2353,6 +2355,8 @@ int mdpm_compile(mdpm_ctx *ctx, const mdpm_model *m, const mdpm_compile_opts *o,
     int rc = mdpm_compile_opts_check(ctx, o);
     if (rc)
         return rc;
+    if (o->solver == MDPM_SOLVER_PI)
+        return mdpm__compile_pi(ctx, m, o, out); /* pi.c */
 
     compiler c;
     memset(&c, 0, sizeof c);

@@ -168,7 +168,8 @@ int mdpm_metric_encode(mdpm_ctx *ctx, const mdpm_metric *mt, const mdpm_model *n
     }
     uint32_t flags = (with_names ? MDPM_FLAG_HAS_NAMES : 0) |
                      (mt->bound_valid ? MDPM_FLAG_BOUND_VALID : 0) |
-                     (mt->converged ? MDPM_FLAG_CONVERGED : 0);
+                     (mt->converged ? MDPM_FLAG_CONVERGED : 0) |
+                     (mt->policy_iteration ? MDPM_FLAG_POLICY_ITERATION : 0);
 
     memcpy(p + MDPM_OFF_MAGIC, MDPM_MAGIC_BYTES, MDPM_MAGIC_LEN);
     st16(p + MDPM_OFF_MAJOR, MDPM_FORMAT_MAJOR);

@@ -1,0 +1,214 @@
+#define _POSIX_C_SOURCE 200809L
+/*
+ * test_pi.c -- the policy-iteration solver (--solver pi) against a second
+ * solver run far tighter, and against answers worked by hand.
+ *
+ * Every answer must lie within its own reported bound of the reference:
+ * |d_pi - d_ref| <= bound_pi + bound_ref on every value of d*, and D (which
+ * is delta of the stored d*, gamma-Lipschitz) within gamma times that.  The
+ * reference is the GLPK reference solver at tol 1e-12 where it takes
+ * seconds, the fast solver (itself checked against the reference to 1e-15,
+ * docs/performance.md) at 1e-12 on the clusters.  Policy iteration must also
+ * get there in few passes: a broken evaluation still converges, by the
+ * contraction, but not in a handful of passes.
+ */
+#include <setjmp.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <cmocka.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <unistd.h>
+
+#include "mdpm/mdpm.h"
+
+static mdpm_ctx *ctx;
+
+static int setup(void **state)
+{
+    (void)state;
+    ctx = mdpm_ctx_new(NULL, NULL);
+    return 0;
+}
+
+static int teardown(void **state)
+{
+    (void)state;
+    assert_int_equal(mdpm_ctx_mem_used(ctx), 0);
+    mdpm_ctx_free(ctx);
+    return 0;
+}
+
+static mdpm_metric *run(const mdpm_model *mod, int solver, double gamma, double cr, double tol,
+                        unsigned threads)
+{
+    mdpm_compile_opts o;
+    mdpm_compile_opts_default(&o);
+    o.solver = solver;
+    o.gamma = gamma;
+    o.reward_weight = cr;
+    if (cr > 0)
+        o.ground_weight = (1 - gamma) / 2;
+    o.tol = tol;
+    o.threads = threads;
+    mdpm_metric *mt;
+    int rc = mdpm_compile(ctx, mod, &o, &mt);
+    if (rc)
+        fail_msg("compile failed: %s: %s", mdpm_strerror(rc), mdpm_last_diag(ctx)->message);
+    return mt;
+}
+
+/* pi at tol 1e-10 against `ref_solver` at 1e-12: within the bounds; few passes. */
+static void against(const mdpm_model *mod, int ref_solver, double gamma, double cr, uint32_t max_passes)
+{
+    mdpm_metric *ref = run(mod, ref_solver, gamma, cr, 1e-12, 1);
+    mdpm_metric *pi = run(mod, MDPM_SOLVER_PI, gamma, cr, 1e-10, 1);
+    assert_true(pi->policy_iteration && !ref->policy_iteration);
+    assert_true(pi->converged && pi->bound_valid && pi->bound <= 1e-10);
+    if (pi->iterations > max_passes)
+        fail_msg("pi took %u passes (at most %u expected)", pi->iterations, max_passes);
+    double eps = pi->bound + ref->bound + 1e-13, worst = 0;
+    size_t ns = (size_t)mod->n_states * (mod->n_states - 1) / 2;
+    size_t N = (size_t)mod->n_states * mod->n_actions, np = N * (N - 1) / 2;
+    for (size_t k = 0; k < ns; k++) {
+        double diff = fabs(pi->d[k] - ref->d[k]);
+        worst = diff > worst ? diff : worst;
+        if (!(diff <= eps))
+            fail_msg("d* entry %zu: pi %.17g, reference %.17g (bounds %.3g + %.3g)", k, pi->d[k],
+                     ref->d[k], pi->bound, ref->bound);
+    }
+    for (size_t k = 0; k < np; k++)
+        if (!(fabs(pi->D[k] - ref->D[k]) <= gamma * eps + 1e-13))
+            fail_msg("D entry %zu: pi %.17g, reference %.17g", k, pi->D[k], ref->D[k]);
+    fprintf(stderr, "  %u x %u, gamma %g: pi %u passes, %llu products, largest |d_pi - d_ref| %.2e <= %.2e\n",
+            mod->n_states, mod->n_actions, gamma, pi->iterations, (unsigned long long)pi->matvecs,
+            worst, eps);
+    mdpm_metric_free(ctx, ref);
+    mdpm_metric_free(ctx, pi);
+}
+
+/* Markov chains (one action): policy iteration proper. */
+static void test_chains(void **state)
+{
+    (void)state;
+    static const double g[3] = {0.5, 0.9, 0.99};
+    for (int k = 0; k < 3; k++) {
+        mdpm_model *mod;
+        assert_int_equal(mdpm_gen_random(ctx, 40, 1, 0.08, 0.15, 100 + k, &mod), 0);
+        against(mod, MDPM_SOLVER_REFERENCE, g[k], 0, 12);
+        mdpm_model_free(ctx, mod);
+    }
+}
+
+/* Several actions: the Hausdorff choices are part of the policy; with
+ * rewards (c_r > 0) too. */
+static void test_actions(void **state)
+{
+    (void)state;
+    for (int k = 0; k < 3; k++) {
+        mdpm_model *mod;
+        assert_int_equal(mdpm_gen_random(ctx, 10 + k, 3 + k, 0.2, 0.4, 7 + k, &mod), 0);
+        for (uint32_t p = 0; p < mod->n_states * mod->n_actions; p++)
+            mod->r[p] = (double)((p * 2654435761u) % 97) / 97.0; /* rewards, for c_r */
+        against(mod, MDPM_SOLVER_REFERENCE, 0.9, k == 1 ? 0.3 : 0, 30);
+        mdpm_model_free(ctx, mod);
+    }
+}
+
+/* The clusters: duplicate actions, exact ties, closed forms; gamma 0.9
+ * and 0.99 against the fast solver at 1e-12. */
+static void test_clusters(void **state)
+{
+    (void)state;
+    mdpm_model *mod;
+    assert_int_equal(mdpm_gen_clusters(ctx, 0.3, &mod), 0);
+    against(mod, MDPM_SOLVER_FAST, 0.9, 0, 30);
+    against(mod, MDPM_SOLVER_FAST, 0.99, 0, 80);
+    mdpm_model_free(ctx, mod);
+}
+
+/*
+ * By hand: states 0 and 1 absorbing, 2 -> 0 or 1 with 1/2 each, one action.
+ * Hops: d0(0,2) = d0(1,2) = 1/2, d0(0,1) = 1 (largest finite is 2).
+ * d(0,1) = c_g + g d(0,1) = c_g/(1-g); d(0,2) = c_g/2 + g (d(0,0)/2 +
+ * d(0,1)/2) = c_g/2 + g c_g/(2(1-g)); d(1,2) likewise.
+ */
+static void test_by_hand(void **state)
+{
+    (void)state;
+    double P[9] = {1, 0, 0, 0, 1, 0, 0.5, 0.5, 0};
+    mdpm_model *mod;
+    assert_int_equal(mdpm_model_new(ctx, 3, 1, P, NULL, NULL, NULL, &mod), 0);
+    double g = 0.95, cg = 1 - g;
+    mdpm_metric *mt = run(mod, MDPM_SOLVER_PI, g, 0, 1e-12, 1);
+    double d01 = cg / (1 - g), d02 = cg / 2 + g * d01 / 2;
+    assert_true(fabs(mdpm_metric_state(mt, 0, 1) - d01) <= 1e-12);
+    assert_true(fabs(mdpm_metric_state(mt, 0, 2) - d02) <= 1e-12);
+    assert_true(fabs(mdpm_metric_state(mt, 1, 2) - d02) <= 1e-12);
+    /* the policy is optimal from the start: one evaluation, then a pass that
+     * confirms it */
+    assert_true(mt->iterations <= 3);
+    mdpm_metric_free(ctx, mt);
+    mdpm_model_free(ctx, mod);
+}
+
+/* The same bits for every thread count. */
+static void test_threads(void **state)
+{
+    (void)state;
+    mdpm_model *mod;
+    assert_int_equal(mdpm_gen_random(ctx, 300, 1, 0.015, 0.02, 5, &mod), 0);
+    mdpm_metric *a = run(mod, MDPM_SOLVER_PI, 0.9, 0, 1e-6, 1);
+    for (unsigned t = 2; t <= 3; t++) {
+        mdpm_metric *b = run(mod, MDPM_SOLVER_PI, 0.9, 0, 1e-6, t);
+        size_t ns = (size_t)300 * 299 / 2;
+        assert_int_equal(a->iterations, b->iterations);
+        assert_memory_equal(a->d, b->d, ns * sizeof(double));
+        assert_memory_equal(a->D, b->D, ns * sizeof(double));
+        assert_memory_equal(&a->bound, &b->bound, sizeof(double));
+        mdpm_metric_free(ctx, b);
+    }
+    mdpm_metric_free(ctx, a);
+    mdpm_model_free(ctx, mod);
+}
+
+/* Refusals: checkpoints; the flag in the file, and only for pi. */
+static void test_refusals_and_flag(void **state)
+{
+    (void)state;
+    mdpm_model *mod;
+    assert_int_equal(mdpm_gen_random(ctx, 8, 2, 0.3, 0.5, 3, &mod), 0);
+    mdpm_compile_opts o;
+    mdpm_compile_opts_default(&o);
+    o.solver = MDPM_SOLVER_PI;
+    o.checkpoint_path = "/nonexistent/ckpt";
+    mdpm_metric *mt = NULL;
+    assert_int_equal(mdpm_compile(ctx, mod, &o, &mt), MDPM_ERR_INVAL);
+    assert_null(mt);
+    assert_non_null(strstr(mdpm_last_diag(ctx)->message, "checkpoint"));
+    for (int s = 0; s < 2; s++) {
+        mt = run(mod, s ? MDPM_SOLVER_PI : MDPM_SOLVER_FAST, 0.9, 0, 1e-6, 1);
+        uint8_t *buf;
+        size_t len;
+        assert_int_equal(mdpm_metric_encode(ctx, mt, NULL, MDPM_PREC_F32, &buf, &len), 0);
+        mdpm_rt_metric v;
+        assert_int_equal(mdpm_rt_open(&v, buf, len), 0);
+        assert_int_equal((v.flags & MDPM_FLAG_POLICY_ITERATION) != 0, s);
+        mdpm_buffer_free(ctx, buf, len);
+        mdpm_metric_free(ctx, mt);
+    }
+    mdpm_model_free(ctx, mod);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_by_hand),  cmocka_unit_test(test_chains),
+        cmocka_unit_test(test_actions),  cmocka_unit_test(test_clusters),
+        cmocka_unit_test(test_threads),  cmocka_unit_test(test_refusals_and_flag),
+    };
+    return cmocka_run_group_tests(tests, setup, teardown);
+}
