@@ -53,6 +53,7 @@ static mdpm_metric *run(const mdpm_model *mod, int solver, double gamma, double 
     if (cr > 0)
         o.ground_weight = (1 - gamma) / 2;
     o.tol = tol;
+    o.max_iter = 20000; /* the fast solver at gamma 0.99 needs ~3000 to 1e-12 */
     o.threads = threads;
     mdpm_metric *mt;
     int rc = mdpm_compile(ctx, mod, &o, &mt);
@@ -203,12 +204,90 @@ static void test_refusals_and_flag(void **state)
     mdpm_model_free(ctx, mod);
 }
 
+static mdpm_metric *undiscounted(const mdpm_model *mod, int solver, double tol, int *rc)
+{
+    mdpm_compile_opts o;
+    mdpm_compile_opts_default(&o);
+    o.solver = solver;
+    o.gamma = 1;
+    o.ground_weight = 0.1;
+    o.tol = tol;
+    o.max_iter = 20000;
+    mdpm_metric *mt = NULL;
+    *rc = mdpm_compile(ctx, mod, &o, &mt);
+    return mt;
+}
+
+/*
+ * gamma = 1.  By hand: 0 -> 1 -> 2 -> 2, hops d0(0,1) = d0(1,2) = 1/2,
+ * d0(0,2) = 1: d(1,2) = c_g/2 + d(2,2) = c_g/2, d(0,1) = c_g/2 + d(1,2) =
+ * c_g, d(0,2) = c_g + d(1,2) = 3 c_g/2.  A random chain against value
+ * iteration run to a change of 1e-14 (no bound at gamma = 1: the chains
+ * here mix fast, so 1e-9 is far above its error).  Refused: several
+ * actions, no ground weight, and pairs that never meet.
+ */
+static void test_undiscounted(void **state)
+{
+    (void)state;
+    int rc;
+    double P[9] = {0, 1, 0, 0, 0, 1, 0, 0, 1};
+    mdpm_model *mod;
+    assert_int_equal(mdpm_model_new(ctx, 3, 1, P, NULL, NULL, NULL, &mod), 0);
+    mdpm_metric *mt = undiscounted(mod, MDPM_SOLVER_PI, 1e-12, &rc);
+    assert_int_equal(rc, 0);
+    assert_true(fabs(mdpm_metric_state(mt, 1, 2) - 0.05) <= 1e-12);
+    assert_true(fabs(mdpm_metric_state(mt, 0, 1) - 0.1) <= 1e-12);
+    assert_true(fabs(mdpm_metric_state(mt, 0, 2) - 0.15) <= 1e-12);
+    assert_true(mt->converged && !mt->bound_valid && mt->policy_iteration);
+    mdpm_metric_free(ctx, mt);
+    mdpm_model_free(ctx, mod);
+
+    assert_int_equal(mdpm_gen_random(ctx, 40, 1, 0.08, 0.15, 3, &mod), 0);
+    mdpm_metric *pi = undiscounted(mod, MDPM_SOLVER_PI, 1e-12, &rc);
+    assert_int_equal(rc, 0);
+    mdpm_metric *ref = undiscounted(mod, MDPM_SOLVER_FAST, 1e-14, &rc);
+    assert_int_equal(rc, 0);
+    assert_true(ref->converged && pi->converged && pi->iterations <= 12);
+    double worst = 0;
+    for (size_t k = 0; k < 40 * 39 / 2; k++) {
+        double diff = fabs(pi->d[k] - ref->d[k]);
+        worst = diff > worst ? diff : worst;
+        assert_true(pi->d[k] > 0.1 * 0.05); /* at least c_g times the smallest hop */
+    }
+    fprintf(stderr, "  gamma 1, 40 states: pi %u passes, value iteration %u, largest difference %.2e\n",
+            pi->iterations, ref->iterations, worst);
+    assert_true(worst <= 1e-9);
+    mdpm_metric_free(ctx, pi);
+    mdpm_metric_free(ctx, ref);
+    mdpm_model_free(ctx, mod);
+
+    /* 0 and 1 absorbing: never meet */
+    double Q[9] = {1, 0, 0, 0, 1, 0, 0.5, 0.5, 0};
+    assert_int_equal(mdpm_model_new(ctx, 3, 1, Q, NULL, NULL, NULL, &mod), 0);
+    assert_null(undiscounted(mod, MDPM_SOLVER_PI, 1e-9, &rc));
+    assert_int_equal(rc, MDPM_ERR_INVAL);
+    assert_non_null(strstr(mdpm_last_diag(ctx)->message, "infinite distance"));
+    mdpm_compile_opts o;
+    mdpm_compile_opts_default(&o);
+    o.solver = MDPM_SOLVER_PI;
+    o.gamma = 1; /* the default ground weight 1 - gamma = 0 */
+    assert_int_equal(mdpm_compile(ctx, mod, &o, &mt), MDPM_ERR_INVAL);
+    assert_non_null(strstr(mdpm_last_diag(ctx)->message, "--ground-weight"));
+    mdpm_model_free(ctx, mod);
+    assert_int_equal(mdpm_gen_clusters(ctx, 0.3, &mod), 0);
+    assert_null(undiscounted(mod, MDPM_SOLVER_PI, 1e-9, &rc));
+    assert_int_equal(rc, MDPM_ERR_INVAL);
+    assert_non_null(strstr(mdpm_last_diag(ctx)->message, "one action"));
+    mdpm_model_free(ctx, mod);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_by_hand),  cmocka_unit_test(test_chains),
         cmocka_unit_test(test_actions),  cmocka_unit_test(test_clusters),
         cmocka_unit_test(test_threads),  cmocka_unit_test(test_refusals_and_flag),
+        cmocka_unit_test(test_undiscounted),
     };
     return cmocka_run_group_tests(tests, setup, teardown);
 }

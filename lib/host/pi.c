@@ -124,6 +124,7 @@ struct pi_c {
     double t0, last_report;
     uint64_t matvecs;
     uint32_t pass;         /* 1-based Bellman pass; the final pass is max_iter + 1 */
+    int product;           /* the policy is the product coupling (gamma = 1, at first) */
 };
 
 static inline double dmin(double a, double b) { return b < a ? b : a; }
@@ -353,7 +354,16 @@ static void apply_row(pi_c *c, pw *w, uint32_t x)
                 lp_apply(c, w, i, j, mdpm_tri_index(c->N, i, j), c->F, si, sw);
             continue;
         }
-        if (c->cp_idx) { /* the same terms in the same order as lp_apply(): the same bits */
+        if (c->product) { /* gamma = 1, the first policy: p x q (pi_undiscounted()) */
+            const mdpm_dist *p = &c->dist[i], *q = &c->dist[j];
+            for (uint32_t s = 0; s < p->len; s++) {
+                const double *row = c->F + (size_t)p->idx[s] * n;
+                double z = 0;
+                for (uint32_t t = 0; t < q->len; t++)
+                    z += q->w[t] * row[q->idx[t]];
+                mv += p->w[s] * z;
+            }
+        } else if (c->cp_idx) { /* the same terms in the same order as lp_apply(): the same bits */
             const uint32_t *si = c->cp_idx + sp * c->slot;
             const double *sw = c->cp_w + sp * c->slot;
             for (uint32_t t = 0; t < c->slot; t++)
@@ -642,6 +652,120 @@ static int is_metric_tri(const double *d0, uint32_t n)
     return 1;
 }
 
+/*
+ * gamma = 1 (the undiscounted distance of Tang and van Breugel's setting):
+ * d(x,y) = c(x,y) + K_d(P(x), P(y)) accumulates the immediate term along
+ * the coupled walk until it reaches the diagonal, where d = 0: a stochastic
+ * shortest path in which the coupling is the control.  Accepted when:
+ * - one action (a Markov chain; several would make the Hausdorff max a game
+ *   of unbounded length);
+ * - c(x,y) > 0 for x != y: c_g > 0 and d0 > 0 off the diagonal.  Then a
+ *   coupling that does not reach the diagonal almost surely costs infinitely
+ *   much, the fixed point is unique, and with zero-cost pairs it need not
+ *   be (two states that loop forever at distance 0 apart: any d is a fixed
+ *   point);
+ * - every pair reaches the diagonal in the product graph (u, v) for u in
+ *   supp P(x), v in supp P(y): every coupling's support lies in it, so a
+ *   pair that cannot reach the diagonal there is at distance infinity (the
+ *   graph pre-pass; Tang and van Breugel find their distance-1 pairs so),
+ *   and when every pair can, the product coupling reaches it almost surely
+ *   and d is finite.
+ * The pre-pass is a backward search from the diagonal over predecessor
+ * lists.
+ */
+static int undiscounted_ok(pi_c *c)
+{
+    mdpm_ctx *ctx = c->ctx;
+    uint32_t n = c->n;
+    if (c->na != 1) {
+        mdpm__diag(ctx, "", 0, 0,
+                   "gamma = 1 needs a model with one action (a Markov chain): with several the "
+                   "distance need not be finite; use gamma < 1");
+        return MDPM_ERR_INVAL;
+    }
+    int pos = c->cg > 0;
+    for (size_t k = 0; pos && k < (size_t)n * (n - 1) / 2; k++)
+        pos = c->d0[k] > 0;
+    if (!pos) {
+        mdpm__diag(ctx, "", 0, 0,
+                   "gamma = 1 needs --ground-weight > 0 and a ground distance > 0 between distinct "
+                   "states (the default weight 1 - gamma is 0): without a cost on every step the "
+                   "fixed point is not unique");
+        return MDPM_ERR_INVAL;
+    }
+    size_t npairs = (size_t)n * (n - 1) / 2;
+    mdpm_arena a;
+    mdpm_arena_init(&a, ctx);
+    uint32_t *off = mdpm_arena_array(&a, (size_t)n + 1, sizeof(uint32_t)), *pred = NULL;
+    uint8_t *good = mdpm_arena_array(&a, npairs ? npairs : 1, 1);
+    uint32_t *queue = mdpm_arena_array(&a, npairs ? 2 * npairs : 2, sizeof(uint32_t));
+    size_t edges = 0;
+    for (uint32_t x = 0; x < n; x++)
+        edges += c->dist[x].len;
+    if (off)
+        pred = mdpm_arena_array(&a, edges ? edges : 1, sizeof(uint32_t));
+    if (!off || !good || !queue || !pred) {
+        mdpm_arena_release(&a);
+        mdpm__diag(ctx, "", 0, 0, "out of memory for the gamma = 1 pre-pass");
+        return MDPM_ERR_NOMEM;
+    }
+    for (uint32_t x = 0; x < n; x++)
+        for (uint32_t s = 0; s < c->dist[x].len; s++)
+            off[c->dist[x].idx[s] + 1]++;
+    for (uint32_t v = 0; v < n; v++)
+        off[v + 1] += off[v];
+    for (uint32_t x = 0; x < n; x++)
+        for (uint32_t s = 0; s < c->dist[x].len; s++)
+            pred[off[c->dist[x].idx[s]]++] = x;
+    for (uint32_t v = n; v > 0; v--)
+        off[v] = off[v - 1];
+    off[0] = 0;
+    /* seeds: pairs with a common successor (they step onto the diagonal) */
+    size_t head = 0, tail = 0;
+    for (uint32_t u = 0; u < n; u++)
+        for (uint32_t s = off[u]; s < off[u + 1]; s++)
+            for (uint32_t t = s + 1; t < off[u + 1]; t++) {
+                uint32_t x = pred[s], y = pred[t];
+                if (x == y)
+                    continue;
+                size_t k = x < y ? sp_index(n, x, y) : sp_index(n, y, x);
+                if (!good[k])
+                    good[k] = 1, queue[2 * tail] = x, queue[2 * tail + 1] = y, tail++;
+            }
+    while (head < tail) {
+        uint32_t u = queue[2 * head], v = queue[2 * head + 1];
+        head++;
+        for (uint32_t s = off[u]; s < off[u + 1]; s++)
+            for (uint32_t t = off[v]; t < off[v + 1]; t++) {
+                uint32_t x = pred[s], y = pred[t];
+                if (x == y)
+                    continue;
+                size_t k = x < y ? sp_index(n, x, y) : sp_index(n, y, x);
+                if (!good[k])
+                    good[k] = 1, queue[2 * tail] = x, queue[2 * tail + 1] = y, tail++;
+            }
+    }
+    int rc = MDPM_OK;
+    if (tail < npairs) {
+        uint32_t bx = 0, by = 1;
+        for (uint32_t x = 0; x < n && rc == MDPM_OK; x++)
+            for (uint32_t y = x + 1; y < n; y++)
+                if (!good[sp_index(n, x, y)]) {
+                    bx = x, by = y, rc = MDPM_ERR_INVAL;
+                    break;
+                }
+        char sx[64], sy[64];
+        const char *nx = c->m->state_names ? c->m->state_names[bx] : (snprintf(sx, sizeof sx, "%u", bx), sx);
+        const char *ny = c->m->state_names ? c->m->state_names[by] : (snprintf(sy, sizeof sy, "%u", by), sy);
+        mdpm__diag(ctx, "", 0, 0,
+                   "gamma = 1: %zu state pairs, among them %s and %s, are at infinite distance "
+                   "(no coupling of their walks ever meets); use gamma < 1",
+                   npairs - tail, nx, ny);
+    }
+    mdpm_arena_release(&a);
+    return rc;
+}
+
 int mdpm__compile_pi(mdpm_ctx *ctx, const mdpm_model *m, const mdpm_compile_opts *o,
                      mdpm_metric **out)
 {
@@ -650,10 +774,6 @@ int mdpm__compile_pi(mdpm_ctx *ctx, const mdpm_model *m, const mdpm_compile_opts
         mdpm__diag(ctx, "", 0, 0,
                    "the pi solver does not write or resume checkpoints (a compile takes a "
                    "handful of passes); drop --checkpoint or use --solver fast");
-        return MDPM_ERR_INVAL;
-    }
-    if (o->gamma >= 1.0) {
-        mdpm__diag(ctx, "", 0, 0, "the pi solver needs gamma < 1");
         return MDPM_ERR_INVAL;
     }
     pi_c c;
@@ -738,6 +858,8 @@ int mdpm__compile_pi(mdpm_ctx *ctx, const mdpm_model *m, const mdpm_compile_opts
             mdpm__free(ctx, full, nn * sizeof(double));
         c.reduce = o->ground != MDPM_GROUND_FILE || is_metric_tri(c.d0, c.n);
     }
+    if (c.gamma >= 1.0 && (rc = undiscounted_ok(&c)))
+        goto fail;
     c.slot = 2 * maxlen - 1;
     c.cell_bytes = maxlen <= 256 ? 2 : 4;
     c.bas = mdpm_arena_array(&wk, mdpm__mul(ntri_p ? ntri_p : 1, (size_t)c.slot * c.cell_bytes), 1);
@@ -807,7 +929,24 @@ int mdpm__compile_pi(mdpm_ctx *ctx, const mdpm_model *m, const mdpm_compile_opts
 #endif
     memcpy(x, c.d0, len * sizeof(double));
     memcpy(e, c.d0, len * sizeof(double));
-    double thr = c.gamma > 0 ? o->tol * (1.0 - c.gamma) / c.gamma : INFINITY;
+    double thr = c.gamma >= 1.0 ? o->tol : c.gamma > 0 ? o->tol * (1.0 - c.gamma) / c.gamma : INFINITY;
+    if (c.gamma >= 1.0 && o->max_iter > 0) {
+        /* the first policy: the product coupling, proper by undiscounted_ok();
+         * the greedy policies after it stay proper (an improper one would cost
+         * infinitely much), so every evaluation has a solution */
+        c.product = 1;
+        for (size_t k = 0; k < len; k++)
+            x[k] = c.cg * c.d0[k];
+        if ((rc = evaluate(&c, x, vr, vh, vp, vv, vt, len, 0.1 * thr)))
+            goto fail;
+        c.product = 0;
+        for (size_t k = 0; k < len; k++)
+            if (!isfinite(x[k]) || x[k] < 0) {
+                mdpm__diag(ctx, "", 0, 0, "gamma = 1: the first evaluation failed to converge");
+                rc = MDPM_ERR_LP;
+                goto fail;
+            }
+    }
     c.prog.threshold = thr;
     c.prog.change = c.prog.bound = -1;
     c.t0 = c.last_report = mdpm__now();
@@ -825,7 +964,7 @@ int mdpm__compile_pi(mdpm_ctx *ctx, const mdpm_model *m, const mdpm_compile_opts
                     mdpm__now() - c.t0, (unsigned long long)c.matvecs, t_scatter, t_apply, (unsigned long long)c.w[0].solved,
                     (unsigned long long)c.w[0].warm);
         c.prog.change = change;
-        c.prog.bound = c.gamma / (1.0 - c.gamma) * change;
+            c.prog.bound = c.gamma < 1.0 ? c.gamma / (1.0 - c.gamma) * change : -1;
         if ((rc = report(&c, 1)))
             goto fail;
         if (o->on_iterate) {
@@ -925,7 +1064,7 @@ int mdpm__compile_pi(mdpm_ctx *ctx, const mdpm_model *m, const mdpm_compile_opts
     mt->ground = o->ground;
     mt->iterations = it;
     mt->last_change = it ? change : 0;
-    mt->bound_valid = c.gamma < 1.0 && it > 0;
+    mt->bound_valid = c.gamma < 1.0 && it > 0; /* gamma = 1: no contraction, no bound */
     mt->bound = mt->bound_valid ? c.gamma / (1.0 - c.gamma) * change : 0.0;
     mt->converged = converged;
     mt->model_hash = m->source_hash;
