@@ -1,10 +1,20 @@
 #!/bin/sh
 # bench.sh -- run the compiler benchmark suite and plot it (docs/performance.md).
 # Usage: scripts/bench.sh [--quick] [--budget SECONDS] [--verify]
+#        scripts/bench.sh --pi [--long] [--pairs K]
 # Writes the table to docs/results/bench.tsv and the plot to
 # docs/results/bench-time.png (gnuplot).  Takes ~6 minutes without --quick.
+# --pi: policy iteration (--solver pi) against the default solver on Markov
+# chains of 1000 and 3000 states (--long: and 10,000, pi only) at gamma 0.9
+# and 0.99, and on the benchmark models at gamma 0.99; runs in pairs (pi,
+# then fast), K pairs (default 3) on what takes under a minute, medians;
+# docs/results/bench-pi.tsv.  About 40 minutes on a quiet 2-core machine.
 set -eu
 cd "$(dirname "$0")/.."
+if [ "${1:-}" = "--pi" ]; then
+    shift
+    exec scripts/bench-pi.sh "$@"
+fi
 scripts/deps.sh build
 command -v gnuplot >/dev/null 2>&1 || {
     if [ "$(id -u)" -eq 0 ]; then SUDO=""; else SUDO="sudo"; fi

@@ -84,6 +84,12 @@ expect 2 "malformed model over an existing file" "$MDPM" compile "$T/bad.mdp" -o
 cmp -s "$T/fig1.mdpm" "$T/keep.mdpm" && ok "existing output untouched" || bad "existing output untouched"
 expect 1 "missing model file" "$MDPM" compile "$T/none.mdp" -o "$T/new.mdpm"
 
+# --- --solver pi: the file says so; checkpoints are refused
+expect 0 "compile --solver pi" "$MDPM" compile "$EX/fig1.mdp" -o "$T/pi.mdpm" --solver pi --quiet
+"$MDPM" inspect "$T/pi.mdpm" | grep -q "solver: *policy iteration" && ok "inspect shows policy iteration" || bad "inspect shows policy iteration"
+"$MDPM" inspect "$T/fig1.mdpm" | grep -q "solver: *value iteration" && ok "inspect shows value iteration" || bad "inspect shows value iteration"
+expect 1 "--solver pi with --checkpoint" "$MDPM" compile "$EX/fig1.mdp" -o "$T/pi2.mdpm" --solver pi --checkpoint "$T/ck" --quiet
+
 # --- full disk and unwritable places
 expect 1 "-o /dev/full" "$MDPM" compile "$EX/fig1.mdp" -o /dev/full --quiet
 grep -q "No space" "$T/err" && ok "/dev/full reason" || bad "/dev/full reason"

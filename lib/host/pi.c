@@ -48,7 +48,6 @@
 #define _POSIX_C_SOURCE 200809L
 #include <math.h>
 #include <stdio.h>
-#include <stdlib.h>
 #include <string.h>
 #include <unistd.h>
 #if MDPM_HAVE_THREADS
@@ -172,6 +171,31 @@ static void reduced(const pi_c *c, uint32_t i, uint32_t j, pw *w, uint32_t *lm, 
 
 static uint8_t *slot_of(const pi_c *c, size_t k) { return c->bas + k * c->slot * c->cell_bytes; }
 
+/* Basic cells as stored: a byte of two nibbles (supports up to 16), two
+ * bytes (up to 256), or an mdpm_tp_cell.  A 10,000-state chain has 50 M
+ * LPs: a byte a cell is half a gigabyte less. */
+static inline mdpm_tp_cell cell_get(const pi_c *c, const uint8_t *st, uint32_t e)
+{
+    mdpm_tp_cell cell;
+    if (c->cell_bytes == 1)
+        cell.i = st[e] >> 4, cell.j = st[e] & 15;
+    else if (c->cell_bytes == 2)
+        cell.i = st[2 * e], cell.j = st[2 * e + 1];
+    else
+        memcpy(&cell, st + 4 * e, 4);
+    return cell;
+}
+
+static inline void cell_put(const pi_c *c, uint8_t *st, uint32_t e, mdpm_tp_cell cell)
+{
+    if (c->cell_bytes == 1)
+        st[e] = (uint8_t)(cell.i << 4 | cell.j);
+    else if (c->cell_bytes == 2)
+        st[2 * e] = (uint8_t)cell.i, st[2 * e + 1] = (uint8_t)cell.j;
+    else
+        memcpy(st + 4 * e, &cell, 4);
+}
+
 /* K_F between pairs i < j (LP k): the simplex from the LP's kept basis. */
 static int lp_value(pi_c *c, pw *w, uint32_t i, uint32_t j, size_t k, const double *F, double *out)
 {
@@ -200,12 +224,8 @@ static int lp_value(pi_c *c, pw *w, uint32_t i, uint32_t j, size_t k, const doub
     uint8_t *st = slot_of(c, k);
     int warm = c->bok[k] && c->pass > 2; /* d0's bases are poor starts (as on the fast path) */
     if (warm)
-        for (uint32_t e = 0; e < ncell; e++) {
-            if (c->cell_bytes == 2)
-                w->cells[e].i = st[2 * e], w->cells[e].j = st[2 * e + 1];
-            else
-                memcpy(&w->cells[e], st + 4 * e, 4);
-        }
+        for (uint32_t e = 0; e < ncell; e++)
+            w->cells[e] = cell_get(c, st, e);
     int rc = mdpm__tp_solve(&w->tp, lm, ln, w->wa, w->wb, w->cells, warm, out, &piv);
     if (rc) {
         w->rc = rc;
@@ -214,12 +234,8 @@ static int lp_value(pi_c *c, pw *w, uint32_t i, uint32_t j, size_t k, const doub
     }
     w->solved++;
     w->warm += warm && piv == 0;
-    for (uint32_t e = 0; e < ncell; e++) {
-        if (c->cell_bytes == 2)
-            st[2 * e] = (uint8_t)w->cells[e].i, st[2 * e + 1] = (uint8_t)w->cells[e].j;
-        else
-            memcpy(st + 4 * e, &w->cells[e], 4);
-    }
+    for (uint32_t e = 0; e < ncell; e++)
+        cell_put(c, st, e, w->cells[e]);
     c->bok[k] = 1;
     if (*out < 0)
         *out = 0;
@@ -261,14 +277,8 @@ static double lp_apply(const pi_c *c, pw *w, uint32_t i, uint32_t j, size_t k, c
     memset(w->seen, 0, nodes);
     w->seen[0] = 1;
     for (uint32_t e = 0; e < ncell; e++) {
-        uint32_t r, col;
-        if (c->cell_bytes == 2)
-            r = st[2 * e], col = st[2 * e + 1];
-        else {
-            mdpm_tp_cell cell;
-            memcpy(&cell, st + 4 * e, 4);
-            r = cell.i, col = cell.j;
-        }
+        mdpm_tp_cell cell = cell_get(c, st, e);
+        uint32_t r = cell.i, col = cell.j;
         ci[e] = r, CJ[e] = col;
         uint32_t cn = lm + col, ch = w->seen[r] ? cn : r;
         w->seen[ch] = 1;
@@ -417,23 +427,14 @@ static void final_row(pi_c *c, pw *w, uint32_t i)
     }
 }
 
-static void lock(pi_c *c)
+/* The work counter's lock, taken only when there are threads. */
+static void lock(pi_c *c, int on)
 {
 #if MDPM_HAVE_THREADS
     if (c->threads > 1)
-        pthread_mutex_lock(&c->mu);
+        (on ? pthread_mutex_lock : pthread_mutex_unlock)(&c->mu);
 #else
-    (void)c;
-#endif
-}
-
-static void unlock(pi_c *c)
-{
-#if MDPM_HAVE_THREADS
-    if (c->threads > 1)
-        pthread_mutex_unlock(&c->mu);
-#else
-    (void)c;
+    (void)c, (void)on;
 #endif
 }
 
@@ -459,13 +460,13 @@ static void work(pi_c *c, pw *w, int main_thread)
 {
     uint64_t chunk = c->job == JOB_SCATTER ? 1 : (c->job == JOB_FINAL ? 1 : 8);
     for (;;) {
-        lock(c);
+        lock(c, 1);
         uint64_t lo = c->next, hi = lo + chunk < c->total ? lo + chunk : c->total;
         int more = !c->stop && lo < c->total;
         c->next = hi;
         if (main_thread)
             c->prog.pairs_done = lo;
-        unlock(c);
+        lock(c, 0);
         if (!more)
             return;
         for (uint64_t u = lo; u < hi && !w->rc; u++) {
@@ -479,9 +480,9 @@ static void work(pi_c *c, pw *w, int main_thread)
         if (!w->rc && main_thread && (c->job == JOB_PASS || c->job == JOB_FINAL) && report(c, 0))
             w->rc = MDPM_ERR_INTERRUPTED;
         if (w->rc) {
-            lock(c);
+            lock(c, 1);
             c->stop = 1;
-            unlock(c);
+            lock(c, 0);
             return;
         }
     }
@@ -543,15 +544,13 @@ static double pass_change(const pi_c *c)
 }
 
 /* out = policy operator applied to v (JOB_AV or JOB_RES), through F. */
-static double t_scatter, t_apply;
 static int apply(pi_c *c, int job, const double *v, double *out)
 {
-    double t0 = mdpm__now();
     int rc = run(c, JOB_SCATTER, v, NULL);
-    double t1 = mdpm__now();
     if (!rc)
         rc = run(c, job, v, out);
-    t_scatter += t1 - t0, t_apply += mdpm__now() - t1;
+    if (!rc)
+        rc = report(c, 0); /* a product takes seconds on large chains: stay cancellable */
     c->matvecs++;
     return rc;
 }
@@ -861,7 +860,7 @@ int mdpm__compile_pi(mdpm_ctx *ctx, const mdpm_model *m, const mdpm_compile_opts
     if (c.gamma >= 1.0 && (rc = undiscounted_ok(&c)))
         goto fail;
     c.slot = 2 * maxlen - 1;
-    c.cell_bytes = maxlen <= 256 ? 2 : 4;
+    c.cell_bytes = maxlen <= 16 ? 1 : maxlen <= 256 ? 2 : 4;
     c.bas = mdpm_arena_array(&wk, mdpm__mul(ntri_p ? ntri_p : 1, (size_t)c.slot * c.cell_bytes), 1);
     c.bok = mdpm_arena_array(&wk, ntri_p ? ntri_p : 1, 1);
     c.F = mdpm_arena_array(&wk, mdpm__mul(c.n, c.n) ? (size_t)c.n * c.n : 1, sizeof(double));
@@ -959,10 +958,6 @@ int mdpm__compile_pi(mdpm_ctx *ctx, const mdpm_model *m, const mdpm_compile_opts
         if ((rc = run(&c, JOB_SCATTER, x, NULL)) || (rc = run(&c, JOB_PASS, x, e)))
             goto fail;
         change = pass_change(&c);
-        if (getenv("PI_TRACE"))
-            fprintf(stderr, "pass %u change %.3e t %.3f matvecs %llu (scatter %.2f apply %.2f) solved %llu warm %llu\n", it, change,
-                    mdpm__now() - c.t0, (unsigned long long)c.matvecs, t_scatter, t_apply, (unsigned long long)c.w[0].solved,
-                    (unsigned long long)c.w[0].warm);
         c.prog.change = change;
             c.prog.bound = c.gamma < 1.0 ? c.gamma / (1.0 - c.gamma) * change : -1;
         if ((rc = report(&c, 1)))
