@@ -212,6 +212,38 @@ int mdpm__lp_solve(mdpm_lp *lp, const mdpm_dist *p, const mdpm_dist *q, const do
 
 void mdpm__lp_thread_done(void) { glp_free_env(); }
 
+void mdpm__dist_reduce(const mdpm_dist *p, const mdpm_dist *q, int reduce, uint32_t *ia, double *wa,
+                       uint32_t *lm, uint32_t *ib, double *wb, uint32_t *ln)
+{
+    uint32_t k = 0, l = 0, s = 0, t = 0;
+    if (!reduce) {
+        for (; s < p->len; s++)
+            ia[s] = p->idx[s], wa[s] = p->w[s];
+        for (; t < q->len; t++)
+            ib[t] = q->idx[t], wb[t] = q->w[t];
+        *lm = p->len;
+        *ln = q->len;
+        return;
+    }
+    while (s < p->len || t < q->len) {
+        uint32_t u = s < p->len ? p->idx[s] : UINT32_MAX, v = t < q->len ? q->idx[t] : UINT32_MAX;
+        double diff;
+        uint32_t at;
+        if (u == v)
+            diff = p->w[s++] - q->w[t++], at = u;
+        else if (u < v)
+            diff = p->w[s++], at = u;
+        else
+            diff = -q->w[t++], at = v;
+        if (diff > 0)
+            ia[k] = at, wa[k++] = diff;
+        else if (diff < 0)
+            ib[l] = at, wb[l++] = -diff;
+    }
+    *lm = k;
+    *ln = l;
+}
+
 int mdpm_kantorovich(mdpm_ctx *ctx, uint32_t k, const double *p, const double *q,
                      const double *cost, double *out)
 {

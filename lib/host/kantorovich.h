@@ -14,6 +14,16 @@ typedef struct mdpm_dist {
     uint32_t len;
 } mdpm_dist;
 
+/*
+ * The masses a transport LP between p and q ships: with `reduce`, (p-q)+
+ * from ia/wa and (q-p)+ to ib/wb (Kantorovich-Rubinstein: K depends on p - q
+ * only when the cost is a pseudometric; in general it is the LP over the
+ * couplings that keep the common mass in place), else p and q themselves.
+ * ia/wa and ib/wb hold up to p->len and q->len entries.
+ */
+void mdpm__dist_reduce(const mdpm_dist *p, const mdpm_dist *q, int reduce, uint32_t *ia, double *wa,
+                       uint32_t *lm, uint32_t *ib, double *wb, uint32_t *ln);
+
 /* One LP solver: a reusable GLPK problem object.  Not shared between
  * threads (GLPK's environment is thread-local). */
 typedef struct mdpm_lp {

@@ -135,38 +135,10 @@ static inline size_t sp_index(uint32_t n, uint32_t x, uint32_t y)
     return (size_t)x * (2 * (size_t)n - x - 1) / 2 + (y - x - 1);
 }
 
-/* The masses an LP transports: (p-q)+ and (q-p)+ when d0 is a metric (the
- * couplings that keep the common mass in place), else p and q. */
-static void reduced(const pi_c *c, uint32_t i, uint32_t j, pw *w, uint32_t *lm, uint32_t *ln)
+/* The masses an LP transports (kantorovich.c): see the comment at the top. */
+static inline void reduced(const pi_c *c, uint32_t i, uint32_t j, pw *w, uint32_t *lm, uint32_t *ln)
 {
-    const mdpm_dist *p = &c->dist[i], *q = &c->dist[j];
-    uint32_t k = 0, l = 0, s = 0, t = 0;
-    if (!c->reduce) {
-        for (; s < p->len; s++)
-            w->ia[s] = p->idx[s], w->wa[s] = p->w[s];
-        for (; t < q->len; t++)
-            w->ib[t] = q->idx[t], w->wb[t] = q->w[t];
-        *lm = p->len;
-        *ln = q->len;
-        return;
-    }
-    while (s < p->len || t < q->len) {
-        uint32_t u = s < p->len ? p->idx[s] : UINT32_MAX, v = t < q->len ? q->idx[t] : UINT32_MAX;
-        double diff;
-        uint32_t at;
-        if (u == v)
-            diff = p->w[s++] - q->w[t++], at = u;
-        else if (u < v)
-            diff = p->w[s++], at = u;
-        else
-            diff = -q->w[t++], at = v;
-        if (diff > 0)
-            w->ia[k] = at, w->wa[k++] = diff;
-        else if (diff < 0)
-            w->ib[l] = at, w->wb[l++] = -diff;
-    }
-    *lm = k;
-    *ln = l;
+    mdpm__dist_reduce(&c->dist[i], &c->dist[j], c->reduce, w->ia, w->wa, lm, w->ib, w->wb, ln);
 }
 
 static uint8_t *slot_of(const pi_c *c, size_t k) { return c->bas + k * c->slot * c->cell_bytes; }
