@@ -23,12 +23,14 @@ OUT=docs/results/bench-pi.tsv
 # A Markov chain: one action, each state reaching 4 to 6 random states.
 chain() { $M gen random --states "$1" --actions 1 --branch "$(echo "4 $1" | awk '{print $1/$2}'):$(echo "6 $1" | awk '{print $1/$2}')" --seed 1 -o "$2"; }
 
-# one compile: prints "seconds peak_kib iterations bound"
+# one compile: prints "wall_s peak_kib iterations bound cpu_s" (CPU seconds,
+# user + system over both threads: on a shared machine the steadier measure)
 one() { # model solver gamma
-    /usr/bin/time -f "%e %M" -o "$T/time" $M compile "$1" --solver "$2" --gamma "$3" --max-iter 100000 -q -o "$T/out.mdpm"
+    /usr/bin/time -f "%e %M %U %S" -o "$T/time" $M compile "$1" --solver "$2" --gamma "$3" --max-iter 100000 -q -o "$T/out.mdpm"
     it=$($M inspect "$T/out.mdpm" --json | sed 's/.*"iterations":\([0-9]*\).*/\1/')
     bd=$($M inspect "$T/out.mdpm" --json | sed 's/.*"bound":\([^,]*\),.*/\1/')
-    echo "$(cat "$T/time") $it $bd"
+    set -- $(cat "$T/time")
+    echo "$1 $2 $it $bd $(echo "$3 $4" | awk '{print $1 + $2}')"
 }
 
 median() { sort -g | awk '{a[NR]=$1} END{print (NR%2 ? a[(NR+1)/2] : (a[NR/2]+a[NR/2+1])/2)}'; }
@@ -41,22 +43,22 @@ bench() { # name model gamma pairs [pi-only]
         one "$2" pi "$3" >>"$T/pi"
         if [ -z "${5:-}" ]; then
             one "$2" fast "$3" >>"$T/fast"
-            echo "$(tail -1 "$T/fast" | cut -d' ' -f1) $(tail -1 "$T/pi" | cut -d' ' -f1)" | awk '{print $1/$2}' >>"$T/ratio"
+            echo "$(tail -1 "$T/fast" | cut -d' ' -f5) $(tail -1 "$T/pi" | cut -d' ' -f5)" | awk '{print $1/$2}' >>"$T/ratio"
         fi
         k=$((k + 1))
     done
     for s in pi fast; do
         [ -s "$T/$s" ] || continue
         t=$(cut -d' ' -f1 "$T/$s" | median)
+        cpu=$(cut -d' ' -f5 "$T/$s" | median)
         mem=$(cut -d' ' -f2 "$T/$s" | median)
-        set -- "$1" "$2" "$3" "$4" "${5:-}"
-        printf '%s\t%s\t%s\t%s\t%s\t%.1f\t%s\t%s\n' "$1" "$3" "$s" "$(tail -1 "$T/$s" | cut -d' ' -f3)" \
-            "$t" "$(echo "$mem" | awk '{print $1/1024}')" "$(tail -1 "$T/$s" | cut -d' ' -f4)" \
+        printf '%s\t%s\t%s\t%s\t%s\t%s\t%.1f\t%s\t%s\n' "$1" "$3" "$s" "$(tail -1 "$T/$s" | cut -d' ' -f3)" \
+            "$t" "$cpu" "$(echo "$mem" | awk '{print $1/1024}')" "$(tail -1 "$T/$s" | cut -d' ' -f4)" \
             "$([ $s = fast ] && [ -s "$T/ratio" ] && median <"$T/ratio" || echo -)" | tee -a "$OUT"
     done
 }
 
-printf 'model\tgamma\tsolver\titerations\tseconds (median)\tpeak RSS MiB\tbound\tfast/pi (median of paired ratios)\n' | tee "$OUT"
+printf 'model\tgamma\tsolver\titerations\twall s (median)\tCPU s (median)\tpeak RSS MiB\tbound\tfast/pi CPU (median of paired ratios)\n' | tee "$OUT"
 chain 1000 "$T/c1k.mdp"
 bench chain-1000 "$T/c1k.mdp" 0.9 "$PAIRS"
 bench chain-1000 "$T/c1k.mdp" 0.99 1
