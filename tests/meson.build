@@ -12,6 +12,7 @@ unit_tests = {
   'kantorovich' : files('test_kantorovich.c'),
   'transport' : files('test_transport.c'),
   'metric' : files('test_metric.c'),
+  'pi' : files('test_pi.c'),
   'runtime' : files('test_runtime.c'),
   'learn' : files('test_learn.c'),
 }

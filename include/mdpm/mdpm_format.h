@@ -25,7 +25,8 @@
 #define MDPM_FORMAT_MINOR 1u /* readers accept any minor of their major */
 /* The minor a writer puts in a file is the smallest that has every feature
  * the file uses: pairs-store files are 1.0 (byte for byte as before), the
- * states store (MDPM_FLAG_STATES) is 1.1. */
+ * states store (MDPM_FLAG_STATES) and policy-iteration files
+ * (MDPM_FLAG_POLICY_ITERATION) are 1.1. */
 #define MDPM_FORMAT_MINOR_PAIRS 0u
 #define MDPM_FORMAT_MINOR_STATES 1u
 
@@ -109,9 +110,9 @@
 #define MDPM_FLAG_HAS_NAMES 0x1u /* name sections present */
 #define MDPM_FLAG_BOUND_VALID 0x2u /* gamma < 1: `bound` bounds |d - d*| */
 #define MDPM_FLAG_CONVERGED 0x4u /* stopped by tolerance, not by max-iter */
-/* bit 3 (0x8) is reserved for "produced by policy iteration" */
+#define MDPM_FLAG_POLICY_ITERATION 0x8u /* computed by policy iteration (--solver pi) */
 #define MDPM_FLAG_STATES 0x10u /* states store: d*, d0, rewards, rows; no D */
-#define MDPM_FLAG_ALL 0x17u
+#define MDPM_FLAG_ALL 0x1Fu
 
 /* Quantization ceilings. */
 #define MDPM_U16_MAX 65535u

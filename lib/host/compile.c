@@ -18,6 +18,7 @@
  * result; the rest of the compiler is in the files compile_int.h lists.
  */
 #include "compile_int.h"
+#include "pi.h" /* --solver pi: a strategy of its own (pi.c) */
 
 void mdpm_compile_opts_default(mdpm_compile_opts *o)
 {
@@ -72,7 +73,8 @@ int mdpm_compile_opts_check(mdpm_ctx *ctx, const mdpm_compile_opts *o)
         mdpm__diag(ctx, "", 0, 0, "ground kind 'file' needs a ground matrix");
         return MDPM_ERR_INVAL;
     }
-    if (o->solver != MDPM_SOLVER_REFERENCE && o->solver != MDPM_SOLVER_FAST) {
+    if (o->solver != MDPM_SOLVER_REFERENCE && o->solver != MDPM_SOLVER_FAST &&
+        o->solver != MDPM_SOLVER_PI) {
         mdpm__diag(ctx, "", 0, 0, "unknown solver %d", o->solver);
         return MDPM_ERR_INVAL;
     }
@@ -105,6 +107,8 @@ int mdpm_compile(mdpm_ctx *ctx, const mdpm_model *m, const mdpm_compile_opts *o,
     int rc = mdpm_compile_opts_check(ctx, o);
     if (rc)
         return rc;
+    if (o->solver == MDPM_SOLVER_PI)
+        return mdpm__compile_pi(ctx, m, o, out); /* pi.c */
 
     compiler c;
     memset(&c, 0, sizeof c);

@@ -485,11 +485,13 @@ int mdpm_metric_encode_opts(mdpm_ctx *ctx, const mdpm_metric *mt, const mdpm_enc
 
     uint32_t flags = (with_names ? MDPM_FLAG_HAS_NAMES : 0) |
                      (mt->bound_valid ? MDPM_FLAG_BOUND_VALID : 0) |
-                     (mt->converged ? MDPM_FLAG_CONVERGED : 0) | (states ? MDPM_FLAG_STATES : 0);
+                     (mt->converged ? MDPM_FLAG_CONVERGED : 0) | (states ? MDPM_FLAG_STATES : 0) |
+                     (mt->policy_iteration ? MDPM_FLAG_POLICY_ITERATION : 0);
 
     memcpy(p + MDPM_OFF_MAGIC, MDPM_MAGIC_BYTES, MDPM_MAGIC_LEN);
     st16(p + MDPM_OFF_MAJOR, MDPM_FORMAT_MAJOR);
-    st16(p + MDPM_OFF_MINOR, states ? MDPM_FORMAT_MINOR_STATES : MDPM_FORMAT_MINOR_PAIRS);
+    st16(p + MDPM_OFF_MINOR, states || mt->policy_iteration ? MDPM_FORMAT_MINOR_STATES
+                                                              : MDPM_FORMAT_MINOR_PAIRS);
     st32(p + MDPM_OFF_HEADER_BYTES, hdr);
     st32(p + MDPM_OFF_ENDIAN_TAG, MDPM_ENDIAN_TAG);
     st32(p + MDPM_OFF_FLOAT_TAG, MDPM_FLOAT_TAG_BITS);

@@ -30,37 +30,12 @@ static int term_dist_equal(const mdpm_dist *p, const mdpm_dist *q)
 
 
 /* The masses the fast path transports: (p-q)+ and (q-p)+ when d0 is a
- * metric (Kantorovich-Rubinstein: K depends on p - q only), else p and q. */
+ * metric (Kantorovich-Rubinstein: K depends on p - q only), else p and q
+ * (mdpm__dist_reduce(), shared with pi.c). */
 static void term_reduced(const compiler *c, const mdpm_dist *p, const mdpm_dist *q, worker *w,
                          uint32_t *lm, uint32_t *ln)
 {
-    uint32_t k = 0, l = 0, s = 0, t = 0;
-    if (!c->reduce) {
-        for (; s < p->len; s++)
-            w->ia[s] = p->idx[s], w->wa[s] = p->w[s];
-        for (; t < q->len; t++)
-            w->ib[t] = q->idx[t], w->wb[t] = q->w[t];
-        *lm = p->len;
-        *ln = q->len;
-        return;
-    }
-    while (s < p->len || t < q->len) {
-        uint32_t u = s < p->len ? p->idx[s] : UINT32_MAX, v = t < q->len ? q->idx[t] : UINT32_MAX;
-        double diff;
-        uint32_t at;
-        if (u == v)
-            diff = p->w[s++] - q->w[t++], at = u;
-        else if (u < v)
-            diff = p->w[s++], at = u;
-        else
-            diff = -q->w[t++], at = v;
-        if (diff > 0)
-            w->ia[k] = at, w->wa[k++] = diff;
-        else if (diff < 0)
-            w->ib[l] = at, w->wb[l++] = -diff;
-    }
-    *lm = k;
-    *ln = l;
+    mdpm__dist_reduce(p, q, c->reduce, w->ia, w->wa, lm, w->ib, w->wb, ln);
 }
 
 static int term_transport(compiler *c, worker *w, size_t k, const mdpm_dist *p, const mdpm_dist *q,
