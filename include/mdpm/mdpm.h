@@ -388,6 +388,9 @@ enum mdpm_query_strategy {
 };
 #define MDPM_QUERY_DEFAULT MDPM_QUERY_EER
 int mdpm_query_strategy_parse(const char *s); /* -1 when unknown */
+/* The name mdpm_query_strategy_parse() reads for a strategy, NULL past the
+ * last one (so callers can list them: 0, 1, ... until NULL). */
+const char *mdpm_query_strategy_name(int strategy);
 
 /*
  * The k best states to ask about next, best first, into states[] with each

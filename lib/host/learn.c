@@ -452,13 +452,21 @@ static uint64_t splitmix(uint64_t *s)
 
 static double unif(uint64_t *s) { return (double)(splitmix(s) >> 11) / 9007199254740992.0; }
 
+/* indexed by enum mdpm_query_strategy */
+static const char *const strategy_names[] = {"variance", "random", "biased", "permutation", "eer", "runtime"};
+
 int mdpm_query_strategy_parse(const char *s)
 {
-    static const char *const names[] = {"variance", "random", "biased", "permutation", "eer", "runtime"};
-    for (int i = 0; i < (int)(sizeof names / sizeof names[0]); i++)
-        if (!strcmp(s, names[i]))
+    for (int i = 0; i < (int)(sizeof strategy_names / sizeof strategy_names[0]); i++)
+        if (!strcmp(s, strategy_names[i]))
             return i;
     return -1;
+}
+
+const char *mdpm_query_strategy_name(int strategy)
+{
+    int n = (int)(sizeof strategy_names / sizeof strategy_names[0]);
+    return strategy >= 0 && strategy < n ? strategy_names[strategy] : NULL;
 }
 
 /* Which states a strategy may ask about: not demonstrated, and not a state

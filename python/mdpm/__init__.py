@@ -28,7 +28,8 @@ from ._mdpm import ConvergenceWarning, Error, ParseError
 
 __version__ = _mdpm.version
 __all__ = ["Model", "Metric", "compile", "load", "solve", "ground_distance", "Error",
-           "ParseError", "ConvergenceWarning", "PROB_TOL", "SIGMA_GRID"]
+           "ParseError", "ConvergenceWarning", "PROB_TOL", "SIGMA_GRID", "STRATEGIES",
+           "QUERY_DEFAULT", "STORES"]
 
 #: |row sum - 1| a model may have (the CLI's ``--prob-tol`` default); rows
 #: are renormalized to sum to 1 after the check.
@@ -36,6 +37,16 @@ PROB_TOL = 1e-5
 
 #: The bandwidths ``sigma="auto"`` chooses from (the library's grid).
 SIGMA_GRID = (1e-3, 2e-3, 5e-3, 1e-2, 2e-2, 5e-2, 0.1, 0.2, 0.5, 1.0, 2.0, 5.0, 10.0)
+
+#: The query strategies the library knows, by name (``mdpm query --strategy``).
+STRATEGIES = tuple(_mdpm.strategies())
+
+#: The strategy :meth:`Metric.query` uses without one (``mdpm query``'s default).
+QUERY_DEFAULT = STRATEGIES[_mdpm.QUERY_DEFAULT]
+
+#: What a metric file stores (``mdpm compile --store``).
+STORES = ("pairs", "states")
+_STORE_CODES = {"pairs": _mdpm.STORE_PAIRS, "states": _mdpm.STORE_STATES}
 
 _PRECISIONS = {"f32": _mdpm.PREC_F32, "u16": _mdpm.PREC_U16, "u8": _mdpm.PREC_U8}
 _PRECISION_NAMES = {v: k for k, v in _PRECISIONS.items()}
@@ -246,7 +257,7 @@ COMPILE_GAMMA = 0.9
 
 def compile(model, gamma=None, ground_weight=None, reward_weight=0.0, ground="hops", tol=1e-6,
             precision="f32", threads=None, max_iter=1000, progress=None, solver="fast",
-            names=True):
+            names=True, store="pairs"):
     """Compute the lax-bisimulation metric of ``model`` (docs/metric.md).
 
     The same computation as ``mdpm compile`` with the same options::
@@ -271,6 +282,10 @@ def compile(model, gamma=None, ground_weight=None, reward_weight=0.0, ground="ho
       iteration (bound None when gamma = 1); an exception it raises stops
       the compile and propagates.
     * ``names``: store the model's names in the file.
+    * ``store``: ``"pairs"`` (d* and D over every pair of pairs) or
+      ``"states"`` (d*, d0, rewards and the transition rows; D is derived
+      on demand, within the bound ``info["d_error"]`` of the compiled D --
+      ``mdpm compile --store states``, formats/mdpm-metric.md).
 
     The GIL is released while the compiler runs; Ctrl-C raises
     ``KeyboardInterrupt`` within about 0.1 s and frees everything.
@@ -287,6 +302,8 @@ def compile(model, gamma=None, ground_weight=None, reward_weight=0.0, ground="ho
     th = 0 if threads is None else _count(threads, "threads", 1, 256)
     if precision not in _PRECISIONS:
         raise ValueError(f"precision must be f32, u16 or u8, got {precision!r}")
+    if store not in _STORE_CODES:
+        raise ValueError(f"store must be pairs or states, got {store!r}")
     if solver not in _SOLVERS:
         raise ValueError(f"solver must be fast or reference, got {solver!r}")
     if progress is not None and not callable(progress):
@@ -299,7 +316,7 @@ def compile(model, gamma=None, ground_weight=None, reward_weight=0.0, ground="ho
     else:
         kind, gm = _mdpm.GROUND_FILE, _ground_matrix(ground, model.n_states)
     data, stats = _mdpm.compile(model._m, g, cg, cr, t, it, kind, gm, gpath, _SOLVERS[solver], th,
-                                _PRECISIONS[precision], bool(names), progress)
+                                _PRECISIONS[precision], _STORE_CODES[store], bool(names), progress)
     met = Metric(data, stats=stats)
     if stats["iterations"] == 0:
         warnings.warn("max_iter=0: no iteration; D = delta_{d0} and no bound on |d - d*|",
@@ -328,6 +345,12 @@ class Metric:
       file's bytes*, no copy.  A full square matrix cannot be a view of a
       triangle, so :attr:`states` / :attr:`pairs` are decoded copies.
     * :attr:`info`: the header (and the compile's statistics).
+
+    Either store opens (``info["store"]``): a states-store file is opened
+    with the runtime's ``mdpm_rt_open_states`` and a solver workspace the
+    Metric owns, and D is derived from it on demand (by :attr:`pairs`,
+    :meth:`classify`, :meth:`query`).  Uses of one states-store Metric from
+    several threads take turns (the solver writes its workspace).
     """
 
     def __init__(self, data, stats=None, name=""):
@@ -381,7 +404,10 @@ class Metric:
     @property
     def pairs(self):
         """D((x, a), (y, b)) as ``pairs[x, a, y, b]``, (n, m, n, m) float64,
-        read-only; decoded once."""
+        read-only; decoded once.  From a states store every entry is derived
+        by the runtime's solver (``mdpm dump --pairs`` of that file): within
+        ``info["d_error"]`` of the compiled D, at the cost of one transport
+        problem per entry."""
         if self._pairs is None:
             n, m = self.n_states, self.n_actions
             self._pairs = _readonly(self._f.pairs(), (n, m, n, m))
@@ -405,7 +431,7 @@ class Metric:
     def pair_values(self):
         """The stored D triangle (N(N-1)/2 values, N = n m), pairs indexed
         x * m + a: a read-only view of the file, or None when the file
-        does not store D."""
+        does not store D (a states store)."""
         N = self.n_states * self.n_actions
         return self._section("pair_values_offset", N * (N - 1) // 2)
 
@@ -414,9 +440,13 @@ class Metric:
         """A dict: n_states, n_actions, precision, ground, gamma,
         ground_weight, reward_weight, tol, iterations, last_change, bound
         (None when not valid), converged, model_hash, bytes, state_scale,
-        pair_scale; after :func:`compile` also the compiler's statistics
-        (lps_solved, lps_skipped, lps_warm, lps_bounded, pairs_anchored,
-        memory_peak)."""
+        pair_scale, store (``"pairs"`` or ``"states"``); for a states store
+        also max_support (K), successors, workspace_bytes (the solver's,
+        ``MDPM_RT_STATES_WORKSPACE(K)``), prob_tv (largest total variation
+        of an encoded row from the model's) and d_error (|D derived - D
+        compiled| <= d_error), as ``mdpm inspect --json``; after
+        :func:`compile` also the compiler's statistics (lps_solved,
+        lps_skipped, lps_warm, lps_bounded, pairs_anchored, memory_peak)."""
         h = self._h
         bv = bool(h["flags"] & _mdpm.FLAG_BOUND_VALID)
         out = {
@@ -430,7 +460,10 @@ class Metric:
             "converged": bool(h["flags"] & _mdpm.FLAG_CONVERGED),
             "model_hash": h["model_hash"], "bytes": h["bytes"],
             "state_scale": h["state_scale"], "pair_scale": h["pair_scale"],
+            "store": "pairs" if h["states_store"] is None else "states",
         }
+        if h["states_store"] is not None:
+            out.update(h["states_store"])
         if self._stats:
             for k in ("lps_solved", "lps_skipped", "lps_warm", "lps_bounded", "pairs_anchored",
                       "memory_peak"):
@@ -491,49 +524,71 @@ class Metric:
             pi(x, a)  = nhat_a(x) / sum_b nhat_b(x)
 
         ``demo``: (state, action) pairs -- a list of tuples (indices or
-        names) or a (k, 2) integer array; repeats count.  ``sigma``: a
-        bandwidth > 0 or ``"auto"`` (the library's rule, as ``mdpm classify
-        --sigma auto``; see :meth:`sigma_auto`).  Returns pi, (n, m);
-        ``pi.argmax(1)`` is the CLI's action column (ties to the lowest index).
+        names) or a (k, 2) integer array; repeats count; may be empty.
+        ``sigma``: a bandwidth > 0 or ``"auto"`` (the library's rule, as
+        ``mdpm classify --sigma auto``; see :meth:`sigma_auto`).  Returns
+        pi, (n, m), the columns of ``mdpm classify``.  Rows whose largest
+        values are equal within 1e-12 are ties (``?`` in the CLI's action
+        column, the runtime's ``mdpm_rt_top_count``): :meth:`policy` gives
+        the decided action per state and -1 for those.
         """
-        pi, _best, _var, _s, _ll = self._f.classify(self._demo(demo), self._sigma(sigma),
-                                              _real(alpha, "alpha"))
+        pi = self._f.classify(self._demo(demo), self._sigma(sigma), _real(alpha, "alpha"))[0]
         return np.frombuffer(pi, dtype=np.float64).reshape(self.n_states, self.n_actions).copy()
 
-    def sigma_auto(self, demo, alpha=1e-3):
-        """The bandwidth ``sigma="auto"`` picks for ``demo`` and its
-        leave-one-out log-likelihood: ``(sigma, loglik)``."""
-        return self._f.sigma_auto(self._demo(demo), _real(alpha, "alpha"))
+    def policy(self, demo, sigma="auto", alpha=1e-3):
+        """The action column of ``mdpm classify``: per state the action of
+        largest pi, or -1 where two or more actions share it within 1e-12
+        (the CLI's ``?``: no decision, e.g. no demonstration in reach).
+        (n,) int64; arguments as :meth:`classify`."""
+        act = self._f.classify(self._demo(demo), self._sigma(sigma), _real(alpha, "alpha"))[1]
+        return np.frombuffer(act, dtype=np.int64).copy()
 
-    def query(self, demo, strategy=None, top=1, sigma="auto", alpha=1e-3, seed=1):
+    def sigma_auto(self, demo, alpha=1e-3, details=False):
+        """The bandwidth ``sigma="auto"`` picks for ``demo`` (docs/runtime.md)
+        and the leave-one-out log-likelihood of the grid choice:
+        ``(sigma, loglik)``.  An empty or one-state demonstration gets the
+        grid's largest value.  ``details=True``: a dict with sigma,
+        loo_sigma and loo_loglik (the leave-one-out choice alone), floor
+        (the demonstration's spacing), floored and halved -- what ``mdpm
+        classify`` reports on stderr."""
+        c = self._f.sigma_auto(self._demo(demo), _real(alpha, "alpha"))
+        return c if details else (c["sigma"], c["loo_loglik"])
+
+    def query(self, demo, strategy=None, top=None, scores=False, sigma="auto", alpha=1e-3, seed=1):
         """The state to demonstrate next (Section 4.1), as ``mdpm query``.
 
-        ``strategy``: None for the CLI's default, or ``"variance"``,
-        ``"random"``, ``"biased"``, ``"permutation"`` (any name the library
-        knows).  ``seed`` fixes the random strategies; ``sigma`` and
-        ``alpha`` as in :meth:`classify` (sigma is not used by random and
-        permutation).  Returns a state index; with ``top=K > 1`` the K
-        states of largest summed posterior variance, best first (variance
-        strategy only).
+        ``strategy``: None for the library's default (:data:`QUERY_DEFAULT`,
+        ``"eer"``) or any name in :data:`STRATEGIES` (``mdpm query
+        --strategy``).  ``seed`` fixes the random strategies; ``sigma`` and
+        ``alpha`` as in :meth:`classify` (random and permutation use no
+        sigma, so an empty demonstration needs none; the others choose one
+        for it as ``--sigma auto`` does).
+
+        Returns a state index.  ``top=K``: the K best states, best first, as
+        a list (``mdpm query --top K``; K above n means n; fewer when fewer
+        are eligible, one for ``"runtime"``).  ``scores=True``: (state,
+        score) pairs (a pair for ``top=None``), the score printed by
+        ``--top``: eer the expected reduction of misclassified states,
+        variance (and runtime) the summed posterior variance, random and
+        biased the sampling weight, permutation n minus the position.
         """
-        code = _mdpm.QUERY_DEFAULT if strategy is None else _mdpm.strategy(str(strategy))
-        if code < 0:
-            raise ValueError("strategy must be variance, random, biased or permutation, "
-                             f"got {strategy!r}")
-        k = _count(top, "top", 1, self.n_states)
+        if strategy is None:
+            code = _mdpm.QUERY_DEFAULT
+        elif not isinstance(strategy, str) or _mdpm.strategy(strategy) < 0:
+            raise ValueError(f"strategy must be one of {', '.join(STRATEGIES)}, got {strategy!r}")
+        else:
+            code = _mdpm.strategy(strategy)
+        k = 1 if top is None else _count(top, "top", 1)
         seed = _count(seed, "seed", 0, 2**64 - 1)
         alpha = _real(alpha, "alpha")
         arr = self._demo(demo)
         s = self._sigma(sigma)
         if code in (_mdpm.strategy("random"), _mdpm.strategy("permutation")):
-            s = 1.0  # sigma plays no part (and an empty demo needs none)
-        if k == 1:
-            return self._f.query(arr, code, s, alpha, seed)[0]
-        if code != _mdpm.strategy("variance"):
-            raise ValueError("top > 1 ranks states by posterior variance: it needs "
-                             "strategy='variance'")
-        v = np.frombuffer(self._f.classify(arr, s, alpha)[2], dtype=np.float64)
-        return [int(x) for x in np.argsort(-v, kind="stable")[:k]]
+            s = 1.0  # sigma plays no part (as in `mdpm query`)
+        got = self._f.query(arr, code, s, alpha, seed, k)[0]
+        if top is None:
+            return got[0] if scores else got[0][0]
+        return got if scores else [x for x, _ in got]
 
     def __repr__(self):
         return (f"<mdpm.Metric: {self.n_states} states, {self.n_actions} actions, "

@@ -9,9 +9,13 @@
  *
  * Every call makes its own mdpm_ctx, so objects may be used from several
  * Python threads at once; a Model or MetricFile is immutable after creation.
+ * A states-store view is the exception the runtime documents (its solver
+ * writes a workspace), so each MetricFile of that store serializes its
+ * users with a lock of its own.
  */
 #define PY_SSIZE_T_CLEAN
 #include <Python.h>
+#include <pythread.h>
 
 #include <errno.h>
 #include <math.h>
@@ -441,18 +445,18 @@ static int on_iterate(void *ud, uint32_t k, const double *d_prev, const double *
 
 /* compile(model, gamma, ground_weight, reward_weight, tol, max_iter, ground,
  *         ground_matrix or None, ground_path or None, solver, threads,
- *         precision, names, progress or None) -> (file bytes, stats dict) */
+ *         precision, store, names, progress or None) -> (file bytes, stats dict) */
 static PyObject *py_compile(PyObject *Py_UNUSED(mod), PyObject *args)
 {
     ModelObject *mo;
     mdpm_compile_opts o;
     mdpm_compile_opts_default(&o);
     unsigned max_iter, threads;
-    int precision, names;
+    int precision, store, names;
     PyObject *gm_obj, *gpath_obj, *progress;
-    if (!PyArg_ParseTuple(args, "O!ddddIiOOiIipO", &ModelType, &mo, &o.gamma, &o.ground_weight,
+    if (!PyArg_ParseTuple(args, "O!ddddIiOOiIiipO", &ModelType, &mo, &o.gamma, &o.ground_weight,
                           &o.reward_weight, &o.tol, &max_iter, &o.ground, &gm_obj, &gpath_obj,
-                          &o.solver, &threads, &precision, &names, &progress))
+                          &o.solver, &threads, &precision, &store, &names, &progress))
         return NULL;
     o.max_iter = max_iter;
     o.threads = threads;
@@ -505,10 +509,19 @@ static PyObject *py_compile(PyObject *Py_UNUSED(mod), PyObject *args)
         o.on_iterate = on_iterate;
         o.on_iterate_ud = &cs;
     }
+    /* the states store re-derives d0 and the rows from the model (and the
+     * user's ground matrix), as `mdpm compile --store states` does */
+    mdpm_encode_opts eo;
+    mdpm_encode_opts_default(&eo);
+    eo.precision = precision;
+    eo.store = store;
+    eo.names = names ? m : NULL;
+    eo.model = m;
+    eo.ground_matrix = o.ground_matrix;
     cs.ts = PyEval_SaveThread();
     rc = mdpm_compile(ctx, m, &o, &mt);
     if (!rc)
-        rc = mdpm_metric_encode(ctx, mt, names ? m : NULL, precision, &buf, &len);
+        rc = mdpm_metric_encode_opts(ctx, mt, &eo, &buf, &len);
     PyEval_RestoreThread(cs.ts);
     if (rc) {
         raise_rc(ctx, rc, 0);
@@ -597,14 +610,77 @@ static PyObject *py_solve(PyObject *Py_UNUSED(mod), PyObject *args)
 
 typedef struct {
     PyObject_HEAD
-    PyObject *bytes; /* the file; immutable, so the view below stays valid */
+    PyObject *bytes;         /* the file; immutable, so the view below stays valid */
     mdpm_rt_metric v;
+    void *work;              /* states store: the solver's workspace, owned by v */
+    PyThread_type_lock lock; /* states store: one user of v at a time */
 } MetricObject;
 
 static void Metric_dealloc(MetricObject *self)
 {
     Py_XDECREF(self->bytes);
+    free(self->work);
+    if (self->lock)
+        PyThread_free_lock(self->lock);
     Py_TYPE(self)->tp_free((PyObject *)self);
+}
+
+/* Around every use of the view that may derive D, with the GIL released:
+ * a states store's solver writes its workspace. */
+static void view_acquire(MetricObject *self)
+{
+    if (self->lock)
+        PyThread_acquire_lock(self->lock, WAIT_LOCK);
+}
+
+static void view_release(MetricObject *self)
+{
+    if (self->lock)
+        PyThread_release_lock(self->lock);
+}
+
+/* Little-endian unsigned of w bytes (the file's byte order). */
+static uint64_t le(const uint8_t *p, unsigned w)
+{
+    uint64_t u = 0;
+    while (w--)
+        u = u << 8 | p[w];
+    return u;
+}
+
+/* The store-parameters section of a states-store file, or NULL when the
+ * directory does not place it inside the file. */
+static const uint8_t *store_params(const uint8_t *buf, size_t len)
+{
+    if (len < MDPM_HEADER_BYTES_STATES)
+        return NULL;
+    size_t off = (size_t)le(buf + MDPM_OFF_SECTIONS +
+                                (MDPM_SECTION_STORE_PARAMS - 1) * MDPM_SECTION_ENTRY_BYTES + MDPM_SEC_OFFSET,
+                            4);
+    return off >= MDPM_HEADER_BYTES_STATES && off + MDPM_PARAMS_BYTES <= len ? buf + off : NULL;
+}
+
+/* Open either store, as `mdpm` does (tools/cli.c): a states-store file gets
+ * a workspace sized by its largest row support K (n when the file's K is
+ * out of range: mdpm_rt_open_states() then refuses the file anyway). */
+static int open_view(mdpm_rt_metric *v, const uint8_t *buf, size_t len, void **work)
+{
+    *work = NULL;
+    int rc = mdpm_rt_open(v, buf, len);
+    if (rc != MDPM_ERR_STORE)
+        return rc;
+    const uint8_t *q = store_params(buf, len);
+    uint32_t n = (uint32_t)le(buf + MDPM_OFF_N_STATES, 4), k = n;
+    if (q && le(q + MDPM_PAR_MAX_SUPPORT, 4) >= 1 && le(q + MDPM_PAR_MAX_SUPPORT, 4) <= n)
+        k = (uint32_t)le(q + MDPM_PAR_MAX_SUPPORT, 4);
+    size_t wl = MDPM_RT_STATES_WORKSPACE(k);
+    if (!(*work = malloc(wl)))
+        return MDPM_ERR_NOMEM;
+    if ((rc = mdpm_rt_open_states(v, buf, len, *work, wl))) {
+        free(*work);
+        *work = NULL;
+    }
+    return rc;
 }
 
 /* MetricFile(data: bytes, name: str): validate the file once. */
@@ -615,7 +691,21 @@ static int Metric_init(MetricObject *self, PyObject *args, PyObject *kw)
     static char *kwlist[] = {"data", "name", NULL};
     if (!PyArg_ParseTupleAndKeywords(args, kw, "S|s", kwlist, &b, &name))
         return -1;
-    int rc = mdpm_rt_open(&self->v, PyBytes_AS_STRING(b), (size_t)PyBytes_GET_SIZE(b));
+    if (self->bytes) {
+        /* users may hold the view (and its workspace) without the GIL */
+        PyErr_SetString(PyExc_TypeError, "MetricFile is already initialized");
+        return -1;
+    }
+    int rc = open_view(&self->v, (const uint8_t *)PyBytes_AS_STRING(b), (size_t)PyBytes_GET_SIZE(b),
+                       &self->work);
+    if (!rc && self->work && !(self->lock = PyThread_allocate_lock()))
+        rc = MDPM_ERR_NOMEM;
+    if (rc == MDPM_ERR_NOMEM) {
+        free(self->work);
+        self->work = NULL;
+        PyErr_NoMemory();
+        return -1;
+    }
     if (rc) {
         PyObject *e = name[0] ? PyUnicode_FromFormat("%s: %s", name, mdpm_strerror(rc))
                               : PyUnicode_FromString(mdpm_strerror(rc));
@@ -657,13 +747,34 @@ static Py_ssize_t offset_of(const MetricObject *self, const uint8_t *p)
     return p ? (Py_ssize_t)(p - self->v.base) : -1;
 }
 
+/* A states store's parameters (formats/mdpm-metric.md), as `mdpm inspect`
+ * shows them; None for a pairs store. */
+static PyObject *store_info(const MetricObject *self)
+{
+    const mdpm_rt_metric *v = &self->v;
+    const uint8_t *q = v->states ? store_params(v->base, v->size) : NULL;
+    if (!q)
+        Py_RETURN_NONE;
+    uint64_t tv = le(q + MDPM_PAR_PROB_TV, 8), de = le(q + MDPM_PAR_D_ERROR, 8);
+    double prob_tv, d_error;
+    memcpy(&prob_tv, &tv, sizeof tv);
+    memcpy(&d_error, &de, sizeof de);
+    uint32_t k = mdpm_rt_max_support(v);
+    return Py_BuildValue("{s:I,s:K,s:n,s:d,s:d}", "max_support", k, "successors",
+                         (unsigned long long)le(q + MDPM_PAR_SUCCESSORS, 4), "workspace_bytes",
+                         (Py_ssize_t)MDPM_RT_STATES_WORKSPACE(k), "prob_tv", prob_tv, "d_error", d_error);
+}
+
 static PyObject *Metric_header(MetricObject *self, PyObject *Py_UNUSED(ignored))
 {
     if (closed(self))
         return NULL;
     const mdpm_rt_metric *v = &self->v;
+    PyObject *si = store_info(self);
+    if (!si)
+        return NULL;
     return Py_BuildValue(
-        "{s:I,s:I,s:I,s:I,s:I,s:I,s:I,s:d,s:d,s:d,s:d,s:d,s:d,s:d,s:d,s:K,s:n,s:n}", "n_states",
+        "{s:I,s:I,s:I,s:I,s:I,s:I,s:I,s:d,s:d,s:d,s:d,s:d,s:d,s:d,s:d,s:K,s:n,s:n,s:N}", "n_states",
         v->n_states, "n_actions", v->n_actions, "precision", v->precision, "flags", v->flags,
         "iterations", v->iterations, "ground_kind", v->ground_kind, "bytes", v->size, "state_scale",
         (double)v->state_scale, "pair_scale", (double)v->pair_scale, "gamma",
@@ -672,7 +783,7 @@ static PyObject *Metric_header(MetricObject *self, PyObject *Py_UNUSED(ignored))
         "last_change", param(v, MDPM_OFF_LAST_CHANGE), "bound", param(v, MDPM_OFF_BOUND),
         "model_hash", (unsigned long long)mdpm_rt_param_bits(v, MDPM_OFF_MODEL_HASH),
         "state_values_offset", offset_of(self, v->state_values), "pair_values_offset",
-        offset_of(self, v->pair_values));
+        v->states ? (Py_ssize_t)-1 : offset_of(self, v->pair_values), "states_store", si);
 }
 
 /* One name list walked in place (the runtime's names, NUL-separated). */
@@ -719,6 +830,7 @@ static PyObject *decode(MetricObject *self, int pairs)
         return NULL;
     double *d = (double *)PyBytes_AS_STRING(out);
     Py_BEGIN_ALLOW_THREADS
+    view_acquire(self);
     for (uint32_t i = 0; i < k; i++) {
         d[(size_t)i * k + i] = 0;
         for (uint32_t j = i + 1; j < k; j++) {
@@ -726,6 +838,7 @@ static PyObject *decode(MetricObject *self, int pairs)
             d[(size_t)i * k + j] = d[(size_t)j * k + i] = x;
         }
     }
+    view_release(self);
     Py_END_ALLOW_THREADS
     return out;
 }
@@ -771,11 +884,15 @@ static int demo_in(mdpm_ctx *ctx, const mdpm_rt_metric *v, PyObject *obj, mdpm_r
 
 /* The learning calls share one shape: (demo, sigma, alpha, ...) with
  * sigma <= 0 meaning `auto`.  learn_begin() builds the context and the
- * demonstration and resolves sigma. */
+ * demonstration and resolves sigma as `mdpm classify` / `mdpm query` do
+ * (tools/cmd_learn.c load_learn): auto is mdpm_sigma_choose(), which also
+ * answers for an empty demonstration; a given sigma with alpha = 0 and no
+ * samples is refused. */
 typedef struct {
     mdpm_ctx *ctx;
     mdpm_rt_demo d;
-    double sigma, ll;
+    double sigma;
+    mdpm_sigma_choice c; /* when sigma was auto */
 } learn;
 
 static void learn_end(learn *l)
@@ -792,7 +909,7 @@ static int learn_begin(MetricObject *self, PyObject *demo, double sigma, double 
     if (closed(self))
         return -1;
     l->sigma = sigma;
-    l->ll = NAN;
+    l->c.loo_ll = NAN;
     if (!(l->ctx = new_ctx()))
         return -1;
     if (demo_in(l->ctx, &self->v, demo, &l->d))
@@ -801,27 +918,32 @@ static int learn_begin(MetricObject *self, PyObject *demo, double sigma, double 
         PyErr_Format(PyExc_ValueError, "alpha must be a finite number >= 0, got %g", alpha);
         return -1;
     }
-    if (sigma > 0)
+    if (sigma > 0) {
+        if (alpha == 0 && l->d.total == 0) {
+            PyErr_SetString(Error, "empty demonstration with alpha 0: nothing to classify from");
+            return -1;
+        }
         return 0;
-    if (l->d.total == 0) {
-        PyErr_SetString(PyExc_ValueError, "the demonstration is empty; sigma='auto' needs samples");
-        return -1;
     }
     int rc;
     Py_BEGIN_ALLOW_THREADS
-    rc = mdpm_sigma_auto(l->ctx, &self->v, &l->d, alpha, &l->sigma, &l->ll);
+    view_acquire(self);
+    rc = mdpm_sigma_choose(l->ctx, &self->v, &l->d, alpha, &l->c);
+    view_release(self);
     Py_END_ALLOW_THREADS
     if (rc) {
         raise_rc(l->ctx, rc, 0);
         return -1;
     }
+    l->sigma = l->c.sigma;
     return 0;
 }
 
-/* classify(demo, sigma, alpha) -> (pi: n*m doubles, argmax: n int64,
- * variance: n doubles, sigma, ll): Eqs. (5)-(6) at every state, with the
- * summed posterior variance (mdpm_rt_variance, the variance strategy's
- * score) that comes free with nhat. */
+/* classify(demo, sigma, alpha) -> (pi: n*m doubles, action: n int64,
+ * variance: n doubles, sigma): Eqs. (5)-(6) at every state; action is the
+ * CLI's action column, -1 where two or more actions share the top
+ * probability (mdpm_rt_top_count, '?' in `mdpm classify`); variance the
+ * summed posterior variance (mdpm_rt_variance) that comes free with nhat. */
 static PyObject *Metric_classify(MetricObject *self, PyObject *args)
 {
     PyObject *demo;
@@ -838,25 +960,27 @@ static PyObject *Metric_classify(MetricObject *self, PyObject *args)
         mdpm_real *nhat = malloc(2 * na * sizeof *nhat);
         int rc = pi && best && nhat ? 0 : MDPM_ERR_NOMEM;
         Py_BEGIN_ALLOW_THREADS
+        view_acquire(self);
         for (uint32_t x = 0; !rc && x < n; x++) {
             int b = mdpm_rt_classify(v, &l.d, (mdpm_real)l.sigma, (mdpm_real)alpha, x, nhat, nhat + na);
             if (b < 0) {
                 rc = b;
                 break;
             }
-            best[x] = b;
+            best[x] = mdpm_rt_top_count(nhat + na, v->n_actions) > 1 ? -1 : b;
             var[x] = (double)mdpm_rt_variance(nhat, v->n_actions);
             for (size_t a = 0; a < na; a++)
                 pi[x * na + a] = (double)nhat[na + a];
         }
+        view_release(self);
         Py_END_ALLOW_THREADS
         if (rc == MDPM_ERR_NOMEM)
             PyErr_NoMemory();
         else if (rc)
             PyErr_Format(Error, "classify: %s", mdpm_strerror(rc));
         else
-            out = Py_BuildValue("(Ny#Ndd)", doubles(pi, N), (const char *)best,
-                                (Py_ssize_t)(n * sizeof *best), doubles(var, n), l.sigma, l.ll);
+            out = Py_BuildValue("(Ny#Nd)", doubles(pi, N), (const char *)best,
+                                (Py_ssize_t)(n * sizeof *best), doubles(var, n), l.sigma);
         free(pi);
         free(best);
         free(nhat);
@@ -865,7 +989,7 @@ static PyObject *Metric_classify(MetricObject *self, PyObject *args)
     return out;
 }
 
-/* sigma_auto(demo, alpha) -> (sigma, leave-one-out log-likelihood) */
+/* sigma_auto(demo, alpha) -> dict: the mdpm_sigma_choice of `--sigma auto` */
 static PyObject *Metric_sigma_auto(MetricObject *self, PyObject *args)
 {
     PyObject *demo;
@@ -875,32 +999,56 @@ static PyObject *Metric_sigma_auto(MetricObject *self, PyObject *args)
     learn l;
     PyObject *out = NULL;
     if (learn_begin(self, demo, 0, alpha, &l) == 0)
-        out = Py_BuildValue("(dd)", l.sigma, l.ll);
+        out = Py_BuildValue("{s:d,s:d,s:d,s:d,s:O,s:I}", "sigma", l.c.sigma, "loo_sigma", l.c.loo_sigma,
+                            "loo_loglik", l.c.loo_ll, "floor", l.c.floor, "floored",
+                            l.c.floored ? Py_True : Py_False, "halved", l.c.halved);
     learn_end(&l);
     return out;
 }
 
-/* query(demo, strategy, sigma, alpha, seed) -> (state, sigma) */
+/* query(demo, strategy, sigma, alpha, seed, k) -> (list of (state, score),
+ * sigma): mdpm_query_top, best first; fewer than k when fewer states are
+ * eligible (the runtime strategy names one). */
 static PyObject *Metric_query(MetricObject *self, PyObject *args)
 {
     PyObject *demo;
     int strategy;
     double sigma, alpha;
     unsigned long long seed;
-    if (!PyArg_ParseTuple(args, "OiddK", &demo, &strategy, &sigma, &alpha, &seed))
+    unsigned k;
+    if (!PyArg_ParseTuple(args, "OiddKI", &demo, &strategy, &sigma, &alpha, &seed, &k))
         return NULL;
     learn l;
     PyObject *out = NULL;
     if (learn_begin(self, demo, sigma, alpha, &l) == 0) {
-        uint32_t x = 0;
-        int rc;
-        Py_BEGIN_ALLOW_THREADS
-        rc = mdpm_query(l.ctx, &self->v, &l.d, strategy, l.sigma, alpha, seed, &x);
-        Py_END_ALLOW_THREADS
-        if (rc)
-            PyErr_Format(Error, "query: %s", mdpm_strerror(rc));
-        else
-            out = Py_BuildValue("(Id)", x, l.sigma);
+        if (k > self->v.n_states)
+            k = self->v.n_states;
+        uint32_t *xs = malloc((k ? k : 1) * sizeof *xs);
+        double *sc = malloc((k ? k : 1) * sizeof *sc);
+        int got = MDPM_ERR_NOMEM;
+        if (xs && sc) {
+            Py_BEGIN_ALLOW_THREADS
+            view_acquire(self);
+            got = mdpm_query_top(l.ctx, &self->v, &l.d, strategy, l.sigma, alpha, seed, k, xs, sc);
+            view_release(self);
+            Py_END_ALLOW_THREADS
+        }
+        PyObject *list = got >= 0 ? PyList_New(got) : NULL;
+        for (int i = 0; list && i < got; i++) {
+            PyObject *t = Py_BuildValue("(Id)", xs[i], sc[i]);
+            if (!t)
+                Py_CLEAR(list);
+            else
+                PyList_SET_ITEM(list, i, t);
+        }
+        if (got == MDPM_ERR_NOMEM)
+            PyErr_NoMemory();
+        else if (got < 0)
+            PyErr_Format(Error, "query: %s", mdpm_strerror(got));
+        else if (list)
+            out = Py_BuildValue("(Nd)", list, l.sigma);
+        free(xs);
+        free(sc);
     }
     learn_end(&l);
     return out;
@@ -921,7 +1069,7 @@ static PyMethodDef Metric_methods[] = {
     {"pairs", (PyCFunction)Metric_pairs, METH_NOARGS, "D as N*N float64 bytes"},
     {"classify", (PyCFunction)Metric_classify, METH_VARARGS, "Eqs. (5)-(6) at every state"},
     {"sigma_auto", (PyCFunction)Metric_sigma_auto, METH_VARARGS, "the library's sigma rule"},
-    {"query", (PyCFunction)Metric_query, METH_VARARGS, "mdpm_query"},
+    {"query", (PyCFunction)Metric_query, METH_VARARGS, "mdpm_query_top"},
     {NULL, NULL, 0, NULL}};
 
 static PyGetSetDef Metric_getset[] = {{"data", (getter)Metric_bytes, NULL, "the file's bytes", NULL},
@@ -945,6 +1093,19 @@ static PyObject *py_strategy(PyObject *Py_UNUSED(mod), PyObject *arg)
 {
     const char *s = PyUnicode_AsUTF8(arg);
     return s ? PyLong_FromLong(mdpm_query_strategy_parse(s)) : NULL;
+}
+
+/* The strategy names in enum order (mdpm_query_strategy_name). */
+static PyObject *py_strategies(PyObject *Py_UNUSED(mod), PyObject *Py_UNUSED(ignored))
+{
+    PyObject *l = PyList_New(0);
+    for (int i = 0; l && mdpm_query_strategy_name(i); i++) {
+        PyObject *s = PyUnicode_FromString(mdpm_query_strategy_name(i));
+        if (!s || PyList_Append(l, s))
+            Py_CLEAR(l);
+        Py_XDECREF(s);
+    }
+    return l;
 }
 
 static PyObject *py_strerror(PyObject *Py_UNUSED(mod), PyObject *arg)
@@ -989,6 +1150,7 @@ static PyMethodDef module_methods[] = {
     {"ground", py_ground, METH_VARARGS, "ground(model, kind) -> n*n float64 bytes"},
     {"solve", py_solve, METH_VARARGS, "solve(model, gamma, tol, max_iter) -> (Q, V, sweeps)"},
     {"strategy", py_strategy, METH_O, "query strategy number for a name, -1 if unknown"},
+    {"strategies", py_strategies, METH_NOARGS, "the query strategy names, in number order"},
     {"strerror", py_strerror, METH_O, "mdpm_strerror"},
     {"write_atomic", py_write_atomic, METH_VARARGS, "write_atomic(path, data)"},
     {NULL, NULL, 0, NULL}};
@@ -1033,6 +1195,8 @@ PyMODINIT_FUNC PyInit__mdpm(void)
         PyModule_AddIntConstant(mod, "PREC_F32", MDPM_PREC_F32) ||
         PyModule_AddIntConstant(mod, "PREC_U16", MDPM_PREC_U16) ||
         PyModule_AddIntConstant(mod, "PREC_U8", MDPM_PREC_U8) ||
+        PyModule_AddIntConstant(mod, "STORE_PAIRS", MDPM_STORE_PAIRS) ||
+        PyModule_AddIntConstant(mod, "STORE_STATES", MDPM_STORE_STATES) ||
         PyModule_AddIntConstant(mod, "SOLVER_FAST", MDPM_SOLVER_FAST) ||
         PyModule_AddIntConstant(mod, "SOLVER_REFERENCE", MDPM_SOLVER_REFERENCE) ||
         PyModule_AddIntConstant(mod, "FLAG_BOUND_VALID", MDPM_FLAG_BOUND_VALID) ||

@@ -263,6 +263,97 @@ def test_save_load_views(tmp_path):
     assert np.allclose(q.state_values * q.info["state_scale"], q.states[iu], rtol=0, atol=1e-12)
 
 
+@pytest.mark.parametrize("precision", ["f32", "u16", "u8"])
+@pytest.mark.parametrize("which", ["grid", "rand8", "ground"])
+def test_states_store(which, precision, rand8, tmp_path):
+    """compile(store="states") is `mdpm compile --store states`; a loaded
+    states-store file decodes D as `mdpm dump --pairs` does, within the
+    file's d_error of the pairs store, and learns as the CLI does from it."""
+    import json
+    path, kw, extra = (rand8 if which != "grid" else GRID), {}, []
+    if which == "rand8":
+        kw, extra = dict(reward_weight=0.3), ["--reward-weight", 0.3]
+    elif which == "ground":   # a user ground distance, stored quantized
+        model = mdpm.Model.read(rand8)
+        g = np.random.default_rng(2).random((8, 8))
+        g = np.round((g + g.T) / 2, 6)
+        np.fill_diagonal(g, 0)
+        gf = tmp_path / "g.tsv"
+        gf.write_text("".join(f"{x} {y} {g[x, y]!r}\n" for x in range(8) for y in range(x + 1, 8)))
+        kw, extra = dict(ground=g), ["--ground", gf]
+    sf, pf = tmp_path / "s.mdpm", tmp_path / "p.mdpm"
+    cli("compile", path, "-o", sf, "--quiet", "--precision", precision, "--store", "states", *extra)
+    cli("compile", path, "-o", pf, "--quiet", "--precision", precision, *extra)
+    met = mdpm.compile(path, precision=precision, store="states", **kw)
+    assert met.data == sf.read_bytes()
+    assert mdpm.compile(path, precision=precision, **kw).data == pf.read_bytes()
+    st, pa = mdpm.load(sf), mdpm.load(pf)
+    assert st.info["store"] == "states" and pa.info["store"] == "pairs"
+    assert "d_error" not in pa.info
+    j = json.loads(cli("inspect", sf, "--json").stdout)
+    assert j["store"] == "states"
+    for k in ("max_support", "successors", "workspace_bytes"):
+        assert st.info[k] == j[k], k
+    for k in ("prob_tv", "d_error"):   # inspect prints %.9g
+        assert float("%.9g" % st.info[k]) == j[k], k
+    assert st.pair_values is None and st.state_values is not None
+    # d* is stored alike; D decodes as `mdpm dump --pairs` of the file
+    assert np.array_equal(st.states, pa.states)
+    n, m = st.shape
+    pr = dump(sf, "pairs")
+    assert len(pr) == (n * m) ** 2
+    for (x, a, y, b), v in pr.items():
+        assert "%.9g" % st.pairs[x, a, y, b] == v
+    # within the stated bound of the compiled D, which the pairs store
+    # holds up to its own rounding (scale / 2, or 2^-24 relative at f32;
+    # plus a few float roundings of the derivation, docs/runtime.md)
+    quant = pa.info["pair_scale"] / 2 if precision != "f32" else 0.0
+    slack = quant + 4 * 2.0 ** -24 * max(1.0, pa.pairs.max())
+    err = np.abs(st.pairs - pa.pairs).max()
+    assert err <= st.info["d_error"] + slack, (err, st.info["d_error"], slack)
+    # learning from the states file: the CLI's answers from the same file
+    demo = [(0, 1), (3, 2), (3, 2), (6, 0)]
+    d = tmp_path / "d.demo"
+    write_demo(d, demo)
+    pi = st.classify(demo, sigma=0.3)
+    lines = cli("classify", sf, d, "--sigma", 0.3).stdout.splitlines()[1:]
+    assert [ln.split("\t")[2:] for ln in lines] == [["%.12g" % v for v in row] for row in pi]
+    assert np.array_equal(st.policy(demo), cli_policy(sf, d))
+    for strat in ("eer", "variance", "runtime"):
+        lines = cli("query", sf, d, "--strategy", strat, "--top", 4).stdout.splitlines()
+        assert [f"{x}\t{v:.9g}" for x, v in st.query(demo, strategy=strat, top=4, scores=True)] == lines
+    # the same bytes give a states Metric too, and a damaged one is refused
+    assert mdpm.Metric(sf.read_bytes()).info["store"] == "states"
+    bad = bytearray(sf.read_bytes())
+    bad[-3] ^= 0x10
+    with pytest.raises(mdpm.Error):
+        mdpm.Metric(bytes(bad))
+
+
+def test_states_store_threads():
+    """One states-store Metric used from several threads at once gives the
+    serial answers (the solver's workspace is shared: uses take turns)."""
+    met = mdpm.compile(GRID, store="states")
+    demo = [(0, 1), (5, 3), (10, 2)]
+    want = met.classify(demo, sigma=0.2)
+    D = met.pairs.tobytes()
+    errors = []
+
+    def work():
+        try:
+            for _ in range(20):
+                assert np.array_equal(met.classify(demo, sigma=0.2), want)
+                assert met._f.pairs() == D   # a fresh decode from the shared view
+        except Exception as e:   # noqa: BLE001 -- reported below
+            errors.append(e)
+    ths = [threading.Thread(target=work) for _ in range(4)]
+    for t in ths:
+        t.start()
+    for t in ths:
+        t.join()
+    assert not errors, errors
+
+
 def test_save_is_atomic(tmp_path):
     met = mdpm.compile(FIG1)
     with pytest.raises(OSError):
@@ -309,19 +400,61 @@ def test_classify(tmp_path):
         assert pi.shape == met.shape
         assert np.max(np.abs(pi - eq56(met, DEMO, sigma, 1e-3))) < 1e-12
         lines = cli("classify", f, d, "--sigma", sigma).stdout.splitlines()[1:]
+        assert len(lines) == met.n_states
         for x, ln in enumerate(lines):
             cols = ln.split("\t")
-            assert int(cols[1]) == int(np.argmax(pi[x]))
-            assert cols[2:] == ["%.9g" % v for v in pi[x]]
-    # sigma auto: the CLI's choice
+            assert cols[2:] == ["%.12g" % v for v in pi[x]]
+    # sigma auto: the CLI's choice, printed as the shortest text that reads
+    # back as the same double
     r = cli("classify", f, d)
     chosen = float(re.search(r"sigma auto = (\S+)", r.stderr).group(1))
     s, ll = met.sigma_auto(DEMO)
-    assert "%g" % s == "%g" % chosen and s in mdpm.SIGMA_GRID and np.isfinite(ll)
+    assert s == chosen and np.isfinite(ll)
+    c = met.sigma_auto(DEMO, details=True)
+    assert c["sigma"] == s and c["loo_loglik"] == ll and c["loo_sigma"] in mdpm.SIGMA_GRID
+    # the rule of docs/runtime.md: the grid choice raised to the spacing
+    # (here under half of the states are demonstrated: no halving)
+    assert c["halved"] == 0 and s == max(c["loo_sigma"], c["floor"])
     assert np.array_equal(met.classify(DEMO), met.classify(DEMO, sigma=s))
+    # an empty demonstration: the grid's largest value, a uniform posterior
+    assert met.sigma_auto([])[0] == max(mdpm.SIGMA_GRID)
+    assert np.array_equal(met.classify([]), np.full(met.shape, 1 / met.n_actions))
     # names, arrays and tuples are the same demonstration
     named = [(met.state_names[s], met.action_names[a]) for s, a in DEMO]
     assert np.array_equal(met.classify(named, sigma=0.2), met.classify(np.array(DEMO), sigma=0.2))
+
+
+def cli_policy(f, d, *flags):
+    """`mdpm classify`'s action column, '?' read as -1."""
+    lines = cli("classify", f, d, *flags).stdout.splitlines()[1:]
+    return np.array([-1 if ln.split("\t")[1] == "?" else int(ln.split("\t")[1]) for ln in lines])
+
+
+def test_policy_ties(tmp_path):
+    met = mdpm.compile(GRID)
+    f, d = tmp_path / "g.mdpm", tmp_path / "g.demo"
+    met.save(f)
+    for demo, flags in ((DEMO, ("--sigma", 0.2)), (DEMO, ()), ([(0, 1)], ("--sigma", 0.01)),
+                        ([], ()), ([(0, 1), (0, 2)], ("--sigma", 0.5))):
+        write_demo(d, demo)
+        sigma = flags[1] if flags else "auto"
+        pol = met.policy(demo, sigma=sigma)
+        assert pol.dtype == np.int64 and pol.shape == (met.n_states,)
+        assert np.array_equal(pol, cli_policy(f, d, *flags))
+        # independently: -1 exactly where the top of pi is shared within 1e-12
+        pi = met.classify(demo, sigma=sigma)
+        tie = (pi >= pi.max(1, keepdims=True) - 1e-12).sum(1) > 1
+        assert np.array_equal(pol == -1, tie)
+        assert np.array_equal(pol[~tie], pi.argmax(1)[~tie])
+    # both kinds occur above: no demonstration in reach, and a state shown
+    # two actions equally often
+    assert (met.policy([(0, 1)], sigma=0.01) == -1).sum() > 1
+    assert met.policy([(0, 1), (0, 2)], sigma=0.5)[0] == -1
+    # and a third: the absorbing goal 15, whose actions are equivalent
+    # (D((15,a),(15,b)) = 0), is a tie however it was demonstrated
+    assert np.all(met.pairs[15, :, 15, :] == 0)
+    pol = met.policy(DEMO, sigma=0.2)
+    assert pol[15] == -1 and (pol[:15] >= 0).all()
 
 
 def test_query(tmp_path):
@@ -329,13 +462,35 @@ def test_query(tmp_path):
     f, d = tmp_path / "g.mdpm", tmp_path / "g.demo"
     met.save(f)
     write_demo(d, DEMO)
-    # the default strategy is the CLI's default
+    # the default strategy is the CLI's default, with sigma auto
+    assert mdpm.QUERY_DEFAULT == "eer"
     assert met.query(DEMO) == int(cli("query", f, d).stdout)
-    for strat in ("variance", "random", "biased", "permutation"):
+    assert set(mdpm.STRATEGIES) >= {"eer", "variance", "random", "biased", "permutation", "runtime"}
+    for strat in mdpm.STRATEGIES:
         for seed in (1, 7):
-            want = int(cli("query", f, d, "--strategy", strat, "--seed", seed, "--sigma", 0.2).stdout)
-            assert met.query(DEMO, strategy=strat, seed=seed, sigma=0.2) == want
-    # top K: ranked by summed posterior variance, first = the single query
+            for flags, sig in ((("--sigma", 0.2), 0.2), ((), "auto")):
+                want = int(cli("query", f, d, "--strategy", strat, "--seed", seed, *flags).stdout)
+                assert met.query(DEMO, strategy=strat, seed=seed, sigma=sig) == want, strat
+            # --top K: the same states and the printed scores
+            for k in (1, 5, 40):
+                lines = cli("query", f, d, "--strategy", strat, "--seed", seed, "--top", k,
+                            "--sigma", 0.2).stdout.splitlines()
+                got = met.query(DEMO, strategy=strat, seed=seed, sigma=0.2, top=k, scores=True)
+                assert [f"{x}\t{v:.9g}" for x, v in got] == lines, (strat, k)
+                assert met.query(DEMO, strategy=strat, seed=seed, sigma=0.2, top=k) == \
+                    [x for x, _ in got]
+    # an empty demonstration, every strategy, as `mdpm query` (sigma auto
+    # gives the grid's largest value)
+    write_demo(d, [])
+    for strat in mdpm.STRATEGIES:
+        lines = cli("query", f, d, "--strategy", strat, "--top", 3).stdout.splitlines()
+        assert [f"{x}\t{v:.9g}" for x, v in met.query([], strategy=strat, top=3, scores=True)] == lines
+    assert met.query([]) == int(cli("query", f, d).stdout)
+    write_demo(d, DEMO)
+    # the single query is the first of top K; scores=True alone is a pair
+    x, v = met.query(DEMO, scores=True)
+    assert x == met.query(DEMO) == met.query(DEMO, top=3)[0]
+    # top K of variance: ranked by summed posterior variance
     top = met.query(DEMO, strategy="variance", top=4, sigma=0.2)
     assert top[0] == met.query(DEMO, strategy="variance", sigma=0.2) and len(set(top)) == 4
     pi = eq56(met, DEMO, 0.2, 1e-3)
@@ -344,9 +499,16 @@ def test_query(tmp_path):
     for s, a in DEMO:
         nhat += np.exp(-met.pairs[:, :, s, a] / 0.2)
     var = (1 - (pi ** 2).sum(1)) / (nhat.sum(1) + 1)
-    assert list(np.argsort(-var, kind="stable")[:4]) == top
-    # random strategies need no samples
-    assert 0 <= met.query([], strategy="permutation") < n
+    # the demonstrated states are not eligible while others remain
+    shown = {s for s, _ in DEMO}
+    order = [x for x in np.argsort(-var, kind="stable") if x not in shown]
+    assert order[:4] == top
+    # eer: the score is the drop of the expected misclassified count,
+    # recomputed here from Eqs. (5)-(6) in numpy for the best state
+    (x, score), = met.query(DEMO, sigma=0.2, top=1, scores=True)
+    err = lambda p: (1 - p.max(1)).sum()
+    expect = sum(pi[x, a] * err(eq56(met, DEMO + [(x, a)], 0.2, 1e-3)) for a in range(m))
+    assert score == pytest.approx(err(pi) - expect, rel=1e-9, abs=1e-12)
 
 
 # --------------------------------------------------------------- solve
@@ -465,15 +627,18 @@ def test_bad_metric_files(tmp_path):
     (lambda m: m.classify([("nowhere", "north")], sigma=0.1), ValueError, "unknown state"),
     (lambda m: m.classify([(0, 1, 2)]), ValueError, "(state, action) pair"),
     (lambda m: m.classify([(0.5, 1)]), TypeError, "index or a name"),
-    (lambda m: m.classify([]), ValueError, "empty"),
     (lambda m: m.classify([(0, 1)], sigma=-1), ValueError, "sigma must be > 0"),
     (lambda m: m.classify([(0, 1)], sigma="big"), ValueError, "sigma must be > 0"),
     (lambda m: m.classify([(0, 1)], alpha=-1.0), ValueError, "alpha"),
     (lambda m: m.classify([(0, 1)], alpha=0.0), ValueError, "alpha > 0"),
-    (lambda m: m.classify([], sigma=0.1, alpha=0.0), mdpm.Error, "classify"),
-    (lambda m: m.query([(0, 1)], strategy="smart"), ValueError, "strategy must be"),
+    (lambda m: m.classify([], sigma=0.1, alpha=0.0), mdpm.Error, "nothing to classify"),
+    (lambda m: m.query([], strategy="random", alpha=0.0), mdpm.Error, "nothing to classify"),
+    (lambda m: m.classify([(0, 1)], alpha=0.0), mdpm.Error, "needs alpha > 0"),
+    (lambda m: m.query([(0, 1)], strategy="smart"), ValueError,
+     "strategy must be one of variance, random, biased, permutation, eer, runtime, got 'smart'"),
+    (lambda m: m.query([(0, 1)], strategy=4), ValueError, "strategy must be one of"),
     (lambda m: m.query([(0, 1)], top=0), ValueError, "top"),
-    (lambda m: m.query([(0, 1)], strategy="random", top=2), ValueError, "top > 1"),
+    (lambda m: m.query([(0, 1)], top=True), TypeError, "top"),
     (lambda m: m.classify(np.zeros((3, 3), dtype=int)), ValueError, "(k, 2)"),
 ])
 def test_learning_errors(call, exc, msg):
@@ -487,7 +652,8 @@ def test_progress(tmp_path):
     met = mdpm.compile(GRID, progress=lambda i, c, b: seen.append((i, c, b)))
     assert [s[0] for s in seen] == list(range(1, met.info["iterations"] + 1))
     assert seen[-1][1] == met.info["last_change"] and seen[-1][2] == pytest.approx(met.info["bound"])
-    assert all(b == pytest.approx(0.9 / 0.1 * c) for _, c, b in seen)
+    g = met.info["gamma"]   # grid.mdp's discount: 0.95
+    assert g == 0.95 and all(b == pytest.approx(g / (1 - g) * c) for _, c, b in seen)
     bounds = []
     with pytest.warns(mdpm.ConvergenceWarning):
         mdpm.compile(GRID, gamma=1.0, max_iter=3, progress=lambda i, c, b: bounds.append(b))
