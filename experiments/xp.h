@@ -221,6 +221,10 @@ typedef struct xp_run_opts {
     double ground_weight;   /* metric c_g (NaN = compiler default) */
     int ground;             /* metric ground (-1 = default hops) */
     FILE *tsv;              /* summary table (table1, model); NULL = stdout */
+    const char *demo_path;  /* experiment "model": score this demonstration
+                               (formats/demo.md) instead of running trials */
+    double sigma;           /* with demo_path: kernel bandwidth (NaN = auto,
+                               mdpm_sigma_choose) */
 } xp_run_opts;
 
 void xp_run_opts_default(xp_run_opts *o);

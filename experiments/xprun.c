@@ -36,6 +36,7 @@ void xp_run_opts_default(xp_run_opts *o)
     o->gamma = NAN;
     o->ground_weight = NAN;
     o->ground = -1;
+    o->sigma = NAN;
 }
 
 /* ------------------------------------------------------------- results */
@@ -390,7 +391,7 @@ int xp_experiment(const char *name, const xp_run_opts *o)
     }
     /* without gnuplot: the CSVs and scripts, and one line saying so */
     xp_run_opts oo = *o;
-    int plots = strcmp(name, "defaults") != 0, skipped = 0;
+    int plots = strcmp(name, "defaults") != 0 && !(o->demo_path && !strcmp(name, "model")), skipped = 0;
     if (plots && !oo.no_plot && !have_gnuplot())
         oo.no_plot = skipped = 1;
     int rc;

@@ -205,6 +205,106 @@ out:
     return rc;
 }
 
+/* ------------------------------------------------------- model --demo */
+
+/*
+ * `model --demo DEMO`: the user's own demonstration instead of trials.  The
+ * metric goes through the f32 metric file and the runtime, so that the
+ * numbers are those of `mdpm compile --precision f32` + `mdpm classify` +
+ * `mdpm score` on the same metric and sigma (tests/cli_test.sh checks it).
+ */
+static int model_demo(const xp_run_opts *o, mdpm_ctx *ctx, const mdpm_model *mdl, const mdpm_metric *mt,
+                      const double *given_rp)
+{
+    uint32_t n = mdl->n_states, m = mdl->n_actions;
+    uint8_t *buf = NULL;
+    size_t len = 0;
+    mdpm_rt_metric rt;
+    mdpm_rt_demo d = {0};
+    xp_mdp x;
+    memset(&x, 0, sizeof x);
+    xpr_truth tr;
+    memset(&tr, 0, sizeof tr);
+    uint8_t *seen = calloc(n ? n : 1, 1);
+    mdpm_real *nhat = malloc(2 * (size_t)m * sizeof *nhat);
+    int rc = seen && nhat ? MDPM_OK : MDPM_ERR_NOMEM;
+    if (!rc)
+        rc = mdpm_metric_encode(ctx, mt, mdl, MDPM_PREC_F32, &buf, &len);
+    if (!rc)
+        rc = mdpm_rt_open(&rt, buf, len);
+    if (!rc)
+        rc = mdpm_demo_alloc(ctx, &rt, &d);
+    if (rc) {
+        fprintf(stderr, "mdpm experiment model: %s\n", mdpm_strerror(rc));
+        goto out;
+    }
+    if ((rc = mdpm_demo_load(ctx, o->demo_path, &rt, &d))) {
+        mdpm_diag_print(ctx, stderr); /* file:line:col: message */
+        goto out;
+    }
+    double sigma = o->sigma;
+    if (isnan(sigma)) {
+        mdpm_sigma_choice sc;
+        if ((rc = mdpm_sigma_choose(ctx, &rt, &d, XP_ALPHA, &sc))) {
+            fprintf(stderr, "mdpm experiment model: %s\n", mdpm_last_diag(ctx)->message);
+            goto out;
+        }
+        sigma = sc.sigma;
+    }
+    uint64_t rr = xp_trial_seed(o->seed, TAG_REWARD, 0);
+    if ((rc = xp_mdp_init(&x, n, m, mdl->P)) || (rc = xpr_truth_make(&x, o->reward, given_rp, &rr, &tr))) {
+        fprintf(stderr, "mdpm experiment model: value iteration: %s\n", mdpm_strerror(rc));
+        goto out;
+    }
+    uint32_t shown = 0, ok = 0, ok_u = 0, un = 0;
+    for (uint32_t k = 0; k < d.len; k++)
+        seen[d.samples[k].pair / m] = 1;
+    for (uint32_t s = 0; s < n; s++) {
+        shown += seen[s];
+        int b = mdpm_rt_classify(&rt, &d, (mdpm_real)sigma, (mdpm_real)XP_ALPHA, s, nhat, nhat + m);
+        if (b < 0) {
+            rc = b;
+            fprintf(stderr, "mdpm experiment model: %s\n", mdpm_strerror(rc));
+            goto out;
+        }
+        /* a tie is no decision, as `mdpm score` counts classify's '?' */
+        int c = mdpm_rt_top_count(nhat + m, m) == 1 && tr.opt[(size_t)s * m + (uint32_t)b];
+        ok += c;
+        if (!seen[s])
+            un++, ok_u += c;
+    }
+    double all = n ? 100.0 * ok / n : NAN, unseen = un ? 100.0 * ok_u / un : NAN;
+    /* sigma as the shortest text that reads back as the same double, so
+     * that `mdpm classify --sigma` with it gives the same policy */
+    char sg[32];
+    for (int prec = 6; prec <= 17; prec++) {
+        snprintf(sg, sizeof sg, "%.*g", prec, sigma);
+        if (strtod(sg, NULL) == sigma)
+            break;
+    }
+    xpr_out w;
+    if ((rc = xpr_out_open(&w, o, "model", "_demo.csv")))
+        goto out;
+    fprintf(w.f, "sigma,demonstrated,states,all,unseen\n%s,%u,%u,%.4f,", sg, shown, n, all);
+    if (!isnan(unseen))
+        fprintf(w.f, "%.4f", unseen);
+    fprintf(w.f, "\n");
+    if ((rc = xpr_out_close(&w)))
+        goto out;
+    FILE *f = o->tsv ? o->tsv : stdout;
+    fprintf(f, "all\t%.4f\tundemonstrated\t%.4f\tsigma\t%s\tdemonstrated\t%u\tstates\t%u\n", all, unseen, sg,
+            shown, n);
+out:
+    xpr_truth_free(&tr);
+    xp_mdp_free(&x);
+    mdpm_demo_release(ctx, &d);
+    if (buf)
+        mdpm_buffer_free(ctx, buf, len);
+    free(seen);
+    free(nhat);
+    return rc;
+}
+
 int xpr_run_table1(const xp_run_opts *o, const char *name)
 {
     int quick = o->quick;
@@ -238,17 +338,35 @@ int xpr_run_table1(const xp_run_opts *o, const char *name)
     int has_reward = 0;
     for (size_t p = 0; p < (size_t)mdl->n_states * mdl->n_actions; p++)
         has_reward |= mdl->r[p] != 0;
+    if (o->demo_path && !has_reward && o->reward < 0) {
+        /* trials may draw a goal; one user's demonstration against a goal
+         * nobody chose would score nothing meaningful */
+        fprintf(stderr, "mdpm experiment model: %s has no rewards (every R is 0): --demo scores against "
+                        "its optimal policy; add R: lines or give --reward KIND\n", o->model_path);
+        mdpm_model_free(ctx, mdl);
+        mdpm_ctx_free(ctx);
+        return MDPM_ERR_PARSE;
+    }
     xp_dist dm = {0};
     mdpm_compile_opts co;
     xpr_compile_opts(o, &co, 0);
     double t0 = mdpm__now();
-    if (!(rc = xpr_mdp_dist(ctx, mdl, &co, &dm))) {
+    const double *given_rp = has_reward && o->reward < 0 ? mdl->r : NULL;
+    if (o->demo_path) {
+        mdpm_metric *mt = NULL;
+        if ((rc = mdpm_compile(ctx, mdl, &co, &mt)))
+            fprintf(stderr, "mdpm experiment: compile failed: %s (%s)\n", mdpm_strerror(rc),
+                    mdpm_last_diag(ctx)->message);
+        else
+            rc = model_demo(o, ctx, mdl, mt, given_rp);
+        mdpm_metric_free(ctx, mt);
+    } else if (!(rc = xpr_mdp_dist(ctx, mdl, &co, &dm))) {
         if (o->progress)
             fprintf(stderr, "mdpm experiment model: metric compiled in %.1f s; reward: %s\n", mdpm__now() - t0,
-                    has_reward && o->reward < 0 ? "the model's own" : xp_reward_name(c.reward));
+                    given_rp ? "the model's own" : xp_reward_name(c.reward));
         c.user = mdl;
         c.user_mdp = &dm;
-        c.user_rp = has_reward && o->reward < 0 ? mdl->r : NULL;
+        c.user_rp = given_rp;
         c.steps_ground = 0;
         rc = table1_run(o, "model", &c, o->trials ? o->trials : 20);
     }

@@ -299,6 +299,33 @@ grep -q "no rewards" "$T/err" && ok "no rewards said" || bad "no rewards said"
 printf 'state\taction\nr0c0\tjump\n' >"$T/badpol"
 expect 2 "score a malformed policy" "$MDPM" score "$EX/grid.mdp" "$T/badpol"
 grep -q "badpol:2:6: unknown action 'jump'" "$T/err" && ok "policy error position" || bad "policy error position"
+# experiment model --demo against the independent path compile + classify + score,
+# same metric (f32 file, the same --gamma) and sigma; auto, fixed, and a
+# one-sample demonstration at a tiny sigma (its '?' ties are not correct)
+"$MDPM" compile "$EX/grid.mdp" -o "$T/g32.mdpm" --precision f32 --gamma 0.9 --quiet
+"$MDPM" demo "$EX/grid.mdp" --count 6 --seed 5 >"$T/xd1" 2>/dev/null
+printf 'r0c0 east\n' >"$T/xd2"
+for c in "xd1 auto" "xd1 0.3" "$T/grid.demo 0.05" "xd2 0.001"; do
+    dm=${c% *} sg=${c#* }
+    case $dm in /*) ;; *) dm=$T/$dm ;; esac
+    expect 0 "experiment model --demo $(basename "$dm") --sigma $sg" "$MDPM" experiment model --model "$EX/grid.mdp" \
+        --demo "$dm" --sigma "$sg" --gamma 0.9 --out "$T/xdo" --quiet
+    xp=$(awk -F'\t' '{ print $2, $4, $6 }' "$T/out")
+    "$MDPM" classify "$T/g32.mdpm" "$dm" --sigma "$sg" 2>"$T/cerr" | "$MDPM" score "$EX/grid.mdp" - --demo "$dm" >"$T/sc" 2>/dev/null
+    want=$(awk -F'\t' '{ printf "%s%.4f", (NR > 1 ? " " : ""), 100 * $2 }' "$T/sc")
+    [ "${xp% *}" = "$want" ] && ok "experiment --demo = classify | score ($want)" || bad "experiment --demo ${xp% *}, classify | score $want"
+    if [ "$sg" = auto ]; then
+        csg=$(sed -n 's/.*sigma auto = \([^ ]*\) .*/\1/p' "$T/cerr")
+        [ "${xp##* }" = "$csg" ] && ok "experiment --demo: classify's sigma auto ($csg)" || bad "experiment --demo sigma ${xp##* }, classify's $csg"
+    fi
+    [ -s "$T/xdo/model_demo.csv" ] && [ "$(ls "$T/xdo")" = model_demo.csv ] && ok "experiment --demo writes model_demo.csv alone" || bad "experiment --demo writes model_demo.csv alone"
+done
+printf 'r0c0 east\nr9c9 west\n' >"$T/xbad"
+expect 2 "experiment model --demo with an unknown state" "$MDPM" experiment model --model "$EX/grid.mdp" --demo "$T/xbad" --out "$T/xdbad" --quiet
+grep -q "xbad:2:1: " "$T/err" && ok "unknown state at file:line:col" || bad "unknown state at file:line:col"
+[ -z "$(ls -A "$T/xdbad" 2>/dev/null)" ] && [ ! -s "$T/out" ] && ok "no output files on a bad demonstration" || bad "no output files on a bad demonstration"
+expect 2 "experiment --demo needs model" "$MDPM" experiment table1 --demo "$T/xd1" --quiet
+expect 2 "experiment model --demo, no rewards" "$MDPM" experiment model --model "$T/norew.mdp" --demo "$T/xd1" --out "$T/xdnr" --quiet
 # the picture: arrows, demonstrated cells in brackets, SVG written atomically
 expect 0 "classify --layout" "$MDPM" classify "$T/grid.mdpm" "$T/grid.demo" --layout 4x4 --svg "$T/p.svg"
 [ "$(wc -l <"$T/out")" -eq 4 ] && [ "$(grep -o '\[' "$T/out" | wc -l)" -eq 3 ] && ok "layout: 4 rows, 3 demonstrated" || bad "layout: 4 rows, 3 demonstrated"

@@ -57,6 +57,7 @@ static const char experiment_help[] =
     "                 [--reward KIND] [--no-plot] [--quiet]\n"
     "                 [--model FILE [--ignore-observations]] [--fraction F] [--eta E]\n"
     "                 [--gamma G] [--ground-weight W] [--ground hops|zero-one]\n"
+    "       mdpm experiment model --model FILE --demo DEMO [--sigma S|auto] [--out DIR] ...\n"
     "\n"
     "Run an experiment of Melo & Lopes Section 5 (docs/experiments.md):\n"
     "  table1 fig2 fig3a fig3b fig4   the paper's table and figures\n"
@@ -81,8 +82,19 @@ static const char experiment_help[] =
     "  --fraction F     demonstrated fraction for table1/model (default 0.5)\n"
     "  --eta E          Boltzmann labels for table1/model (default 0: optimal)\n"
     "  --gamma G, --ground-weight W, --ground KIND   the metric's parameters\n"
+    "  --demo DEMO      model only: instead of trials, score this demonstration\n"
+    "                   (formats/demo.md): classify every state from it (the metric\n"
+    "                   as an f32 file, alpha 1e-3) and count the states whose action\n"
+    "                   is optimal (gamma 0.95, the model's rewards or --reward's;\n"
+    "                   a tie is not correct).  Writes DIR/model_demo.csv\n"
+    "                   (sigma,demonstrated,states,all,unseen; percent) and prints\n"
+    "                   one TSV line: all P undemonstrated P sigma S demonstrated K\n"
+    "                   states N.  The same as 'mdpm compile --precision f32' (same\n"
+    "                   --gamma), 'mdpm classify', 'mdpm score --demo'.\n"
+    "  --sigma S|auto   with --demo: kernel bandwidth (default auto, as classify)\n"
     "\n"
-    "Exit status: 0 ok, 1 failure, 2 usage error (unknown NAME).\n";
+    "Exit status: 0 ok, 1 failure, 2 usage error (unknown NAME) or malformed\n"
+    "model or demonstration.\n";
 
 static uint64_t arg_u64(cli_args *a, const char *s)
 {
@@ -333,6 +345,7 @@ int cmd_experiment(int argc, char **argv)
     xp_run_opts o;
     xp_run_opts_default(&o);
     const char *name = NULL, *opt, *pos;
+    int sigma_given = 0;
     cli_args a;
     cli_init(&a, "experiment", argc, argv);
     while (cli_next(&a, &opt, &pos)) {
@@ -367,6 +380,16 @@ int cmd_experiment(int argc, char **argv)
             o.out_dir = cli_value(&a);
         } else if (cli_is(opt, "--model", NULL)) {
             o.model_path = cli_value(&a);
+        } else if (cli_is(opt, "--demo", NULL)) {
+            o.demo_path = cli_value(&a);
+        } else if (cli_is(opt, "--sigma", NULL)) {
+            const char *v = cli_value(&a);
+            if (strcmp(v, "auto")) {
+                o.sigma = cli_double(&a, v);
+                if (!(o.sigma > 0) || isinf(o.sigma))
+                    cli_usage_error("experiment", "--sigma must be > 0 or 'auto', got '%s'", v);
+            }
+            sigma_given = 1;
         } else if (cli_is(opt, "--reward", NULL)) {
             o.reward = arg_reward(&a, cli_value(&a));
         } else if (cli_is(opt, "--fraction", NULL)) {
@@ -399,15 +422,20 @@ int cmd_experiment(int argc, char **argv)
     }
     if (!name)
         cli_usage_error("experiment", "no experiment NAME given");
+    if ((o.demo_path || sigma_given) && strcmp(name, "model"))
+        cli_usage_error("experiment", "--demo and --sigma are for 'experiment model'");
+    if (sigma_given && !o.demo_path)
+        cli_usage_error("experiment", "--sigma needs --demo DEMO");
     if (!o.out_dir)
         o.out_dir = "mdpm-experiments";
     if (o.model_path && !strcmp(name, "model")) {
-        /* the files `model` writes must not replace the model */
-        static const char *const ext[] = {".csv", "_trials.csv", "_bars.dat", ".gp", ".png"};
+        /* the files `model` writes must not replace the model or the demonstration */
+        static const char *const ext[] = {".csv", "_trials.csv", "_bars.dat", ".gp", ".png", "_demo.csv"};
+        const char *const in[] = {o.model_path, o.demo_path};
         for (size_t k = 0; k < sizeof ext / sizeof ext[0]; k++) {
             char p[4096];
             snprintf(p, sizeof p, "%s/model%s", o.out_dir, ext[k]);
-            cli_refuse_same_file("experiment", p, 1, &o.model_path);
+            cli_refuse_same_file("experiment", p, o.demo_path ? 2 : 1, in);
         }
     }
     int rc = xp_experiment(name, &o);
