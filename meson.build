@@ -59,6 +59,7 @@ meson.override_dependency('mdpm', mdpm_dep)
 
 subdir('experiments')
 subdir('tools')
+subdir('tools/mpi')
 subdir('bench')
 
 if get_option('tests')

@@ -6,6 +6,9 @@ set -eu
 want="gcc libc6-dev meson ninja-build pkg-config libglpk-dev"
 if [ "${1:-build}" = test ]; then
     want="$want libcmocka-dev python3 python3-numpy python3-scipy"
+    # mdpm-mpi and its test (docs/distributed.md); MPICH runs as root
+    # without flags, which CI needs
+    want="$want mpich libmpich-dev"
     # the runtime on microcontrollers: cross compilers, QEMU (docs/targets.md)
     want="$want make gcc-arm-none-eabi gcc-riscv64-unknown-elf qemu-system-arm qemu-system-misc"
 fi

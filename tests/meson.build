@@ -19,6 +19,7 @@ unit_tests = {
   'kantorovich' : files('test_kantorovich.c'),
   'metric' : files('test_metric.c'),
   'runtime' : files('test_runtime.c'),
+  'part' : files('test_part.c'),
 }
 
 # `mdpm export-c` output, generated at build time, must compile and open.
@@ -53,6 +54,14 @@ test('bench-models', executable('test_bench_models', files('test_bench_models.c'
 
 sh = find_program('sh')
 test('cli', sh, args : [files('cli_test.sh')], env : test_env, timeout : 300, is_parallel : false)
+
+# mdpm-mpi against mdpm compile on 1, 2 and 3 ranks, faults and resume
+# (tests/mpi_test.sh); skipped, and saying so, without MPI.
+mpi_env = test_env
+mpi_env.set('MDPM_MPI', is_disabler(mdpm_mpi_exe) ? '' : mdpm_mpi_exe.full_path())
+mpiexec = find_program('mpiexec', required : false)
+mpi_env.set('MPIEXEC', mpiexec.found() ? mpiexec.full_path() : 'mpiexec')
+test('mpi', sh, args : [files('mpi_test.sh')], env : mpi_env, timeout : 600, is_parallel : false)
 
 # The independent reference (Python + SciPy's HiGHS): a second solver for the
 # whole metric.  Debian's python3 has SciPy; a pyenv or venv python on PATH

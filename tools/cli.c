@@ -8,6 +8,8 @@
 
 #include "cli.h"
 
+const char *cli_prog = "mdpm";
+
 void cli_init(cli_args *a, const char *cmd, int argc, char **argv)
 {
     memset(a, 0, sizeof *a);
@@ -65,11 +67,11 @@ int cli_is(const char *opt, const char *longname, const char *shortname)
 void cli_usage_error(const char *cmd, const char *fmt, ...)
 {
     va_list ap;
-    fprintf(stderr, "mdpm %s: ", cmd);
+    fprintf(stderr, "%s %s: ", cli_prog, cmd);
     va_start(ap, fmt);
     vfprintf(stderr, fmt, ap);
     va_end(ap);
-    fprintf(stderr, "\nTry 'mdpm %s --help'.\n", cmd);
+    fprintf(stderr, "\nTry '%s %s --help'.\n", cli_prog, cmd);
     exit(EXIT_USAGE);
 }
 

@@ -2,6 +2,7 @@
 #ifndef MDPM_CLI_H
 #define MDPM_CLI_H
 
+#include <signal.h>
 #include <stdint.h>
 #include <stdio.h>
 
@@ -65,6 +66,36 @@ void cli_metric_close(cli_metric *cm);
 double cli_param(const mdpm_rt_metric *v, uint32_t off);
 const char *cli_ground_name(uint32_t kind);
 const char *cli_precision_name(uint32_t prec);
+
+/* The program's name in messages ("mdpm"; "mdpm-mpi"). */
+extern const char *cli_prog;
+
+/* `compile MODEL -o OUT [options]`, shared by mdpm compile and mdpm-mpi
+ * compile (cmd_compile.c). */
+typedef struct compile_args {
+    const char *model_path, *out_path, *ground;
+    int quiet, precision, names;
+    mdpm_compile_opts o;
+    mdpm_parse_opts po;
+} compile_args;
+extern const char compile_options_help[];
+/* Parse; --help prints head and the options and exits 0; a usage error
+ * exits 2. */
+void compile_parse(compile_args *ca, int argc, char **argv, const char *head);
+/* Check the options, load the model and the ground distance (*gm: free());
+ * EXIT_OK, or the exit status with the message on err. */
+int compile_load(mdpm_ctx *ctx, compile_args *ca, FILE *err, mdpm_model **model, double **gm);
+/* The warnings of a compile stopped by --max-iter. */
+void compile_warn(const mdpm_metric *mt);
+/* SIGINT/SIGTERM set got_signal (and so stop compile_progress()); the
+ * progress line on stderr while ud (a progress_state) says show. */
+extern volatile sig_atomic_t got_signal;
+void compile_signals(void);
+typedef struct progress_state {
+    int show;
+    int shown;
+} progress_state;
+int compile_progress(void *ud, const mdpm_progress *p);
 
 int cmd_compile(int argc, char **argv);
 int cmd_inspect(int argc, char **argv);

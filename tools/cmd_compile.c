@@ -9,13 +9,16 @@
 
 #include "cli.h"
 
-static const char compile_help[] =
+static const char compile_head[] =
     "usage: mdpm compile MODEL -o OUT [options]\n"
     "\n"
     "Compute the lax-bisimulation metric of the MDP in MODEL (Cassandra format,\n"
     "formats/cassandra-mdp.md) and write it to OUT (formats/mdpm-metric.md).\n"
     "OUT is replaced atomically: on any error or interruption it is left as it was.\n"
-    "\n"
+    "\n";
+
+/* The options, shared with mdpm-mpi compile (tools/mpi/). */
+const char compile_options_help[] =
     "Options:\n"
     "  -o, --output OUT       metric file to write ('-' for stdout)\n"
     "  --gamma G              weight of the Kantorovich term, in [0,1] (default 0.9)\n"
@@ -48,14 +51,19 @@ static const char compile_help[] =
     "Exit status: 0 written; 1 failure (I/O, LP); 2 usage error or malformed\n"
     "model; 130/143 interrupted (SIGINT/SIGTERM).\n";
 
-static volatile sig_atomic_t got_signal;
+volatile sig_atomic_t got_signal;
 
 static void on_signal(int sig) { got_signal = sig; }
 
-typedef struct progress_state {
-    int show;
-    int shown;
-} progress_state;
+void compile_signals(void)
+{
+    struct sigaction sa;
+    memset(&sa, 0, sizeof sa);
+    sa.sa_handler = on_signal;
+    sigemptyset(&sa.sa_mask);
+    sigaction(SIGINT, &sa, NULL);
+    sigaction(SIGTERM, &sa, NULL);
+}
 
 static void fmt_time(char *buf, size_t n, double s)
 {
@@ -69,7 +77,7 @@ static void fmt_time(char *buf, size_t n, double s)
         snprintf(buf, n, "%dh%02dm", (int)(s / 3600), (int)fmod(s / 60, 60));
 }
 
-static int on_progress(void *ud, const mdpm_progress *p)
+int compile_progress(void *ud, const mdpm_progress *p)
 {
     progress_state *ps = ud;
     if (got_signal)
@@ -106,7 +114,7 @@ static int parse_precision(const char *s)
     return 0;
 }
 
-int cmd_compile(int argc, char **argv)
+void compile_parse(compile_args *ca, int argc, char **argv, const char *head)
 {
     cli_args a;
     const char *opt, *pos, *model_path = NULL, *out_path = NULL, *ground = "hops";
@@ -122,8 +130,9 @@ int cmd_compile(int argc, char **argv)
                 cli_usage_error("compile", "more than one MODEL given ('%s' and '%s')", model_path, pos);
             model_path = pos;
         } else if (cli_is(opt, "--help", "-h")) {
-            fputs(compile_help, stdout);
-            return EXIT_OK;
+            fputs(head, stdout);
+            fputs(compile_options_help, stdout);
+            exit(EXIT_OK);
         } else if (cli_is(opt, "--output", "-o")) {
             out_path = cli_value(&a);
         } else if (cli_is(opt, "--gamma", NULL)) {
@@ -180,24 +189,79 @@ int cmd_compile(int argc, char **argv)
         cli_usage_error("compile", "no output file given (-o OUT)");
     if (o.resume && !o.checkpoint_path)
         cli_usage_error("compile", "--resume needs --checkpoint FILE");
+    ca->model_path = model_path, ca->out_path = out_path, ca->ground = ground;
+    ca->quiet = quiet, ca->precision = precision, ca->names = names;
+    ca->o = o, ca->po = po;
+}
 
+int compile_load(mdpm_ctx *ctx, compile_args *ca, FILE *err, mdpm_model **model, double **gm)
+{
+    mdpm_compile_opts *o = &ca->o;
+    *model = NULL, *gm = NULL;
+    if (mdpm_compile_opts_check(ctx, o)) {
+        fprintf(err, "%s compile: %s\nTry '%s compile --help'.\n", cli_prog, mdpm_last_diag(ctx)->message,
+                cli_prog);
+        return EXIT_USAGE;
+    }
+    int rc = mdpm_model_load(ctx, ca->model_path, &ca->po, model);
+    if (rc) {
+        mdpm_diag_print(ctx, err);
+        return rc == MDPM_ERR_IO || rc == MDPM_ERR_NOMEM ? EXIT_FAIL : EXIT_USAGE;
+    }
+    if (!strcmp(ca->ground, "hops")) {
+        o->ground = MDPM_GROUND_HOPS;
+    } else if (!strcmp(ca->ground, "zero-one")) {
+        o->ground = MDPM_GROUND_ZERO_ONE;
+    } else {
+        size_t nn = (size_t)(*model)->n_states * (*model)->n_states;
+        *gm = calloc(nn ? nn : 1, sizeof **gm);
+        if (!*gm) {
+            fprintf(err, "%s compile: out of memory for the ground distance\n", cli_prog);
+            return EXIT_FAIL;
+        }
+        rc = mdpm_ground_load(ctx, ca->ground, *model, *gm);
+        if (rc) {
+            mdpm_diag_print(ctx, err);
+            return rc == MDPM_ERR_IO ? EXIT_FAIL : EXIT_USAGE;
+        }
+        o->ground = MDPM_GROUND_FILE;
+        o->ground_matrix = *gm;
+    }
+    return EXIT_OK;
+}
+
+void compile_warn(const mdpm_metric *mt)
+{
+    if (mt->iterations == 0) {
+        fprintf(stderr, "%s compile: warning: --max-iter 0: no iteration; D = delta_{d0} and "
+                        "no bound on |d - d*|\n", cli_prog);
+    } else if (!mt->converged) {
+        if (mt->bound_valid)
+            fprintf(stderr,
+                    "%s compile: warning: --max-iter %u reached before the tolerance; "
+                    "last change %.3g, bound |d - d*| <= %.3g (asked for %.3g)\n",
+                    cli_prog, mt->iterations, mt->last_change, mt->bound, mt->tol);
+        else
+            fprintf(stderr,
+                    "%s compile: warning: --max-iter %u reached before the tolerance; "
+                    "last change %.3g (gamma = 1: no bound on |d - d*|)\n",
+                    cli_prog, mt->iterations, mt->last_change);
+    }
+}
+
+int cmd_compile(int argc, char **argv)
+{
+    compile_args ca;
+    compile_parse(&ca, argc, argv, compile_head);
+    mdpm_compile_opts o = ca.o;
+    const char *model_path = ca.model_path, *out_path = ca.out_path;
+    int quiet = ca.quiet;
     mdpm_ctx *ctx = mdpm_ctx_new(NULL, NULL);
     if (!ctx) {
         fprintf(stderr, "mdpm compile: out of memory\n");
         return EXIT_FAIL;
     }
-    if (mdpm_compile_opts_check(ctx, &o)) {
-        fprintf(stderr, "mdpm compile: %s\nTry 'mdpm compile --help'.\n", mdpm_last_diag(ctx)->message);
-        mdpm_ctx_free(ctx);
-        return EXIT_USAGE;
-    }
-
-    struct sigaction sa;
-    memset(&sa, 0, sizeof sa);
-    sa.sa_handler = on_signal;
-    sigemptyset(&sa.sa_mask);
-    sigaction(SIGINT, &sa, NULL);
-    sigaction(SIGTERM, &sa, NULL);
+    compile_signals();
 
     int status = EXIT_FAIL, rc;
     mdpm_model *model = NULL;
@@ -207,33 +271,11 @@ int cmd_compile(int argc, char **argv)
     size_t len = 0;
     progress_state ps = {!quiet && isatty(2), 0};
 
-    rc = mdpm_model_load(ctx, model_path, &po, &model);
-    if (rc) {
-        mdpm_diag_print(ctx, stderr);
-        status = rc == MDPM_ERR_IO || rc == MDPM_ERR_NOMEM ? EXIT_FAIL : EXIT_USAGE;
+    if ((status = compile_load(ctx, &ca, stderr, &model, &gm)) != EXIT_OK)
         goto done;
-    }
-    if (!strcmp(ground, "hops")) {
-        o.ground = MDPM_GROUND_HOPS;
-    } else if (!strcmp(ground, "zero-one")) {
-        o.ground = MDPM_GROUND_ZERO_ONE;
-    } else {
-        size_t nn = (size_t)model->n_states * model->n_states;
-        gm = calloc(nn ? nn : 1, sizeof *gm);
-        if (!gm) {
-            fprintf(stderr, "mdpm compile: out of memory for the ground distance\n");
-            goto done;
-        }
-        rc = mdpm_ground_load(ctx, ground, model, gm);
-        if (rc) {
-            mdpm_diag_print(ctx, stderr);
-            status = rc == MDPM_ERR_IO ? EXIT_FAIL : EXIT_USAGE;
-            goto done;
-        }
-        o.ground = MDPM_GROUND_FILE;
-        o.ground_matrix = gm;
-    }
-    o.progress = on_progress;
+    status = EXIT_FAIL;
+    o = ca.o;
+    o.progress = compile_progress;
     o.progress_ud = &ps;
     rc = mdpm_compile(ctx, model, &o, &mt);
     if (ps.shown)
@@ -245,22 +287,8 @@ int cmd_compile(int argc, char **argv)
         mdpm_diag_print(ctx, stderr);
         goto done;
     }
-    if (mt->iterations == 0) {
-        fprintf(stderr, "mdpm compile: warning: --max-iter 0: no iteration; D = delta_{d0} and "
-                        "no bound on |d - d*|\n");
-    } else if (!mt->converged) {
-        if (mt->bound_valid)
-            fprintf(stderr,
-                    "mdpm compile: warning: --max-iter %u reached before the tolerance; "
-                    "last change %.3g, bound |d - d*| <= %.3g (asked for %.3g)\n",
-                    mt->iterations, mt->last_change, mt->bound, mt->tol);
-        else
-            fprintf(stderr,
-                    "mdpm compile: warning: --max-iter %u reached before the tolerance; "
-                    "last change %.3g (gamma = 1: no bound on |d - d*|)\n",
-                    mt->iterations, mt->last_change);
-    }
-    rc = mdpm_metric_encode(ctx, mt, names ? model : NULL, precision, &buf, &len);
+    compile_warn(mt);
+    rc = mdpm_metric_encode(ctx, mt, ca.names ? model : NULL, ca.precision, &buf, &len);
     if (rc) {
         fprintf(stderr, "mdpm compile: %s\n", mdpm_last_diag(ctx)->message);
         goto done;

@@ -1,0 +1,71 @@
+/*
+ * mdpm_part.h -- one compile spread over several processes (host library).
+ *
+ * The library does no communication of its own.  A driver (mdpm-mpi, over
+ * MPI: docs/distributed.md) runs one process per part; each part compiles
+ * the state pairs (x, y > x) of a contiguous range of state rows x, keeps
+ * the solver state (bases, last values, anchors, program store) of those
+ * pairs only, and after every iteration hands its rows of d to the driver's
+ * sync callback, which returns every other part's rows and the largest
+ * change over all parts.  Every result of the compile is a function of one
+ * pair's own state and of d, so each part computes exactly what a single
+ * process computes for its pairs: the file written from the parts is the
+ * file mdpm_compile() gives, byte for byte, for any number of parts and
+ * threads.
+ *
+ * A part's metric holds all of d* (mt->d, as mdpm_compile()'s) and only its
+ * share of D: the pairs of state-action pairs (i, j > i) whose i lies in its
+ * state rows, which are the contiguous triangle indices [pairs_first,
+ * pairs_first + pairs_count) (mt->D[0] is entry pairs_first).
+ * mdpm_metric_pair() must not be used on it.  The streamed writer below puts
+ * the parts' D into one metric file in order without any process holding
+ * all of it.
+ *
+ * Here so far: the plan and the writer; the compile of a part comes with
+ * the compiler's split into files (docs/distributed.md).
+ */
+#ifndef MDPM_PART_H
+#define MDPM_PART_H
+
+#include "mdpm/mdpm.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+/* Triangle index of the first entry (i, i + 1) of row i of a k-triangle
+ * (rows 0..i-1 hold i(2k-i-1)/2 entries); i = k gives the entry count. */
+static inline uint64_t mdpm_tri_row(uint64_t k, uint64_t i) { return i * (2 * k - i - 1) / 2; }
+
+/*
+ * Split the state rows of m into nparts contiguous ranges of about equal
+ * estimated work: bounds[0] = 0 <= bounds[1] <= ... <= bounds[nparts] =
+ * n_states, part r taking rows [bounds[r], bounds[r+1]).  The estimate
+ * counts each state pair's action pairs by the kind of LP their supports
+ * make (docs/distributed.md); it depends on m only, so every process
+ * computes the same ranges.  A part may be empty when nparts > n_states.
+ */
+int mdpm_part_plan(mdpm_ctx *ctx, const mdpm_model *m, uint32_t nparts, uint32_t *bounds);
+
+/*
+ * A metric file written in pieces (the pairs store, formats/mdpm-metric.md):
+ * the header, d* and the names from mt (mt->D is not read), then D in
+ * triangle order through any number of mdpm_writer_pairs() calls, then
+ * mdpm_writer_commit().  The bytes are those mdpm_metric_encode() gives;
+ * pairs_max must be the largest value of D (it sets the u16/u8 scale, which
+ * precedes D in the file); a value that is negative, not finite or above it
+ * fails the write.  The file appears atomically at commit, as with
+ * mdpm_write_atomic() ("-": standard output); mdpm_writer_abort() (also
+ * after a failed call) removes every trace.
+ */
+typedef struct mdpm_writer mdpm_writer;
+int mdpm_writer_open(mdpm_ctx *ctx, const char *path, const mdpm_metric *mt, const mdpm_model *names,
+                     int precision, double pairs_max, mdpm_writer **w);
+int mdpm_writer_pairs(mdpm_writer *w, const double *v, size_t count);
+int mdpm_writer_commit(mdpm_writer *w); /* frees w, whatever it returns */
+void mdpm_writer_abort(mdpm_writer *w);
+
+#ifdef __cplusplus
+}
+#endif
+#endif
