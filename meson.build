@@ -87,7 +87,7 @@ else
   subdir('tests/fuzz')
 endif
 
-install_headers('include/mdpm/mdpm.h', subdir : 'mdpm')
+install_headers('include/mdpm/mdpm.h', 'include/mdpm/mdpm_part.h', subdir : 'mdpm')
 pkg.generate(mdpm_lib,
   name : 'mdpm',
   description : 'mdpm metric compiler: lax-bisimulation metrics of MDPs (needs GLPK)',

@@ -878,7 +878,15 @@ static void test_checkpoint_versions(void **state)
     assert_memory_equal(buf, "MDPMCKPT", 8);
     uint32_t v;
     memcpy(&v, buf + 8, 4);
-    assert_int_equal(v, 4);
+    assert_int_equal(v, 5);
+    /* versions 3 and 4 end the head before version 5's part rows (two
+     * u32 at offset 104, here 0 and n) */
+    uint32_t rows[2];
+    memcpy(rows, buf + 104, 8);
+    assert_int_equal(rows[0], 0);
+    assert_int_equal(rows[1], 8);
+    memmove(buf + 104, buf + 112, len - 112);
+    len -= 8;
     for (int variant = 0; variant < 3; variant++) {
         /* 0: version 3 with its magic (resumes); 1: version 2 with the
          * magic of 1-3, 2: version 3 with the new magic (both refused) */

@@ -20,9 +20,6 @@
  * mdpm_metric_pair() must not be used on it.  The streamed writer below puts
  * the parts' D into one metric file in order without any process holding
  * all of it.
- *
- * Here so far: the plan and the writer; the compile of a part comes with
- * the compiler's split into files (docs/distributed.md).
  */
 #ifndef MDPM_PART_H
 #define MDPM_PART_H
@@ -46,6 +43,51 @@ static inline uint64_t mdpm_tri_row(uint64_t k, uint64_t i) { return i * (2 * k 
  * computes the same ranges.  A part may be empty when nparts > n_states.
  */
 int mdpm_part_plan(mdpm_ctx *ctx, const mdpm_model *m, uint32_t nparts, uint32_t *bounds);
+
+/* What a part hands its driver after each iteration. */
+typedef struct mdpm_part_sync {
+    uint32_t iteration;   /* the iteration just computed, from 1 */
+    double *d;            /* n(n-1)/2 values d_k(x, y), x < y, triangle order:
+                           * entries [first, first + count) are this part's
+                           * on entry; the driver fills in all the others */
+    uint64_t first, count;
+    double change;        /* in: max |d_k - d_{k-1}| over this part's pairs;
+                           * out: the max over all parts */
+    uint64_t sums[2];     /* in: this part's counts; out: their sums over all
+                           * parts (samples that decide when the program
+                           * store's pairs are anchored) */
+} mdpm_part_sync;
+
+typedef struct mdpm_part {
+    uint32_t x0, x1;      /* this part's state rows [x0, x1) */
+    /* After each iteration, from the calling thread; nonzero stops the
+     * compile, which returns MDPM_ERR_INTERRUPTED (the driver knows why). */
+    int (*sync)(void *ud, mdpm_part_sync *s);
+    void *ud;
+    /* Checkpoints (opts.checkpoint_path, a file per part): with
+     * checkpoint_alt set they alternate between the two paths, so that one
+     * of the two holds an iteration every part has saved even when the job
+     * dies while some parts are saving and others are not.  With
+     * opts.resume, resume_iter > 0 names the iteration to resume from (the
+     * latest every part holds: the driver agrees on it through
+     * mdpm_checkpoint_probe()); 0 starts afresh. */
+    const char *checkpoint_alt;
+    uint32_t resume_iter;
+    /* out: this part's entries of D, in mt->D */
+    uint64_t pairs_first, pairs_count;
+} mdpm_part;
+
+/* mdpm_compile() for one part (see the top of this file).  Parts must be
+ * compiled with the same model and options, and their sync callbacks
+ * connected to one another. */
+int mdpm_compile_part(mdpm_ctx *ctx, const mdpm_model *m, const mdpm_compile_opts *o, mdpm_part *part,
+                      mdpm_metric **out);
+
+/* The iteration a checkpoint file was taken after and the state rows of its
+ * part, rows[0]..rows[1]-1 (its header only: the load checks the rest).
+ * MDPM_ERR_IO when it cannot be opened, MDPM_ERR_PARSE when it is not a
+ * checkpoint of this version. */
+int mdpm_checkpoint_probe(mdpm_ctx *ctx, const char *path, uint32_t *iteration, uint32_t rows[2]);
 
 /*
  * A metric file written in pieces (the pairs store, formats/mdpm-metric.md):

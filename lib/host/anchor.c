@@ -34,7 +34,7 @@
  * forms too many for 32-bit offsets (anc_ok). */
 MDPM_CF size_t anc_pairs(const compiler *c)
 {
-    return c->fast && c->anc.ok && c->na >= 2 && c->na <= 64 ? (size_t)c->n * (c->n - 1) / 2 + 1 : 0;
+    return c->fast && c->anc.ok && c->na >= 2 && c->na <= 64 ? c->nsp + 1 : 0;
 }
 
 
@@ -44,7 +44,7 @@ static int anc_entry_bounds(compiler *c, worker *w, uint32_t x, uint32_t y, uint
                         double base, double *lo, double *hi, uint8_t *exact)
 {
     uint32_t na = c->na, i = x * na + a, j = y * na + b, k = c->iter;
-    size_t t = mdpm_tri_index(c->N, i, j);
+    size_t t = lp_at(c, i, j);
     if (c->cr != 0)
         base += c->cr * fabs(c->m->r[i] - c->m->r[j]);
     if (c->term.lpclass[t] != LP_TRANSPORT || c->gamma == 0) {
@@ -95,7 +95,7 @@ static int anc_line_max_min(compiler *c, worker *w, uint32_t x, uint32_t y, cons
         if (pick == UINT32_MAX || cur <= *best)
             break;
         uint32_t e = code[pick], i = x * na + e / na, j = y * na + e % na;
-        if (term_delta(c, w, i, j, mdpm_tri_index(c->N, i, j), c->d, &lo[pick]))
+        if (term_delta(c, w, i, j, lp_at(c, i, j), c->d, &lo[pick]))
             return w->rc;
         hi[pick] = lo[pick];
         ex[pick] = 1;
@@ -156,7 +156,8 @@ MDPM_CF void anc_compile(compiler *c, size_t sp, uint32_t x, uint32_t y)
     uint8_t kinds[ANC_CAP], rank[ANC_CAP];
     uint32_t args[ANC_CAP];
     for (uint32_t q = 0; q < ne; q++) {
-        uint32_t i = x * na + (cand[q] >> 8), j = y * na + (cand[q] & 0xFF), t = mdpm_tri_index(c->N, i, j);
+        uint32_t i = x * na + (cand[q] >> 8), j = y * na + (cand[q] & 0xFF);
+        size_t t = lp_at(c, i, j);
         uint8_t cls = c->gamma == 0 ? (uint8_t)LP_ZERO : c->term.lpclass[t], k;
         uint64_t arg = t, nc = 0; /* < 2^32: anc_ok */
         if (cls == LP_CLOSED || cls == LP_CLOSED2)
@@ -457,11 +458,11 @@ static void anc_take(compiler *c, worker *w, size_t sp, uint32_t mx, uint32_t my
 static int anc_full_closed(const compiler *c, uint32_t x, uint32_t y, uint32_t mx, uint32_t my, const uint32_t *ax,
                        const uint32_t *ay, double base, double *lo, uint32_t *code)
 {
-    uint32_t na = c->na, N = c->N;
+    uint32_t na = c->na;
     const double *d = c->d, g = c->gamma;
     for (uint32_t s = 0; s < mx; s++) {
         uint32_t i = x * na + ax[s];
-        size_t row = (size_t)mdpm_tri_index(N, i, i + 1) - i - 1; /* LP (i, j) is row + j, j > i */
+        size_t row = lp_at(c, i, i + 1) - i - 1; /* LP (i, j) is row + j, j > i (mod 2^64) */
         for (uint32_t t = 0; t < my; t++) {
             uint32_t j = y * na + ay[t], e = s * my + t;
             size_t k = row + j;
@@ -500,7 +501,7 @@ static inline double anc_max_min(const double *lo, uint32_t mx, uint32_t my)
 MDPM_CF void anc_sample(const compiler *c, worker *w, size_t sp, const double *lo, uint32_t mx, uint32_t my)
 {
     double H = c->anc_slack, lmin[2 * 64], B = -INFINITY;
-    if (!(H > 0) || sp % PROG_SAMPLE != 0)
+    if (!(H > 0) || (sp + c->sp0) % PROG_SAMPLE != 0) /* the same pairs in every part */
         return;
     for (uint32_t l = 0; l < mx + my; l++) {
         double m = INFINITY;
@@ -582,7 +583,7 @@ MDPM_CF int anc_row(compiler *c, worker *w, uint32_t x, const uint32_t *store_do
     uint32_t n = c->n, na = c->na;
     if (x + 1 >= n)
         return MDPM_OK;
-    size_t sp = mdpm_tri_index(n, x, x + 1);
+    size_t sp = sp_at(c, x, x + 1);
     const double *drow = c->d + (size_t)x * n, *d0row = c->d0 + (size_t)x * n;
     double *dnrow = c->dn + (size_t)x * n, lo[ANC_CAP], hi[ANC_CAP], change = w->change;
     double cumk = c->cum[c->iter - 1], g = c->gamma, slack = c->anc_slack, narrow_at = ANC_NARROW * slack;
@@ -645,7 +646,7 @@ MDPM_CF int anc_row(compiler *c, worker *w, uint32_t x, const uint32_t *store_do
 MDPM_CF int anc_plan(compiler *c, mdpm_arena *arena)
 {
     uint32_t maxu = 1;
-    size_t ntri = (size_t)c->N * (c->N - 1) / 2;
+    size_t ntri = (size_t)c->N * (c->N - 1) / 2; /* all LPs: every part alike */
     for (uint32_t x = 0; x < c->n; x++)
         if (c->term.nu[x] > maxu)
             maxu = c->term.nu[x];

@@ -15,7 +15,7 @@
  * layout, unchanged) the magic carries no number.  A version-3 file still
  * resumes: same layout, same state, so the same bytes at the end. */
 #define CKPT_MAGIC "MDPMCKPT"
-#define CKPT_VERSION 4
+#define CKPT_VERSION 5
 #define CKPT_MAGIC_V3 "MDPMCKP1"
 
 typedef struct ckpt_head {
@@ -27,7 +27,31 @@ typedef struct ckpt_head {
     uint64_t basis_cells;
     uint32_t iter, cum_len;
     double change;
+    /* version 5: the part's state rows (a whole compile: 0, n); versions 3
+     * and 4 end here, and are whole compiles */
+    uint32_t x0, x1;
 } ckpt_head;
+#define CKPT_HEAD_V4 offsetof(ckpt_head, x0)
+
+/* The head of a checkpoint of any version this code reads, from its first
+ * len bytes: its size (0 if none), with the rows of a version 3/4 file
+ * filled in as all n of them. */
+static size_t ckpt_head_read(const uint8_t *buf, size_t len, ckpt_head *h)
+{
+    if (len < CKPT_HEAD_V4)
+        return 0;
+    memcpy(h, buf, CKPT_HEAD_V4);
+    if (memcmp(h->magic, CKPT_MAGIC, 8) == 0 && h->version == CKPT_VERSION && len >= sizeof *h) {
+        memcpy(h, buf, sizeof *h);
+        return sizeof *h;
+    }
+    if ((memcmp(h->magic, CKPT_MAGIC, 8) == 0 && h->version == 4) ||
+        (memcmp(h->magic, CKPT_MAGIC_V3, 8) == 0 && h->version == 3)) {
+        h->x0 = 0, h->x1 = h->n;
+        return CKPT_HEAD_V4;
+    }
+    return 0;
+}
 
 /* The body after the head, in file order: one list serves the size, the
  * save and the load.  p == NULL: zeros on save, skipped on load (cum of the
@@ -40,7 +64,7 @@ typedef struct ckpt_field {
 
 static unsigned ckpt_fields(const compiler *c, double *d, uint32_t it, ckpt_field *f)
 {
-    size_t ntri = (size_t)c->N * (c->N - 1) / 2, ns = anc_pairs(c);
+    size_t ntri = c->nlp, ns = anc_pairs(c);
     unsigned k = 0;
     f[k++] = (ckpt_field){d, (size_t)c->n * c->n * sizeof(double)};
     f[k++] = (ckpt_field){c->cum, ((size_t)it + 1) * sizeof(double)};
@@ -81,18 +105,19 @@ static void ckpt_head_fill(const compiler *c, ckpt_head *h, uint32_t it, double 
     h->gamma = c->gamma, h->cg = c->cg, h->cr = c->cr, h->tol = c->o->tol;
     h->n = c->n, h->na = c->na, h->ground = (uint32_t)c->o->ground;
     h->cell_bytes = c->fast ? c->term.cell_bytes : 0;
-    h->basis_cells = c->fast ? c->term.basis_off[(size_t)c->N * (c->N - 1) / 2] : 0;
+    h->basis_cells = c->fast ? c->term.basis_off[c->nlp] : 0;
     h->iter = it;
     h->cum_len = it + 1;
     h->change = change;
+    h->x0 = c->x0, h->x1 = c->x1;
 }
 
-MDPM_CF int ckpt_save(compiler *c, double *d, uint32_t it, double change)
+MDPM_CF int ckpt_save(compiler *c, const char *path, double *d, uint32_t it, double change)
 {
     size_t z = ckpt_size(c, it);
     uint8_t *buf = mdpm__alloc(c->ctx, z), *p = buf;
     if (!buf) {
-        mdpm__diag(c->ctx, c->o->checkpoint_path, 0, 0, "out of memory writing a checkpoint");
+        mdpm__diag(c->ctx, path, 0, 0, "out of memory writing a checkpoint");
         return MDPM_ERR_NOMEM;
     }
     ckpt_head h;
@@ -107,7 +132,7 @@ MDPM_CF int ckpt_save(compiler *c, double *d, uint32_t it, double change)
             memset(p, 0, f[k].bytes);
     uint32_t crc = mdpm_crc32(0, buf, (size_t)(p - buf));
     memcpy(p, &crc, 4);
-    int rc = mdpm_write_atomic(c->ctx, c->o->checkpoint_path, buf, z);
+    int rc = mdpm_write_atomic(c->ctx, path, buf, z);
     mdpm__free(c->ctx, buf, z);
     return rc;
 }
@@ -117,7 +142,7 @@ MDPM_CF int ckpt_save(compiler *c, double *d, uint32_t it, double change)
  * out-of-bounds reads and writes). */
 static int ckpt_state_ok(const compiler *c, uint32_t it)
 {
-    size_t ntri = (size_t)c->N * (c->N - 1) / 2, ns = anc_pairs(c);
+    size_t ntri = c->nlp, ns = anc_pairs(c);
     for (size_t t = 0; t < ntri; t++)
         if (c->term.kiter[t] > it || (c->term.basis_ok[t] > 1) || !isfinite(c->term.klast[t]))
             return 0;
@@ -149,9 +174,8 @@ static int ckpt_state_ok(const compiler *c, uint32_t it)
  * iteration it was taken after.  CKPT_MISSING when there is no such file;
  * a file that exists but cannot be read (EACCES, EISDIR, ...) is an error
  * like a corrupt one: resuming must not silently start over. */
-MDPM_CF int ckpt_load(compiler *c, double *d, uint32_t *it, double *change)
+MDPM_CF int ckpt_load(compiler *c, const char *path, double *d, uint32_t *it, double *change)
 {
-    const char *path = c->o->checkpoint_path;
     uint8_t *buf;
     size_t len;
     struct stat st;
@@ -166,11 +190,10 @@ MDPM_CF int ckpt_load(compiler *c, double *d, uint32_t *it, double *change)
         mdpm__diag(c->ctx, path, 0, 0, "not an mdpm checkpoint (too short)");
         goto out;
     }
-    memcpy(&h, buf, sizeof h);
+    size_t hlen = ckpt_head_read(buf, len, &h);
     uint32_t crc;
     memcpy(&crc, buf + len - 4, 4);
-    if (!(memcmp(h.magic, CKPT_MAGIC, 8) == 0 && h.version == CKPT_VERSION) &&
-        !(memcmp(h.magic, CKPT_MAGIC_V3, 8) == 0 && h.version == 3)) {
+    if (!hlen) {
         mdpm__diag(c->ctx, path, 0, 0, "not an mdpm checkpoint of this version");
         goto out;
     }
@@ -188,12 +211,12 @@ MDPM_CF int ckpt_load(compiler *c, double *d, uint32_t *it, double *change)
         rc = MDPM_ERR_INVAL;
         goto out;
     }
-    if (len != ckpt_size(c, h.iter) || h.iter > c->o->max_iter || (c->cum && h.iter >= c->cum_cap)) {
+    if (len != ckpt_size(c, h.iter) - sizeof h + hlen || h.iter > c->o->max_iter || (c->cum && h.iter >= c->cum_cap)) {
         mdpm__diag(c->ctx, path, 0, 0, "checkpoint does not fit this compile (size or --max-iter)");
         rc = MDPM_ERR_INVAL;
         goto out;
     }
-    const uint8_t *p = buf + sizeof h;
+    const uint8_t *p = buf + hlen;
     ckpt_field f[CKPT_FIELDS];
     for (unsigned k = 0, nf = ckpt_fields(c, d, h.iter, f); k < nf; p += f[k].bytes, k++)
         if (f[k].p)
@@ -211,4 +234,39 @@ MDPM_CF int ckpt_load(compiler *c, double *d, uint32_t *it, double *change)
 out:
     mdpm_buffer_free(c->ctx, buf, len);
     return rc;
+}
+
+int mdpm_checkpoint_probe(mdpm_ctx *ctx, const char *path, uint32_t *iteration, uint32_t rows[2])
+{
+    FILE *f = fopen(path, "rb");
+    if (!f) {
+        mdpm__diag(ctx, path, 0, 0, "cannot open: %s", strerror(errno));
+        return MDPM_ERR_IO;
+    }
+    uint8_t buf[sizeof(ckpt_head)];
+    size_t got = fread(buf, 1, sizeof buf, f);
+    fclose(f);
+    ckpt_head h;
+    if (!ckpt_head_read(buf, got, &h)) {
+        mdpm__diag(ctx, path, 0, 0, "not an mdpm checkpoint of this version");
+        return MDPM_ERR_PARSE;
+    }
+    *iteration = h.iter;
+    rows[0] = h.x0, rows[1] = h.x1;
+    return MDPM_OK;
+}
+
+/* Where a part's resume_iter is: whichever of its two checkpoint files
+ * holds that iteration; NULL (with a diagnostic) when neither does. */
+MDPM_CF const char *ckpt_find(compiler *c)
+{
+    const char *paths[2] = {c->o->checkpoint_path, c->part->checkpoint_alt};
+    for (int k = 0; k < 2; k++) {
+        uint32_t it, rows[2];
+        if (paths[k] && mdpm_checkpoint_probe(c->ctx, paths[k], &it, rows) == MDPM_OK && it == c->part->resume_iter)
+            return paths[k];
+    }
+    mdpm__diag(c->ctx, c->o->checkpoint_path, 0, 0, "no checkpoint of iteration %u for rows %u..%u",
+               (unsigned)c->part->resume_iter, (unsigned)c->x0, (unsigned)c->x1);
+    return NULL;
 }

@@ -93,8 +93,33 @@ void mdpm_metric_free(mdpm_ctx *ctx, mdpm_metric *mt)
         metric_release(ctx, mt);
 }
 
-int mdpm_compile(mdpm_ctx *ctx, const mdpm_model *m, const mdpm_compile_opts *o,
-                 mdpm_metric **out)
+/* A part's rows of dn (upper triangle) into the state triangle t, the
+ * driver's sync, and every row back into dn (both triangles); change and
+ * the sample counts become the maxima and sums over all parts. */
+static int part_sync(compiler *c, double *t, double *dn, uint32_t it, double *change, uint64_t *kept,
+                     uint64_t *seen)
+{
+    uint32_t n = c->n;
+    mdpm_part_sync s = {it, t, c->sp0, c->nsp, *change, {*kept, *seen}};
+    size_t k = c->sp0;
+    for (uint32_t x = c->x0; x < c->x1; x++)
+        for (uint32_t y = x + 1; y < n; y++)
+            t[k++] = dn[(size_t)x * n + y];
+    if (c->part->sync(c->part->ud, &s))
+        return MDPM_ERR_INTERRUPTED;
+    k = 0;
+    for (uint32_t x = 0; x < n; x++)
+        for (uint32_t y = x + 1; y < n; y++, k++)
+            dn[(size_t)x * n + y] = dn[(size_t)y * n + x] = t[k];
+    *change = s.change;
+    *kept = s.sums[0], *seen = s.sums[1];
+    return MDPM_OK;
+}
+
+/* The compile of state rows [part->x0, part->x1), or of all of them
+ * (part NULL: mdpm_compile()). */
+static int compile_rows(mdpm_ctx *ctx, const mdpm_model *m, const mdpm_compile_opts *o, mdpm_part *part,
+                        mdpm_metric **out)
 {
     mdpm_compile_opts defaults;
     if (!o) {
@@ -131,13 +156,26 @@ int mdpm_compile(mdpm_ctx *ctx, const mdpm_model *m, const mdpm_compile_opts *o,
         return MDPM_ERR_LIMIT;
     }
     c.N = (uint32_t)N;
+    c.part = part;
+    c.x0 = part ? part->x0 : 0;
+    c.x1 = part ? part->x1 : c.n;
+    if (c.x0 > c.x1 || c.x1 > c.n) {
+        mdpm__diag(ctx, "", 0, 0, "part rows %u..%u out of range (%u states)", c.x0, c.x1, c.n);
+        return MDPM_ERR_INVAL;
+    }
+    c.k0 = mdpm_tri_row(c.N, (uint64_t)c.x0 * c.na);
+    c.nlp = mdpm_tri_row(c.N, (uint64_t)c.x1 * c.na) - c.k0;
+    c.sp0 = mdpm_tri_row(c.n, c.x0);
+    c.nsp = mdpm_tri_row(c.n, c.x1) - c.sp0;
+    if (part)
+        part->pairs_first = c.k0, part->pairs_count = c.nlp;
 
     /* Everything, the result included, lives in one arena; the result's
      * arena header is copied into itself at the end. */
     mdpm_arena arena;
     mdpm_arena_init(&arena, ctx);
     size_t nn = (size_t)c.n * c.n;
-    size_t ntri_s = (size_t)c.n * (c.n - 1) / 2, ntri_p = (size_t)c.N * (c.N - 1) / 2;
+    size_t ntri_s = (size_t)c.n * (c.n - 1) / 2;
     mdpm_metric *mt = mdpm_arena_alloc(&arena, sizeof *mt);
     mdpm_arena *self = mdpm_arena_alloc(&arena, sizeof *self);
     double *d = mdpm_arena_array(&arena, nn, sizeof(double));
@@ -147,7 +185,7 @@ int mdpm_compile(mdpm_ctx *ctx, const mdpm_model *m, const mdpm_compile_opts *o,
     c.w = mdpm_arena_array(&arena, c.threads, sizeof(worker));
     if (mt) {
         mt->d = mdpm_arena_array(&arena, ntri_s ? ntri_s : 1, sizeof(double));
-        mt->D = mdpm_arena_array(&arena, ntri_p ? ntri_p : 1, sizeof(double));
+        mt->D = mdpm_arena_array(&arena, c.nlp ? c.nlp : 1, sizeof(double)); /* the part's */
     }
     if (!mt || !self || !d || !dn || !c.d0 || !c.dist || !c.w || !mt->d || !mt->D)
         goto nomem;
@@ -226,9 +264,10 @@ int mdpm_compile(mdpm_ctx *ctx, const mdpm_model *m, const mdpm_compile_opts *o,
     double slack_factor = c.gamma < 1 ? dmin(ANC_SLACK, ANC_MARGIN * c.gamma / (1 - c.gamma)) : ANC_SLACK;
     int converged = 0;
     uint32_t it, first = 1;
-    if (o->checkpoint_path && o->resume) {
+    if (o->checkpoint_path && o->resume && !(part && part->resume_iter == 0)) {
         uint32_t done_it;
-        rc = ckpt_load(&c, d, &done_it, &change);
+        const char *from = part ? ckpt_find(&c) : o->checkpoint_path;
+        rc = from ? ckpt_load(&c, from, d, &done_it, &change) : MDPM_ERR_INVAL;
         if (rc == MDPM_OK) {
             first = done_it + 1; /* checkpoints are only taken before convergence */
             prev_change = change;
@@ -243,20 +282,27 @@ int mdpm_compile(mdpm_ctx *ctx, const mdpm_model *m, const mdpm_compile_opts *o,
         c.prog.iteration = it;
         c.iter = it;
         c.anc_slack = it > 1 && prev_change > 0 ? slack_factor * c.gamma * prev_change : 0;
-        c.prog.pairs_total = ntri_s;
+        c.prog.pairs_total = c.nsp;
         c.d = d;
         c.dn = dn;
         for (uint32_t x = 0; x < c.n; x++)
             dn[(size_t)x * c.n + x] = 0.0;
         if ((rc = pool_pass(&c)))
             goto fail;
-        for (uint32_t x = 0; x < c.n; x++)
-            for (uint32_t y = x + 1; y < c.n; y++)
-                dn[(size_t)y * c.n + x] = dn[(size_t)x * c.n + y];
-        store_fold(&c);
+        uint64_t kept, seen;
+        store_collect(&c, &kept, &seen);
         change = 0;
         for (unsigned t = 0; t < c.threads; t++)
             change = dmax(change, c.w[t].change);
+        if (part) { /* mt->d: the exchange's buffer until the end */
+            if ((rc = part_sync(&c, mt->d, dn, it, &change, &kept, &seen)))
+                goto fail;
+        } else {
+            for (uint32_t x = 0; x < c.n; x++)
+                for (uint32_t y = x + 1; y < c.n; y++)
+                    dn[(size_t)y * c.n + x] = dn[(size_t)x * c.n + y];
+        }
+        store_fold(&c, kept, seen);
         if (c.cum && it <= c.cum_cap)
             c.cum[it] = c.cum[it - 1] + change;
         double *t = d;
@@ -279,9 +325,12 @@ int mdpm_compile(mdpm_ctx *ctx, const mdpm_model *m, const mdpm_compile_opts *o,
             converged = 1;
             break;
         }
-        if (o->checkpoint_path && o->checkpoint_every && it % o->checkpoint_every == 0 &&
-            (rc = ckpt_save(&c, d, it, change)))
-            goto fail;
+        if (o->checkpoint_path && o->checkpoint_every && it % o->checkpoint_every == 0) {
+            /* a part alternates between its two files (mdpm_part.h) */
+            int alt = part && part->checkpoint_alt && (it / o->checkpoint_every) % 2;
+            if ((rc = ckpt_save(&c, alt ? part->checkpoint_alt : o->checkpoint_path, d, it, change)))
+                goto fail;
+        }
     }
     if (it > o->max_iter)
         it = o->max_iter; /* 0 when asked for no iteration: D = delta_{d0} */
@@ -290,7 +339,7 @@ int mdpm_compile(mdpm_ctx *ctx, const mdpm_model *m, const mdpm_compile_opts *o,
     c.final_pass = c.prog.final_pass = 1;
     c.iter = it + 1;
     c.prog.iteration = it + 1;
-    c.prog.pairs_total = ntri_p;
+    c.prog.pairs_total = c.nlp;
     c.d = d;
     c.D = mt->D;
     if ((rc = pool_pass(&c)))
@@ -349,6 +398,22 @@ done:
     mt->priv_ = self;
     *out = mt;
     return MDPM_OK;
+}
+
+int mdpm_compile(mdpm_ctx *ctx, const mdpm_model *m, const mdpm_compile_opts *o, mdpm_metric **out)
+{
+    return compile_rows(ctx, m, o, NULL, out);
+}
+
+int mdpm_compile_part(mdpm_ctx *ctx, const mdpm_model *m, const mdpm_compile_opts *o, mdpm_part *part,
+                      mdpm_metric **out)
+{
+    if (!part->sync) {
+        *out = NULL;
+        mdpm__diag(ctx, "", 0, 0, "a part needs a sync callback");
+        return MDPM_ERR_INVAL;
+    }
+    return compile_rows(ctx, m, o, part, out);
 }
 
 double mdpm_metric_state(const mdpm_metric *mt, uint32_t x, uint32_t y)

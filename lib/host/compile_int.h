@@ -52,6 +52,7 @@
 #endif
 
 #include "kantorovich.h"
+#include "mdpm/mdpm_part.h"
 #include "transport.h"
 
 #ifndef MDPM_CF
@@ -264,6 +265,7 @@ typedef struct worker {
 /* The pool and the pass in progress (pool.c writes). */
 typedef struct cpool {
     uint64_t next, total, done;
+    uint64_t unit0;          /* the pass's first work unit (a part's first row) */
     int stop;
     const uint32_t *store_done; /* this pass: store.done when the store ran it */
     double last_report;
@@ -304,12 +306,31 @@ struct compiler {
     double t0, iter_time;
     uint32_t iter_count;
     double rate;
+    /* a part (mdpm_compile_part()): state rows [x0, x1), whose LPs are
+     * [k0, k0 + nlp) and state pairs [sp0, sp0 + nsp) in the triangles; the
+     * per-LP and per-state-pair arrays hold those only, indexed from 0
+     * (lp_at(), sp_at()).  A whole compile is the part of every row. */
+    const mdpm_part *part;
+    uint32_t x0, x1;
+    size_t k0, nlp, sp0, nsp;
     /* the rooms */
     cterm term;
     canc anc;
     cstore store;
     cpool pool;
 };
+
+/* Index of LP (i < j) in the per-LP arrays, and of state pair (x < y) in
+ * the per-state-pair ones: triangle indices less the part's first. */
+static inline size_t lp_at(const compiler *c, uint32_t i, uint32_t j)
+{
+    return mdpm_tri_index(c->N, i, j) - c->k0;
+}
+
+static inline size_t sp_at(const compiler *c, uint32_t x, uint32_t y)
+{
+    return mdpm_tri_index(c->n, x, y) - c->sp0;
+}
 
 /* ============================================ what the files offer each other */
 
@@ -386,7 +407,8 @@ typedef struct store_ran {
 } store_ran;
 MDPM_CF int store_plan(compiler *c, mdpm_arena *arena);
 MDPM_CF store_ran store_run(compiler *c, worker *w);
-MDPM_CF void store_fold(compiler *c);
+MDPM_CF void store_collect(compiler *c, uint64_t *kept, uint64_t *seen);
+MDPM_CF void store_fold(compiler *c, uint64_t kept, uint64_t seen);
 MDPM_CF void store_resumed(compiler *c);
 
 /* pool.c */
@@ -398,7 +420,8 @@ MDPM_CF void pool_end(compiler *c);
 
 /* checkpoint.c */
 #define CKPT_MISSING 1 /* ckpt_load(): no checkpoint file (start from d0) */
-MDPM_CF int ckpt_save(compiler *c, double *d, uint32_t it, double change);
-MDPM_CF int ckpt_load(compiler *c, double *d, uint32_t *it, double *change);
+MDPM_CF int ckpt_save(compiler *c, const char *path, double *d, uint32_t it, double change);
+MDPM_CF int ckpt_load(compiler *c, const char *path, double *d, uint32_t *it, double *change);
+MDPM_CF const char *ckpt_find(compiler *c);
 
 #endif

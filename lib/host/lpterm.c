@@ -82,7 +82,7 @@ static int term_kanto(compiler *c, worker *w, uint32_t i, uint32_t j, size_t k, 
         return mdpm__lp_solve(&w->lp, p, q, d, n, out);
     }
     if (k == SIZE_MAX)
-        k = mdpm_tri_index(c->N, i, j);
+        k = lp_at(c, i, j);
     if (c->term.lpclass[k] == LP_TRANSPORT)
         return term_transport(c, w, k, p, q, d, out);
     w->skipped++;
@@ -218,7 +218,7 @@ MDPM_CF int term_is_metric(const double *d0, uint32_t n)
 MDPM_CF int term_plan(compiler *c, mdpm_arena *arena)
 {
     uint32_t N = c->N, maxs = 0, na = c->na;
-    size_t ntri = (size_t)N * (N - 1) / 2;
+    size_t ntri = c->nlp; /* this part's LPs */
     c->term.nu = mdpm_arena_array(arena, c->n ? c->n : 1, sizeof(uint32_t));
     c->term.ua = mdpm_arena_array(arena, N ? N : 1, sizeof(uint32_t));
     if (!c->term.nu || !c->term.ua)
@@ -247,7 +247,7 @@ MDPM_CF int term_plan(compiler *c, mdpm_arena *arena)
     worker *w = &c->w[0];
     uint64_t cells = 0, ncf = 0, ntp = 0;
     size_t k = 0;
-    for (uint32_t i = 0; i < N; i++)
+    for (uint32_t i = c->x0 * na; i < c->x1 * na; i++)
         for (uint32_t j = i + 1; j < N; j++, k++) {
             c->term.basis_off[k] = cells;
             uint32_t lm, ln;
@@ -292,7 +292,7 @@ MDPM_CF int term_plan(compiler *c, mdpm_arena *arena)
         return MDPM_ERR_NOMEM;
     uint64_t at = 0;
     k = 0;
-    for (uint32_t i = 0; i < N; i++)
+    for (uint32_t i = c->x0 * na; i < c->x1 * na; i++)
         for (uint32_t j = i + 1; j < N; j++, k++) {
             c->term.cf_off[k] = at;
             if (c->term.lpclass[k] == LP_CLOSED || c->term.lpclass[k] == LP_CLOSED2) {

@@ -121,9 +121,9 @@ static void pool_unit(compiler *c, worker *w, uint64_t u)
         }
     } else {
         uint32_t i = (uint32_t)u, N = c->N;
-        double *row = c->D + (i + 1 < N ? mdpm_tri_index(N, i, i + 1) : 0);
+        double *row = c->D + (i + 1 < N ? lp_at(c, i, i + 1) : 0);
         for (uint32_t j = i + 1; j < N; j++)
-            if (term_delta(c, w, i, j, mdpm_tri_index(N, i, j), c->d, &row[j - i - 1]))
+            if (term_delta(c, w, i, j, lp_at(c, i, j), c->d, &row[j - i - 1]))
                 return;
     }
 }
@@ -138,7 +138,7 @@ static void pool_work(compiler *c, worker *w, int main_thread)
     uint64_t lo, hi, finished = 0;
     while (pool_grab(c, w, 1, finished, &lo, &hi)) {
         finished = 0;
-        for (uint64_t u = lo; u < hi; u++) {
+        for (uint64_t u = c->pool.unit0 + lo; u < c->pool.unit0 + hi; u++) {
             pool_unit(c, w, u);
             if (w->rc) {
                 pool_lock(c);
@@ -252,7 +252,9 @@ MDPM_CF int pool_pass(compiler *c)
     c->pool.next = 0;
     c->pool.done = 0;
     c->pool.stop = 0;
-    c->pool.total = c->final_pass ? c->N : c->n;
+    /* a part's units: its state rows, or their pairs' rows */
+    c->pool.unit0 = c->final_pass ? (uint64_t)c->x0 * c->na : c->x0;
+    c->pool.total = (c->final_pass ? (uint64_t)c->na : 1) * (c->x1 - c->x0);
     for (unsigned t = 0; t < c->threads; t++) {
         c->w[t].change = 0;
         c->w[t].rc = 0;

@@ -152,7 +152,7 @@ static size_t store_key_size(unsigned key)
 
 static void store_write(const compiler *c, size_t sp, uint32_t x, uint32_t y, unsigned key, uint8_t *at)
 {
-    uint32_t n = c->n, na = c->na, N = c->N;
+    uint32_t n = c->n, na = c->na;
     prec *r = (prec *)at;
     r->sp = (uint32_t)sp;
     r->at = x * n + y;
@@ -166,7 +166,7 @@ static void store_write(const compiler *c, size_t sp, uint32_t x, uint32_t y, un
         for (uint32_t s = 0; s < mx; s++)
             for (uint32_t t = 0; t < my; t++, pg++) {
                 uint32_t i = x * na + ax[s], j = y * na + ay[t];
-                store_uniform(c, mdpm_tri_index(N, i, j), i, j, pg->ix, pg->w);
+                store_uniform(c, lp_at(c, i, j), i, j, pg->ix, pg->w);
             }
         return;
     }
@@ -179,7 +179,7 @@ static void store_write(const compiler *c, size_t sp, uint32_t x, uint32_t y, un
     for (uint32_t l = 0; l < nl; l++)
         for (uint32_t mask = al[l]; mask; mask &= mask - 1, ne++) {
             uint32_t q = low_bit(mask), i = x * na + (cand[q] >> 8), j = y * na + (cand[q] & 0xFF);
-            store_uniform(c, mdpm_tri_index(N, i, j), i, j, p[ne].p.ix, p[ne].p.w);
+            store_uniform(c, lp_at(c, i, j), i, j, p[ne].p.ix, p[ne].p.w);
         }
     r->ne = (uint16_t)ne;
     store_mark_runs(p, al, nl);
@@ -198,7 +198,7 @@ static void store_build(compiler *c)
     c->store.len = 0;
     c->store.sparse = 0;
     sp = 0;
-    for (uint32_t x = 0; x < n; x++)
+    for (uint32_t x = c->x0; x < c->x1; x++)
         for (uint32_t y = x + 1; y < n; y++, sp++) {
             unsigned k = store_key(c, sp, x, y, !c->store.anc_go);
             if (k)
@@ -225,7 +225,7 @@ static void store_build(compiler *c)
             at += m * (uint32_t)store_key_size(k);
     }
     sp = 0;
-    for (uint32_t x = 0; x < n; x++)
+    for (uint32_t x = c->x0; x < c->x1; x++)
         for (uint32_t y = x + 1; y < n; y++, sp++) {
             unsigned k = store_key(c, sp, x, y, c->store.dense_in);
             if (!k)
@@ -471,7 +471,7 @@ static int store_pass(compiler *c, worker *w)
             }
         } else {
             terms += r->ne;
-            if (go || (slack > 0 && sp % PROG_SAMPLE == 0))
+            if (go || (slack > 0 && (sp + c->sp0) % PROG_SAMPLE == 0))
                 h = store_dense(c, w, r, off, &wp);
             else
                 h = store_eval(r, d, g);
@@ -492,7 +492,7 @@ static int store_pass(compiler *c, worker *w)
     w->anchored += anchored;
     w->skipped += terms;
     w->bounded += pairs * na2 - terms;
-    return pairs == (uint64_t)c->n * (c->n - 1) / 2;
+    return pairs == c->nsp;
 }
 
 /* The store's arrays, for models with closed-form state pairs and no
@@ -500,7 +500,7 @@ static int store_pass(compiler *c, worker *w)
 MDPM_CF int store_plan(compiler *c, mdpm_arena *arena)
 {
     size_t ns = anc_pairs(c), sp = 0, ndense = 0;
-    uint32_t n = c->n, na = c->na, N = c->N;
+    uint32_t n = c->n, na = c->na;
     if (ns == 0 || c->cr != 0 || c->gamma == 0)
         return MDPM_OK;
     c->store.dense = mdpm_arena_array(arena, ns, 1);
@@ -508,14 +508,14 @@ MDPM_CF int store_plan(compiler *c, mdpm_arena *arena)
     c->store.count = mdpm_arena_array(arena, PROG_KEYS, sizeof(uint32_t));
     if (!c->store.dense || !c->store.done || !c->store.count)
         return MDPM_ERR_NOMEM;
-    for (uint32_t x = 0; x < n; x++)
+    for (uint32_t x = c->x0; x < c->x1; x++)
         for (uint32_t y = x + 1; y < n; y++, sp++) {
             int ok = 1;
             for (uint32_t s = 0; ok && s < c->term.nu[x]; s++)
                 for (uint32_t t = 0; ok && t < c->term.nu[y]; t++) {
                     uint32_t i = x * na + c->term.ua[(size_t)x * na + s],
                              j = y * na + c->term.ua[(size_t)y * na + t];
-                    size_t k = mdpm_tri_index(N, i, j);
+                    size_t k = lp_at(c, i, j);
                     uint8_t cls = c->term.lpclass[k];
                     ok = cls != LP_TRANSPORT &&
                          !(cls == LP_CLOSED && c->term.cf_off[k + 1] - c->term.cf_off[k] > 2);
@@ -525,7 +525,7 @@ MDPM_CF int store_plan(compiler *c, mdpm_arena *arena)
         }
     if (ndense == 0)
         c->store.anc_go = 1;
-    c->store.limit = PROG_LIMIT * ((size_t)N * (N - 1) / 2 * sizeof(double)) + PROG_LIMIT_EXTRA;
+    c->store.limit = PROG_LIMIT * (c->nlp * sizeof(double)) + PROG_LIMIT_EXTRA;
     return MDPM_OK;
 }
 
@@ -551,14 +551,19 @@ MDPM_CF store_ran store_run(compiler *c, worker *w)
 /* After an iteration: the workers' samples (anc_sample()) decide whether
  * the dense pairs are anchored from the next iteration on, and the anchors
  * they took or narrowed make the store stale. */
-MDPM_CF void store_fold(compiler *c)
+MDPM_CF void store_collect(compiler *c, uint64_t *kept, uint64_t *seen)
 {
-    uint64_t kept = 0, seen = 0;
+    *kept = *seen = 0;
     for (unsigned t = 0; t < c->threads; t++) {
-        kept += c->w[t].samp_c, seen += c->w[t].samp_e;
+        *kept += c->w[t].samp_c, *seen += c->w[t].samp_e;
         c->store.stale += c->w[t].stale;
         c->w[t].samp_c = c->w[t].samp_e = c->w[t].stale = 0;
     }
+}
+
+/* After store_collect() (and, for a part, the sums over every part). */
+MDPM_CF void store_fold(compiler *c, uint64_t kept, uint64_t seen)
+{
     if (seen && (double)kept <= PROG_GO * (double)seen)
         c->store.anc_go = 1; /* from the next iteration on */
 }
