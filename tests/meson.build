@@ -55,7 +55,7 @@ mpi_env = test_env
 mpi_env.set('MDPM_MPI', is_disabler(mdpm_mpi_exe) ? '' : mdpm_mpi_exe.full_path())
 mpiexec = find_program('mpiexec', required : false)
 mpi_env.set('MPIEXEC', mpiexec.found() ? mpiexec.full_path() : 'mpiexec')
-test('mpi', sh, args : [files('mpi_test.sh')], env : mpi_env, timeout : 600, is_parallel : false)
+test('mpi', sh, args : [files('mpi_test.sh')], env : mpi_env, timeout : 900, is_parallel : false)
 
 # The independent reference (Python + SciPy's HiGHS): a second solver for the
 # whole metric.  Debian's python3 has SciPy; a pyenv or venv python on PATH

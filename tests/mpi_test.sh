@@ -11,7 +11,7 @@
 # Skipped (exit 77, saying why) when mdpm-mpi was not built.
 set -u
 if [ -z "${MDPM_MPI:-}" ] || [ ! -x "${MDPM_MPI:-}" ]; then
-    echo "SKIP: mdpm-mpi was not built (no MPI implementation found; scripts/deps.sh test installs MPICH)"
+    echo "SKIP: mdpm-mpi was not built (no MPI implementation found, or -Dmpi=disabled; scripts/deps.sh test installs MPICH)"
     exit 77
 fi
 : "${MDPM:?}" "${MDPM_EXAMPLES:?}" "${MDPM_TEST_DATA:?}"
@@ -67,6 +67,14 @@ grep -q '^FAIL' "$T/log1" && fail=1
 "$MDPM" compile "$MDPM_EXAMPLES/grid.mdp" -o - -q > "$T/ref.out"
 "$MPIEXEC" -n 2 "$MDPM_MPI" compile "$MDPM_EXAMPLES/grid.mdp" -o - -q > "$T/mpi.out" &&
     cmp -s "$T/ref.out" "$T/mpi.out" && echo "ok: -n 2 -o -" || bad "-o - differs"
+
+# a usage error: said once, exit 2, as mdpm compile
+"$MPIEXEC" -n 3 "$MDPM_MPI" compile "$MDPM_EXAMPLES/grid.mdp" -o "$T/u.mdpm" --bogus 2> "$T/usage.err" < /dev/null
+rc=$?
+[ $rc -eq 2 ] || bad "usage error: exit $rc, not 2"
+[ "$(grep -c 'unknown option' "$T/usage.err")" -eq 1 ] || bad "usage error: not said once: $(cat "$T/usage.err")"
+[ -f "$T/u.mdpm" ] && bad "usage error: an output file is there"
+echo "ok: usage error said once, exit $rc"
 
 # the pids of a job's ranks, from its first line on stderr
 rank_pids() { sed -n 's/^mdpm-mpi: .* ranks: //p' "$1" | grep -o '([0-9]*@' | tr -d '(@'; }

@@ -42,7 +42,7 @@ static const char mpi_head[] =
     "  --stats                one line per rank: rows, time, wait, memory, traffic\n"
     "\n";
 
-#define CHUNK ((size_t)1 << 17) /* values of D per message to rank 0 */
+#define CHUNK ((size_t)1 << 14) /* values of D per message to rank 0 (128 KB) */
 #define TAG_GO 1
 #define TAG_D 2
 
@@ -364,6 +364,19 @@ out:
     return st;
 }
 
+/* This process's rank as the launcher tells it, before MPI is started
+ * (Hydra and Intel MPI, Open MPI, PMIx, Slurm); 0 when started alone. */
+static int launcher_rank(void)
+{
+    static const char *const vars[] = {"PMI_RANK", "OMPI_COMM_WORLD_RANK", "PMIX_RANK", "SLURM_PROCID"};
+    for (size_t k = 0; k < sizeof vars / sizeof vars[0]; k++) {
+        const char *v = getenv(vars[k]);
+        if (v && *v)
+            return atoi(v);
+    }
+    return 0;
+}
+
 int main(int argc, char **argv)
 {
     cli_prog = "mdpm-mpi";
@@ -373,16 +386,11 @@ int main(int argc, char **argv)
         fputs("Run 'mdpm-mpi compile --help' for the options.\n", help ? stdout : stderr);
         return help ? EXIT_OK : EXIT_USAGE;
     }
-    int provided;
-    MPI_Init_thread(&argc, &argv, MPI_THREAD_FUNNELED, &provided);
-    run R;
-    memset(&R, 0, sizeof R);
-    R.failed_rank = -1;
-    MPI_Comm_rank(MPI_COMM_WORLD, &R.rank);
-    MPI_Comm_size(MPI_COMM_WORLD, &R.size);
-    /* Usage errors and --help: the same on every rank, said by rank 0. */
+    /* Usage errors and --help: the same on every rank, said by rank 0, and
+     * before MPI starts (a rank that ends early would take the others down
+     * with a launcher's error report). */
     int keep_out = -1, keep_err = -1;
-    if (R.rank != 0) {
+    if (launcher_rank() != 0) {
         fflush(NULL);
         FILE *null = fopen("/dev/null", "w");
         if (null) {
@@ -405,6 +413,13 @@ int main(int argc, char **argv)
         dup2(keep_out, 1), dup2(keep_err, 2);
         close(keep_out), close(keep_err);
     }
+    int provided;
+    MPI_Init_thread(&argc, &argv, MPI_THREAD_FUNNELED, &provided);
+    run R;
+    memset(&R, 0, sizeof R);
+    R.failed_rank = -1;
+    MPI_Comm_rank(MPI_COMM_WORLD, &R.rank);
+    MPI_Comm_size(MPI_COMM_WORLD, &R.size);
     /* threads: the node's CPUs shared among its ranks */
     if (!ca.o.threads) {
         MPI_Comm node;

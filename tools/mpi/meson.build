@@ -10,11 +10,14 @@ if not get_option('mpi').disabled()
   endif
 endif
 mdpm_mpi_exe = disabler()
-# The tool needs the library's compile of a part (mdpm_compile_part()),
-# which lands with the compiler's split into files; until then it is not
-# built and tests/mpi_test.sh says so.
 if mpi_dep.found()
-  message('MPI found; mdpm-mpi waits for mdpm_compile_part() in the library (docs/distributed.md)')
+  mdpm_mpi_exe = executable('mdpm-mpi', files('mdpm_mpi.c', '../cli.c', '../cmd_compile.c'),
+    include_directories : [inc, include_directories('..')],
+    dependencies : [mpi_dep, glpk_dep, m_dep, thread_dep],
+    link_with : [mdpm_lib, mdpm_rt_lib],
+    install : true)
+elif get_option('mpi').disabled()
+  message('mdpm-mpi is not built (-Dmpi=disabled)')
 else
   message('no MPI implementation found: mdpm-mpi is not built (scripts/deps.sh test installs MPICH)')
 endif
