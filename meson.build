@@ -58,6 +58,7 @@ meson.override_dependency('mdpm', mdpm_dep)
 
 subdir('experiments')
 subdir('tools')
+subdir('tools/mpi')
 subdir('bench')
 
 # ----------------------------------------------------------------- python
@@ -121,7 +122,7 @@ else
   subdir('tests/python')
 endif
 
-install_headers('include/mdpm/mdpm.h', subdir : 'mdpm')
+install_headers('include/mdpm/mdpm.h', 'include/mdpm/mdpm_part.h', subdir : 'mdpm')
 pkg.generate(mdpm_lib,
   name : 'mdpm',
   description : 'mdpm metric compiler: lax-bisimulation metrics of MDPs (needs GLPK)',

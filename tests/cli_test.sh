@@ -254,6 +254,27 @@ for sig in INT TERM; do
     [ $st -eq $want ] && ok "SIG$sig exits $want" || bad "SIG$sig exits $st, want $want"
     ls "$T" | grep -q '^sig' && bad "SIG$sig leaves no file" || ok "SIG$sig leaves no file"
 done
+# -q prints nothing, but the progress callback still reads the signal flag:
+# the default solver on a slippery 16x16 grid (seconds of work) stops
+# within 5 s of SIGTERM, whichever solver pass it is in
+"$MDPM" gen grid --width 16 --height 16 --slip 0.2 -o "$T/q16.mdp" 2>"$T/err"
+"$MDPM" compile "$T/q16.mdp" -o "$T/sigq.mdpm" -q --threads 1 2>"$T/err" &
+pid=$!
+sleep 1
+kill -TERM $pid
+k=0
+while kill -0 $pid 2>/dev/null && [ $k -lt 50 ]; do
+    sleep 0.1
+    k=$((k + 1))
+done
+if kill -0 $pid 2>/dev/null; then
+    kill -9 $pid
+    bad "compile -q still running 5 s after SIGTERM"
+fi
+wait $pid
+st=$?
+[ $st -eq 143 ] && ok "compile -q: SIGTERM exits 143 (after $((k * 100)) ms)" || bad "compile -q: SIGTERM exits $st, want 143"
+ls "$T" | grep -q '^sigq' && bad "compile -q: SIGTERM leaves no file" || ok "compile -q: SIGTERM leaves no file"
 
 # --- classify / query / export-c: the command-line contract (numbers: tests/ref/check_classify.py)
 printf 's1 c\n' >"$T/fig1.demo"

@@ -15,6 +15,7 @@ unit_tests = {
   'pi' : files('test_pi.c'),
   'runtime' : files('test_runtime.c'),
   'learn' : files('test_learn.c'),
+  'part' : files('test_part.c'),
 }
 
 # `mdpm export-c` output, generated at build time, must compile and open.
@@ -52,6 +53,14 @@ sh = find_program('sh')
 test('cli', sh, args : [files('cli_test.sh')], env : test_env, timeout : 300, is_parallel : false)
 # every hostile byte in every input of every command: nothing raw on a terminal
 test('text', find_program('python3'), args : [files('text_test.py')], env : test_env, timeout : 900)
+
+# mdpm-mpi against mdpm compile on 1, 2 and 3 ranks, faults and resume
+# (tests/mpi_test.sh); skipped, and saying so, without MPI.
+mpi_env = test_env
+mpi_env.set('MDPM_MPI', is_disabler(mdpm_mpi_exe) ? '' : mdpm_mpi_exe.full_path())
+mpiexec = find_program('mpiexec', required : false)
+mpi_env.set('MPIEXEC', mpiexec.found() ? mpiexec.full_path() : 'mpiexec')
+test('mpi', sh, args : [files('mpi_test.sh')], env : mpi_env, timeout : 900, is_parallel : false)
 
 # The independent reference (Python + SciPy's HiGHS): a second solver for the
 # whole metric.  Debian's python3 has SciPy; a pyenv or venv python on PATH

@@ -9,6 +9,8 @@
 
 #include "cli.h"
 
+const char *cli_prog = "mdpm";
+
 void cli_init(cli_args *a, const char *cmd, int argc, char **argv)
 {
     memset(a, 0, sizeof *a);
@@ -67,7 +69,7 @@ static void vmessage(const char *cmd, const char *fmt, va_list ap)
 {
     char msg[2048];
     vsnprintf(msg, sizeof msg, fmt, ap);
-    fprintf(stderr, "mdpm %s: %s\n", cmd, cli_esc(msg));
+    fprintf(stderr, "%s %s: %s\n", cli_prog, cmd, cli_esc(msg));
 }
 
 void cli_usage_error(const char *cmd, const char *fmt, ...)
@@ -76,7 +78,7 @@ void cli_usage_error(const char *cmd, const char *fmt, ...)
     va_start(ap, fmt);
     vmessage(cmd, fmt, ap);
     va_end(ap);
-    fprintf(stderr, "Try 'mdpm %s --help'.\n", cmd);
+    fprintf(stderr, "Try '%s %s --help'.\n", cli_prog, cmd);
     exit(EXIT_USAGE);
 }
 
@@ -147,7 +149,7 @@ void cli_refuse_same_file(const char *cmd, const char *out, int n, const char *c
     for (int i = 0; i < n; i++) {
         if (!inputs[i] || !strcmp(inputs[i], "-") || !same_file(out, inputs[i]))
             continue;
-        fprintf(stderr, "mdpm %s: %s is the same file as %s; refusing to overwrite it\n", cmd,
+        fprintf(stderr, "%s %s: %s is the same file as %s; refusing to overwrite it\n", cli_prog, cmd,
                 cli_esc(out), cli_esc(inputs[i]));
         exit(EXIT_USAGE);
     }

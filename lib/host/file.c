@@ -1,7 +1,9 @@
 /*
  * file.c -- encoding a compiled metric as a file image
- * (formats/mdpm-metric.md), the atomic write that puts it on disk, and
- * reading a whole file as bytes (through the text readers' reader, scan.c).
+ * (formats/mdpm-metric.md), the atomic write that puts it on disk, a
+ * pairs-store file written in pieces (mdpm_writer_*, mdpm_part.h: the same
+ * layout, header and bytes as the encoder), and reading a whole file as
+ * bytes (through the text readers' reader, scan.c).
  */
 #define _POSIX_C_SOURCE 200809L
 #include <errno.h>
@@ -14,6 +16,7 @@
 #include <unistd.h>
 
 #include "scan.h"
+#include "mdpm/mdpm_part.h"
 
 static void st16(uint8_t *p, uint32_t v)
 {
@@ -49,18 +52,24 @@ static void stf64(uint8_t *p, double f)
 
 static size_t pad8(size_t v) { return (v + 7u) & ~(size_t)7u; }
 
-/* Smallest binary32 scale with scale * qmax >= max, so nothing clips. */
-static float quant_scale(const double *v, size_t n, uint32_t qmax)
+/* Smallest binary32 scale with scale * qmax >= mx (the largest value, or
+ * 0), so nothing clips. */
+static float scale_for(double mx, uint32_t qmax)
 {
-    double mx = 0.0;
-    for (size_t i = 0; i < n; i++)
-        mx = fmax(mx, v[i]);
     if (mx <= 0.0)
         return 0.0f;
     float s = (float)(mx / qmax);
     while ((double)s * qmax < mx)
         s = nextafterf(s, INFINITY);
     return s;
+}
+
+static double max_of(const double *v, size_t n)
+{
+    double mx = 0.0;
+    for (size_t i = 0; i < n; i++)
+        mx = fmax(mx, v[i]);
+    return mx;
 }
 
 static void put_values(uint8_t *dst, const double *v, size_t n, int prec, float scale)
@@ -388,116 +397,122 @@ int mdpm_metric_encode(mdpm_ctx *ctx, const mdpm_metric *mt, const mdpm_model *n
     return mdpm_metric_encode_opts(ctx, mt, &o, buf, len);
 }
 
-int mdpm_metric_encode_opts(mdpm_ctx *ctx, const mdpm_metric *mt, const mdpm_encode_opts *o,
-                            uint8_t **buf, size_t *len)
+/* Where everything goes in a file of either store. */
+typedef struct layout {
+    uint32_t w;                 /* bytes per value */
+    int states, with_names;
+    size_t snl, anl;            /* name table lengths */
+    uint64_t ns, np;            /* values of d and of D (0 in a states store) */
+    uint32_t hdr, nsec;
+    uint64_t offs[MDPM_SECTION_COUNT_STATES], lens[MDPM_SECTION_COUNT_STATES], total;
+} layout;
+
+/* The counts of a file: everything but where the sections go. */
+static int layout_counts(mdpm_ctx *ctx, const mdpm_metric *mt, const mdpm_model *names, int precision,
+                         int store, layout *L)
 {
-    int precision = o->precision, states = o->store == MDPM_STORE_STATES;
-    const mdpm_model *names = o->names;
-    uint32_t w = precision == MDPM_PREC_F32 ? 4 : precision == MDPM_PREC_U16 ? 2 : precision == MDPM_PREC_U8 ? 1 : 0;
-    if (!w) {
+    memset(L, 0, sizeof *L);
+    L->w = precision == MDPM_PREC_F32 ? 4 : precision == MDPM_PREC_U16 ? 2 : precision == MDPM_PREC_U8 ? 1 : 0;
+    if (!L->w) {
         mdpm__diag(ctx, "", 0, 0, "unknown precision %d", precision);
         return MDPM_ERR_INVAL;
     }
-    if (o->store != MDPM_STORE_PAIRS && !states) {
-        mdpm__diag(ctx, "", 0, 0, "unknown store %d", o->store);
+    L->states = store == MDPM_STORE_STATES;
+    if (store != MDPM_STORE_PAIRS && !L->states) {
+        mdpm__diag(ctx, "", 0, 0, "unknown store %d", store);
         return MDPM_ERR_INVAL;
     }
     uint32_t n = mt->n_states, na = mt->n_actions;
     uint64_t N = (uint64_t)n * na;
-    uint64_t ns = (uint64_t)n * (n - 1) / 2, np = states ? 0 : N * (N - 1) / 2;
-    int with_names = names && (names->state_names || names->action_names);
+    L->ns = (uint64_t)n * (n - 1) / 2, L->np = L->states ? 0 : N * (N - 1) / 2;
+    L->with_names = names && (names->state_names || names->action_names);
     if (names && (names->n_states != n || names->n_actions != na))
         return MDPM_ERR_INVAL;
-    size_t snl = with_names ? names_len(names->state_names, n) : 0;
-    size_t anl = with_names ? names_len(names->action_names, na) : 0;
-    uint32_t hdr = states ? MDPM_HEADER_BYTES_STATES : MDPM_HEADER_BYTES_V1;
-    uint32_t nsec = states ? MDPM_SECTION_COUNT_STATES : MDPM_SECTION_COUNT;
-    if (states && N > 0xFFFFFFFEu) {
+    L->snl = L->with_names ? names_len(names->state_names, n) : 0;
+    L->anl = L->with_names ? names_len(names->action_names, na) : 0;
+    L->hdr = L->states ? MDPM_HEADER_BYTES_STATES : MDPM_HEADER_BYTES_V1;
+    L->nsec = L->states ? MDPM_SECTION_COUNT_STATES : MDPM_SECTION_COUNT;
+    if (L->states && N > 0xFFFFFFFEu) {
         mdpm__diag(ctx, "", 0, 0, "%llu state-action pairs: too many for the format", (unsigned long long)N);
         return MDPM_ERR_LIMIT;
     }
-    /* Never write a file the reader would refuse: every value finite, >= 0,
-     * and representable (f32), or quantizable with a finite float scale. */
-    {
-        double mx = 0;
-        for (int s = 0; s < 2; s++) {
-            const double *v = s ? mt->D : mt->d;
-            size_t k = s ? (size_t)np : (size_t)ns;
-            for (size_t i = 0; i < k; i++) {
-                if (!(v[i] >= 0) || !isfinite(v[i])) {
-                    mdpm__diag(ctx, "", 0, 0, "metric value %g is not a finite non-negative number", v[i]);
-                    return MDPM_ERR_VALUE;
-                }
-                mx = fmax(mx, v[i]);
-            }
-        }
-        double limit = precision == MDPM_PREC_F32 ? 3.4028234663852886e38
-                       : precision == MDPM_PREC_U16 ? 5.1923755e33 * 65535.0 * (1 - 1e-7)
-                                                    : 1.3344406e36 * 255.0 * (1 - 1e-7);
-        if (mx > limit) {
-            mdpm__diag(ctx, "", 0, 0, "distances up to %g do not fit the %s format (rewards too large?)",
-                       mx, precision == MDPM_PREC_F32 ? "f32" : precision == MDPM_PREC_U16 ? "u16" : "u8");
-            return MDPM_ERR_VALUE;
-        }
-    }
-    float ss = 1.0f, ps = 1.0f;
-    if (precision != MDPM_PREC_F32) {
-        uint32_t qmax = precision == MDPM_PREC_U16 ? MDPM_U16_MAX : MDPM_U8_MAX;
-        ss = quant_scale(mt->d, (size_t)ns, qmax);
-        ps = states ? 0.0f : quant_scale(mt->D, (size_t)np, qmax);
-    }
-    states_enc se;
-    memset(&se, 0, sizeof se);
-    int rc;
-    if (states && (rc = states_build(ctx, mt, o, w, ss, &se)))
-        return rc;
+    return MDPM_OK;
+}
 
-    uint64_t offs[MDPM_SECTION_COUNT_STATES], lens[MDPM_SECTION_COUNT_STATES];
-    lens[0] = ns * w;
-    lens[1] = np * w;
-    lens[2] = snl;
-    lens[3] = anl;
-    if (states) {
-        lens[4] = MDPM_PARAMS_BYTES;
+/* The sections' offsets and the file's size (se: the states store's
+ * sections, NULL for a pairs store). */
+static int layout_place(mdpm_ctx *ctx, layout *L, const states_enc *se)
+{
+    L->lens[0] = L->ns * L->w;
+    L->lens[1] = L->np * L->w;
+    L->lens[2] = L->snl;
+    L->lens[3] = L->anl;
+    if (L->states) {
+        L->lens[4] = MDPM_PARAMS_BYTES;
         for (int i = 0; i < 5; i++)
-            lens[5 + i] = se.len[i];
+            L->lens[5 + i] = se->len[i];
     }
-    uint64_t total = hdr;
-    for (uint32_t i = 0; i < nsec; i++) {
-        offs[i] = total;
-        total += pad8(lens[i]);
+    L->total = L->hdr;
+    for (uint32_t i = 0; i < L->nsec; i++) {
+        L->offs[i] = L->total;
+        L->total += pad8(L->lens[i]);
     }
-    if (total > 0xFFFFFFFFu) {
+    if (L->total > 0xFFFFFFFFu) {
         mdpm__diag(ctx, "", 0, 0,
                    "metric file would be %llu bytes, over the format's 4 GiB limit; "
                    "try a lower --precision%s",
-                   (unsigned long long)total, states ? "" : " or --store states");
-        states_free(ctx, &se);
+                   (unsigned long long)L->total, L->states ? "" : " or --store states");
         return MDPM_ERR_LIMIT;
     }
-    uint8_t *p = mdpm__alloc(ctx, (size_t)total);
-    if (!p) {
-        mdpm__diag(ctx, "", 0, 0, "out of memory encoding %llu bytes", (unsigned long long)total);
-        states_free(ctx, &se);
-        return MDPM_ERR_NOMEM;
-    }
-    memset(p, 0, (size_t)total);
+    return MDPM_OK;
+}
 
-    uint32_t flags = (with_names ? MDPM_FLAG_HAS_NAMES : 0) |
+/* Never write a file the reader would refuse: every value finite, >= 0 ... */
+static int check_values(mdpm_ctx *ctx, const double *v, size_t k)
+{
+    for (size_t i = 0; i < k; i++)
+        if (!(v[i] >= 0) || !isfinite(v[i])) {
+            mdpm__diag(ctx, "", 0, 0, "metric value %g is not a finite non-negative number", v[i]);
+            return MDPM_ERR_VALUE;
+        }
+    return MDPM_OK;
+}
+
+/* ... and representable (f32), or quantizable with a finite float scale. */
+static int check_max(mdpm_ctx *ctx, double mx, int precision)
+{
+    double limit = precision == MDPM_PREC_F32 ? 3.4028234663852886e38
+                   : precision == MDPM_PREC_U16 ? 5.1923755e33 * 65535.0 * (1 - 1e-7)
+                                                : 1.3344406e36 * 255.0 * (1 - 1e-7);
+    if (mx > limit) {
+        mdpm__diag(ctx, "", 0, 0, "distances up to %g do not fit the %s format (rewards too large?)",
+                   mx, precision == MDPM_PREC_F32 ? "f32" : precision == MDPM_PREC_U16 ? "u16" : "u8");
+        return MDPM_ERR_VALUE;
+    }
+    return MDPM_OK;
+}
+
+static uint32_t qmax_of(int precision) { return precision == MDPM_PREC_U16 ? MDPM_U16_MAX : MDPM_U8_MAX; }
+
+/* The header and section table into p (L->hdr bytes, zeroed; the CRC is
+ * left to the caller). */
+static void put_head(uint8_t *p, const mdpm_metric *mt, const layout *L, int precision, float ss, float ps)
+{
+    uint32_t flags = (L->with_names ? MDPM_FLAG_HAS_NAMES : 0) |
                      (mt->bound_valid ? MDPM_FLAG_BOUND_VALID : 0) |
-                     (mt->converged ? MDPM_FLAG_CONVERGED : 0) | (states ? MDPM_FLAG_STATES : 0) |
+                     (mt->converged ? MDPM_FLAG_CONVERGED : 0) | (L->states ? MDPM_FLAG_STATES : 0) |
                      (mt->policy_iteration ? MDPM_FLAG_POLICY_ITERATION : 0);
 
     memcpy(p + MDPM_OFF_MAGIC, MDPM_MAGIC_BYTES, MDPM_MAGIC_LEN);
     st16(p + MDPM_OFF_MAJOR, MDPM_FORMAT_MAJOR);
-    st16(p + MDPM_OFF_MINOR, states || mt->policy_iteration ? MDPM_FORMAT_MINOR_STATES
-                                                              : MDPM_FORMAT_MINOR_PAIRS);
-    st32(p + MDPM_OFF_HEADER_BYTES, hdr);
+    st16(p + MDPM_OFF_MINOR, L->states || mt->policy_iteration ? MDPM_FORMAT_MINOR_STATES
+                                                                 : MDPM_FORMAT_MINOR_PAIRS);
+    st32(p + MDPM_OFF_HEADER_BYTES, L->hdr);
     st32(p + MDPM_OFF_ENDIAN_TAG, MDPM_ENDIAN_TAG);
     st32(p + MDPM_OFF_FLOAT_TAG, MDPM_FLOAT_TAG_BITS);
-    st32(p + MDPM_OFF_FILE_BYTES, (uint32_t)total);
-    st32(p + MDPM_OFF_N_STATES, n);
-    st32(p + MDPM_OFF_N_ACTIONS, na);
+    st32(p + MDPM_OFF_FILE_BYTES, (uint32_t)L->total);
+    st32(p + MDPM_OFF_N_STATES, mt->n_states);
+    st32(p + MDPM_OFF_N_ACTIONS, mt->n_actions);
     st32(p + MDPM_OFF_PRECISION, (uint32_t)precision);
     st32(p + MDPM_OFF_FLAGS, flags);
     st32(p + MDPM_OFF_GROUND_KIND, (uint32_t)mt->ground);
@@ -511,32 +526,73 @@ int mdpm_metric_encode_opts(mdpm_ctx *ctx, const mdpm_metric *mt, const mdpm_enc
     stf64(p + MDPM_OFF_BOUND, mt->bound);
     stf32(p + MDPM_OFF_STATE_SCALE, ss);
     stf32(p + MDPM_OFF_PAIR_SCALE, ps);
-
-    for (uint32_t i = 0; i < nsec; i++) {
+    for (uint32_t i = 0; i < L->nsec; i++) {
         uint8_t *e = p + MDPM_OFF_SECTIONS + i * MDPM_SECTION_ENTRY_BYTES;
         st32(e + MDPM_SEC_KIND, i + 1);
-        st32(e + MDPM_SEC_OFFSET, lens[i] ? (uint32_t)offs[i] : 0u);
-        st32(e + MDPM_SEC_LENGTH, (uint32_t)lens[i]);
+        st32(e + MDPM_SEC_OFFSET, L->lens[i] ? (uint32_t)L->offs[i] : 0u);
+        st32(e + MDPM_SEC_LENGTH, (uint32_t)L->lens[i]);
     }
-    put_values(p + offs[0], mt->d, (size_t)ns, precision, ss);
-    if (!states)
-        put_values(p + offs[1], mt->D, (size_t)np, precision, ps);
-    if (with_names) {
-        put_names(p + offs[2], names->state_names, n);
-        put_names(p + offs[3], names->action_names, na);
+}
+
+/* The name tables into p, the start of the state-name section (zeroed). */
+static void put_name_tables(uint8_t *p, const layout *L, const mdpm_model *names)
+{
+    if (L->with_names) {
+        put_names(p, names->state_names, names->n_states);
+        put_names(p + (L->offs[3] - L->offs[2]), names->action_names, names->n_actions);
     }
-    if (states) {
-        memcpy(p + offs[4], se.par, MDPM_PARAMS_BYTES);
+}
+
+/* CRC-32 of [0, 28) ++ [32, len) of a file image's first len bytes. */
+static uint32_t head_crc(const uint8_t *p, size_t len)
+{
+    uint32_t crc = mdpm_crc32(0, p, MDPM_OFF_CRC32);
+    return mdpm_crc32(crc, p + MDPM_OFF_CRC32 + 4, len - (MDPM_OFF_CRC32 + 4));
+}
+
+int mdpm_metric_encode_opts(mdpm_ctx *ctx, const mdpm_metric *mt, const mdpm_encode_opts *o,
+                            uint8_t **buf, size_t *len)
+{
+    int precision = o->precision;
+    layout L;
+    int rc = layout_counts(ctx, mt, o->names, precision, o->store, &L);
+    if (rc || (rc = check_values(ctx, mt->d, (size_t)L.ns)) || (rc = check_values(ctx, mt->D, (size_t)L.np)) ||
+        (rc = check_max(ctx, fmax(max_of(mt->d, (size_t)L.ns), max_of(mt->D, (size_t)L.np)), precision)))
+        return rc;
+    float ss = 1.0f, ps = 1.0f;
+    if (precision != MDPM_PREC_F32) {
+        ss = scale_for(max_of(mt->d, (size_t)L.ns), qmax_of(precision));
+        ps = L.states ? 0.0f : scale_for(max_of(mt->D, (size_t)L.np), qmax_of(precision));
+    }
+    states_enc se;
+    memset(&se, 0, sizeof se);
+    if (L.states && (rc = states_build(ctx, mt, o, L.w, ss, &se)))
+        return rc;
+    if ((rc = layout_place(ctx, &L, &se))) {
+        states_free(ctx, &se);
+        return rc;
+    }
+    uint8_t *p = mdpm__alloc(ctx, (size_t)L.total);
+    if (!p) {
+        mdpm__diag(ctx, "", 0, 0, "out of memory encoding %llu bytes", (unsigned long long)L.total);
+        states_free(ctx, &se);
+        return MDPM_ERR_NOMEM;
+    }
+    memset(p, 0, (size_t)L.total);
+    put_head(p, mt, &L, precision, ss, ps);
+    put_values(p + L.offs[0], mt->d, (size_t)L.ns, precision, ss);
+    put_values(p + L.offs[1], mt->D, (size_t)L.np, precision, ps);
+    put_name_tables(p + L.offs[2], &L, o->names);
+    if (L.states) {
+        memcpy(p + L.offs[4], se.par, MDPM_PARAMS_BYTES);
         for (int i = 0; i < 5; i++)
             if (se.len[i])
-                memcpy(p + offs[5 + i], se.sec[i], se.len[i]);
+                memcpy(p + L.offs[5 + i], se.sec[i], se.len[i]);
         states_free(ctx, &se);
     }
-    uint32_t crc = mdpm_crc32(0, p, MDPM_OFF_CRC32);
-    crc = mdpm_crc32(crc, p + MDPM_OFF_CRC32 + 4, (size_t)total - (MDPM_OFF_CRC32 + 4));
-    st32(p + MDPM_OFF_CRC32, crc);
+    st32(p + MDPM_OFF_CRC32, head_crc(p, (size_t)L.total));
     *buf = p;
-    *len = (size_t)total;
+    *len = (size_t)L.total;
     return MDPM_OK;
 }
 
@@ -557,46 +613,31 @@ static int write_all(int fd, const uint8_t *p, size_t len)
     return 0;
 }
 
-int mdpm_write_atomic(mdpm_ctx *ctx, const char *path, const void *buf, size_t len)
+/* A temporary file beside path, for an atomic replace: its name in *tmp
+ * (free with mdpm__free(ctx, *tmp, strlen(path) + 16)) and its descriptor. */
+static int tmp_beside(mdpm_ctx *ctx, const char *path, char **tmp, int *fd)
 {
-    if (strcmp(path, "-") == 0) {
-        if (write_all(1, buf, len)) {
-            mdpm__diag(ctx, "<stdout>", 0, 0, "write failed: %s", strerror(errno));
-            return MDPM_ERR_IO;
-        }
-        return MDPM_OK;
-    }
-    /* A device or FIFO (say /dev/null, /dev/full) is written in place: renaming
-     * a temporary over it would replace the device node with a regular file. */
-    struct stat st;
-    if (stat(path, &st) == 0 && !S_ISREG(st.st_mode)) {
-        int fd = open(path, O_WRONLY | O_TRUNC);
-        int ok = fd >= 0 && write_all(fd, buf, len) == 0;
-        int err = errno;
-        if (fd >= 0 && close(fd) != 0 && ok) {
-            ok = 0;
-            err = errno;
-        }
-        if (!ok) {
-            mdpm__diag(ctx, path, 0, 0, "write failed: %s", strerror(err));
-            return MDPM_ERR_IO;
-        }
-        return MDPM_OK;
-    }
     size_t pl = strlen(path);
-    char *tmp = mdpm__alloc(ctx, pl + 16);
-    if (!tmp)
+    *tmp = mdpm__alloc(ctx, pl + 16);
+    if (!*tmp)
         return MDPM_ERR_NOMEM;
-    memcpy(tmp, path, pl);
-    memcpy(tmp + pl, ".tmp-XXXXXX", 12);
-    int fd = mkstemp(tmp);
-    if (fd < 0) {
+    memcpy(*tmp, path, pl);
+    memcpy(*tmp + pl, ".tmp-XXXXXX", 12);
+    *fd = mkstemp(*tmp);
+    if (*fd < 0) {
         mdpm__diag(ctx, path, 0, 0, "cannot create a temporary file beside it: %s", strerror(errno));
-        mdpm__free(ctx, tmp, pl + 16);
+        mdpm__free(ctx, *tmp, pl + 16);
+        *tmp = NULL;
         return MDPM_ERR_IO;
     }
-    const char *what = "write";
-    int ok = write_all(fd, buf, len) == 0;
+    return MDPM_OK;
+}
+
+/* Make the complete temporary file tmp (descriptor fd; ok: nothing failed
+ * on it yet, else errno) the file at path, or remove it; closes fd and
+ * frees tmp. */
+static int tmp_commit(mdpm_ctx *ctx, const char *path, char *tmp, int fd, int ok, const char *what)
+{
     if (ok) {
         what = "fchmod";
         ok = fchmod(fd, 0644) == 0;
@@ -620,8 +661,229 @@ int mdpm_write_atomic(mdpm_ctx *ctx, const char *path, const void *buf, size_t l
         unlink(tmp);
         mdpm__diag(ctx, path, 0, 0, "%s failed: %s (nothing was written)", what, strerror(err));
     }
-    mdpm__free(ctx, tmp, pl + 16);
+    mdpm__free(ctx, tmp, strlen(path) + 16);
     return ok ? MDPM_OK : MDPM_ERR_IO;
+}
+
+/* Standard output ("-"), or a device or FIFO (say /dev/null, /dev/full),
+ * which is written in place: renaming a temporary over it would replace
+ * the device node with a regular file. */
+static int in_place(const char *path)
+{
+    struct stat st;
+    return strcmp(path, "-") == 0 || (stat(path, &st) == 0 && !S_ISREG(st.st_mode));
+}
+
+static int write_in_place(mdpm_ctx *ctx, const char *path, const void *buf, size_t len)
+{
+    if (strcmp(path, "-") == 0) {
+        if (write_all(1, buf, len)) {
+            mdpm__diag(ctx, "<stdout>", 0, 0, "write failed: %s", strerror(errno));
+            return MDPM_ERR_IO;
+        }
+        return MDPM_OK;
+    }
+    int fd = open(path, O_WRONLY | O_TRUNC);
+    int ok = fd >= 0 && write_all(fd, buf, len) == 0;
+    int err = errno;
+    if (fd >= 0 && close(fd) != 0 && ok) {
+        ok = 0;
+        err = errno;
+    }
+    if (!ok) {
+        mdpm__diag(ctx, path, 0, 0, "write failed: %s", strerror(err));
+        return MDPM_ERR_IO;
+    }
+    return MDPM_OK;
+}
+
+int mdpm_write_atomic(mdpm_ctx *ctx, const char *path, const void *buf, size_t len)
+{
+    if (in_place(path))
+        return write_in_place(ctx, path, buf, len);
+    char *tmp;
+    int fd, rc = tmp_beside(ctx, path, &tmp, &fd);
+    if (rc)
+        return rc;
+    return tmp_commit(ctx, path, tmp, fd, write_all(fd, buf, len) == 0, "write");
+}
+
+/* ------------------------------------------------- a file written in pieces */
+
+struct mdpm_writer {
+    mdpm_ctx *ctx;
+    const char *path;
+    layout L;
+    int precision, fd, ok;
+    float ps;
+    double pairs_max;
+    char *tmp;             /* the temporary beside path; NULL: a spool */
+    uint64_t left;         /* values of D still to come */
+    uint32_t crc;
+    uint8_t *names;        /* the name sections, written at commit */
+    uint8_t buf[65536];
+};
+
+static void wr_bytes(mdpm_writer *w, const uint8_t *p, size_t len)
+{
+    w->crc = mdpm_crc32(w->crc, p, len);
+    if (w->ok && write_all(w->fd, p, len))
+        w->ok = 0;
+}
+
+static int wr_fail(mdpm_writer *w, const char *what)
+{
+    mdpm__diag(w->ctx, w->path, 0, 0, "%s failed: %s (nothing was written)", what, strerror(errno));
+    return MDPM_ERR_IO;
+}
+
+int mdpm_writer_open(mdpm_ctx *ctx, const char *path, const mdpm_metric *mt, const mdpm_model *names,
+                     int precision, double pairs_max, mdpm_writer **out)
+{
+    *out = NULL;
+    layout L;
+    int rc = layout_counts(ctx, mt, names, precision, MDPM_STORE_PAIRS, &L);
+    /* the encoder's checks, in its order */
+    if (rc || (rc = check_values(ctx, mt->d, (size_t)L.ns)) || (rc = check_values(ctx, &pairs_max, 1)) ||
+        (rc = check_max(ctx, fmax(max_of(mt->d, (size_t)L.ns), pairs_max), precision)) ||
+        (rc = layout_place(ctx, &L, NULL)))
+        return rc;
+    mdpm_writer *w = mdpm__alloc(ctx, sizeof *w);
+    size_t hl = (size_t)L.offs[1], nl = (size_t)(L.total - L.offs[2]);
+    uint8_t *head = mdpm__alloc(ctx, hl);
+    if (w)
+        w->names = mdpm__alloc(ctx, nl ? nl : 1);
+    if (!w || !head || !w->names) {
+        if (w)
+            mdpm__free(ctx, w->names, nl ? nl : 1);
+        mdpm__free(ctx, w, sizeof *w);
+        mdpm__free(ctx, head, hl);
+        mdpm__diag(ctx, "", 0, 0, "out of memory for the file's header");
+        return MDPM_ERR_NOMEM;
+    }
+    w->ctx = ctx, w->path = path, w->L = L, w->precision = precision, w->ok = 1;
+    w->pairs_max = pairs_max, w->left = L.np, w->crc = 0, w->tmp = NULL, w->fd = -1;
+    memset(head, 0, hl);
+    memset(w->names, 0, nl ? nl : 1);
+    float ss = 1.0f;
+    w->ps = 1.0f;
+    if (precision != MDPM_PREC_F32) {
+        ss = scale_for(max_of(mt->d, (size_t)L.ns), qmax_of(precision));
+        w->ps = scale_for(pairs_max, qmax_of(precision));
+    }
+    put_head(head, mt, &L, precision, ss, w->ps);
+    put_values(head + L.offs[0], mt->d, (size_t)L.ns, precision, ss);
+    put_name_tables(w->names, &L, names);
+    if (in_place(path)) {
+        /* the CRC precedes D: spool to an unlinked file, copied at commit */
+        const char *dir = getenv("TMPDIR");
+        char tpl[4096];
+        snprintf(tpl, sizeof tpl, "%s/mdpm-spool-XXXXXX", dir && *dir ? dir : "/tmp");
+        w->fd = mkstemp(tpl);
+        if (w->fd >= 0)
+            unlink(tpl);
+        else
+            rc = wr_fail(w, "creating a spool file");
+    } else {
+        rc = tmp_beside(ctx, path, &w->tmp, &w->fd);
+    }
+    if (rc == MDPM_OK) {
+        w->crc = mdpm_crc32(0, head, MDPM_OFF_CRC32);
+        if (w->ok && write_all(w->fd, head, MDPM_OFF_CRC32 + 4))
+            w->ok = 0;
+        wr_bytes(w, head + MDPM_OFF_CRC32 + 4, hl - (MDPM_OFF_CRC32 + 4));
+        if (!w->ok)
+            rc = wr_fail(w, "write");
+    }
+    mdpm__free(ctx, head, hl);
+    if (rc) {
+        mdpm_writer_abort(w);
+        return rc;
+    }
+    *out = w;
+    return MDPM_OK;
+}
+
+int mdpm_writer_pairs(mdpm_writer *w, const double *v, size_t count)
+{
+    if (count > w->left) {
+        mdpm__diag(w->ctx, w->path, 0, 0, "more pair values than the file holds");
+        return MDPM_ERR_INVAL;
+    }
+    int rc = check_values(w->ctx, v, count);
+    if (rc)
+        return rc;
+    size_t per = sizeof w->buf / w->L.w;
+    for (size_t at = 0; at < count; at += per) {
+        size_t k = count - at < per ? count - at : per;
+        for (size_t i = 0; i < k; i++)
+            if (v[at + i] > w->pairs_max) {
+                mdpm__diag(w->ctx, w->path, 0, 0, "pair value %g above the stated maximum %g", v[at + i],
+                           w->pairs_max);
+                return MDPM_ERR_VALUE;
+            }
+        put_values(w->buf, v + at, k, w->precision, w->ps);
+        wr_bytes(w, w->buf, k * w->L.w);
+    }
+    w->left -= count;
+    return w->ok ? MDPM_OK : wr_fail(w, "write");
+}
+
+int mdpm_writer_commit(mdpm_writer *w)
+{
+    mdpm_ctx *ctx = w->ctx;
+    int rc = MDPM_OK;
+    if (w->left) {
+        mdpm__diag(ctx, w->path, 0, 0, "%llu pair values missing", (unsigned long long)w->left);
+        rc = MDPM_ERR_INVAL;
+    }
+    if (rc == MDPM_OK) {
+        static const uint8_t zero[8];
+        wr_bytes(w, zero, (size_t)(pad8(w->L.lens[1]) - w->L.lens[1]));
+        wr_bytes(w, w->names, (size_t)(w->L.total - w->L.offs[2]));
+        uint8_t crc[4];
+        st32(crc, w->crc);
+        if (w->ok && pwrite(w->fd, crc, 4, MDPM_OFF_CRC32) != 4)
+            w->ok = 0;
+        if (!w->ok)
+            rc = wr_fail(w, "write");
+    }
+    if (rc == MDPM_OK && w->tmp) {
+        rc = tmp_commit(ctx, w->path, w->tmp, w->fd, 1, "write");
+        w->tmp = NULL, w->fd = -1;
+    } else if (rc == MDPM_OK) { /* the spool, copied in place */
+        int fd = strcmp(w->path, "-") == 0 ? 1 : open(w->path, O_WRONLY | O_TRUNC);
+        off_t at = 0;
+        ssize_t k = 0;
+        if (fd < 0)
+            rc = wr_fail(w, "open");
+        while (rc == MDPM_OK && (k = pread(w->fd, w->buf, sizeof w->buf, at)) > 0) {
+            if (write_all(fd, w->buf, (size_t)k))
+                rc = wr_fail(w, "write");
+            at += k;
+        }
+        if (rc == MDPM_OK && k < 0)
+            rc = wr_fail(w, "reading the spool");
+        if (fd > 1 && close(fd) != 0 && rc == MDPM_OK)
+            rc = wr_fail(w, "close");
+    }
+    mdpm_writer_abort(w);
+    return rc;
+}
+
+void mdpm_writer_abort(mdpm_writer *w)
+{
+    if (!w)
+        return;
+    mdpm_ctx *ctx = w->ctx;
+    if (w->fd >= 0)
+        close(w->fd);
+    if (w->tmp) {
+        unlink(w->tmp);
+        mdpm__free(ctx, w->tmp, strlen(w->path) + 16);
+    }
+    mdpm__free(ctx, w->names, w->L.total - w->L.offs[2] ? (size_t)(w->L.total - w->L.offs[2]) : 1);
+    mdpm__free(ctx, w, sizeof *w);
 }
 
 int mdpm_read_file(mdpm_ctx *ctx, const char *path, uint8_t **buf, size_t *len)
