@@ -10,7 +10,7 @@ mdpm_config_h = configure_file(input : 'mdpm_config.h.in', output : 'mdpm_config
 # compile_all.c; each is listed for the build to track.
 mdpm_compiler_parts = files('compile.c', 'lpterm.c', 'anchor.c', 'store.c', 'pool.c', 'checkpoint.c',
   'compile_int.h')
-mdpm_src = files('ctx.c', 'scan.c', 'model.c', 'model_build.c', 'pomdp.c', 'ground.c', 'compile_all.c', 'kantorovich.c', 'transport.c', 'pi.c', 'file.c', 'learn.c', 'gen.c', 'text.c')
+mdpm_src = files('part.c', 'ctx.c', 'scan.c', 'model.c', 'model_build.c', 'pomdp.c', 'ground.c', 'compile_all.c', 'kantorovich.c', 'transport.c', 'pi.c', 'file.c', 'learn.c', 'gen.c', 'text.c')
 mdpm_lib = static_library('mdpm', mdpm_src, mdpm_config_h,
   include_directories : inc,
   dependencies : [glpk_dep, m_dep, thread_dep],
