@@ -31,7 +31,7 @@ static int term_dist_equal(const mdpm_dist *p, const mdpm_dist *q)
 
 /* The masses the fast path transports: (p-q)+ and (q-p)+ when d0 is a
  * metric (Kantorovich-Rubinstein: K depends on p - q only), else p and q
- * (mdpm__dist_reduce(), shared with pi.c). */
+ * (mdpm__dist_reduce(), shared with pi_int.h). */
 static void term_reduced(const compiler *c, const mdpm_dist *p, const mdpm_dist *q, worker *w,
                          uint32_t *lm, uint32_t *ln)
 {

@@ -10,10 +10,12 @@ mdpm_config_h = configure_file(input : 'mdpm_config.h.in', output : 'mdpm_config
 # compile_all.c; each is listed for the build to track.
 mdpm_compiler_parts = files('compile.c', 'lpterm.c', 'anchor.c', 'store.c', 'pool.c', 'checkpoint.c',
   'compile_int.h')
-mdpm_src = files('ctx.c', 'scan.c', 'model.c', 'model_build.c', 'pomdp.c', 'ground.c', 'compile_all.c', 'kantorovich.c', 'transport.c', 'pi.c', 'file.c', 'learn.c', 'gen.c', 'text.c')
+# The policy-iteration solver's files (pi_int.h), likewise one unit, pi_all.c.
+mdpm_pi_parts = files('pi.c', 'pi_rows.c', 'pi_jobs.c', 'pi_eval.c', 'pi_prepass.c', 'pi_int.h')
+mdpm_src = files('ctx.c', 'scan.c', 'model.c', 'model_build.c', 'pomdp.c', 'ground.c', 'compile_all.c', 'kantorovich.c', 'transport.c', 'pi_all.c', 'file.c', 'learn.c', 'gen.c', 'text.c')
 mdpm_lib = static_library('mdpm', mdpm_src, mdpm_config_h,
   include_directories : inc,
   dependencies : [glpk_dep, m_dep, thread_dep],
-  extra_files : mdpm_compiler_parts,
+  extra_files : [mdpm_compiler_parts, mdpm_pi_parts],
   link_with : mdpm_rt_lib,
   install : true)

@@ -1,0 +1,136 @@
+/*
+ * pi_jobs.c -- a job over its rows on every thread: jobs_*.
+ *
+ * Threads take chunks of rows from one locked counter; the thread that
+ * called reports progress and notices cancellation.  Threads are started
+ * per job (jobs take milliseconds to seconds, and small models use one).
+ */
+#include "pi_int.h"
+
+/* The work counter's lock, taken only when there are threads. */
+static void jobs_lock(pi_c *c, int on)
+{
+#if MDPM_HAVE_THREADS
+    if (c->threads > 1)
+        (on ? pthread_mutex_lock : pthread_mutex_unlock)(&c->mu);
+#else
+    (void)c, (void)on;
+#endif
+}
+
+static int jobs_report(pi_c *c, int force)
+{
+    if (!c->o->progress)
+        return MDPM_OK;
+    double now = mdpm__now();
+    if (!force && now - c->last_report < c->o->progress_interval)
+        return MDPM_OK;
+    c->last_report = now;
+    c->prog.elapsed = now - c->t0;
+    c->prog.remaining = -1;
+    c->prog.lps_solved = c->prog.lps_skipped = 0;
+    for (unsigned t = 0; t < c->threads; t++) {
+        c->prog.lps_solved += c->w[t].solved;
+        c->prog.lps_skipped += c->w[t].closed;
+    }
+    return c->o->progress(c->o->progress_ud, &c->prog) ? MDPM_ERR_INTERRUPTED : MDPM_OK;
+}
+
+static void jobs_work(pi_c *c, pw *w, int main_thread)
+{
+    uint64_t chunk = c->job == JOB_SCATTER ? 1 : (c->job == JOB_FINAL ? 1 : 8);
+    for (;;) {
+        jobs_lock(c, 1);
+        uint64_t lo = c->next, hi = lo + chunk < c->total ? lo + chunk : c->total;
+        int more = !c->stop && lo < c->total;
+        c->next = hi;
+        if (main_thread)
+            c->prog.pairs_done = lo;
+        jobs_lock(c, 0);
+        if (!more)
+            return;
+        for (uint64_t u = lo; u < hi && !w->rc; u++) {
+            switch (c->job) {
+            case JOB_PASS: rows_pass(c, w, (uint32_t)u); break;
+            case JOB_FINAL: rows_final(c, w, (uint32_t)u); break;
+            case JOB_SCATTER: rows_scatter(c, (uint32_t)u); break;
+            default: rows_apply(c, w, (uint32_t)u); break;
+            }
+        }
+        if (!w->rc && main_thread && (c->job == JOB_PASS || c->job == JOB_FINAL) &&
+            jobs_report(c, 0))
+            w->rc = MDPM_ERR_INTERRUPTED;
+        if (w->rc) {
+            jobs_lock(c, 1);
+            c->stop = 1;
+            jobs_lock(c, 0);
+            return;
+        }
+    }
+}
+
+#if MDPM_HAVE_THREADS
+static void *jobs_thread(void *arg)
+{
+    pw *w = arg;
+    jobs_work(w->c, w, 0);
+    return NULL;
+}
+#endif
+
+/* Run a job over its rows on every thread (threads started per job: jobs
+ * here take milliseconds to seconds, and small models use one thread). */
+static int jobs_run(pi_c *c, int job, const double *vin, double *vout)
+{
+    c->job = job;
+    c->vin = vin;
+    c->vout = vout;
+    c->next = 0;
+    c->stop = 0;
+    c->total = job == JOB_FINAL ? c->N : job == JOB_SCATTER ? (c->n + TILE - 1) / TILE : c->n;
+    for (unsigned t = 0; t < c->threads; t++)
+        c->w[t].change = c->w[t].change_s = 0, c->w[t].rc = 0;
+    unsigned started = 1;
+#if MDPM_HAVE_THREADS
+    for (; started < c->threads; started++)
+        if (pthread_create(&c->w[started].th, NULL, jobs_thread, &c->w[started]) != 0)
+            break; /* fewer threads: slower, not different */
+#endif
+    jobs_work(c, &c->w[0], 1);
+#if MDPM_HAVE_THREADS
+    for (unsigned t = 1; t < started; t++)
+        pthread_join(c->w[t].th, NULL);
+#endif
+    for (unsigned t = 0; t < started; t++) {
+        pw *w = &c->w[t];
+        if (w->rc && w->rc != MDPM_ERR_INTERRUPTED) {
+            mdpm__diag(c->ctx, "", 0, 0,
+                       "transportation simplex for pairs %u-%u hit its pivot cap: %s", w->err_i,
+                       w->err_j, mdpm_strerror(w->rc));
+            return MDPM_ERR_LP;
+        }
+    }
+    for (unsigned t = 0; t < started; t++)
+        if (c->w[t].rc)
+            return c->w[t].rc;
+    return MDPM_OK;
+}
+
+static double jobs_change(const pi_c *c)
+{
+    double ch = 0;
+    for (unsigned t = 0; t < c->threads; t++)
+        ch = dmax(ch, c->w[t].change);
+    return ch;
+}
+
+
+static unsigned jobs_default_threads(void)
+{
+#if MDPM_HAVE_THREADS && defined(_SC_NPROCESSORS_ONLN)
+    long k = sysconf(_SC_NPROCESSORS_ONLN);
+    return k > 0 ? (unsigned)(k > 64 ? 64 : k) : 1;
+#else
+    return 1;
+#endif
+}

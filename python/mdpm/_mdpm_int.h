@@ -1,0 +1,52 @@
+/*
+ * _mdpm_int.h -- what the files of the CPython extension share (not
+ * installed):
+ *
+ *   _mdpm.c         pyext_*:    the module, its exceptions, library errors
+ *                               as exceptions, small helpers
+ *   _mdpm_model.c   pymodel_*:  the Model type, model input, compile(),
+ *                               ground(), solve()
+ *   _mdpm_metric.c  pymetric_*: the MetricFile type and learning
+ */
+#ifndef MDPM_PY_INT_H
+#define MDPM_PY_INT_H
+
+#define PY_SSIZE_T_CLEAN
+#include <Python.h>
+#include <pythread.h>
+
+#include <errno.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "mdpm/mdpm.h"
+#include "xp.h"
+
+/* _mdpm.c: mdpm.Error (a ValueError), mdpm.ParseError (an Error),
+ * mdpm.ConvergenceWarning (a UserWarning) */
+extern PyObject *pyext_Error, *pyext_ParseError, *pyext_ConvergenceWarning;
+
+/* Raise the exception for a library failure (rc, with errno err); NULL. */
+PyObject *pyext_raise_rc(const mdpm_ctx *ctx, int rc, int err);
+/* Set an attribute to a new reference (consumed); NULL values are skipped. */
+void pyext_set_attr(PyObject *o, const char *name, PyObject *v);
+/* A context of its own for one call; NULL with MemoryError set. */
+mdpm_ctx *pyext_new_ctx(void);
+/* count doubles as bytes. */
+PyObject *pyext_doubles(const double *v, size_t count);
+
+/* _mdpm_model.c: the type and the module functions on models */
+extern PyTypeObject pymodel_Type;
+PyObject *pymodel_read(PyObject *mod, PyObject *args);
+PyObject *pymodel_parse(PyObject *mod, PyObject *args);
+PyObject *pymodel_new(PyObject *mod, PyObject *args);
+PyObject *pymodel_compile(PyObject *mod, PyObject *args);
+PyObject *pymodel_ground(PyObject *mod, PyObject *args);
+PyObject *pymodel_solve(PyObject *mod, PyObject *args);
+
+/* _mdpm_metric.c */
+extern PyTypeObject pymetric_Type;
+
+#endif

@@ -1,0 +1,489 @@
+/*
+ * _mdpm_metric.c -- the extension's MetricFile type: a validated metric
+ * file, its header, names and distances, and learning from demonstrations
+ * (classify, sigma_auto, query) through the runtime (pymetric_*; the
+ * module's conventions: _mdpm.c).
+ */
+#include "_mdpm_int.h"
+
+/* ------------------------------------------------------------- MetricFile */
+
+typedef struct {
+    PyObject_HEAD
+    PyObject *bytes;         /* the file; immutable, so the view below stays valid */
+    mdpm_rt_metric v;
+    void *work;              /* states store: the solver's workspace, owned by v */
+    PyThread_type_lock lock; /* states store: one user of v at a time */
+} MetricObject;
+
+static void Metric_dealloc(MetricObject *self)
+{
+    Py_XDECREF(self->bytes);
+    free(self->work);
+    if (self->lock)
+        PyThread_free_lock(self->lock);
+    Py_TYPE(self)->tp_free((PyObject *)self);
+}
+
+/* Around every use of the view that may derive D, with the GIL released:
+ * a states store's solver writes its workspace. */
+static void view_acquire(MetricObject *self)
+{
+    if (self->lock)
+        PyThread_acquire_lock(self->lock, WAIT_LOCK);
+}
+
+static void view_release(MetricObject *self)
+{
+    if (self->lock)
+        PyThread_release_lock(self->lock);
+}
+
+/* Little-endian unsigned of w bytes (the file's byte order). */
+static uint64_t le(const uint8_t *p, unsigned w)
+{
+    uint64_t u = 0;
+    while (w--)
+        u = u << 8 | p[w];
+    return u;
+}
+
+/* The store-parameters section of a states-store file, or NULL when the
+ * directory does not place it inside the file. */
+static const uint8_t *store_params(const uint8_t *buf, size_t len)
+{
+    if (len < MDPM_HEADER_BYTES_STATES)
+        return NULL;
+    size_t off = (size_t)le(buf + MDPM_OFF_SECTIONS +
+                                (MDPM_SECTION_STORE_PARAMS - 1) * MDPM_SECTION_ENTRY_BYTES + MDPM_SEC_OFFSET,
+                            4);
+    return off >= MDPM_HEADER_BYTES_STATES && off + MDPM_PARAMS_BYTES <= len ? buf + off : NULL;
+}
+
+/* Open either store, as `mdpm` does (tools/cli.c): a states-store file gets
+ * a workspace sized by its largest row support K (n when the file's K is
+ * out of range: mdpm_rt_open_states() then refuses the file anyway). */
+static int open_view(mdpm_rt_metric *v, const uint8_t *buf, size_t len, void **work)
+{
+    *work = NULL;
+    int rc = mdpm_rt_open(v, buf, len);
+    if (rc != MDPM_ERR_STORE)
+        return rc;
+    const uint8_t *q = store_params(buf, len);
+    uint32_t n = (uint32_t)le(buf + MDPM_OFF_N_STATES, 4), k = n;
+    if (q && le(q + MDPM_PAR_MAX_SUPPORT, 4) >= 1 && le(q + MDPM_PAR_MAX_SUPPORT, 4) <= n)
+        k = (uint32_t)le(q + MDPM_PAR_MAX_SUPPORT, 4);
+    size_t wl = MDPM_RT_STATES_WORKSPACE(k);
+    if (!(*work = malloc(wl)))
+        return MDPM_ERR_NOMEM;
+    if ((rc = mdpm_rt_open_states(v, buf, len, *work, wl))) {
+        free(*work);
+        *work = NULL;
+    }
+    return rc;
+}
+
+/* MetricFile(data: bytes, name: str): validate the file once. */
+static int Metric_init(MetricObject *self, PyObject *args, PyObject *kw)
+{
+    PyObject *b;
+    const char *name = "";
+    static char *kwlist[] = {"data", "name", NULL};
+    if (!PyArg_ParseTupleAndKeywords(args, kw, "S|s", kwlist, &b, &name))
+        return -1;
+    if (self->bytes) {
+        /* users may hold the view (and its workspace) without the GIL */
+        PyErr_SetString(PyExc_TypeError, "MetricFile is already initialized");
+        return -1;
+    }
+    int rc = open_view(&self->v, (const uint8_t *)PyBytes_AS_STRING(b), (size_t)PyBytes_GET_SIZE(b),
+                       &self->work);
+    if (!rc && self->work && !(self->lock = PyThread_allocate_lock()))
+        rc = MDPM_ERR_NOMEM;
+    if (rc == MDPM_ERR_NOMEM) {
+        free(self->work);
+        self->work = NULL;
+        PyErr_NoMemory();
+        return -1;
+    }
+    if (rc) {
+        PyObject *e = name[0] ? PyUnicode_FromFormat("%s: %s", name, mdpm_strerror(rc))
+                              : PyUnicode_FromString(mdpm_strerror(rc));
+        PyObject *ex = e ? PyObject_CallOneArg(pyext_Error, e) : NULL;
+        if (ex) {
+            pyext_set_attr(ex, "code", PyLong_FromLong(rc));
+            pyext_set_attr(ex, "message", PyUnicode_FromString(mdpm_strerror(rc)));
+            PyErr_SetObject(pyext_Error, ex);
+            Py_DECREF(ex);
+        }
+        Py_XDECREF(e);
+        return -1;
+    }
+    Py_INCREF(b);
+    Py_XSETREF(self->bytes, b);
+    return 0;
+}
+
+/* A MetricFile made by __new__ without __init__ holds no file. */
+static int closed(const MetricObject *self)
+{
+    if (self->bytes)
+        return 0;
+    PyErr_SetString(PyExc_ValueError, "MetricFile holds no file (not initialized)");
+    return 1;
+}
+
+static double param(const mdpm_rt_metric *v, uint32_t off)
+{
+    uint64_t bits = mdpm_rt_param_bits(v, off);
+    double d;
+    memcpy(&d, &bits, sizeof d);
+    return d;
+}
+
+/* Offset of a section's values in the file, or -1 when it has none. */
+static Py_ssize_t offset_of(const MetricObject *self, const uint8_t *p)
+{
+    return p ? (Py_ssize_t)(p - self->v.base) : -1;
+}
+
+/* A states store's parameters (formats/mdpm-metric.md), as `mdpm inspect`
+ * shows them; None for a pairs store. */
+static PyObject *store_info(const MetricObject *self)
+{
+    const mdpm_rt_metric *v = &self->v;
+    const uint8_t *q = v->states ? store_params(v->base, v->size) : NULL;
+    if (!q)
+        Py_RETURN_NONE;
+    uint64_t tv = le(q + MDPM_PAR_PROB_TV, 8), de = le(q + MDPM_PAR_D_ERROR, 8);
+    double prob_tv, d_error;
+    memcpy(&prob_tv, &tv, sizeof tv);
+    memcpy(&d_error, &de, sizeof de);
+    uint32_t k = mdpm_rt_max_support(v);
+    return Py_BuildValue("{s:I,s:K,s:n,s:d,s:d}", "max_support", k, "successors",
+                         (unsigned long long)le(q + MDPM_PAR_SUCCESSORS, 4), "workspace_bytes",
+                         (Py_ssize_t)MDPM_RT_STATES_WORKSPACE(k), "prob_tv", prob_tv, "d_error", d_error);
+}
+
+static PyObject *Metric_header(MetricObject *self, PyObject *Py_UNUSED(ignored))
+{
+    if (closed(self))
+        return NULL;
+    const mdpm_rt_metric *v = &self->v;
+    PyObject *si = store_info(self);
+    if (!si)
+        return NULL;
+    return Py_BuildValue(
+        "{s:I,s:I,s:I,s:I,s:I,s:I,s:I,s:d,s:d,s:d,s:d,s:d,s:d,s:d,s:d,s:K,s:n,s:n,s:N}", "n_states",
+        v->n_states, "n_actions", v->n_actions, "precision", v->precision, "flags", v->flags,
+        "iterations", v->iterations, "ground_kind", v->ground_kind, "bytes", v->size, "state_scale",
+        (double)v->state_scale, "pair_scale", (double)v->pair_scale, "gamma",
+        param(v, MDPM_OFF_GAMMA), "ground_weight", param(v, MDPM_OFF_GROUND_WEIGHT),
+        "reward_weight", param(v, MDPM_OFF_REWARD_WEIGHT), "tol", param(v, MDPM_OFF_TOL),
+        "last_change", param(v, MDPM_OFF_LAST_CHANGE), "bound", param(v, MDPM_OFF_BOUND),
+        "model_hash", (unsigned long long)mdpm_rt_param_bits(v, MDPM_OFF_MODEL_HASH),
+        "state_values_offset", offset_of(self, v->state_values), "pair_values_offset",
+        v->states ? (Py_ssize_t)-1 : offset_of(self, v->pair_values), "states_store", si);
+}
+
+/* One name list walked in place (the runtime's names, NUL-separated). */
+static PyObject *walk_names(const char *p, uint32_t count)
+{
+    if (!p)
+        Py_RETURN_NONE;
+    PyObject *l = PyList_New(count);
+    for (uint32_t i = 0; l && i < count; i++) {
+        size_t k = strlen(p);
+        PyObject *s = PyUnicode_DecodeUTF8(p, (Py_ssize_t)k, "backslashreplace");
+        if (!s) {
+            Py_DECREF(l);
+            return NULL;
+        }
+        PyList_SET_ITEM(l, i, s);
+        p += k + 1;
+    }
+    return l;
+}
+
+static PyObject *Metric_names(MetricObject *self, PyObject *Py_UNUSED(ignored))
+{
+    if (closed(self))
+        return NULL;
+    PyObject *s = walk_names(self->v.state_names, self->v.n_states);
+    PyObject *a = s ? walk_names(self->v.action_names, self->v.n_actions) : NULL;
+    PyObject *r = a ? PyTuple_Pack(2, s, a) : NULL;
+    Py_XDECREF(s);
+    Py_XDECREF(a);
+    return r;
+}
+
+/* The square matrix of d* (pairs = 0) or D (pairs = 1), decoded once by the
+ * runtime's accessors, as bytes of float64. */
+static PyObject *decode(MetricObject *self, int pairs)
+{
+    if (closed(self))
+        return NULL;
+    const mdpm_rt_metric *v = &self->v;
+    size_t k = pairs ? v->n_pairs : v->n_states;
+    PyObject *out = PyBytes_FromStringAndSize(NULL, (Py_ssize_t)(k * k * sizeof(double)));
+    if (!out)
+        return NULL;
+    double *d = (double *)PyBytes_AS_STRING(out);
+    Py_BEGIN_ALLOW_THREADS
+    view_acquire(self);
+    for (uint32_t i = 0; i < k; i++) {
+        d[(size_t)i * k + i] = 0;
+        for (uint32_t j = i + 1; j < k; j++) {
+            double x = pairs ? (double)mdpm_rt_pair_dist(v, i, j) : (double)mdpm_rt_state_dist(v, i, j);
+            d[(size_t)i * k + j] = d[(size_t)j * k + i] = x;
+        }
+    }
+    view_release(self);
+    Py_END_ALLOW_THREADS
+    return out;
+}
+
+static PyObject *Metric_states(MetricObject *self, PyObject *Py_UNUSED(ignored)) { return decode(self, 0); }
+static PyObject *Metric_pairs(MetricObject *self, PyObject *Py_UNUSED(ignored)) { return decode(self, 1); }
+
+/* A demonstration from a buffer of k (state, action) int64 pairs, into
+ * storage from ctx.  Raises and returns -1 on a bad entry. */
+static int demo_in(mdpm_ctx *ctx, const mdpm_rt_metric *v, PyObject *obj, mdpm_rt_demo *d)
+{
+    Py_buffer b;
+    if (PyObject_GetBuffer(obj, &b, PyBUF_SIMPLE))
+        return -1;
+    int ret = -1;
+    if (b.len % (2 * (Py_ssize_t)sizeof(int64_t))) {
+        PyErr_SetString(PyExc_ValueError, "demonstration buffer is not (k, 2) int64");
+    } else if (mdpm_demo_alloc(ctx, v, d)) {
+        pyext_raise_rc(ctx, MDPM_ERR_NOMEM, 0);
+    } else {
+        const int64_t *p = b.buf;
+        size_t k = (size_t)b.len / (2 * sizeof *p), i;
+        for (i = 0; i < k; i++) {
+            int64_t x = p[2 * i], a = p[2 * i + 1];
+            if (x < 0 || x >= v->n_states || a < 0 || a >= v->n_actions) {
+                PyErr_Format(PyExc_ValueError,
+                             "demonstration entry %zu: (%lld, %lld) is out of range (states 0..%u, "
+                             "actions 0..%u)",
+                             i, (long long)x, (long long)a, v->n_states - 1, v->n_actions - 1);
+                break;
+            }
+            int rc = mdpm_rt_demo_add(d, v, (uint32_t)x, (uint32_t)a);
+            if (rc) {
+                PyErr_Format(pyext_Error, "demonstration entry %zu: %s", i, mdpm_strerror(rc));
+                break;
+            }
+        }
+        ret = i == k ? 0 : -1;
+    }
+    PyBuffer_Release(&b);
+    return ret;
+}
+
+/* The learning calls share one shape: (demo, sigma, alpha, ...) with
+ * sigma <= 0 meaning `auto`.  learn_begin() builds the context and the
+ * demonstration and resolves sigma as `mdpm classify` / `mdpm query` do
+ * (tools/cmd_learn.c load_learn): auto is mdpm_sigma_choose(), which also
+ * answers for an empty demonstration; a given sigma with alpha = 0 and no
+ * samples is refused. */
+typedef struct {
+    mdpm_ctx *ctx;
+    mdpm_rt_demo d;
+    double sigma;
+    mdpm_sigma_choice c; /* when sigma was auto */
+} learn;
+
+static void learn_end(learn *l)
+{
+    if (l->ctx) {
+        mdpm_demo_release(l->ctx, &l->d);
+        mdpm_ctx_free(l->ctx);
+    }
+}
+
+static int learn_begin(MetricObject *self, PyObject *demo, double sigma, double alpha, learn *l)
+{
+    memset(l, 0, sizeof *l);
+    if (closed(self))
+        return -1;
+    l->sigma = sigma;
+    l->c.loo_ll = NAN;
+    if (!(l->ctx = pyext_new_ctx()))
+        return -1;
+    if (demo_in(l->ctx, &self->v, demo, &l->d))
+        return -1;
+    if (!(alpha >= 0) || !isfinite(alpha)) {
+        PyErr_Format(PyExc_ValueError, "alpha must be a finite number >= 0, got %g", alpha);
+        return -1;
+    }
+    if (sigma > 0) {
+        if (alpha == 0 && l->d.total == 0) {
+            PyErr_SetString(pyext_Error,
+                            "empty demonstration with alpha 0: nothing to classify from");
+            return -1;
+        }
+        return 0;
+    }
+    int rc;
+    Py_BEGIN_ALLOW_THREADS
+    view_acquire(self);
+    rc = mdpm_sigma_choose(l->ctx, &self->v, &l->d, alpha, &l->c);
+    view_release(self);
+    Py_END_ALLOW_THREADS
+    if (rc) {
+        pyext_raise_rc(l->ctx, rc, 0);
+        return -1;
+    }
+    l->sigma = l->c.sigma;
+    return 0;
+}
+
+/* classify(demo, sigma, alpha) -> (pi: n*m doubles, action: n int64,
+ * variance: n doubles, sigma): Eqs. (5)-(6) at every state; action is the
+ * CLI's action column, -1 where two or more actions share the top
+ * probability (mdpm_rt_top_count, '?' in `mdpm classify`); variance the
+ * summed posterior variance (mdpm_rt_variance) that comes free with nhat. */
+static PyObject *Metric_classify(MetricObject *self, PyObject *args)
+{
+    PyObject *demo;
+    double sigma, alpha;
+    if (!PyArg_ParseTuple(args, "Odd", &demo, &sigma, &alpha))
+        return NULL;
+    learn l;
+    PyObject *out = NULL;
+    if (learn_begin(self, demo, sigma, alpha, &l) == 0) {
+        const mdpm_rt_metric *v = &self->v;
+        size_t na = v->n_actions, n = v->n_states, N = v->n_pairs;
+        double *pi = malloc((N + n) * sizeof *pi), *var = pi ? pi + N : NULL;
+        int64_t *best = malloc(n * sizeof *best);
+        mdpm_real *nhat = malloc(2 * na * sizeof *nhat);
+        int rc = pi && best && nhat ? 0 : MDPM_ERR_NOMEM;
+        Py_BEGIN_ALLOW_THREADS
+        view_acquire(self);
+        for (uint32_t x = 0; !rc && x < n; x++) {
+            int b = mdpm_rt_classify(v, &l.d, (mdpm_real)l.sigma, (mdpm_real)alpha, x, nhat, nhat + na);
+            if (b < 0) {
+                rc = b;
+                break;
+            }
+            best[x] = mdpm_rt_top_count(nhat + na, v->n_actions) > 1 ? -1 : b;
+            var[x] = (double)mdpm_rt_variance(nhat, v->n_actions);
+            for (size_t a = 0; a < na; a++)
+                pi[x * na + a] = (double)nhat[na + a];
+        }
+        view_release(self);
+        Py_END_ALLOW_THREADS
+        if (rc == MDPM_ERR_NOMEM)
+            PyErr_NoMemory();
+        else if (rc)
+            PyErr_Format(pyext_Error, "classify: %s", mdpm_strerror(rc));
+        else
+            out = Py_BuildValue("(Ny#Nd)", pyext_doubles(pi, N), (const char *)best,
+                                (Py_ssize_t)(n * sizeof *best), pyext_doubles(var, n), l.sigma);
+        free(pi);
+        free(best);
+        free(nhat);
+    }
+    learn_end(&l);
+    return out;
+}
+
+/* sigma_auto(demo, alpha) -> dict: the mdpm_sigma_choice of `--sigma auto` */
+static PyObject *Metric_sigma_auto(MetricObject *self, PyObject *args)
+{
+    PyObject *demo;
+    double alpha;
+    if (!PyArg_ParseTuple(args, "Od", &demo, &alpha))
+        return NULL;
+    learn l;
+    PyObject *out = NULL;
+    if (learn_begin(self, demo, 0, alpha, &l) == 0)
+        out = Py_BuildValue("{s:d,s:d,s:d,s:d,s:O,s:I}", "sigma", l.c.sigma, "loo_sigma", l.c.loo_sigma,
+                            "loo_loglik", l.c.loo_ll, "floor", l.c.floor, "floored",
+                            l.c.floored ? Py_True : Py_False, "halved", l.c.halved);
+    learn_end(&l);
+    return out;
+}
+
+/* query(demo, strategy, sigma, alpha, seed, k) -> (list of (state, score),
+ * sigma): mdpm_query_top, best first; fewer than k when fewer states are
+ * eligible (the runtime strategy names one). */
+static PyObject *Metric_query(MetricObject *self, PyObject *args)
+{
+    PyObject *demo;
+    int strategy;
+    double sigma, alpha;
+    unsigned long long seed;
+    unsigned k;
+    if (!PyArg_ParseTuple(args, "OiddKI", &demo, &strategy, &sigma, &alpha, &seed, &k))
+        return NULL;
+    learn l;
+    PyObject *out = NULL;
+    if (learn_begin(self, demo, sigma, alpha, &l) == 0) {
+        if (k > self->v.n_states)
+            k = self->v.n_states;
+        uint32_t *xs = malloc((k ? k : 1) * sizeof *xs);
+        double *sc = malloc((k ? k : 1) * sizeof *sc);
+        int got = MDPM_ERR_NOMEM;
+        if (xs && sc) {
+            Py_BEGIN_ALLOW_THREADS
+            view_acquire(self);
+            got = mdpm_query_top(l.ctx, &self->v, &l.d, strategy, l.sigma, alpha, seed, k, xs, sc);
+            view_release(self);
+            Py_END_ALLOW_THREADS
+        }
+        PyObject *list = got >= 0 ? PyList_New(got) : NULL;
+        for (int i = 0; list && i < got; i++) {
+            PyObject *t = Py_BuildValue("(Id)", xs[i], sc[i]);
+            if (!t)
+                Py_CLEAR(list);
+            else
+                PyList_SET_ITEM(list, i, t);
+        }
+        if (got == MDPM_ERR_NOMEM)
+            PyErr_NoMemory();
+        else if (got < 0)
+            PyErr_Format(pyext_Error, "query: %s", mdpm_strerror(got));
+        else if (list)
+            out = Py_BuildValue("(Nd)", list, l.sigma);
+        free(xs);
+        free(sc);
+    }
+    learn_end(&l);
+    return out;
+}
+
+static PyObject *Metric_bytes(MetricObject *self, void *Py_UNUSED(closure))
+{
+    if (closed(self))
+        return NULL;
+    Py_INCREF(self->bytes);
+    return self->bytes;
+}
+
+static PyMethodDef Metric_methods[] = {
+    {"header", (PyCFunction)Metric_header, METH_NOARGS, "the header fields, decoded"},
+    {"names", (PyCFunction)Metric_names, METH_NOARGS, "(state names, action names) or Nones"},
+    {"states", (PyCFunction)Metric_states, METH_NOARGS, "d* as n*n float64 bytes"},
+    {"pairs", (PyCFunction)Metric_pairs, METH_NOARGS, "D as N*N float64 bytes"},
+    {"classify", (PyCFunction)Metric_classify, METH_VARARGS, "Eqs. (5)-(6) at every state"},
+    {"sigma_auto", (PyCFunction)Metric_sigma_auto, METH_VARARGS, "the library's sigma rule"},
+    {"query", (PyCFunction)Metric_query, METH_VARARGS, "mdpm_query_top"},
+    {NULL, NULL, 0, NULL}};
+
+static PyGetSetDef Metric_getset[] = {{"data", (getter)Metric_bytes, NULL, "the file's bytes", NULL},
+                                      {NULL, NULL, NULL, NULL, NULL}};
+
+PyTypeObject pymetric_Type = {
+    PyVarObject_HEAD_INIT(NULL, 0).tp_name = "mdpm._mdpm.MetricFile",
+    .tp_basicsize = sizeof(MetricObject),
+    .tp_dealloc = (destructor)Metric_dealloc,
+    .tp_flags = Py_TPFLAGS_DEFAULT,
+    .tp_doc = "A validated metric file (use mdpm.Metric).",
+    .tp_methods = Metric_methods,
+    .tp_getset = Metric_getset,
+    .tp_init = (initproc)Metric_init,
+    .tp_new = PyType_GenericNew,
+};
