@@ -60,9 +60,11 @@ fi
 # (fuzzer-no-link) and the sanitizers, each harness linked with libFuzzer.
 # The float runtime (what microcontrollers run) is built a second time.
 B=$FUZZ_BUILD
-mkdir -p "$B/obj/host" "$B/obj/rt" "$B/obj/rt-float"
+mkdir -p "$B/obj/host" "$B/obj/rt" "$B/obj/rt-float" "$B/config"
+# The build configuration Meson generates (lib/host/mdpm_config.h.in).
+sed 's/@MDPM_HAVE_THREADS@/1/' lib/host/mdpm_config.h.in >"$B/config/mdpm_config.h"
 SAN="-fsanitize=address,undefined -fno-sanitize-recover=all"
-CFLAGS="-std=c99 -g -O1 -fno-omit-frame-pointer -Iinclude -Ilib/host $SAN"
+CFLAGS="-std=c99 -g -O1 -fno-omit-frame-pointer -Iinclude -Ilib/host -I$B/config $SAN"
 DEFS="-DMDPM_RT_DOUBLE=1 -DMDPM_HAVE_THREADS=1"
 rm -f "$B/compile-failed"
 compile() { # obj src flags...: in the background, at most 2 * FUZZ_JOBS at once
@@ -72,7 +74,11 @@ compile() { # obj src flags...: in the background, at most 2 * FUZZ_JOBS at once
     { "$CC" $CFLAGS "$@" -c "$src" -o "$obj" || echo "$src" >>"$B/compile-failed"; } &
 }
 echo "fuzz.sh: building in $B with $("$CC" --version | head -1)" >&2
+# The compiler and the pi solver are built as one unit each (compile_all.c,
+# pi_all.c #include their parts): skip the parts, as lib/host/meson.build does.
+parts=$(sed -n 's/^#include "\(.*\.c\)"$/\1/p' lib/host/*_all.c)
 for src in lib/host/*.c; do
+    case " $(echo $parts) " in *" $(basename "$src") "*) continue ;; esac
     compile "$B/obj/host/$(basename "$src" .c).o" "$src" $DEFS -fsanitize=fuzzer-no-link
 done
 for src in lib/rt/*.c; do

@@ -38,17 +38,21 @@ if [ -z "${SANITIZE_SKIP_ASAN:-}" ]; then
     UBSAN_OPTIONS=halt_on_error=1:abort_on_error=1:print_stacktrace=1
     export ASAN_OPTIONS UBSAN_OPTIONS
     # Every test but 'consumer' (it configures and builds mdpm afresh, as a
-    # subproject and from pkg-config: packaging, not instrumented code), unless
-    # tests are named on the command line.  A failure here does not stop the
-    # valgrind half; both are reported.  'bench-models' runs on its four
+    # subproject and from pkg-config: packaging, not instrumented code),
+    # 'text' (11,000 runs of the tool: what it checks is the bytes printed,
+    # and the fuzzers below put hostile bytes through every reader under
+    # ASan), 'python' (the interpreter would need the ASan runtime preloaded)
+    # and 'mpi' (mpiexec launches; the library's partitioned compile runs
+    # here as 'part'), unless tests are named on the command line.  A failure here does not stop the
+    # valgrind half; both are reported.  'bench-models' runs on three
     # smaller models here: instrumented, 100x10 and 200x10 would take most
     # of CI's time, and they run uninstrumented in the suite itself.
     if [ $# -eq 0 ]; then
         # shellcheck disable=SC2046 # test names are single words
         set -- $(meson test -C build-asan --list 2>/dev/null | sed -n 's|^.* / ||p' |
-            grep -vxE 'consumer|cross|size')
+            grep -vxE 'consumer|cross|size|text|python|mpi')
     fi
-    MDPM_TEST_MODELS=random-30x5,random-50x10,clusters-72x5,grid-400x4 \
+    MDPM_TEST_MODELS=random-30x5,clusters-72x5,grid-400x4 \
         meson test -C build-asan --print-errorlogs --timeout-multiplier 3 "$@" || asan_failed=1
     unset ASAN_OPTIONS UBSAN_OPTIONS
 fi

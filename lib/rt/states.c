@@ -53,7 +53,6 @@ static float bits_to_float(uint32_t u)
     return c.f;
 }
 
-static int f32_ok(uint32_t u) { return (u >> 31) == 0 && ((u >> 23) & 0xFFu) != 0xFFu; }
 /* An f64 by its high word: sign clear, exponent not all ones. */
 static int f64_hi_ok(uint32_t hi) { return (hi >> 31) == 0 && ((hi >> 20) & 0x7FFu) != 0x7FFu; }
 static int width_ok(uint32_t w) { return w == 1 || w == 2 || w == 4; }
@@ -321,8 +320,14 @@ int mdpm_rt_open_states(mdpm_rt_metric *m, const void *buf, size_t len, void *wo
         return MDPM_ERR_HEADER;
     if (gb == 0 ? gmax != 1 : gmax == 0 || (gb < 32 && gmax >> gb))
         return MDPM_ERR_HEADER;
+    /* The f32 coefficients non-negative and below 2^61, code_mul finite
+     * (step 14 bounds it) (as bits: a
+     * non-negative float orders as its bits, and a set sign bit or an inf or
+     * NaN compares above): the flow-cost sum is below 2^64 and every code
+     * below 2^32, so each term of a derived D stays below 2^125 and D is
+     * finite in binary32. */
     for (uint32_t o = MDPM_PAR_K_COEF; o <= MDPM_PAR_R_COEF; o += 4)
-        if (!f32_ok(ld32(q + o)))
+        if (ld32(q + o) >= (o == MDPM_PAR_CODE_MUL ? 0x7F800000u : 0x5E000000u))
             return MDPM_ERR_HEADER;
     if (!f64_hi_ok(ld32(q + MDPM_PAR_PROB_TV + 4)) || !f64_hi_ok(ld32(q + MDPM_PAR_D_ERROR + 4)))
         return MDPM_ERR_HEADER;
