@@ -149,10 +149,11 @@ static void check_host(const mdpm_rt_metric *m, mdpm_rt_demo *d, uint64_t seed)
     int named = sn && an && strlen(sn) < 250 && strlen(an) < 250 && !strpbrk(sn, " \t\r\n#") &&
                 !strpbrk(an, " \t\r\n#") && !(sn[0] >= '0' && sn[0] <= '9') &&
                 !(an[0] >= '0' && an[0] <= '9');
-    for (const char *c = sn; named && *c; c++)
-        named = (unsigned char)*c >= 0x20;
-    for (const char *c = an; named && *c; c++)
-        named = (unsigned char)*c >= 0x20;
+    /* The demonstration reader takes only printable UTF-8 names
+     * (formats/demo.md); the runtime refuses only C0 and DEL in a metric
+     * file's names, so other bytes make a name usable by index only. */
+    named = named && mdpm_text_check(sn, strlen(sn)) == strlen(sn) &&
+            mdpm_text_check(an, strlen(an)) == strlen(an);
     if (named)
         w += snprintf(text + w, sizeof text - (size_t)w, "%s %s\n", sn, an);
     int rc = mdpm_demo_parse(ctx, text, (size_t)w, "probe.demo", m, &dd);
