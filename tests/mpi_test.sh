@@ -29,6 +29,9 @@ bad() { echo "FAIL: $*"; fail=1; }
 "$MDPM" gen grid --width 20 --height 20 -o "$T/grid-400x4.mdp"
 "$MDPM" gen grid --width 10 --height 10 --slip 0.2 -o "$T/slip-10x10.mdp"
 "$MDPM" gen grid --width 20 --height 20 --slip 0.2 -o "$T/slip-20x20.mdp"
+# for the jobs killed or interrupted mid-compile: ~15 s on 2 quiet cores, so
+# the signal never arrives after the job has finished (20x20 takes ~2 s)
+"$MDPM" gen grid --width 30 --height 30 --slip 0.2 -o "$T/slip-30x30.mdp"
 printf '0 1 0.5\n1 2 0.25\n0 2 0.75\n' > "$T/corridor.tsv"
 
 # model|flags; every model with the defaults, some with others
@@ -109,7 +112,7 @@ wait_for_line() { # file: until the ranks line is there (at most 20 s)
 
 # --- 2. faults ------------------------------------------------------------
 # a rank killed outright
-"$MPIEXEC" -n 3 "$MDPM_MPI" compile "$T/slip-20x20.mdp" -o "$T/killed.mdpm" --threads 1 2> "$T/killed.err" &
+"$MPIEXEC" -n 3 "$MDPM_MPI" compile "$T/slip-30x30.mdp" -o "$T/killed.mdpm" --threads 1 2> "$T/killed.err" &
 job=$!
 wait_for_line "$T/killed.err"
 sleep 1
@@ -129,8 +132,9 @@ else
 fi
 
 # a rank out of memory (its address space limited) says so, naming itself
-"$MPIEXEC" -n 1 "$MDPM_MPI" compile "$T/slip-20x20.mdp" -o "$T/nomem.mdpm" -q : \
-    -n 1 sh -c "ulimit -v 150000; exec \"$MDPM_MPI\" compile \"$T/slip-20x20.mdp\" -o \"$T/nomem.mdpm\" -q" \
+# (30x30: a rank needs well over 150 MB, MPI's start and the model well under)
+"$MPIEXEC" -n 1 "$MDPM_MPI" compile "$T/slip-30x30.mdp" -o "$T/nomem.mdpm" -q : \
+    -n 1 sh -c "ulimit -v 150000; exec \"$MDPM_MPI\" compile \"$T/slip-30x30.mdp\" -o \"$T/nomem.mdpm\" -q" \
     2> "$T/nomem.err"
 rc=$?
 [ $rc -eq 1 ] || bad "out of memory: exit $rc, not 1"
@@ -140,7 +144,7 @@ ls "$T"/nomem.mdpm* >/dev/null 2>&1 && bad "out of memory: an output file is the
 echo "ok: rank 1 out of memory: exit $rc, $(cat "$T/nomem.err")"
 
 # SIGTERM to the launcher: 143, as mdpm compile
-"$MPIEXEC" -n 2 "$MDPM_MPI" compile "$T/slip-20x20.mdp" -o "$T/term.mdpm" --threads 1 2> "$T/term.err" &
+"$MPIEXEC" -n 2 "$MDPM_MPI" compile "$T/slip-30x30.mdp" -o "$T/term.mdpm" --threads 1 2> "$T/term.err" &
 job=$!
 wait_for_line "$T/term.err"
 sleep 1

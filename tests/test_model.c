@@ -826,6 +826,57 @@ static void test_pomdp_file(void **state)
     mdpm_model_free(ctx, m);
 }
 
+/* drop_reward_table: the same r (worked by hand in the tests above), P
+ * untouched, no R, N*n doubles less held, and no writing such a model. */
+static void test_drop_reward_table(void **state)
+{
+    mdpm_ctx *ctx = *state;
+    const char *text = "values: cost\nstates: 2\nactions: 1\nT: 0 : 0 0.5 0.5\n"
+                       "T: 0 : 1 : 1 1\nR: 0 : 0 : 0 5\nR: 0 : 0 : 1 -1\nR: 0 : 1 : 1 0\n";
+    mdpm_parse_opts o;
+    mdpm_parse_opts_default(&o);
+    assert_int_equal(o.drop_reward_table, 0);
+    mdpm_model *keep = NULL, *drop = NULL;
+    assert_int_equal(mdpm_model_parse(ctx, text, strlen(text), "t.mdp", &o, &keep), 0);
+    size_t with_R = mdpm_ctx_mem_used(ctx);
+    o.drop_reward_table = 1;
+    assert_int_equal(mdpm_model_parse(ctx, text, strlen(text), "t.mdp", &o, &drop), 0);
+    /* 2 states x 1 action x 2 successors: 4 doubles of R not held */
+    assert_int_equal(mdpm_ctx_mem_used(ctx) - with_R, with_R - 4 * sizeof(double));
+    assert_non_null(keep->R);
+    assert_null(drop->R);
+    assert_true(r_(drop, 0, 0) == -2.0); /* .5*-5 + .5*1, as test_cost */
+    assert_true(r_(drop, 1, 0) == 0.0);
+    assert_true(P_(drop, 0, 0, 0) == 0.5 && P_(drop, 1, 0, 1) == 1.0);
+    FILE *f = tmpfile();
+    assert_non_null(f);
+    assert_int_equal(mdpm_model_write(ctx, drop, f), MDPM_ERR_INVAL);
+    assert_non_null(strstr(mdpm_last_diag(ctx)->message, "reward table"));
+    assert_int_equal(mdpm_model_write(ctx, keep, f), 0);
+    fclose(f);
+    mdpm_model_free(ctx, keep);
+    mdpm_model_free(ctx, drop);
+
+    /* a POMDP's folded rewards (test_pomdp_file): r is computed before R goes */
+    char path[1024];
+    const char *dir = getenv("MDPM_TEST_DATA");
+    snprintf(path, sizeof path, "%s/models/obs_rewards.POMDP", dir ? dir : "tests/data");
+    o.ignore_observations = 1;
+    assert_int_equal(mdpm_model_load(ctx, path, &o, &drop), 0);
+    assert_null(drop->R);
+    assert_true(fabs(r_(drop, 0, 0) - 8.8) < 1e-12);
+    assert_true(fabs(r_(drop, 1, 0) - 1.63) < 1e-12);
+    assert_true(fabs(r_(drop, 0, 1) - 4.35) < 1e-12);
+    assert_true(fabs(r_(drop, 1, 1) - 1.0) < 1e-12);
+    mdpm_model_free(ctx, drop);
+
+    /* a parse that fails after the tables exist releases R too (teardown
+     * checks that nothing is left) */
+    const char *badt = "states: 2\nactions: 1\nT: 0 : 0 0.5 0.4\nT: 0 : 1 : 1 1\n";
+    assert_int_equal(mdpm_model_parse(ctx, badt, strlen(badt), "t.mdp", &o, &drop), MDPM_ERR_PARSE);
+    assert_null(drop);
+}
+
 #define POMDP "states: 2\nactions: 1\nobservations: x y\nT: 0 identity\n" /* lines 1-4 */
 
 static void test_pomdp_forms(void **state)
@@ -965,6 +1016,7 @@ int main(void)
         cmocka_unit_test_setup_teardown(test_index_lookup, setup, teardown),
         cmocka_unit_test_setup_teardown(test_load, setup, teardown),
         cmocka_unit_test_setup_teardown(test_pomdp_file, setup, teardown),
+        cmocka_unit_test_setup_teardown(test_drop_reward_table, setup, teardown),
         cmocka_unit_test_setup_teardown(test_pomdp_forms, setup, teardown),
         cmocka_unit_test_setup_teardown(test_sign_token_and_suggestions, setup, teardown),
         cmocka_unit_test_setup_teardown(test_prefixes_and_mutations, setup, teardown),

@@ -174,6 +174,7 @@ void compile_parse(compile_args *ca, int argc, char **argv, const char *head)
     mdpm_parse_opts po;
     mdpm_compile_opts_default(&o);
     mdpm_parse_opts_default(&po);
+    po.drop_reward_table = 1; /* the compile reads P and r only: N*n doubles less */
     cli_init(&a, "compile", argc, argv);
     while (cli_next(&a, &opt, &pos)) {
         if (pos) {

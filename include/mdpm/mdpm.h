@@ -102,7 +102,8 @@ size_t mdpm_ctx_mem_peak(const mdpm_ctx *ctx);
  *   P[p * n_states + t] = P(s, a, t)   rows sum to 1 (renormalized on read)
  *   R[p * n_states + t] = R(a, s, t)   as a reward ("values: cost" negated)
  *   r[p]                = sum_t P(s,a,t) R(a,s,t), the expected reward
- * Names are NULL when the file gave a count instead of a list.
+ * Names are NULL when the file gave a count instead of a list.  R is NULL
+ * when the model was read with mdpm_parse_opts.drop_reward_table.
  */
 typedef struct mdpm_model {
     uint32_t n_states, n_actions;
@@ -124,6 +125,12 @@ typedef struct mdpm_parse_opts {
                                 observation-dependent rewards folded in as
                                 pomdp-solve does (formats/cassandra-mdp.md);
                                 0 (default): refuse a POMDP */
+    int drop_reward_table; /* 1: once r is computed, release R (m->R is then
+                              NULL; mdpm_model_write refuses the model).
+                              The metric compiler and the solvers read only
+                              P and r: the tools' compile drops R, which is
+                              N*n doubles (11 MB for a 24x24 grid, 800 MB
+                              for a 10,000-state chain).  0 (default): keep */
 } mdpm_parse_opts;
 
 void mdpm_parse_opts_default(mdpm_parse_opts *o);
@@ -143,7 +150,8 @@ int mdpm_model_load(mdpm_ctx *ctx, const char *path, const mdpm_parse_opts *opts
 void mdpm_model_free(mdpm_ctx *ctx, mdpm_model *m);
 
 /* Write `m` in Cassandra MDP format (sparse `T:`/`R:` lines, values with
- * 17 significant digits so that they read back exactly). */
+ * 17 significant digits so that they read back exactly).  MDPM_ERR_INVAL
+ * for a model read without its reward table (drop_reward_table). */
 int mdpm_model_write(mdpm_ctx *ctx, const mdpm_model *m, FILE *f);
 
 /*

@@ -654,6 +654,7 @@ void mdpm_parse_opts_default(mdpm_parse_opts *o)
 {
     o->prob_tol = 1e-5;
     o->ignore_observations = 0;
+    o->drop_reward_table = 0;
 }
 
 static int check_tol(mdpm_ctx *ctx, double tol)
@@ -722,6 +723,8 @@ int mdpm_model_parse(mdpm_ctx *ctx, const char *text, size_t len, const char *fi
             rc = finish(&ps, text, len);
     }
     mdpm_arena_release(&ps.tmp);
+    if (rc || o.drop_reward_table)
+        mdpm__model_drop_R(ctx, ps.m);
     if (rc) {
         mdpm_arena_release(&ma);
         return rc;

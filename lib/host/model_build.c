@@ -118,13 +118,19 @@ static int alloc_tables(parser *ps, const tok *at)
     size_t pairs = (size_t)ps->n * ps->na, cells = pairs * ps->n;
     m->n_states = ps->n;
     m->n_actions = ps->na;
-    m->P = mdpm_arena_array(ps->ma, 2 * cells, sizeof(double));
-    m->R = m->P ? m->P + cells : NULL;
+    /* R apart from the arena: drop_reward_table releases it once r is known */
+    m->P = mdpm_arena_array(ps->ma, cells, sizeof(double));
+    size_t rb = mdpm__mul(cells, sizeof(double));
+    m->R = rb ? mdpm__alloc(ps->ctx, rb) : NULL;
+    if (m->R) {
+        memset(m->R, 0, rb);
+        ps->pv->R_own = m->R, ps->pv->R_bytes = rb;
+    }
     m->r = mdpm_arena_array(ps->ma, pairs, sizeof(double));
     ps->touched = mdpm_arena_alloc(&ps->tmp, pairs);
     ps->last_line = mdpm_arena_array(&ps->tmp, pairs, sizeof(unsigned));
     ps->last_col = mdpm_arena_array(&ps->tmp, pairs, sizeof(unsigned));
-    if (!m->P || !m->r || !ps->touched || !ps->last_line || !ps->last_col)
+    if (!m->P || !m->R || !m->r || !ps->touched || !ps->last_line || !ps->last_col)
         return mdpm__fail(ps, MDPM_ERR_NOMEM, at,
                           "out of memory allocating the transition and reward tables (%.3g MiB)",
                           mdpm__table_bytes(ps->n, ps->na) / 1048576.0);
@@ -225,7 +231,17 @@ void mdpm_model_free(mdpm_ctx *ctx, mdpm_model *m)
         return;
     /* The arena struct lives inside its own chunks: release from a copy. */
     mdpm_arena a = ((model_priv *)m->priv_)->arena;
+    mdpm__model_drop_R(a.ctx, m);
     mdpm_arena_release(&a);
+}
+
+void mdpm__model_drop_R(mdpm_ctx *ctx, mdpm_model *m)
+{
+    model_priv *pv = m->priv_;
+    if (pv->R_own)
+        mdpm__free(ctx, pv->R_own, pv->R_bytes);
+    pv->R_own = NULL;
+    m->R = NULL;
 }
 
 /* %.17g, with ".0" added to integers so that a lone start probability of 1
@@ -269,6 +285,11 @@ int mdpm_model_write(mdpm_ctx *ctx, const mdpm_model *m, FILE *f)
     }
     if (!(m->discount >= 0 && m->discount <= 1)) {
         mdpm__diag(ctx, "", 0, 0, "discount %g is out of range [0, 1]", m->discount);
+        return MDPM_ERR_INVAL;
+    }
+    if (!m->R) {
+        mdpm__diag(ctx, "", 0, 0, "mdpm_model_write: the model was read without its reward table "
+                                  "(drop_reward_table)");
         return MDPM_ERR_INVAL;
     }
     uint32_t n = m->n_states, na = m->n_actions;

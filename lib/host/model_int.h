@@ -15,6 +15,8 @@
 typedef struct mdpm__model_priv {
     mdpm_arena arena; /* owns the model, this struct and every array */
     mdpm__nametab states, actions;
+    double *R_own;    /* a reader's R, allocated apart (mdpm__model_drop_R) */
+    size_t R_bytes;
 } mdpm__model_priv;
 
 double mdpm__table_bytes(double n, double m);
@@ -28,6 +30,8 @@ void mdpm__renormalize(double *row, uint32_t n, double sum);
  * the arena to the model. */
 int mdpm__model_begin(mdpm_ctx *ctx, mdpm_arena *a, mdpm_model **m);
 void mdpm__model_end(mdpm_arena *a, mdpm_model *m);
+/* Release a reader's R (m->R = NULL); mdpm_model_free calls it too. */
+void mdpm__model_drop_R(mdpm_ctx *ctx, mdpm_model *m);
 
 /* ------------------------------------------------------------- the parser */
 
