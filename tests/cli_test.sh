@@ -199,11 +199,10 @@ expect 2 "malformed model over an existing file" "$MDPM" compile "$T/bad.mdp" -o
 cmp -s "$T/fig1.mdpm" "$T/keep.mdpm" && ok "existing output untouched" || bad "existing output untouched"
 expect 1 "missing model file" "$MDPM" compile "$T/none.mdp" -o "$T/new.mdpm"
 
-# --- --solver pi: the file says so; checkpoints are refused
+# --- --solver pi: the file says so
 expect 0 "compile --solver pi" "$MDPM" compile "$EX/fig1.mdp" -o "$T/pi.mdpm" --solver pi --quiet
 "$MDPM" inspect "$T/pi.mdpm" | grep -q "solver: *policy iteration" && ok "inspect shows policy iteration" || bad "inspect shows policy iteration"
 "$MDPM" inspect "$T/fig1.mdpm" | grep -q "solver: *value iteration" && ok "inspect shows value iteration" || bad "inspect shows value iteration"
-expect 1 "--solver pi with --checkpoint" "$MDPM" compile "$EX/fig1.mdp" -o "$T/pi2.mdpm" --solver pi --checkpoint "$T/ck" --quiet
 
 # --- full disk and unwritable places
 expect 1 "-o /dev/full" "$MDPM" compile "$EX/fig1.mdp" -o /dev/full --quiet
@@ -415,6 +414,25 @@ expect 0 "compile --resume" "$MDPM" compile "$T/ck.mdp" -o "$T/ck_res.mdpm" --qu
 cmp -s "$T/ck_whole.mdpm" "$T/ck_res.mdpm" && ok "resumed file is bit-identical" || bad "resumed file is bit-identical"
 [ -e "$T/ck.state" ] && bad "checkpoint removed after success" || ok "checkpoint removed after success"
 expect 2 "--resume without --checkpoint" "$MDPM" compile "$T/ck.mdp" -o "$T/x" --resume
+# the same with --solver pi on a 1000-state chain (7 passes; a checkpoint
+# after each by default, no --checkpoint-every)
+"$MDPM" gen random --states 1000 --actions 1 --branch 0.004:0.006 --seed 1 -o "$T/chain.mdp"
+"$MDPM" compile "$T/chain.mdp" -o "$T/chain_whole.mdpm" --quiet --solver pi --gamma 0.9
+"$MDPM" compile "$T/chain.mdp" -o "$T/chain_res.mdpm" --quiet --solver pi --gamma 0.9 --checkpoint "$T/chain.state" &
+pid=$!
+i=0
+while [ $i -lt 300 ] && [ ! -s "$T/chain.state" ]; do
+    sleep 0.05
+    i=$((i + 1))
+done
+kill -9 $pid 2>/dev/null
+wait $pid 2>/dev/null
+[ -e "$T/chain_res.mdpm" ] && ok "(pi compile finished before the kill: resume test is weaker)"
+[ -s "$T/chain.state" ] && ok "pi: checkpoint written before the kill" || bad "pi: checkpoint written before the kill"
+expect 0 "compile --solver pi --resume" "$MDPM" compile "$T/chain.mdp" -o "$T/chain_res.mdpm" --quiet --solver pi \
+    --gamma 0.9 --checkpoint "$T/chain.state" --resume
+cmp -s "$T/chain_whole.mdpm" "$T/chain_res.mdpm" && ok "pi: resumed file is bit-identical" || bad "pi: resumed file is bit-identical"
+[ -e "$T/chain.state" ] && bad "pi: checkpoint removed after success" || ok "pi: checkpoint removed after success"
 for t in 1 3; do
     "$MDPM" compile "$T/ck.mdp" -o "$T/ck_t$t.mdpm" --quiet --threads $t
     cmp -s "$T/ck_whole.mdpm" "$T/ck_t$t.mdpm" && ok "--threads $t bit-identical" || bad "--threads $t bit-identical"

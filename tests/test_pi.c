@@ -24,6 +24,7 @@
 #include <unistd.h>
 
 #include "mdpm/mdpm.h"
+#include "mdpm/mdpm_part.h" /* mdpm_checkpoint_probe() */
 
 static mdpm_ctx *ctx;
 
@@ -176,20 +177,13 @@ static void test_threads(void **state)
     mdpm_model_free(ctx, mod);
 }
 
-/* Refusals: checkpoints; the flag in the file, and only for pi. */
+/* The flag in the file, and only for pi. */
 static void test_refusals_and_flag(void **state)
 {
     (void)state;
     mdpm_model *mod;
     assert_int_equal(mdpm_gen_random(ctx, 8, 2, 0.3, 0.5, 3, &mod), 0);
-    mdpm_compile_opts o;
-    mdpm_compile_opts_default(&o);
-    o.solver = MDPM_SOLVER_PI;
-    o.checkpoint_path = "/nonexistent/ckpt";
     mdpm_metric *mt = NULL;
-    assert_int_equal(mdpm_compile(ctx, mod, &o, &mt), MDPM_ERR_INVAL);
-    assert_null(mt);
-    assert_non_null(strstr(mdpm_last_diag(ctx)->message, "checkpoint"));
     for (int s = 0; s < 2; s++) {
         mt = run(mod, s ? MDPM_SOLVER_PI : MDPM_SOLVER_FAST, 0.9, 0, 1e-6, 1);
         uint8_t *buf;
@@ -202,6 +196,150 @@ static void test_refusals_and_flag(void **state)
         mdpm_metric_free(ctx, mt);
     }
     mdpm_model_free(ctx, mod);
+}
+
+/* Interrupt a compile once it reaches pass `at` (the checkpoint of pass
+ * at - 1 is then on disk). */
+static int stop_at(void *ud, const mdpm_progress *p)
+{
+    return !p->final_pass && p->iteration >= *(const uint32_t *)ud;
+}
+
+static int ckpt_run(const mdpm_model *mod, double gamma, double gw, const char *path, int resume,
+                    uint32_t at, unsigned threads, mdpm_metric **mt)
+{
+    mdpm_compile_opts o;
+    mdpm_compile_opts_default(&o);
+    o.solver = MDPM_SOLVER_PI;
+    o.gamma = gamma;
+    if (gw > 0)
+        o.ground_weight = gw;
+    o.tol = 1e-9;
+    o.threads = threads;
+    o.checkpoint_path = path;
+    o.checkpoint_every = 1;
+    o.resume = resume;
+    if (at) {
+        o.progress = stop_at;
+        o.progress_ud = &at;
+        o.progress_interval = 0;
+    }
+    *mt = NULL;
+    return mdpm_compile(ctx, mod, &o, mt);
+}
+
+static void same_metric(const mdpm_metric *a, const mdpm_metric *b)
+{
+    size_t ns = (size_t)a->n_states * (a->n_states - 1) / 2;
+    size_t N = (size_t)a->n_states * a->n_actions, np = N * (N - 1) / 2;
+    assert_int_equal(a->iterations, b->iterations);
+    assert_memory_equal(a->d, b->d, ns * sizeof(double));
+    assert_memory_equal(a->D, b->D, np * sizeof(double));
+    assert_memory_equal(&a->bound, &b->bound, sizeof(double));
+    assert_memory_equal(&a->last_change, &b->last_change, sizeof(double));
+}
+
+/*
+ * Checkpoints: a compile interrupted at every pass in turn and resumed from
+ * the checkpoint of the pass before gives the uninterrupted run's metric to
+ * the bit (a chain; several actions, where the checkpoint also holds the
+ * Hoffman-Karp choices; gamma = 1; resumed on another thread count).  A
+ * fast-solver checkpoint, a corrupted one and one with state out of range
+ * (its CRC made right) are refused, each with its own message.
+ */
+static void test_checkpoint_resume(void **state)
+{
+    (void)state;
+    char path[64];
+    snprintf(path, sizeof path, "/tmp/mdpm-test-pi-%ld.ckpt", (long)getpid());
+    struct {
+        uint32_t n, na;
+        double lo, hi, gamma, gw;
+    } cases[] = {{120, 1, 0.03, 0.05, 0.9, 0}, {25, 3, 0.2, 0.4, 0.9, 0}, {60, 1, 0.06, 0.1, 1.0, 0.1}};
+    for (unsigned q = 0; q < sizeof cases / sizeof cases[0]; q++) {
+        mdpm_model *mod;
+        assert_int_equal(mdpm_gen_random(ctx, cases[q].n, cases[q].na, cases[q].lo, cases[q].hi, 7, &mod), 0);
+        mdpm_metric *whole, *mt;
+        unlink(path);
+        assert_int_equal(ckpt_run(mod, cases[q].gamma, cases[q].gw, NULL, 0, 0, 1, &whole), 0);
+        assert_true(whole->iterations >= 3);
+        unsigned resumed = 0;
+        for (uint32_t at = 2; at <= whole->iterations; at++) {
+            unlink(path);
+            assert_int_equal(ckpt_run(mod, cases[q].gamma, cases[q].gw, path, 0, at, 1, &mt),
+                             MDPM_ERR_INTERRUPTED);
+            assert_null(mt);
+            assert_int_equal(access(path, F_OK), 0);
+            uint32_t it, rows[2];
+            assert_int_equal(mdpm_checkpoint_probe(ctx, path, &it, rows), 0);
+            assert_int_equal(it, at - 1);
+            assert_true(rows[0] == 0 && rows[1] == cases[q].n);
+            int rc = ckpt_run(mod, cases[q].gamma, cases[q].gw, path, 1, 0, 1 + at % 2, &mt);
+            if (rc)
+                fail_msg("resume at pass %u: %s: %s", at, mdpm_strerror(rc), mdpm_last_diag(ctx)->message);
+            same_metric(whole, mt);
+            mdpm_metric_free(ctx, mt);
+            resumed++;
+        }
+        fprintf(stderr, "  %u states x %u actions, gamma %g: %u passes, resumed after each of %u\n",
+                cases[q].n, cases[q].na, cases[q].gamma, whole->iterations, resumed);
+
+        if (q == 0) {
+            /* the checkpoint of pass 1, then spoiled in three ways */
+            assert_int_equal(ckpt_run(mod, 0.9, 0, path, 0, 2, 1, &mt), MDPM_ERR_INTERRUPTED);
+            uint8_t *buf;
+            size_t len;
+            assert_int_equal(mdpm_read_file(ctx, path, &buf, &len), 0);
+            /* formats/checkpoint.md: a 112-byte head, then the driver (prev,
+             * best: f64; stall, fails, vi_only, vi_next: u32), x, ... */
+            const size_t head = 112;
+            size_t ns = (size_t)cases[q].n * (cases[q].n - 1) / 2;
+            assert_true(len > head + 32 + ns * 8 + 4);
+            double prev, best;
+            memcpy(&prev, buf + head, 8);
+            memcpy(&best, buf + head + 8, 8);
+            assert_true(prev > 0 && isfinite(prev) && best == prev); /* pass 1's change, twice */
+            uint8_t *copy = malloc(len);
+            assert_non_null(copy);
+            memcpy(copy, buf, len);
+            copy[len / 2] ^= 0x40; /* corrupted */
+            FILE *f = fopen(path, "wb");
+            assert_non_null(f);
+            assert_int_equal(fwrite(copy, 1, len, f), len);
+            fclose(f);
+            assert_int_equal(ckpt_run(mod, 0.9, 0, path, 1, 0, 1, &mt), MDPM_ERR_PARSE);
+            assert_non_null(strstr(mdpm_last_diag(ctx)->message, "checksum"));
+            /* a stall count out of range, the CRC made right */
+            memcpy(copy, buf, len);
+            uint32_t bad = 1000000;
+            memcpy(copy + head + 16, &bad, 4);
+            uint32_t crc = mdpm_crc32(0, copy, len - 4);
+            memcpy(copy + len - 4, &crc, 4);
+            f = fopen(path, "wb");
+            assert_non_null(f);
+            assert_int_equal(fwrite(copy, 1, len, f), len);
+            fclose(f);
+            assert_int_equal(ckpt_run(mod, 0.9, 0, path, 1, 0, 1, &mt), MDPM_ERR_PARSE);
+            assert_non_null(strstr(mdpm_last_diag(ctx)->message, "out of range"));
+            free(copy);
+            mdpm_buffer_free(ctx, buf, len);
+            /* a checkpoint of the fast solver, resumed with pi */
+            mdpm_compile_opts o;
+            mdpm_compile_opts_default(&o);
+            o.checkpoint_path = path;
+            o.checkpoint_every = 1;
+            o.max_iter = 3;
+            unlink(path);
+            assert_int_equal(mdpm_compile(ctx, mod, &o, &mt), 0);
+            mdpm_metric_free(ctx, mt);
+            assert_int_equal(access(path, F_OK), 0);
+            assert_int_equal(ckpt_run(mod, 0.9, 0, path, 1, 0, 1, &mt), MDPM_ERR_INVAL);
+            assert_non_null(strstr(mdpm_last_diag(ctx)->message, "another model or other parameters"));
+        }
+        unlink(path);
+        mdpm_metric_free(ctx, whole);
+        mdpm_model_free(ctx, mod);
+    }
 }
 
 static mdpm_metric *undiscounted(const mdpm_model *mod, int solver, double tol, int *rc)
@@ -287,7 +425,7 @@ int main(void)
         cmocka_unit_test(test_by_hand),  cmocka_unit_test(test_chains),
         cmocka_unit_test(test_actions),  cmocka_unit_test(test_clusters),
         cmocka_unit_test(test_threads),  cmocka_unit_test(test_refusals_and_flag),
-        cmocka_unit_test(test_undiscounted),
+        cmocka_unit_test(test_undiscounted), cmocka_unit_test(test_checkpoint_resume),
     };
     return cmocka_run_group_tests(tests, setup, teardown);
 }

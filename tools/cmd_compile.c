@@ -42,13 +42,14 @@ const char compile_options_help[] =
     "  --solver S             fast (default), reference (a fresh GLPK simplex per\n"
     "                         LP: the ground truth) or pi (policy iteration: few\n"
     "                         passes, for 1-action chains and gamma near 1;\n"
-    "                         no checkpoints; docs/performance.md)\n"
+    "                         docs/performance.md)\n"
     "  --threads N            worker threads (default: one per CPU); the output is\n"
     "                         bit-identical for every N\n"
     "  --no-names             do not store state/action names in OUT\n"
     "  --checkpoint FILE      save the whole state to FILE every N iterations (not\n"
     "                         the model, a ground file or OUT: refused, exit 2)\n"
-    "  --checkpoint-every N   N for --checkpoint (default 10)\n"
+    "  --checkpoint-every N   N for --checkpoint (default 10; with --solver pi,\n"
+    "                         passes, default 1: a pass costs about ten iterations)\n"
     "  --resume               continue from --checkpoint FILE if it exists; the\n"
     "                         result is bit-identical to an uninterrupted run.\n"
     "                         FILE is removed once OUT is written\n"
@@ -174,6 +175,7 @@ void compile_parse(compile_args *ca, int argc, char **argv, const char *head)
     mdpm_parse_opts po;
     mdpm_compile_opts_default(&o);
     mdpm_parse_opts_default(&po);
+    int every_given = 0;
     po.drop_reward_table = 1; /* the compile reads P and r only: N*n doubles less */
     cli_init(&a, "compile", argc, argv);
     while (cli_next(&a, &opt, &pos)) {
@@ -236,6 +238,7 @@ void compile_parse(compile_args *ca, int argc, char **argv, const char *head)
             o.checkpoint_path = cli_value(&a);
         } else if (cli_is(opt, "--checkpoint-every", NULL)) {
             o.checkpoint_every = cli_u32(&a, cli_value(&a));
+            every_given = 1;
             if (o.checkpoint_every == 0)
                 cli_usage_error("compile", "--checkpoint-every must be at least 1");
         } else if (cli_is(opt, "--resume", NULL)) {
@@ -252,6 +255,8 @@ void compile_parse(compile_args *ca, int argc, char **argv, const char *head)
         cli_usage_error("compile", "no MODEL given");
     if (!out_path)
         cli_usage_error("compile", "no output file given (-o OUT)");
+    if (o.solver == MDPM_SOLVER_PI && !every_given)
+        o.checkpoint_every = 1; /* a pass and its evaluation: about ten iterations' work */
     if (o.resume && !o.checkpoint_path)
         cli_usage_error("compile", "--resume needs --checkpoint FILE");
     /* nothing the user gave is overwritten: not by OUT, not by the checkpoint */

@@ -235,8 +235,9 @@ typedef int (*mdpm_progress_fn)(void *ud, const mdpm_progress *p);
 /* Solvers: all exact; the reference path is the ground truth (a fresh GLPK
  * simplex per LP), the fast path is the default.  MDPM_SOLVER_PI reaches
  * the same fixed point by policy iteration (docs/performance.md, "Policy
- * iteration"): fewer passes, each followed by a linear solve; it refuses
- * checkpoints.  Its metric file carries MDPM_FLAG_POLICY_ITERATION. */
+ * iteration"): fewer passes, each followed by a linear solve; its
+ * checkpoints count passes (checkpoint_every of them; formats/checkpoint.md).
+ * Its metric file carries MDPM_FLAG_POLICY_ITERATION. */
 enum mdpm_solver { MDPM_SOLVER_REFERENCE = 0, MDPM_SOLVER_FAST = 1, MDPM_SOLVER_PI = 2 };
 
 typedef struct mdpm_compile_opts {

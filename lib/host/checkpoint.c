@@ -9,57 +9,10 @@
  * is for the same machine): formats/checkpoint.md.
  */
 #include "compile_int.h"
-
-/* The signature and layout revision.  Versions 1-3 were written with the
- * magic MDPMCKP1, whose 1 was never a version; from version 4 (version 3's
- * layout, unchanged) the magic carries no number.  A version-3 file still
- * resumes: same layout, same state, so the same bytes at the end. */
-#define CKPT_MAGIC "MDPMCKPT"
-#define CKPT_VERSION 5
-#define CKPT_MAGIC_V3 "MDPMCKP1"
-
-typedef struct ckpt_head {
-    char magic[8];
-    uint32_t version, solver;
-    uint64_t model_hash, d0_hash;
-    double gamma, cg, cr, tol;
-    uint32_t n, na, ground, cell_bytes;
-    uint64_t basis_cells;
-    uint32_t iter, cum_len;
-    double change;
-    /* version 5: the part's state rows (a whole compile: 0, n); versions 3
-     * and 4 end here, and are whole compiles */
-    uint32_t x0, x1;
-} ckpt_head;
-#define CKPT_HEAD_V4 offsetof(ckpt_head, x0)
-
-/* The head of a checkpoint of any version this code reads, from its first
- * len bytes: its size (0 if none), with the rows of a version 3/4 file
- * filled in as all n of them. */
-static size_t ckpt_head_read(const uint8_t *buf, size_t len, ckpt_head *h)
-{
-    if (len < CKPT_HEAD_V4)
-        return 0;
-    memcpy(h, buf, CKPT_HEAD_V4);
-    if (memcmp(h->magic, CKPT_MAGIC, 8) == 0 && h->version == CKPT_VERSION && len >= sizeof *h) {
-        memcpy(h, buf, sizeof *h);
-        return sizeof *h;
-    }
-    if ((memcmp(h->magic, CKPT_MAGIC, 8) == 0 && h->version == 4) ||
-        (memcmp(h->magic, CKPT_MAGIC_V3, 8) == 0 && h->version == 3)) {
-        h->x0 = 0, h->x1 = h->n;
-        return CKPT_HEAD_V4;
-    }
-    return 0;
-}
+#include "ckpt_head.h"
 
 /* The body after the head, in file order: one list serves the size, the
- * save and the load.  p == NULL: zeros on save, skipped on load (cum of the
- * reference solver). */
-typedef struct ckpt_field {
-    void *p;
-    size_t bytes;
-} ckpt_field;
+ * save and the load (p == NULL: cum of the reference solver). */
 #define CKPT_FIELDS 12
 
 static unsigned ckpt_fields(const compiler *c, double *d, uint32_t it, ckpt_field *f)
@@ -88,10 +41,7 @@ static unsigned ckpt_fields(const compiler *c, double *d, uint32_t it, ckpt_fiel
 static size_t ckpt_size(const compiler *c, uint32_t it)
 {
     ckpt_field f[CKPT_FIELDS];
-    size_t z = sizeof(ckpt_head) + 4; /* and the CRC-32 */
-    for (unsigned k = 0, nf = ckpt_fields(c, NULL, it, f); k < nf; k++)
-        z += f[k].bytes;
-    return z;
+    return mdpm__ckpt_size(sizeof(ckpt_head), f, ckpt_fields(c, NULL, it, f));
 }
 
 static void ckpt_head_fill(const compiler *c, ckpt_head *h, uint32_t it, double change)
@@ -114,27 +64,10 @@ static void ckpt_head_fill(const compiler *c, ckpt_head *h, uint32_t it, double 
 
 MDPM_CF int ckpt_save(compiler *c, const char *path, double *d, uint32_t it, double change)
 {
-    size_t z = ckpt_size(c, it);
-    uint8_t *buf = mdpm__alloc(c->ctx, z), *p = buf;
-    if (!buf) {
-        mdpm__diag(c->ctx, path, 0, 0, "out of memory writing a checkpoint");
-        return MDPM_ERR_NOMEM;
-    }
     ckpt_head h;
     ckpt_head_fill(c, &h, it, change);
-    memcpy(p, &h, sizeof h);
-    p += sizeof h;
     ckpt_field f[CKPT_FIELDS];
-    for (unsigned k = 0, nf = ckpt_fields(c, d, it, f); k < nf; p += f[k].bytes, k++)
-        if (f[k].p)
-            memcpy(p, f[k].p, f[k].bytes);
-        else
-            memset(p, 0, f[k].bytes);
-    uint32_t crc = mdpm_crc32(0, buf, (size_t)(p - buf));
-    memcpy(p, &crc, 4);
-    int rc = mdpm_write_atomic(c->ctx, path, buf, z);
-    mdpm__free(c->ctx, buf, z);
-    return rc;
+    return mdpm__ckpt_write(c->ctx, path, &h, f, ckpt_fields(c, d, it, f));
 }
 
 /* The solver state of a checkpoint indexes arrays: check it before use
@@ -171,56 +104,28 @@ static int ckpt_state_ok(const compiler *c, uint32_t it)
 }
 
 /* Restore a checkpoint into d and the solver state; *it and *change get the
- * iteration it was taken after.  CKPT_MISSING when there is no such file;
- * a file that exists but cannot be read (EACCES, EISDIR, ...) is an error
- * like a corrupt one: resuming must not silently start over. */
+ * iteration it was taken after.  CKPT_MISSING when there is no such file. */
 MDPM_CF int ckpt_load(compiler *c, const char *path, double *d, uint32_t *it, double *change)
 {
     uint8_t *buf;
-    size_t len;
-    struct stat st;
-    if (stat(path, &st) != 0 && errno == ENOENT)
-        return CKPT_MISSING;
-    int rc = mdpm_read_file(c->ctx, path, &buf, &len);
+    size_t len, hlen;
+    ckpt_head h, want;
+    int rc = mdpm__ckpt_read(c->ctx, path, &buf, &len, &h, &hlen);
     if (rc)
         return rc;
-    ckpt_head h, want;
-    rc = MDPM_ERR_PARSE;
-    if (len < sizeof h + 4) {
-        mdpm__diag(c->ctx, path, 0, 0, "not an mdpm checkpoint (too short)");
-        goto out;
-    }
-    size_t hlen = ckpt_head_read(buf, len, &h);
-    uint32_t crc;
-    memcpy(&crc, buf + len - 4, 4);
-    if (!hlen) {
-        mdpm__diag(c->ctx, path, 0, 0, "not an mdpm checkpoint of this version");
-        goto out;
-    }
-    if (crc != mdpm_crc32(0, buf, len - 4)) {
-        mdpm__diag(c->ctx, path, 0, 0, "checkpoint is corrupted (checksum mismatch)");
-        goto out;
-    }
     ckpt_head_fill(c, &want, h.iter, h.change);
     memcpy(want.magic, h.magic, 8); /* either signature: checked above */
     want.version = h.version;
-    if (memcmp(&h, &want, sizeof h) != 0) {
-        mdpm__diag(c->ctx, path, 0, 0,
-                   "checkpoint was made for another model or other parameters; "
-                   "resume needs the same model, flags and solver");
-        rc = MDPM_ERR_INVAL;
+    if ((rc = mdpm__ckpt_same(c->ctx, path, &h, &want)))
         goto out;
-    }
+    rc = MDPM_ERR_PARSE;
     if (len != ckpt_size(c, h.iter) - sizeof h + hlen || h.iter > c->o->max_iter || (c->cum && h.iter >= c->cum_cap)) {
         mdpm__diag(c->ctx, path, 0, 0, "checkpoint does not fit this compile (size or --max-iter)");
         rc = MDPM_ERR_INVAL;
         goto out;
     }
-    const uint8_t *p = buf + hlen;
     ckpt_field f[CKPT_FIELDS];
-    for (unsigned k = 0, nf = ckpt_fields(c, d, h.iter, f); k < nf; p += f[k].bytes, k++)
-        if (f[k].p)
-            memcpy(f[k].p, p, f[k].bytes);
+    mdpm__ckpt_fill(buf + hlen, f, ckpt_fields(c, d, h.iter, f));
     if (c->fast && !ckpt_state_ok(c, h.iter)) {
         mdpm__diag(c->ctx, path, 0, 0, "checkpoint holds solver state out of range");
         rc = MDPM_ERR_PARSE;

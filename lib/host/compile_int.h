@@ -51,6 +51,7 @@
 #include <pthread.h>
 #endif
 
+#include "ckpt_head.h" /* CKPT_MISSING */
 #include "kantorovich.h"
 #include "mdpm/mdpm_part.h"
 #include "transport.h"
@@ -419,7 +420,7 @@ MDPM_CF void pool_start(compiler *c);
 MDPM_CF void pool_end(compiler *c);
 
 /* checkpoint.c */
-#define CKPT_MISSING 1 /* ckpt_load(): no checkpoint file (start from d0) */
+/* ckpt_load(): CKPT_MISSING (ckpt_head.h) when there is no checkpoint file (start from d0) */
 MDPM_CF int ckpt_save(compiler *c, const char *path, double *d, uint32_t it, double change);
 MDPM_CF int ckpt_load(compiler *c, const char *path, double *d, uint32_t *it, double *change);
 MDPM_CF const char *ckpt_find(compiler *c);

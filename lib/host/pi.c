@@ -52,12 +52,6 @@ int mdpm__compile_pi(mdpm_ctx *ctx, const mdpm_model *m, const mdpm_compile_opts
                      mdpm_metric **out)
 {
     *out = NULL;
-    if (o->checkpoint_path) {
-        mdpm__diag(ctx, "", 0, 0,
-                   "the pi solver does not write or resume checkpoints (a compile takes a "
-                   "handful of passes); drop --checkpoint or use --solver fast");
-        return MDPM_ERR_INVAL;
-    }
     pi_c c;
     memset(&c, 0, sizeof c);
     c.ctx = ctx;
@@ -212,7 +206,20 @@ int mdpm__compile_pi(mdpm_ctx *ctx, const mdpm_model *m, const mdpm_compile_opts
     memcpy(x, c.d0, len * sizeof(double));
     memcpy(e, c.d0, len * sizeof(double));
     double thr = c.gamma >= 1.0 ? o->tol : c.gamma > 0 ? o->tol * (1.0 - c.gamma) / c.gamma : INFINITY;
-    if (c.gamma >= 1.0 && o->max_iter > 0) {
+    pi_drive dv = {INFINITY, INFINITY, 0, 0, 0, 0};
+    uint32_t first = 1;
+    if (o->checkpoint_path && o->resume) {
+        /* x, the driver and the bases as they were after pass first - 1 */
+        uint32_t done_it = 0;
+        rc = pick_load(&c, x, &dv, &done_it);
+        if (rc == CKPT_MISSING)
+            rc = MDPM_OK;
+        else if (rc)
+            goto fail;
+        else
+            first = done_it + 1;
+    }
+    if (c.gamma >= 1.0 && o->max_iter > 0 && first == 1) {
         /* the first policy: the product coupling, proper by prepass_undiscounted_ok();
          * the greedy policies after it stay proper (an improper one would cost
          * infinitely much), so every evaluation has a solution */
@@ -232,10 +239,10 @@ int mdpm__compile_pi(mdpm_ctx *ctx, const mdpm_model *m, const mdpm_compile_opts
     c.prog.threshold = thr;
     c.prog.change = c.prog.bound = -1;
     c.t0 = c.last_report = mdpm__now();
-    double change = 0, prev = INFINITY, best = INFINITY;
-    int converged = 0, fails = 0, vi_only = 0, stall = 0, vi_next = 0;
+    double change = 0;
+    int converged = 0;
     uint32_t it;
-    for (it = 1; it <= o->max_iter; it++) {
+    for (it = first; it <= o->max_iter; it++) {
         c.prog.iteration = c.pass = it;
         c.prog.pairs_total = c.n;
         if ((rc = jobs_run(&c, JOB_SCATTER, x, NULL)) || (rc = jobs_run(&c, JOB_PASS, x, e)))
@@ -263,24 +270,24 @@ int mdpm__compile_pi(mdpm_ctx *ctx, const mdpm_model *m, const mdpm_compile_opts
         }
         /* no progress for PI_STALL passes: the rounding floor of the LPs and
          * the evaluation is above the threshold; stop with the bound reached */
-        stall = change < best ? 0 : stall + 1;
-        best = dmin(best, change);
-        if (stall >= (c.sig ? 10 * PI_STALL : PI_STALL))
+        dv.stall = change < dv.best ? 0 : dv.stall + 1;
+        dv.best = dmin(dv.best, change);
+        if (dv.stall >= (c.sig ? 10u * PI_STALL : PI_STALL))
             break;
         /* One action: the last evaluation made things worse (rounding, or a
          * broken solve): a value-iteration step, and after PI_FAILS of them
          * only those.  Several actions: the whole residual is not monotone
          * under Hoffman-Karp (below); after PI_GAME passes value iteration
          * takes over, which contracts whatever happened. */
-        int vi = vi_only || vi_next;
-        if (!vi && !c.sig && change > prev) {
+        int vi = dv.vi_only || dv.vi_next;
+        if (!vi && !c.sig && change > dv.prev) {
             vi = 1;
-            vi_only = ++fails >= PI_FAILS;
+            dv.vi_only = ++dv.fails >= PI_FAILS;
         }
         if (c.sig && it >= PI_GAME)
-            vi = vi_only = 1;
-        vi_next = 0;
-        prev = change;
+            vi = dv.vi_only = 1;
+        dv.vi_next = 0;
+        dv.prev = change;
         if (c.sig && !vi) {
             /* Hoffman-Karp: the max player's lines change only once the
              * min player's best reply to them is nearly evaluated (its own
@@ -317,10 +324,15 @@ int mdpm__compile_pi(mdpm_ctx *ctx, const mdpm_model *m, const mdpm_compile_opts
             for (size_t k = 0; k < len; k++)
                 if (!isfinite(x[k])) { /* a broken solve: take the pass's value */
                     memcpy(x, e, len * sizeof(double));
-                    vi_next = 1;
+                    dv.vi_next = 1;
                     break;
                 }
         }
+        /* after the evaluation: what the next pass starts from (none after
+         * the last pass --max-iter allows: the final pass reads e) */
+        if (o->checkpoint_path && o->checkpoint_every && it % o->checkpoint_every == 0 &&
+            it < o->max_iter && (rc = pick_save(&c, x, &dv, it, change)))
+            goto fail;
     }
     if (it > o->max_iter)
         it = o->max_iter;

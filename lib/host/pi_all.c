@@ -10,4 +10,5 @@
 #include "pi_jobs.c"
 #include "pi_eval.c"
 #include "pi_prepass.c"
+#include "pi_ckpt.c"
 #include "pi.c"

@@ -17,6 +17,7 @@
  *                 (I - gamma M) d = c)
  *   pi_prepass.c  prepass_*: checks before the first pass (d0 a metric; the
  *                 gamma = 1 graph pre-pass)
+ *   pi_ckpt.c     pick_*:    checkpoints (after a pass and its evaluation)
  *
  * They are built as one translation unit, pi_all.c (as compile_all.c builds
  * the fixed-point compiler): the rows run inside the jobs' loops and the
@@ -117,6 +118,15 @@ struct pi_c {
     int product;           /* the policy is the product coupling (gamma = 1, at first) */
 };
 
+/* The driver's state between passes (mdpm__compile_pi), as a checkpoint
+ * holds it: the last change and the best one, the passes without progress,
+ * the evaluations that made things worse, value iteration only, and a
+ * value-iteration step next.  Four u32 after two f64: no padding. */
+typedef struct pi_drive {
+    double prev, best;
+    uint32_t stall, fails, vi_only, vi_next;
+} pi_drive;
+
 static inline double dmin(double a, double b) { return b < a ? b : a; }
 static inline double dmax(double a, double b) { return b > a ? b : a; }
 
@@ -175,6 +185,10 @@ static unsigned jobs_default_threads(void);
 /* pi_eval.c */
 static int eval_solve(pi_c *c, double *x, double *r, double *rh, double *p, double *v, double *t,
                       size_t len, double tol);
+
+/* pi_ckpt.c (CKPT_MISSING, ckpt_head.h: no checkpoint file, start afresh) */
+static int pick_save(pi_c *c, double *x, pi_drive *dv, uint32_t it, double change);
+static int pick_load(pi_c *c, double *x, pi_drive *dv, uint32_t *it);
 
 /* pi_prepass.c */
 static int prepass_is_metric(const double *d0, uint32_t n);

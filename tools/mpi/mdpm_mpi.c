@@ -19,6 +19,7 @@
  * once every rank has finished.
  */
 #define _POSIX_C_SOURCE 200809L
+#include <fcntl.h>
 #include <math.h>
 #include <mpi.h>
 #include <stdio.h>
@@ -486,6 +487,18 @@ int main(int argc, char **argv)
     free(R.bounds);
     free(R.counts);
     free(R.displs);
+    if (st == EXIT_SIGINT || st == EXIT_SIGTERM) {
+        /* Hydra, once it has forwarded a signal, may lose the ranks' exit
+         * statuses and exit 0 (seen here in 3 runs of 4): MPI_Abort hands
+         * the status to the launcher itself.  Everything is cleaned up and
+         * said by now, so MPICH's own "application called MPI_Abort" line
+         * goes to /dev/null. */
+        fflush(NULL);
+        int null = open("/dev/null", O_WRONLY);
+        if (null >= 0)
+            dup2(null, 2);
+        MPI_Abort(MPI_COMM_WORLD, st);
+    }
     MPI_Finalize();
     return st;
 }
