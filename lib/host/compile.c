@@ -151,7 +151,7 @@ static int compile_rows(mdpm_ctx *ctx, const mdpm_model *m, const mdpm_compile_o
     c.cg = ground_weight_of(o);
     c.cr = o->reward_weight;
     c.fast = o->solver == MDPM_SOLVER_FAST;
-    c.threads = o->threads ? o->threads : pool_default_threads();
+    c.threads = o->threads ? o->threads : mdpm__default_threads();
 #if !MDPM_HAVE_THREADS
     c.threads = 1;
 #endif
@@ -198,28 +198,12 @@ static int compile_rows(mdpm_ctx *ctx, const mdpm_model *m, const mdpm_compile_o
     }
     if (!mt || !self || !d || !dn || !c.d0 || !c.dist || !c.w || !mt->d || !mt->D)
         goto nomem;
-    uint32_t maxlen = 1;
-    for (uint32_t p = 0; p < c.N; p++) {
-        const double *row = m->P + (size_t)p * c.n;
-        uint32_t len = 0;
-        for (uint32_t t = 0; t < c.n; t++)
-            len += row[t] > 0;
-        c.dist[p].idx = mdpm_arena_array(&arena, len ? len : 1, sizeof(uint32_t));
-        c.dist[p].w = mdpm_arena_array(&arena, len ? len : 1, sizeof(double));
-        if (!c.dist[p].idx || !c.dist[p].w)
+    uint32_t maxlen;
+    if ((rc = mdpm__dists_build(ctx, &arena, m->P, c.N, c.n, c.dist, &maxlen))) {
+        if (rc == MDPM_ERR_NOMEM)
             goto nomem;
-        for (uint32_t t = 0; t < c.n; t++)
-            if (row[t] > 0) {
-                c.dist[p].idx[c.dist[p].len] = t;
-                c.dist[p].w[c.dist[p].len++] = row[t];
-            }
-        if (c.dist[p].len == 0) {
-            mdpm_arena_release(&arena);
-            mdpm__diag(ctx, "", 0, 0, "transition row of pair %u is empty", p);
-            return MDPM_ERR_INVAL;
-        }
-        if (c.dist[p].len > maxlen)
-            maxlen = c.dist[p].len;
+        mdpm_arena_release(&arena);
+        return rc;
     }
     c.maxlen = maxlen;
     for (unsigned t = 0; t < c.threads; t++) {

@@ -415,7 +415,6 @@ MDPM_CF void store_resumed(compiler *c);
 /* pool.c */
 MDPM_CF int pool_report(compiler *c, int force);
 MDPM_CF int pool_pass(compiler *c);
-MDPM_CF unsigned pool_default_threads(void);
 MDPM_CF void pool_start(compiler *c);
 MDPM_CF void pool_end(compiler *c);
 

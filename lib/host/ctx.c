@@ -1,11 +1,13 @@
-/* ctx.c -- contexts, the allocator hook, arenas and diagnostics. */
+/* ctx.c -- contexts, the allocator hook, arenas, diagnostics and the default thread count. */
 #define _POSIX_C_SOURCE 200809L
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <time.h>
+#include <unistd.h>
 
 #include "internal.h"
+#include "mdpm_config.h" /* MDPM_HAVE_THREADS */
 
 static void *default_alloc(void *ud, void *ptr, size_t osize, size_t nsize)
 {
@@ -203,4 +205,14 @@ uint64_t mdpm_fnv1a64(const void *data, size_t len)
         h *= 0x100000001b3ull;
     }
     return h;
+}
+
+unsigned mdpm__default_threads(void)
+{
+#if MDPM_HAVE_THREADS && defined(_SC_NPROCESSORS_ONLN)
+    long k = sysconf(_SC_NPROCESSORS_ONLN);
+    return k > 0 ? (unsigned)(k > 64 ? 64 : k) : 1;
+#else
+    return 1;
+#endif
 }

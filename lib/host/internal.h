@@ -18,6 +18,8 @@ struct mdpm_ctx {
 /* Raw allocation through the context hook; counts bytes, honours the limit. */
 void *mdpm__alloc(mdpm_ctx *ctx, size_t size);
 void mdpm__free(mdpm_ctx *ctx, void *p, size_t size);
+/* Worker threads by default: the online CPUs (at most 64), 1 without threads. */
+unsigned mdpm__default_threads(void);
 
 /* n * size with overflow check; 0 on overflow (callers treat as NOMEM). */
 size_t mdpm__mul(size_t n, size_t size);

@@ -244,6 +244,34 @@ void mdpm__dist_reduce(const mdpm_dist *p, const mdpm_dist *q, int reduce, uint3
     *ln = l;
 }
 
+int mdpm__dists_build(mdpm_ctx *ctx, mdpm_arena *a, const double *P, uint32_t N, uint32_t n,
+                      mdpm_dist *dist, uint32_t *maxlen)
+{
+    *maxlen = 1;
+    for (uint32_t p = 0; p < N; p++) {
+        const double *row = P + (size_t)p * n;
+        uint32_t len = 0;
+        for (uint32_t t = 0; t < n; t++)
+            len += row[t] > 0;
+        if (len == 0) {
+            mdpm__diag(ctx, "", 0, 0, "transition row of pair %u is empty", p);
+            return MDPM_ERR_INVAL;
+        }
+        dist[p].idx = mdpm_arena_array(a, len, sizeof(uint32_t));
+        dist[p].w = mdpm_arena_array(a, len, sizeof(double));
+        if (!dist[p].idx || !dist[p].w)
+            return MDPM_ERR_NOMEM;
+        dist[p].len = 0;
+        for (uint32_t t = 0; t < n; t++)
+            if (row[t] > 0) {
+                dist[p].idx[dist[p].len] = t;
+                dist[p].w[dist[p].len++] = row[t];
+            }
+        *maxlen = len > *maxlen ? len : *maxlen;
+    }
+    return MDPM_OK;
+}
+
 int mdpm_kantorovich(mdpm_ctx *ctx, uint32_t k, const double *p, const double *q,
                      const double *cost, double *out)
 {

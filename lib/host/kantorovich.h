@@ -24,6 +24,12 @@ typedef struct mdpm_dist {
 void mdpm__dist_reduce(const mdpm_dist *p, const mdpm_dist *q, int reduce, uint32_t *ia, double *wa,
                        uint32_t *lm, uint32_t *ib, double *wb, uint32_t *ln);
 
+/* The N rows of P (n successors each) as sparse distributions, their arrays
+ * from arena a; *maxlen the largest support.  MDPM_ERR_NOMEM, or
+ * MDPM_ERR_INVAL with a diagnostic for an empty row. */
+int mdpm__dists_build(mdpm_ctx *ctx, mdpm_arena *a, const double *P, uint32_t N, uint32_t n,
+                      mdpm_dist *dist, uint32_t *maxlen);
+
 /* One LP solver: a reusable GLPK problem object.  Not shared between
  * threads (GLPK's environment is thread-local). */
 typedef struct mdpm_lp {

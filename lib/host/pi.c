@@ -69,7 +69,7 @@ int mdpm__compile_pi(mdpm_ctx *ctx, const mdpm_model *m, const mdpm_compile_opts
     }
     c.N = (uint32_t)N;
     size_t ntri_s = (size_t)c.n * (c.n - 1) / 2, ntri_p = (size_t)c.N * (c.N - 1) / 2;
-    c.threads = o->threads ? o->threads : jobs_default_threads();
+    c.threads = o->threads ? o->threads : mdpm__default_threads();
     if (!o->threads && ntri_s < PI_PAR_MIN)
         c.threads = 1;
 #if !MDPM_HAVE_THREADS
@@ -91,27 +91,11 @@ int mdpm__compile_pi(mdpm_ctx *ctx, const mdpm_model *m, const mdpm_compile_opts
     c.d0 = mdpm_arena_array(&wk, ntri_s ? ntri_s : 1, sizeof(double));
     if (!mt || !self || !mt->d || !mt->D || !c.dist || !c.w || !c.d0)
         goto nomem;
-    uint32_t maxlen = 1;
-    for (uint32_t p = 0; p < c.N; p++) {
-        const double *row = m->P + (size_t)p * c.n;
-        uint32_t len = 0;
-        for (uint32_t t = 0; t < c.n; t++)
-            len += row[t] > 0;
-        if (len == 0) {
-            mdpm__diag(ctx, "", 0, 0, "transition row of pair %u is empty", p);
-            rc = MDPM_ERR_INVAL;
-            goto fail;
-        }
-        c.dist[p].idx = mdpm_arena_array(&wk, len, sizeof(uint32_t));
-        c.dist[p].w = mdpm_arena_array(&wk, len, sizeof(double));
-        if (!c.dist[p].idx || !c.dist[p].w)
+    uint32_t maxlen;
+    if ((rc = mdpm__dists_build(ctx, &wk, m->P, c.N, c.n, c.dist, &maxlen))) {
+        if (rc == MDPM_ERR_NOMEM)
             goto nomem;
-        for (uint32_t t = 0; t < c.n; t++)
-            if (row[t] > 0) {
-                c.dist[p].idx[c.dist[p].len] = t;
-                c.dist[p].w[c.dist[p].len++] = row[t];
-            }
-        maxlen = len > maxlen ? len : maxlen;
+        goto fail;
     }
     c.maxlen = maxlen;
     {

@@ -180,7 +180,6 @@ static void rows_final(pi_c *c, pw *w, uint32_t i);
 static int jobs_report(pi_c *c, int force);
 static int jobs_run(pi_c *c, int job, const double *vin, double *vout);
 static double jobs_change(const pi_c *c);
-static unsigned jobs_default_threads(void);
 
 /* pi_eval.c */
 static int eval_solve(pi_c *c, double *x, double *r, double *rh, double *p, double *v, double *t,

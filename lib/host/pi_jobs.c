@@ -123,14 +123,3 @@ static double jobs_change(const pi_c *c)
         ch = dmax(ch, c->w[t].change);
     return ch;
 }
-
-
-static unsigned jobs_default_threads(void)
-{
-#if MDPM_HAVE_THREADS && defined(_SC_NPROCESSORS_ONLN)
-    long k = sysconf(_SC_NPROCESSORS_ONLN);
-    return k > 0 ? (unsigned)(k > 64 ? 64 : k) : 1;
-#else
-    return 1;
-#endif
-}

@@ -336,22 +336,12 @@ MDPM_CF int pool_pass(compiler *c)
     return MDPM_OK;
 }
 
-MDPM_CF unsigned pool_default_threads(void)
-{
-#if MDPM_HAVE_THREADS && defined(_SC_NPROCESSORS_ONLN)
-    long k = sysconf(_SC_NPROCESSORS_ONLN);
-    return k > 0 ? (unsigned)(k > 64 ? 64 : k) : 1;
-#else
-    return 1;
-#endif
-}
-
 /* The lock and conditions of a compile with threads (workers start with
  * the first pass that wants them). */
 MDPM_CF void pool_start(compiler *c)
 {
 #if MDPM_HAVE_THREADS
-    c->pool.spin = c->threads <= pool_default_threads();
+    c->pool.spin = c->threads <= mdpm__default_threads();
     if (c->threads > 1) {
         pthread_mutex_init(&c->pool.mu, NULL);
         pthread_cond_init(&c->pool.go, NULL);
