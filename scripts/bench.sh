@@ -8,7 +8,8 @@
 # chains of 1000 and 3000 states (--long: and 10,000, pi only) at gamma 0.9
 # and 0.99, and on the benchmark models at gamma 0.99; runs in pairs (pi,
 # then fast), K pairs (default 3) on what takes under a minute, medians;
-# docs/results/bench-pi.tsv.  About 40 minutes on a quiet 2-core machine.
+# docs/results/bench-pi.tsv.  About 6 minutes on a quiet 2-core machine, 12
+# with --long (measured 2026-12-22).
 set -eu
 cd "$(dirname "$0")/.."
 if [ "${1:-}" = "--pi" ]; then

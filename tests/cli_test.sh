@@ -417,7 +417,7 @@ expect 2 "--resume without --checkpoint" "$MDPM" compile "$T/ck.mdp" -o "$T/x" -
 # the same with --solver pi on a 1000-state chain (7 passes; a checkpoint
 # after each by default, no --checkpoint-every)
 "$MDPM" gen random --states 1000 --actions 1 --branch 0.004:0.006 --seed 1 -o "$T/chain.mdp"
-"$MDPM" compile "$T/chain.mdp" -o "$T/chain_whole.mdpm" --quiet --solver pi --gamma 0.9
+"$MDPM" compile "$T/chain.mdp" -o "$T/chain_whole.mdpm" --solver pi --gamma 0.9 2>"$T/chain_whole.err"
 "$MDPM" compile "$T/chain.mdp" -o "$T/chain_res.mdpm" --quiet --solver pi --gamma 0.9 --checkpoint "$T/chain.state" &
 pid=$!
 i=0
@@ -429,9 +429,13 @@ kill -9 $pid 2>/dev/null
 wait $pid 2>/dev/null
 [ -e "$T/chain_res.mdpm" ] && ok "(pi compile finished before the kill: resume test is weaker)"
 [ -s "$T/chain.state" ] && ok "pi: checkpoint written before the kill" || bad "pi: checkpoint written before the kill"
-expect 0 "compile --solver pi --resume" "$MDPM" compile "$T/chain.mdp" -o "$T/chain_res.mdpm" --quiet --solver pi \
+expect 0 "compile --solver pi --resume" "$MDPM" compile "$T/chain.mdp" -o "$T/chain_res.mdpm" --solver pi \
     --gamma 0.9 --checkpoint "$T/chain.state" --resume
 cmp -s "$T/chain_whole.mdpm" "$T/chain_res.mdpm" && ok "pi: resumed file is bit-identical" || bad "pi: resumed file is bit-identical"
+# it did resume: fewer LPs than the whole run's (its summary line)
+lps() { sed -n 's/.*; \([0-9]*\) LPs solved.*/\1/p' "$1"; }
+[ -n "$(lps "$T/err")" ] && [ "$(lps "$T/err")" -lt "$(lps "$T/chain_whole.err")" ] && ok "pi: the resume skipped the passes done" ||
+    bad "pi: the resume skipped the passes done ($(lps "$T/err") against $(lps "$T/chain_whole.err") LPs)"
 [ -e "$T/chain.state" ] && bad "pi: checkpoint removed after success" || ok "pi: checkpoint removed after success"
 for t in 1 3; do
     "$MDPM" compile "$T/ck.mdp" -o "$T/ck_t$t.mdpm" --quiet --threads $t

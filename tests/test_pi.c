@@ -239,6 +239,14 @@ static void same_metric(const mdpm_metric *a, const mdpm_metric *b)
     assert_memory_equal(&a->last_change, &b->last_change, sizeof(double));
 }
 
+static void put_file(const char *path, const uint8_t *buf, size_t len)
+{
+    FILE *f = fopen(path, "wb");
+    assert_non_null(f);
+    assert_int_equal(fwrite(buf, 1, len, f), len);
+    assert_int_equal(fclose(f), 0);
+}
+
 /*
  * Checkpoints: a compile interrupted at every pass in turn and resumed from
  * the checkpoint of the pass before gives the uninterrupted run's metric to
@@ -278,6 +286,8 @@ static void test_checkpoint_resume(void **state)
             if (rc)
                 fail_msg("resume at pass %u: %s: %s", at, mdpm_strerror(rc), mdpm_last_diag(ctx)->message);
             same_metric(whole, mt);
+            /* it did resume: the passes before `at` were not run again */
+            assert_true(mt->lps_solved < whole->lps_solved);
             mdpm_metric_free(ctx, mt);
             resumed++;
         }
@@ -303,10 +313,7 @@ static void test_checkpoint_resume(void **state)
             assert_non_null(copy);
             memcpy(copy, buf, len);
             copy[len / 2] ^= 0x40; /* corrupted */
-            FILE *f = fopen(path, "wb");
-            assert_non_null(f);
-            assert_int_equal(fwrite(copy, 1, len, f), len);
-            fclose(f);
+            put_file(path, copy, len);
             assert_int_equal(ckpt_run(mod, 0.9, 0, path, 1, 0, 1, &mt), MDPM_ERR_PARSE);
             assert_non_null(strstr(mdpm_last_diag(ctx)->message, "checksum"));
             /* a stall count out of range, the CRC made right */
@@ -315,10 +322,7 @@ static void test_checkpoint_resume(void **state)
             memcpy(copy + head + 16, &bad, 4);
             uint32_t crc = mdpm_crc32(0, copy, len - 4);
             memcpy(copy + len - 4, &crc, 4);
-            f = fopen(path, "wb");
-            assert_non_null(f);
-            assert_int_equal(fwrite(copy, 1, len, f), len);
-            fclose(f);
+            put_file(path, copy, len);
             assert_int_equal(ckpt_run(mod, 0.9, 0, path, 1, 0, 1, &mt), MDPM_ERR_PARSE);
             assert_non_null(strstr(mdpm_last_diag(ctx)->message, "out of range"));
             free(copy);

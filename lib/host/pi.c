@@ -117,6 +117,8 @@ int mdpm__compile_pi(mdpm_ctx *ctx, const mdpm_model *m, const mdpm_compile_opts
         if (o->ground != MDPM_GROUND_FILE)
             mdpm__free(ctx, full, nn * sizeof(double));
         c.reduce = o->ground != MDPM_GROUND_FILE || prepass_is_metric(c.d0, c.n);
+        if (o->checkpoint_path) /* once: every save and the load check it */
+            c.d0_hash = mdpm_fnv1a64(c.d0, ntri_s * sizeof(double));
     }
     if (c.gamma >= 1.0 && (rc = prepass_undiscounted_ok(&c)))
         goto fail;

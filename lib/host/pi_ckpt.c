@@ -39,13 +39,13 @@ static size_t pick_size(const pi_c *c)
 
 static void pick_head(const pi_c *c, ckpt_head *h, uint32_t it, double change)
 {
-    size_t ns = (size_t)c->n * (c->n - 1) / 2, np = (size_t)c->N * (c->N - 1) / 2;
+    size_t np = (size_t)c->N * (c->N - 1) / 2;
     memset(h, 0, sizeof *h);
     memcpy(h->magic, CKPT_MAGIC, 8);
     h->version = CKPT_VERSION;
     h->solver = MDPM_SOLVER_PI;
     h->model_hash = c->m->source_hash;
-    h->d0_hash = mdpm_fnv1a64(c->d0, ns * sizeof(double));
+    h->d0_hash = c->d0_hash;
     h->gamma = c->gamma, h->cg = c->cg, h->cr = c->cr, h->tol = c->o->tol;
     h->n = c->n, h->na = c->na, h->ground = (uint32_t)c->o->ground;
     h->cell_bytes = c->cell_bytes;
@@ -100,13 +100,13 @@ static int pick_load(pi_c *c, double *x, pi_drive *dv, uint32_t *it)
     if ((rc = mdpm__ckpt_same(c->ctx, path, &h, &want)))
         goto out;
     rc = MDPM_ERR_PARSE;
-    if (hlen != sizeof h || len != pick_size(c) || h.iter == 0 || h.iter >= c->o->max_iter) {
+    if (len != pick_size(c) || h.iter == 0 || h.iter >= c->o->max_iter) {
         mdpm__diag(c->ctx, path, 0, 0, "checkpoint does not fit this compile (size or --max-iter)");
         rc = MDPM_ERR_INVAL;
         goto out;
     }
     ckpt_field f[PICK_FIELDS];
-    mdpm__ckpt_fill(buf + sizeof h, f, pick_fields(c, x, dv, f));
+    mdpm__ckpt_fill(buf + hlen, f, pick_fields(c, x, dv, f));
     if (!pick_state_ok(c, x, dv)) {
         mdpm__diag(c->ctx, path, 0, 0, "checkpoint holds solver state out of range");
         goto out;

@@ -114,6 +114,7 @@ struct pi_c {
     mdpm_progress prog;
     double t0, last_report;
     uint64_t matvecs;
+    uint64_t d0_hash;      /* of d0's triangle, for checkpoints (pi_ckpt.c) */
     uint32_t pass;         /* 1-based Bellman pass; the final pass is max_iter + 1 */
     int product;           /* the policy is the product coupling (gamma = 1, at first) */
 };
