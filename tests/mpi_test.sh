@@ -57,7 +57,7 @@ $MDPM_TEST_DATA/models/obs_rewards.POMDP|--ignore-observations --reward-weight 0
 echo "$cases" | while IFS='|' read -r model flags; do
     [ -f "$model" ] || { echo "SKIP case: $model missing"; continue; }
     # shellcheck disable=SC2086
-    "$MDPM" compile "$model" -o "$T/ref.mdpm" -q $flags < /dev/null || { bad "mdpm compile $model $flags"; continue; }
+    "$MDPM" compile "$model" -o "$T/ref.mdpm" -q --learner paper $flags < /dev/null || { bad "mdpm compile $model $flags"; continue; }
     for n in 1 2 3; do
         # shellcheck disable=SC2086
         if ! "$MPIEXEC" -n $n "$MDPM_MPI" compile "$model" -o "$T/mpi.mdpm" -q $flags < /dev/null; then
@@ -72,7 +72,7 @@ echo "$cases" | while IFS='|' read -r model flags; do
 done | tee "$T/log1"
 grep -q '^FAIL' "$T/log1" && fail=1
 # standard output, and the file mdpm compile writes to it
-"$MDPM" compile "$MDPM_EXAMPLES/grid.mdp" -o - -q > "$T/ref.out"
+"$MDPM" compile "$MDPM_EXAMPLES/grid.mdp" -o - -q --learner paper > "$T/ref.out"
 "$MPIEXEC" -n 2 "$MDPM_MPI" compile "$MDPM_EXAMPLES/grid.mdp" -o - -q > "$T/mpi.out" &&
     cmp -s "$T/ref.out" "$T/mpi.out" && echo "ok: -n 2 -o -" || bad "-o - differs"
 

@@ -485,7 +485,7 @@ static void test_text_readers_hostile_bytes(void **state)
 static void test_strerror(void **state)
 {
     (void)state;
-    for (int e = 0; e >= MDPM_ERR_MASS; e--) {
+    for (int e = 0; e >= MDPM_ERR_NO_LEARNER; e--) {
         assert_non_null(mdpm_strerror(e));
         assert_string_not_equal(mdpm_strerror(e), "unknown error");
     }

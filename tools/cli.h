@@ -117,6 +117,7 @@ typedef struct compile_args {
     const char *model_path, *out_path, *ground;
     int quiet, precision, names, store;
     int gamma_given; /* --gamma given: the model's discount: is not the default */
+    int learner;     /* 1: choose the default learner and store it (--learner auto) */
     mdpm_compile_opts o;
     mdpm_parse_opts po;
 } compile_args;

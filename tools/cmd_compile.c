@@ -6,6 +6,7 @@
 #include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
+#include <time.h>
 #include <unistd.h>
 
 #include "cli.h"
@@ -46,6 +47,11 @@ const char compile_options_help[] =
     "  --threads N            worker threads (default: one per CPU); the output is\n"
     "                         bit-identical for every N\n"
     "  --no-names             do not store state/action names in OUT\n"
+    "  --learner L            auto (default): simulate goal tasks on the model and\n"
+    "                         store the kernel and bandwidths that generalize best\n"
+    "                         (the learner section, format 1.2; docs/runtime.md);\n"
+    "                         paper: no learner section, the file of format 1.0/1.1\n"
+    "                         (classify then uses the paper's rule, Eqs. 5-6)\n"
     "  --checkpoint FILE      save the whole state to FILE every N iterations (not\n"
     "                         the model, a ground file or OUT: refused, exit 2)\n"
     "  --checkpoint-every N   N for --checkpoint (default 10; with --solver pi,\n"
@@ -170,7 +176,7 @@ void compile_parse(compile_args *ca, int argc, char **argv, const char *head)
     cli_args a;
     const char *opt, *pos, *model_path = NULL, *out_path = NULL, *ground = "hops";
     int quiet = 0, precision = MDPM_PREC_U16, names = 1, gamma_given = 0;
-    int store = MDPM_STORE_PAIRS;
+    int store = MDPM_STORE_PAIRS, learner = 1;
     mdpm_compile_opts o;
     mdpm_parse_opts po;
     mdpm_compile_opts_default(&o);
@@ -243,6 +249,14 @@ void compile_parse(compile_args *ca, int argc, char **argv, const char *head)
                 cli_usage_error("compile", "--checkpoint-every must be at least 1");
         } else if (cli_is(opt, "--resume", NULL)) {
             o.resume = 1;
+        } else if (cli_is(opt, "--learner", NULL)) {
+            const char *v = cli_value(&a);
+            if (!strcmp(v, "auto"))
+                learner = 1;
+            else if (!strcmp(v, "paper"))
+                learner = 0;
+            else
+                cli_usage_error("compile", "--learner must be auto or paper, got '%s'", v);
         } else if (cli_is(opt, "--no-names", NULL)) {
             names = 0;
         } else if (cli_is(opt, "--ignore-observations", NULL)) {
@@ -267,6 +281,7 @@ void compile_parse(compile_args *ca, int argc, char **argv, const char *head)
     ca->model_path = model_path, ca->out_path = out_path, ca->ground = ground;
     ca->quiet = quiet, ca->precision = precision, ca->names = names, ca->store = store;
     ca->gamma_given = gamma_given;
+    ca->learner = learner;
     ca->o = o, ca->po = po;
 }
 
@@ -338,6 +353,13 @@ void compile_warn(const mdpm_metric *mt)
     }
 }
 
+static double cli_now(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
 int cmd_compile(int argc, char **argv)
 {
     compile_args ca;
@@ -392,6 +414,34 @@ int cmd_compile(int argc, char **argv)
     }
     if (got_signal)
         goto done;
+    if (ca.learner) {
+        mdpm_learner l;
+        uint8_t *lb = NULL;
+        size_t ll = 0;
+        if (!quiet && isatty(2))
+            fputs("mdpm compile: choosing the default learner (simulated goal tasks)...", stderr);
+        double t0 = cli_now();
+        rc = mdpm_learner_choose(ctx, model, mt, NULL, &l);
+        if (!rc)
+            rc = mdpm_learner_attach(ctx, buf, len, &l, &lb, &ll);
+        if (!quiet && isatty(2))
+            fputs("\r\033[K", stderr);
+        if (rc) {
+            mdpm_learner_free(ctx, &l);
+            fprintf(stderr, "mdpm compile: %s\n", mdpm_last_diag(ctx)->message);
+            goto done;
+        }
+        mdpm_buffer_free(ctx, buf, len);
+        buf = lb, len = ll;
+        if (!quiet)
+            fprintf(stderr, "mdpm compile: default learner: the %s kernel (simulated accuracy over "
+                    "%u goal tasks: hops %.3f, pairs %.3f; %.2f s)\n",
+                    l.row[0].member == MDPM_MEMBER_HOPS ? "hops" : "pairs", l.tasks, l.score_hops,
+                    l.score_pairs, cli_now() - t0);
+        mdpm_learner_free(ctx, &l);
+        if (got_signal)
+            goto done;
+    }
     rc = mdpm_write_atomic(ctx, out_path, buf, len);
     if (rc) {
         mdpm_diag_print(ctx, stderr);

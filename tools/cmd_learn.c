@@ -67,10 +67,13 @@ static const char export_help[] =
 /* alpha above this would overflow n_actions * alpha (and print rows of 0) */
 #define ALPHA_MAX 1e200
 
+enum { LEARNER_AUTO, LEARNER_PAPER, LEARNER_HOPS };
+
 typedef struct learn_args {
     const char *metric, *demo, *layout, *svg;
     double sigma, alpha;
-    int sigma_auto, names, strategy;
+    int sigma_auto, sigma_given, alpha_given, names, strategy, learner;
+    mdpm_rt_learner rl; /* what classify and query use (load_learn) */
     uint32_t top;
     uint64_t seed;
 } learn_args;
@@ -97,8 +100,19 @@ static void parse_learn(const char *cmd, const char *help, int argc, char **argv
         } else if (cli_is(opt, "--help", "-h")) {
             fputs(help, stdout);
             exit(EXIT_OK);
+        } else if (cli_is(opt, "--learner", NULL)) {
+            const char *v = cli_value(&a);
+            if (!strcmp(v, "auto"))
+                la->learner = LEARNER_AUTO;
+            else if (!strcmp(v, "paper"))
+                la->learner = LEARNER_PAPER;
+            else if (!strcmp(v, "hops"))
+                la->learner = LEARNER_HOPS;
+            else
+                cli_usage_error(cmd, "--learner must be auto, paper or hops, got '%s'", v);
         } else if (cli_is(opt, "--sigma", NULL)) {
             const char *v = cli_value(&a);
+            la->sigma_given = 1;
             if (!strcmp(v, "auto")) {
                 la->sigma_auto = 1;
             } else {
@@ -109,6 +123,7 @@ static void parse_learn(const char *cmd, const char *help, int argc, char **argv
             }
         } else if (cli_is(opt, "--alpha", NULL)) {
             la->alpha = cli_double(&a, cli_value(&a));
+            la->alpha_given = 1;
             if (!(la->alpha >= 0 && la->alpha <= ALPHA_MAX))
                 cli_usage_error(cmd, "--alpha must be in [0, 1e200], got %g", la->alpha);
         } else if (cli_is(opt, "--names", NULL)) {
@@ -150,6 +165,57 @@ static int load_learn(const char *cmd, mdpm_ctx *ctx, learn_args *la, uint8_t **
         mdpm_diag_print(ctx, stderr);
         return rc == MDPM_ERR_IO || rc == MDPM_ERR_NOMEM ? EXIT_FAIL : EXIT_USAGE;
     }
+    /* The default learner: the file's, unless --sigma or --learner asks
+     * for the paper's rule (exactly the rule of format 1.0/1.1 files). */
+    int from_file = la->learner == LEARNER_HOPS || (la->learner == LEARNER_AUTO && !la->sigma_given);
+    if (from_file && !v->learner) {
+        if (la->learner == LEARNER_HOPS) {
+            fprintf(stderr, "mdpm %s: --learner hops needs a file with a learner section (format 1.2: "
+                    "mdpm compile without --learner paper)\n", cmd);
+            return EXIT_USAGE;
+        }
+        from_file = 0;
+        fprintf(stderr, "mdpm %s: %s has no learner section (format 1.%u): the paper's rule, Eqs. (5)-(6)\n",
+                cmd, cli_esc(la->metric), (unsigned)(v->base[MDPM_OFF_MINOR] | v->base[MDPM_OFF_MINOR + 1] << 8));
+    }
+    if (from_file) {
+        mdpm_rt_learner_of(v, d, &la->rl);
+        if (la->learner == LEARNER_HOPS && la->rl.member != MDPM_MEMBER_HOPS) {
+            la->rl.member = MDPM_MEMBER_HOPS;
+            la->rl.sigma = 1;
+        }
+        if (la->sigma_given)
+            la->rl.sigma = (mdpm_real)la->sigma;
+        if (la->alpha_given)
+            la->rl.alpha = (mdpm_real)la->alpha;
+        if (la->rl.alpha == 0 && d->total == 0) {
+            fprintf(stderr, "mdpm %s: empty demonstration with --alpha 0: nothing to classify from\n", cmd);
+            return EXIT_USAGE;
+        }
+        const uint8_t *q = v->learner;
+        float sp, sh;
+        memcpy(&sp, q + MDPM_LRN_SCORE_PAIRS, 4); /* the host is little-endian or the reader refused */
+        memcpy(&sh, q + MDPM_LRN_SCORE_HOPS, 4);
+        uint32_t k = 0;
+        for (uint32_t i = 0; i < d->len; i++) {
+            uint32_t x = d->samples[i].pair / v->n_actions, seen = 0;
+            for (uint32_t j = 0; j < i && !seen; j++)
+                seen = d->samples[j].pair / v->n_actions == x;
+            k += !seen;
+        }
+        fprintf(stderr, "mdpm %s: learner = %s, sigma %.9g%s, %s prior (alpha %g)%s: mdpm compile "
+                "simulated goal tasks on the model, hops kernel %.3f vs pairs kernel %.3f correct, "
+                "and this sigma for %u demonstrated state%s\n", cmd,
+                la->rl.member == MDPM_MEMBER_HOPS ? "hops kernel (the same action nearby)"
+                                                  : "pairs kernel (the paper's D)",
+                (double)la->rl.sigma, la->rl.member == MDPM_MEMBER_HOPS ? " hops" : "",
+                la->rl.prior == MDPM_PRIOR_LABELS ? "label-frequency" : "uniform", (double)la->rl.alpha,
+                la->learner == LEARNER_HOPS ? " (--learner hops)" : la->sigma_given ? " (--sigma)" : "",
+                (double)sh, (double)sp, k, k == 1 ? "" : "s");
+        return EXIT_OK;
+    }
+    la->rl.member = MDPM_MEMBER_PAIRS;
+    la->rl.prior = MDPM_PRIOR_UNIFORM;
     if (la->sigma_auto) {
         mdpm_sigma_choice c;
         if ((rc = mdpm_sigma_choose(ctx, v, d, la->alpha, &c))) {
@@ -185,6 +251,8 @@ static int load_learn(const char *cmd, mdpm_ctx *ctx, learn_args *la, uint8_t **
         fprintf(stderr, "mdpm %s: empty demonstration with --alpha 0: nothing to classify from\n", cmd);
         return EXIT_USAGE;
     }
+    la->rl.sigma = (mdpm_real)la->sigma;
+    la->rl.alpha = (mdpm_real)la->alpha;
     return EXIT_OK;
 }
 
@@ -217,6 +285,50 @@ static void put_action(const mdpm_rt_metric *v, uint32_t a, int names)
         printf("%u", a);
 }
 
+/* A tie whose actions are one action in effect at x (D = 0 between each
+ * pair: moves into the same wall, a stake above the purse) is no tie to a
+ * user: the lowest index stands for all of them. */
+static int same_in_effect(const mdpm_rt_metric *v, uint32_t x, const mdpm_real *pi)
+{
+    uint32_t na = v->n_actions;
+    mdpm_real top = 0;
+    for (uint32_t a = 0; a < na; a++)
+        top = pi[a] > top ? pi[a] : top;
+    top -= (mdpm_real)MDPM_RT_TIE_TOL;
+    for (uint32_t a = 0; a < na; a++)
+        for (uint32_t b = a + 1; b < na; b++)
+            if (pi[a] >= top && pi[b] >= top && mdpm_rt_pair_dist(v, x * na + a, x * na + b) > 0)
+                return 0;
+    return 1;
+}
+
+/* For the warnings: a near-uniform row, and a demonstrated state whose own
+ * strict-majority label is not among its top actions. */
+static void note_row(const mdpm_rt_metric *v, const mdpm_rt_demo *d, uint32_t x, const mdpm_real *pi,
+                     uint32_t *uniform_rows, uint32_t *outvoted)
+{
+    uint32_t na = v->n_actions, lab = 0, labc = 0, second = 0;
+    mdpm_real hi = 0, lo = 1;
+    for (uint32_t a = 0; a < na; a++) {
+        hi = pi[a] > hi ? pi[a] : hi;
+        lo = pi[a] < lo ? pi[a] : lo;
+    }
+    *uniform_rows += na > 1 && hi - lo < (mdpm_real)0.01;
+    for (uint32_t a = 0; a < na; a++) {
+        uint32_t c = 0;
+        for (uint32_t i = 0; i < d->len; i++)
+            c += d->samples[i].pair == x * na + a ? d->samples[i].count : 0;
+        if (c > labc) {
+            second = labc;
+            labc = c, lab = a;
+        } else if (c > second) {
+            second = c;
+        }
+    }
+    if (labc > second && pi[lab] < hi - (mdpm_real)MDPM_RT_TIE_TOL)
+        (*outvoted)++;
+}
+
 int cmd_classify(int argc, char **argv)
 {
     learn_args la;
@@ -232,6 +344,7 @@ int cmd_classify(int argc, char **argv)
         layout_parse("classify", la.layout, v.n_states, &cols, &rows);
     if (status == EXIT_OK) {
         size_t na = v.n_actions, n = v.n_states;
+        uint32_t uniform_rows = 0, outvoted = 0;
         mdpm_real *nhat = malloc(2 * na * sizeof *nhat), *pi = nhat ? nhat + na : NULL;
         int32_t *act = la.layout ? malloc(n * sizeof *act) : NULL;
         double *top = la.layout ? malloc(n * sizeof *top) : NULL;
@@ -250,13 +363,14 @@ int cmd_classify(int argc, char **argv)
                 putchar('\n');
             }
             for (uint32_t x = 0; x < v.n_states && status == EXIT_OK; x++) {
-                int best = mdpm_rt_classify(&v, &d, (mdpm_real)la.sigma, (mdpm_real)la.alpha, x, nhat, pi);
+                int best = mdpm_rt_classify_with(&v, &d, &la.rl, x, nhat, pi);
                 if (best < 0) {
                     fprintf(stderr, "mdpm classify: %s\n", mdpm_strerror(best));
                     status = EXIT_FAIL;
                     break;
                 }
-                int tie = mdpm_rt_top_count(pi, v.n_actions) > 1;
+                int tie = mdpm_rt_top_count(pi, v.n_actions) > 1 && !same_in_effect(&v, x, pi);
+                note_row(&v, &d, x, pi, &uniform_rows, &outvoted);
                 if (la.layout) {
                     act[x] = tie ? -1 : best;
                     top[x] = (double)pi[best];
@@ -272,6 +386,15 @@ int cmd_classify(int argc, char **argv)
                     printf("\t%.12g", (double)pi[a]);
                 putchar('\n');
             }
+            if (status == EXIT_OK && uniform_rows * 2 > v.n_states)
+                fprintf(stderr, "mdpm classify: warning: %u of %u states have a near-uniform posterior "
+                        "(top and bottom probability within 0.01): the demonstration reaches few states at "
+                        "this sigma; try a larger --sigma or more samples (docs/runtime.md)\n",
+                        uniform_rows, v.n_states);
+            if (status == EXIT_OK && outvoted)
+                fprintf(stderr, "mdpm classify: warning: %u demonstrated state%s outvoted by %s "
+                        "neighbours (its own majority label is not its top action); a smaller --sigma keeps "
+                        "labels\n", outvoted, outvoted == 1 ? " is" : "s are", outvoted == 1 ? "its" : "their");
             if (status == EXIT_OK && la.layout) {
                 for (uint32_t k = 0; k < d.len; k++)
                     mark[d.samples[k].pair / v.n_actions] = 1;
@@ -317,7 +440,7 @@ int cmd_query(int argc, char **argv)
         uint32_t k = la.top ? (la.top < v.n_states ? la.top : v.n_states) : 1;
         uint32_t *xs = malloc(k * sizeof *xs);
         double *sc = malloc(k * sizeof *sc);
-        int got = xs && sc ? mdpm_query_top(ctx, &v, &d, la.strategy, la.sigma, la.alpha, la.seed, k, xs, sc)
+        int got = xs && sc ? mdpm_query_top_with(ctx, &v, &d, la.strategy, &la.rl, la.seed, k, xs, sc)
                            : MDPM_ERR_NOMEM;
         if (got < 0) {
             fprintf(stderr, "mdpm query: %s\n", mdpm_strerror(got));

@@ -424,9 +424,73 @@ int mdpm_query_top(mdpm_ctx *ctx, const mdpm_rt_metric *m, const mdpm_rt_demo *d
                    double sigma, double alpha, uint64_t seed, uint32_t k, uint32_t *states,
                    double *scores);
 
+/* mdpm_query_top() with a learner (mdpm_rt_learner_of(), or the paper's
+ * member and prior, which is mdpm_query_top() itself).  The eer update adds
+ * the learner's kernel; with the label prior it leaves the prior as it is
+ * (alpha is small beside a kernel). */
+int mdpm_query_top_with(mdpm_ctx *ctx, const mdpm_rt_metric *m, const mdpm_rt_demo *d, int strategy,
+                        const mdpm_rt_learner *l, uint64_t seed, uint32_t k, uint32_t *states,
+                        double *scores);
+
 /* The first state of mdpm_query_top(). */
 int mdpm_query(mdpm_ctx *ctx, const mdpm_rt_metric *m, const mdpm_rt_demo *d, int strategy,
                double sigma, double alpha, uint64_t seed, uint32_t *state);
+
+/* ------------------------------------------------------ the default learner */
+
+/*
+ * The compiler's choice of the default learner (docs/runtime.md, "The
+ * default learner"; lib/host/learner.c).  From the model alone -- its
+ * rewards are not read -- it draws `tasks` goal tasks (reward 1 in one
+ * uniformly drawn state), solves each by value iteration (gamma = the
+ * metric's, clamped to [0.5, 0.95]), draws demonstrations of 5, 10, 20, 40
+ * and 70 % of the non-absorbing states labelled with optimal actions, and
+ * scores six candidates on up to eval_max of the states each leaves out:
+ * the pairs kernel exp(-D/sigma) at sigma = 0.2, 1, 3 times the median d*,
+ * and the hops kernel [a = b] exp(-h/sigma) at sigma = 0.3, 1, 3 hops, both
+ * with the label-frequency prior (alpha = 1e-3).  The member is the one whose
+ * best bandwidths score higher averaged over the sizes; each size's row then
+ * takes that member's best bandwidth.  Deterministic for a given seed.
+ */
+typedef struct mdpm_learner_opts {
+    uint32_t tasks;    /* default 24 */
+    uint64_t seed;     /* default 1 */
+    uint32_t eval_max; /* states scored per demonstration, default 256 */
+} mdpm_learner_opts;
+
+void mdpm_learner_opts_default(mdpm_learner_opts *o);
+
+typedef struct mdpm_learner_row {
+    uint32_t k_max;  /* demonstrations of at most k_max distinct states */
+    uint32_t member; /* enum mdpm_member (mdpm_rt.h) */
+    double sigma;
+    double score;    /* simulated accuracy of this row's choice */
+} mdpm_learner_row;
+
+typedef struct mdpm_learner {
+    uint32_t rows;
+    mdpm_learner_row row[MDPM_LRN_ROWS_MAX];
+    uint32_t prior;                 /* enum mdpm_prior */
+    double alpha;
+    uint32_t tasks;
+    double score_pairs, score_hops; /* each member's simulated accuracy */
+    uint32_t n_states, hop_max;
+    uint32_t *hops;                 /* hop counts, strict upper triangle (owned) */
+} mdpm_learner;
+
+/* Choose (opts NULL: defaults).  mt must hold D (both stores' compiles do). */
+int mdpm_learner_choose(mdpm_ctx *ctx, const mdpm_model *model, const mdpm_metric *mt,
+                        const mdpm_learner_opts *opts, mdpm_learner *out);
+void mdpm_learner_free(mdpm_ctx *ctx, mdpm_learner *l);
+
+/*
+ * A copy of the encoded file `buf` with the learner section appended
+ * (format 1.2: flag LEARNER, 11 directory entries, minor 2, new CRC);
+ * *out from the context allocator (mdpm_buffer_free).  MDPM_ERR_INVAL for
+ * a file that already has one or is not of the learner's model.
+ */
+int mdpm_learner_attach(mdpm_ctx *ctx, const uint8_t *buf, size_t len, const mdpm_learner *l,
+                        uint8_t **out, size_t *out_len);
 
 /* ------------------------------------------------------------- file output */
 

@@ -22,13 +22,15 @@
 #define MDPM_MAGIC_BYTES "\x89MDPM\r\n\x1a"
 
 #define MDPM_FORMAT_MAJOR 1u /* readers refuse any other major */
-#define MDPM_FORMAT_MINOR 1u /* readers accept any minor of their major */
+#define MDPM_FORMAT_MINOR 2u /* readers accept any minor of their major */
 /* The minor a writer puts in a file is the smallest that has every feature
  * the file uses: pairs-store files are 1.0 (byte for byte as before), the
  * states store (MDPM_FLAG_STATES) and policy-iteration files
  * (MDPM_FLAG_POLICY_ITERATION) are 1.1. */
 #define MDPM_FORMAT_MINOR_PAIRS 0u
 #define MDPM_FORMAT_MINOR_STATES 1u
+/* A file with a learner section (MDPM_FLAG_LEARNER) is 1.2. */
+#define MDPM_FORMAT_MINOR_LEARNER 2u
 
 #define MDPM_ENDIAN_TAG 0x01020304u /* u32 self-test: reads 0x04030201 if swapped */
 #define MDPM_FLOAT_TAG_BITS 0x43B94000u /* f32 370.5: catches non-IEEE floats */
@@ -72,6 +74,9 @@
 /* States store: the directory has 10 entries (kinds 1..10). */
 #define MDPM_SECTION_COUNT_STATES 10u
 #define MDPM_HEADER_BYTES_STATES 288u /* 128 + 10 * 16 */
+/* With MDPM_FLAG_LEARNER: 11 entries (entries 4-9 empty in a pairs store). */
+#define MDPM_SECTION_COUNT_LEARNER 11u
+#define MDPM_HEADER_BYTES_LEARNER 304u /* 128 + 11 * 16 */
 #define MDPM_ALIGN 8u
 
 /* Section kinds; entry i of the directory must have kind i + 1. */
@@ -88,6 +93,21 @@
 #define MDPM_SECTION_MASSES 10u /* T probability codes of w_mass bytes */
 
 /* The store-parameters section (offsets inside it). */
+/* The learner section (kind 11, format 1.2). */
+#define MDPM_SECTION_LEARNER 11u
+#define MDPM_LRN_ROWS 0 /* u32 R, 1..MDPM_LRN_ROWS_MAX */
+#define MDPM_LRN_HOP_MAX 4 /* u32 H >= 1: the largest hop code */
+#define MDPM_LRN_HOP_BYTES 8 /* u8: 1, 2 or 4 */
+#define MDPM_LRN_PRIOR 9 /* u8: 0 alpha per action, 1 label frequencies */
+#define MDPM_LRN_TASKS 10 /* u16: simulated tasks (informational) */
+#define MDPM_LRN_ALPHA 12 /* f32 >= 0 */
+#define MDPM_LRN_SCORE_PAIRS 16 /* f32 in [0,1] (informational) */
+#define MDPM_LRN_SCORE_HOPS 20 /* f32 in [0,1] (informational) */
+#define MDPM_LRN_RESERVED 24 /* 8 bytes, zero */
+#define MDPM_LRN_HEAD_BYTES 32u
+#define MDPM_LRN_ROW_BYTES 16u /* u32 k_max, u32 member, f32 sigma, f32 score */
+#define MDPM_LRN_ROWS_MAX 8u
+
 #define MDPM_PARAMS_BYTES 56u
 #define MDPM_PAR_MAX_SUPPORT 0 /* u32 K: largest row support, 1..n */
 #define MDPM_PAR_SUCCESSORS 4 /* u32 T: successors in all rows, N..N*K */
@@ -112,7 +132,8 @@
 #define MDPM_FLAG_CONVERGED 0x4u /* stopped by tolerance, not by max-iter */
 #define MDPM_FLAG_POLICY_ITERATION 0x8u /* computed by policy iteration (--solver pi) */
 #define MDPM_FLAG_STATES 0x10u /* states store: d*, d0, rewards, rows; no D */
-#define MDPM_FLAG_ALL 0x1Fu
+#define MDPM_FLAG_LEARNER 0x20u /* learner section: directory entry 10, kind 11 */
+#define MDPM_FLAG_ALL 0x3Fu
 
 /* Quantization ceilings. */
 #define MDPM_U16_MAX 65535u

@@ -78,7 +78,8 @@ enum mdpm_error {
     MDPM_ERR_STORE = -24,     /* a states-store file given to mdpm_rt_open() */
     MDPM_ERR_ROWS = -25,      /* transition row table malformed (starts, counts) */
     MDPM_ERR_SUCCESSOR = -26, /* successor index out of range, repeated or unsorted */
-    MDPM_ERR_MASS = -27       /* transition probabilities zero or not summing to 1 */
+    MDPM_ERR_MASS = -27,      /* transition probabilities zero or not summing to 1 */
+    MDPM_ERR_NO_LEARNER = -28 /* the file holds no learner section (format 1.2) */
 };
 
 /* A short English sentence for an error code; never NULL. */
@@ -116,6 +117,8 @@ typedef struct mdpm_rt_metric {
      * solver that mdpm_rt_open_states() installs; NULL for a pairs store. */
     mdpm_real (*pair_fn)(const struct mdpm_rt_metric *m, uint32_t i, uint32_t j);
     void *states;             /* the solver's state, inside the caller's workspace */
+    /* The learner section (MDPM_FLAG_LEARNER, format 1.2), or NULL. */
+    const uint8_t *learner;
 } mdpm_rt_metric;
 
 /*
@@ -277,6 +280,68 @@ int mdpm_rt_query(const mdpm_rt_metric *m, const mdpm_rt_demo *d, mdpm_real sigm
 /* Workspace in bytes that mdpm_rt_query() needs for this metric
  * (n_actions mdpm_real values). */
 size_t mdpm_rt_workspace(const mdpm_rt_metric *m);
+
+/* --------------------------------------------------- the default learner */
+
+/*
+ * The default learner (docs/runtime.md, "The default learner";
+ * lib/rt/learner.c, a separate object).  `mdpm compile` simulates tasks on
+ * the model and stores in the file which kernel generalizes best there and
+ * its bandwidth for each demonstration size (the learner section, format
+ * 1.2).  Two members:
+ *
+ *   MDPM_MEMBER_PAIRS  the paper's kernel on state-action pairs:
+ *     nhat[a] = sum_i exp(-D((x,a),(x_i,b_i))/sigma) n_i + alpha_a
+ *   MDPM_MEMBER_HOPS   "the same action nearby": a kernel on hop distances
+ *     in the model's graph, h(x,y) from the learner section, with action
+ *     identity:
+ *     nhat[a] = sum_{i: b_i = a} exp(-h(x,x_i)/sigma) n_i + alpha_a
+ *
+ * and two priors: MDPM_PRIOR_UNIFORM, alpha_a = alpha (Eq. 5's), and
+ * MDPM_PRIOR_LABELS, alpha_a = alpha m (c_a + 1/m) / (c + 1), c_a the
+ * demonstrated occurrences of a and c their total: where no kernel
+ * reaches, the most frequent label instead of a tie.
+ */
+enum mdpm_member { MDPM_MEMBER_PAIRS = 0, MDPM_MEMBER_HOPS = 1 };
+enum mdpm_prior { MDPM_PRIOR_UNIFORM = 0, MDPM_PRIOR_LABELS = 1 };
+
+typedef struct mdpm_rt_learner {
+    uint32_t member;  /* enum mdpm_member */
+    uint32_t prior;   /* enum mdpm_prior */
+    mdpm_real sigma;  /* > 0: D units (pairs) or hops (hops) */
+    mdpm_real alpha;  /* >= 0 */
+} mdpm_rt_learner;
+
+/*
+ * The file's learner for demonstration `d`: the row of its table for the
+ * number of distinct demonstrated states (O(len^2) comparisons, no
+ * storage).  MDPM_ERR_NO_LEARNER for a file without a learner section
+ * (format 1.0/1.1, or compiled with --learner paper): use
+ * mdpm_rt_classify() with the paper's parameters then.
+ */
+int mdpm_rt_learner_of(const mdpm_rt_metric *m, const mdpm_rt_demo *d, mdpm_rt_learner *l);
+
+/* Hop distance h(x,y) from the learner section (0 without one, or x == y);
+ * pairs with no path are at the section's hop_max.  No checks. */
+uint32_t mdpm_rt_hops(const mdpm_rt_metric *m, uint32_t x, uint32_t y);
+
+/* The learner's kernel between pairs i = x*m + a and j = y*m + b:
+ * exp(-D(i,j)/sigma), or [a == b] exp(-h(x,y)/sigma).  No checks. */
+mdpm_real mdpm_rt_kernel(const mdpm_rt_metric *m, const mdpm_rt_learner *l, uint32_t i, uint32_t j);
+
+/*
+ * mdpm_rt_classify() with a learner: nhat and pi as there.  Errors:
+ * MDPM_ERR_RANGE (state), MDPM_ERR_INVAL (sigma, alpha, member or prior
+ * out of range; alpha = 0 with an empty demonstration), MDPM_ERR_NO_LEARNER
+ * (the hops member on a file without a learner section).  With the pairs
+ * member and the uniform prior it computes exactly mdpm_rt_classify().
+ */
+int mdpm_rt_classify_with(const mdpm_rt_metric *m, const mdpm_rt_demo *d, const mdpm_rt_learner *l,
+                          uint32_t state, mdpm_real *nhat, mdpm_real *pi);
+
+/* mdpm_rt_query() with a learner; work as there. */
+int mdpm_rt_query_with(const mdpm_rt_metric *m, const mdpm_rt_demo *d, const mdpm_rt_learner *l,
+                       void *work);
 
 /*
  * exp(-x) for x >= 0 without libm.  Relative error at most 2^-51 with

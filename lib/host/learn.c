@@ -494,14 +494,24 @@ static void eligible(const mdpm_rt_metric *m, const mdpm_rt_demo *d, uint8_t *ok
         ok[x] = left ? ok[x] == 1 : informative ? ok[x] != 0 : 1;
 }
 
+/* The learner's kernel in double, as the eer update adds it: for the
+ * paper's member exactly the expression the query always used. */
+static double kernel(const mdpm_rt_metric *m, const mdpm_rt_learner *l, uint32_t i, uint32_t j)
+{
+    if (l->member == MDPM_MEMBER_PAIRS)
+        return exp(-(double)mdpm_rt_pair_dist(m, i, j) / (double)l->sigma);
+    uint32_t na = m->n_actions;
+    return i % na == j % na ? exp(-(double)mdpm_rt_hops(m, i / na, j / na) / (double)l->sigma) : 0;
+}
+
 /* One-step expected error reduction: the model's expected number of
  * misclassified states, sum_y (1 - max_b pi(y,b)), now minus its
  * expectation after the answer at x, the answer drawn from the model's own
  * posterior pi(x,.).  An answer (x,a) adds exp(-D((y,b),(x,a))/sigma) to
  * every nhat(y,b), so the update is exact without reclassifying.  Cost
  * O((n m)^2) kernels per call; n m values of scratch. */
-static int eer_scores(mdpm_ctx *ctx, const mdpm_rt_metric *m, const mdpm_rt_demo *d, double sigma,
-                      double alpha, const uint8_t *ok, double *score)
+static int eer_scores(mdpm_ctx *ctx, const mdpm_rt_metric *m, const mdpm_rt_demo *d,
+                      const mdpm_rt_learner *l, const uint8_t *ok, double *score)
 {
     uint32_t n = m->n_states, na = m->n_actions;
     size_t N = (size_t)n * na, bytes = (N + 2 * (size_t)n + na) * sizeof(double) +
@@ -513,7 +523,7 @@ static int eer_scores(mdpm_ctx *ctx, const mdpm_rt_metric *m, const mdpm_rt_demo
     mdpm_real *rn = (mdpm_real *)(void *)(k + na), *rp = rn + na;
     double base = 0;
     for (uint32_t y = 0; y < n; y++) {
-        int rc = mdpm_rt_classify(m, d, (mdpm_real)sigma, (mdpm_real)alpha, y, rn, rp);
+        int rc = mdpm_rt_classify_with(m, d, l, y, rn, rp);
         if (rc < 0) {
             mdpm__free(ctx, nh, bytes);
             return rc;
@@ -542,8 +552,7 @@ static int eer_scores(mdpm_ctx *ctx, const mdpm_rt_metric *m, const mdpm_rt_demo
             for (uint32_t y = 0; y < n; y++) {
                 double t = tot[y], top = 0;
                 for (uint32_t b = 0; b < na; b++) {
-                    k[b] = nh[(size_t)y * na + b] +
-                           exp(-(double)mdpm_rt_pair_dist(m, y * na + b, (uint32_t)j) / sigma);
+                    k[b] = nh[(size_t)y * na + b] + kernel(m, l, y * na + b, (uint32_t)j);
                     t += k[b] - nh[(size_t)y * na + b];
                     top = k[b] > top ? k[b] : top;
                 }
@@ -561,7 +570,19 @@ int mdpm_query_top(mdpm_ctx *ctx, const mdpm_rt_metric *m, const mdpm_rt_demo *d
                    double sigma, double alpha, uint64_t seed, uint32_t k, uint32_t *states,
                    double *scores)
 {
+    mdpm_rt_learner l = {MDPM_MEMBER_PAIRS, MDPM_PRIOR_UNIFORM, (mdpm_real)sigma, (mdpm_real)alpha};
+    if (!(sigma > 0 && sigma < INFINITY) && strategy != MDPM_QUERY_RANDOM &&
+        strategy != MDPM_QUERY_PERMUTATION)
+        return MDPM_ERR_INVAL;
+    return mdpm_query_top_with(ctx, m, d, strategy, &l, seed, k, states, scores);
+}
+
+int mdpm_query_top_with(mdpm_ctx *ctx, const mdpm_rt_metric *m, const mdpm_rt_demo *d, int strategy,
+                        const mdpm_rt_learner *l, uint64_t seed, uint32_t k, uint32_t *states,
+                        double *scores)
+{
     uint32_t n = m->n_states;
+    double sigma = (double)l->sigma;
     if (strategy < MDPM_QUERY_VARIANCE || strategy > MDPM_QUERY_RUNTIME)
         return MDPM_ERR_INVAL;
     if (strategy == MDPM_QUERY_RUNTIME) {
@@ -569,11 +590,11 @@ int mdpm_query_top(mdpm_ctx *ctx, const mdpm_rt_metric *m, const mdpm_rt_demo *d
         void *work = mdpm__alloc(ctx, mdpm_rt_workspace(m));
         if (!work)
             return MDPM_ERR_NOMEM;
-        int rc = mdpm_rt_query(m, d, (mdpm_real)sigma, (mdpm_real)alpha, work);
+        int rc = mdpm_rt_query_with(m, d, l, work);
         if (rc >= 0 && k > 0) {
             states[0] = (uint32_t)rc;
             if (scores) {
-                int r = mdpm_rt_classify(m, d, (mdpm_real)sigma, (mdpm_real)alpha, (uint32_t)rc, work, NULL);
+                int r = mdpm_rt_classify_with(m, d, l, (uint32_t)rc, work, NULL);
                 scores[0] = r < 0 ? NAN : (double)mdpm_rt_variance(work, m->n_actions);
             }
         }
@@ -594,7 +615,7 @@ int mdpm_query_top(mdpm_ctx *ctx, const mdpm_rt_metric *m, const mdpm_rt_demo *d
     int rc = MDPM_OK, sampled = strategy == MDPM_QUERY_RANDOM || strategy == MDPM_QUERY_BIASED;
     uint64_t rs = seed;
     if (strategy == MDPM_QUERY_EER) {
-        rc = eer_scores(ctx, m, d, sigma, alpha, ok, w);
+        rc = eer_scores(ctx, m, d, l, ok, w);
     } else if (strategy == MDPM_QUERY_PERMUTATION) {
         /* Fisher-Yates on the state list; the score is n minus the position,
          * so the first eligible state of the permutation wins.  The
@@ -625,7 +646,7 @@ int mdpm_query_top(mdpm_ctx *ctx, const mdpm_rt_metric *m, const mdpm_rt_demo *d
                 w[x] = 1 / dens;
             } else {
                 mdpm_real *nhat = work;
-                int r = mdpm_rt_classify(m, d, (mdpm_real)sigma, (mdpm_real)alpha, x, nhat, NULL);
+                int r = mdpm_rt_classify_with(m, d, l, x, nhat, NULL);
                 if (r < 0)
                     rc = r;
                 else

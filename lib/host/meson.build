@@ -12,7 +12,7 @@ mdpm_compiler_parts = files('compile.c', 'lpterm.c', 'anchor.c', 'store.c', 'poo
   'compile_int.h')
 # The policy-iteration solver's files (pi_int.h), likewise one unit, pi_all.c.
 mdpm_pi_parts = files('pi.c', 'pi_rows.c', 'pi_jobs.c', 'pi_eval.c', 'pi_prepass.c', 'pi_ckpt.c', 'pi_int.h', 'ckpt_head.h')
-mdpm_src = files('part.c', 'ctx.c', 'scan.c', 'model.c', 'model_build.c', 'pomdp.c', 'ground.c', 'compile_all.c', 'kantorovich.c', 'transport.c', 'pi_all.c', 'file.c', 'learn.c', 'gen.c', 'text.c', 'ckpt_io.c')
+mdpm_src = files('part.c', 'ctx.c', 'scan.c', 'model.c', 'model_build.c', 'pomdp.c', 'ground.c', 'compile_all.c', 'kantorovich.c', 'transport.c', 'pi_all.c', 'file.c', 'learn.c', 'learner.c', 'gen.c', 'text.c', 'ckpt_io.c')
 mdpm_lib = static_library('mdpm', mdpm_src, mdpm_config_h,
   include_directories : inc,
   dependencies : [glpk_dep, m_dep, thread_dep],

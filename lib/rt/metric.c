@@ -94,6 +94,67 @@ static int names_check(const uint8_t *p, uint32_t len, uint32_t want)
     return count == want ? MDPM_OK : MDPM_ERR_NAMES;
 }
 
+/* Check 11 of formats/mdpm-metric.md: the learner section (entry 10) and,
+ * in a pairs store, the empty entries 4-9 before it.  *out is the payload. */
+static int learner_check(const uint8_t *p, uint32_t hdr, uint32_t size, uint32_t n, uint32_t st,
+                         const uint8_t **out)
+{
+    if (hdr < MDPM_HEADER_BYTES_LEARNER)
+        return MDPM_ERR_HEADER;
+    uint32_t off[MDPM_SECTION_COUNT_LEARNER], sl[MDPM_SECTION_COUNT_LEARNER];
+    for (uint32_t i = 0; i < MDPM_SECTION_COUNT_LEARNER; i++) {
+        const uint8_t *e = p + MDPM_OFF_SECTIONS + i * MDPM_SECTION_ENTRY_BYTES;
+        off[i] = ld32(e + MDPM_SEC_OFFSET);
+        sl[i] = ld32(e + MDPM_SEC_LENGTH);
+        if (i < MDPM_SECTION_COUNT || (st && i < MDPM_SECTION_COUNT_STATES))
+            continue; /* checked by the directory loop above, or by states.c */
+        if (ld32(e + MDPM_SEC_KIND) != i + 1u || ld32(e + MDPM_SEC_RESERVED) != 0)
+            return MDPM_ERR_HEADER;
+        if (i < MDPM_SECTION_COUNT_STATES && (off[i] || sl[i]))
+            return MDPM_ERR_OFFSET;
+    }
+    uint32_t lo = off[10], len = sl[10];
+    if (lo % MDPM_ALIGN)
+        return MDPM_ERR_ALIGN;
+    if (lo < hdr || lo > size || len > size - lo)
+        return MDPM_ERR_OFFSET;
+    for (uint32_t i = 0; i < MDPM_SECTION_COUNT_STATES; i++)
+        if (sl[i] && lo < off[i] + sl[i] && off[i] < lo + len)
+            return MDPM_ERR_OVERLAP;
+    if (len < MDPM_LRN_HEAD_BYTES)
+        return MDPM_ERR_SIZE;
+    const uint8_t *q = p + lo;
+    uint32_t rows = ld32(q + MDPM_LRN_ROWS), hmax = ld32(q + MDPM_LRN_HOP_MAX);
+    uint32_t hb = q[MDPM_LRN_HOP_BYTES], tri;
+    if (rows == 0 || rows > MDPM_LRN_ROWS_MAX || hmax == 0 || (hb != 1 && hb != 2 && hb != 4) ||
+        q[MDPM_LRN_PRIOR] > 1 || ld64(q + MDPM_LRN_RESERVED))
+        return MDPM_ERR_HEADER;
+    if (tri_bytes(n, hb, &tri) || len != MDPM_LRN_HEAD_BYTES + MDPM_LRN_ROW_BYTES * rows + tri)
+        return MDPM_ERR_SIZE;
+    /* scores in [0,1]: non-negative floats order like their bits */
+    if (!f32_ok(ld32(q + MDPM_LRN_ALPHA)) || ld32(q + MDPM_LRN_SCORE_PAIRS) > 0x3F800000u ||
+        ld32(q + MDPM_LRN_SCORE_HOPS) > 0x3F800000u)
+        return MDPM_ERR_VALUE;
+    uint32_t prev = 0;
+    for (uint32_t r = 0; r < rows; r++) {
+        const uint8_t *w = q + MDPM_LRN_HEAD_BYTES + MDPM_LRN_ROW_BYTES * r;
+        uint32_t k = ld32(w), sg = ld32(w + 8);
+        if ((r && k <= prev) || ld32(w + 4) > 1 || !f32_ok(sg) || sg == 0 || ld32(w + 12) > 0x3F800000u)
+            return MDPM_ERR_VALUE;
+        prev = k;
+    }
+    if (prev != 0xFFFFFFFFu)
+        return MDPM_ERR_VALUE;
+    const uint8_t *h = q + MDPM_LRN_HEAD_BYTES + MDPM_LRN_ROW_BYTES * rows;
+    for (uint32_t i = 0; i < tri; i += hb) {
+        uint32_t v = hb == 1 ? h[i] : hb == 2 ? ld16(h + i) : ld32(h + i);
+        if (v > hmax)
+            return MDPM_ERR_VALUE;
+    }
+    *out = q;
+    return MDPM_OK;
+}
+
 /* The common part of both stores.  With states == 0 a states-store file
  * is refused (MDPM_ERR_STORE) after every check this reader makes has
  * passed; with states == 1 it is accepted and its own sections are left
@@ -198,6 +259,12 @@ int mdpm__rt_open(mdpm_rt_metric *m, const void *buf, size_t len, int states)
         return MDPM_ERR_NAMES;
     }
 
+    const uint8_t *lrn = 0;
+    if (flags & MDPM_FLAG_LEARNER) {
+        if ((rc = learner_check(p, hdr, size, n, st, &lrn)))
+            return rc;
+    }
+
     if (prec == MDPM_PREC_F32) {
         for (uint32_t s = 0; s < 2; s++)
             for (uint32_t i = 0; i < slen[s]; i += 4)
@@ -226,6 +293,7 @@ int mdpm__rt_open(mdpm_rt_metric *m, const void *buf, size_t len, int states)
     m->action_names_len = slen[3];
     m->pair_fn = 0;
     m->states = 0;
+    m->learner = lrn;
     return MDPM_OK;
 }
 

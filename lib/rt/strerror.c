@@ -2,7 +2,7 @@
  * index, keeps them in .rodata without a table of pointers. */
 #include "mdpm/mdpm_rt.h"
 
-/* The sentences for 0, -1, ..., MDPM_ERR_MASS in order, then the one for
+/* The sentences for 0, -1, ..., MDPM_ERR_NO_LEARNER in order, then the one for
  * any other code. */
 static const char texts[] =
     "success\0"
@@ -33,12 +33,13 @@ static const char texts[] =
     "bad transition rows\0"
     "bad successor index\0"
     "probabilities do not sum to 1\0"
+    "no learner section\0"
     "unknown error";
 
 const char *mdpm_strerror(int err)
 {
     const char *s = texts;
-    unsigned k = err <= 0 && err >= MDPM_ERR_MASS ? (unsigned)-err : (unsigned)-MDPM_ERR_MASS + 1u;
+    unsigned k = err <= 0 && err >= MDPM_ERR_NO_LEARNER ? (unsigned)-err : (unsigned)-MDPM_ERR_NO_LEARNER + 1u;
     while (k--)
         while (*s++ != 0) {
         }
