@@ -51,6 +51,7 @@ test('bench-models', executable('test_bench_models', files('test_bench_models.c'
 
 sh = find_program('sh')
 test('cli', sh, args : [files('cli_test.sh')], env : test_env, timeout : 300, is_parallel : false)
+test('score', sh, args : [files('score_test.sh')], env : test_env, timeout : 300, is_parallel : false)
 # every hostile byte in every input of every command: nothing raw on a terminal
 test('text', find_program('python3'), args : [files('text_test.py')], env : test_env, timeout : 900)
 

@@ -19,11 +19,21 @@ static const char score_help[] =
     "value iteration (as 'mdpm solve': |V - V*| <= 1e-10) with its own rewards and\n"
     "its discount (0.95 when the file has no discount line; --gamma G in [0,1)\n"
     "overrides).  A state is correct when its action is one of its optimal actions\n"
-    "(within 1e-7 of the best Q); '?' (a tie) is never correct.  Prints TSV:\n"
+    "(within 1e-7 of the best Q).  At a state where every action is optimal (an\n"
+    "absorbing goal, say) every answer is correct, '?' (a tie) included; elsewhere\n"
+    "'?' is never correct.  Prints TSV:\n"
     "  all             RATE   over every state\n"
     "  undemonstrated  RATE   with --demo, over the states DEMO does not show\n"
     "                         (nan when it shows them all)\n"
-    "RATE is in [0,1].  MODEL must have rewards (R: lines).\n"
+    "then two rates to compare with, over the undemonstrated states with --demo,\n"
+    "else over every state:\n"
+    "  best-constant   RATE  ACTION   the best single action played at every one\n"
+    "                         of those states (the lowest index among equals)\n"
+    "  uniform-random  RATE   the expected rate of a uniformly random action: the\n"
+    "                         mean of |optimal actions| / (number of actions)\n"
+    "(nan, and ACTION -, when DEMO shows every state).  ACTION is a name, or an\n"
+    "index when MODEL names no actions.  RATE is in [0,1].  MODEL must have\n"
+    "rewards (R: lines).\n"
     "  --layout CxR  then print the policy and an optimal policy as grids of arrows\n"
     "                (see 'mdpm classify --help'); --svg FILE draws the policy\n"
     "  --ignore-observations  accept a POMDP file and score its underlying MDP\n"
@@ -233,9 +243,10 @@ int cmd_score(int argc, char **argv)
     int32_t *act = malloc(n * sizeof *act), *best = malloc(n * sizeof *best);
     double *top = malloc(n * sizeof *top), *Q = malloc(N * sizeof *Q), *V = calloc(n, sizeof *V);
     uint8_t *optset = malloc(N ? N : 1), *mark = calloc(n ? n : 1, 1);
+    uint32_t *hits = calloc(m ? m : 1, sizeof *hits);
     xp_mdp x;
     memset(&x, 0, sizeof x);
-    if (status == EXIT_OK && (!act || !best || !top || !Q || !V || !optset || !mark)) {
+    if (status == EXIT_OK && (!act || !best || !top || !Q || !V || !optset || !mark || !hits)) {
         fprintf(stderr, "mdpm score: out of memory\n");
         status = EXIT_FAIL;
     }
@@ -273,17 +284,36 @@ int cmd_score(int argc, char **argv)
     }
     if (status == EXIT_OK) {
         xp_optimal_set(n, m, Q, XP_TIE_TOL, optset);
-        uint32_t ok = 0, ok_u = 0, un = 0;
+        /* un, ok_u, hits, n_opt: over the undemonstrated states, which
+         * are every state without --demo (mark stays 0) */
+        uint32_t ok = 0, ok_u = 0, un = 0, top_a = 0;
+        size_t n_opt = 0;
         for (uint32_t s = 0; s < n; s++) {
-            int c = act[s] >= 0 && optset[(size_t)s * m + (uint32_t)act[s]];
+            const uint8_t *o = optset + (size_t)s * m;
+            uint32_t k = 0;
+            for (uint32_t b = 0; b < m; b++)
+                k += o[b];
+            /* every action optimal: any answer is, '?' included */
+            int c = k == m || (act[s] >= 0 && o[act[s]]);
             ok += c;
-            if (!mark[s])
-                un++, ok_u += c;
+            if (!mark[s]) {
+                un++, ok_u += c, n_opt += k;
+                for (uint32_t b = 0; b < m; b++)
+                    hits[b] += o[b];
+            }
             best[s] = (int32_t)xp_greedy(m, Q + (size_t)s * m);
         }
+        for (uint32_t b = 1; b < m; b++)
+            if (hits[b] > hits[top_a])
+                top_a = b;
+        char num[16];
+        snprintf(num, sizeof num, "%u", top_a);
         printf("all\t%.9g\n", n ? (double)ok / n : 0);
         if (demo)
             printf("undemonstrated\t%.9g\n", un ? (double)ok_u / un : NAN);
+        printf("best-constant\t%.9g\t%s\n", un ? (double)hits[top_a] / un : NAN,
+               !un ? "-" : mdl->action_names ? cli_esc(mdl->action_names[top_a]) : num);
+        printf("uniform-random\t%.9g\n", un ? (double)n_opt / ((double)un * m) : NAN);
         if (layout) {
             layout_policy lp = {n, m, (const char *const *)mdl->action_names, act, demo ? mark : NULL, top};
             printf("\npolicy (%u of %u states optimal)\n", ok, n);
@@ -300,7 +330,7 @@ int cmd_score(int argc, char **argv)
         }
     }
     xp_mdp_free(&x);
-    free(act), free(best), free(top), free(Q), free(V), free(optset), free(mark);
+    free(act), free(best), free(top), free(Q), free(V), free(optset), free(mark), free(hits);
     mdpm_model_free(ctx, mdl);
     mdpm_ctx_free(ctx);
     return status;
