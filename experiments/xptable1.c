@@ -267,8 +267,12 @@ static int model_demo(const xp_run_opts *o, mdpm_ctx *ctx, const mdpm_model *mdl
             fprintf(stderr, "mdpm experiment model: %s\n", mdpm_strerror(rc));
             goto out;
         }
-        /* a tie is no decision, as `mdpm score` counts classify's '?' */
-        int c = mdpm_rt_top_count(nhat + m, m) == 1 && tr.opt[(size_t)s * m + (uint32_t)b];
+        /* as `mdpm score`: every answer is right where every action is
+         * optimal; elsewhere a tie ('?') is no decision */
+        uint32_t k = 0;
+        for (uint32_t a = 0; a < m; a++)
+            k += tr.opt[(size_t)s * m + a];
+        int c = k == m || (mdpm_rt_top_count(nhat + m, m) == 1 && tr.opt[(size_t)s * m + (uint32_t)b]);
         ok += c;
         if (!seen[s])
             un++, ok_u += c;

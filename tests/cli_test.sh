@@ -304,13 +304,13 @@ awk -F'\t' 'NR > 1 { s = 0; for (i = 3; i <= NF; i++) s += $i; if (s < 1 - 1e-9 
 printf 'r0c0 east\nr1c2 south\nr3c0 east\n' >"$T/grid.demo"
 "$MDPM" classify "$T/grid.mdpm" "$T/grid.demo" --names >"$T/pol" 2>/dev/null
 "$MDPM" solve "$EX/grid.mdp" --gamma 0.95 >"$T/sol" 2>/dev/null
-wantsc=$(awk -F'\t' 'FNR == 1 { next } NR == FNR { opt[$1] = "," $NF ","; next }
-    { n++; if (index(opt[$1], "," $2 ",")) c++; if ($1 != "r0c0" && $1 != "r1c2" && $1 != "r3c0") { u++; if (index(opt[$1], "," $2 ",")) cu++ } }
+wantsc=$(awk -F'\t' 'FNR == 1 { next } NR == FNR { opt[$1] = "," $NF ","; every[$1] = split($NF, z, ",") == NF - 3; next }
+    { n++; h = every[$1] || index(opt[$1], "," $2 ","); c += h; if ($1 != "r0c0" && $1 != "r1c2" && $1 != "r3c0") { u++; cu += h } }
     END { printf "%.9g %.9g", c / n, cu / u }' "$T/sol" "$T/pol")
 expect 0 "score" "$MDPM" score "$EX/grid.mdp" "$T/pol" --demo "$T/grid.demo"
-got=$(awk -F'\t' '{ printf "%s%s", (NR > 1 ? " " : ""), $2 }' "$T/out")
+got=$(awk -F'\t' 'NR <= 2 { printf "%s%s", (NR > 1 ? " " : ""), $2 }' "$T/out")
 [ "$got" = "$wantsc" ] && ok "score = an independent count ($got)" || bad "score $got, want $wantsc"
-[ "$(cut -f1 "$T/out" | tr '\n' ' ')" = "all undemonstrated " ] && ok "score lines" || bad "score lines"
+[ "$(cut -f1 "$T/out" | tr '\n' ' ')" = "all undemonstrated best-constant uniform-random " ] && ok "score lines" || bad "score lines"
 expect 0 "score from stdin" sh -c "\"$MDPM\" score \"$EX/grid.mdp\" - <\"$T/pol\""
 awk -F'\t' '$1 == "all" { exit ($2 == "'"${wantsc%% *}"'") ? 0 : 1 }' "$T/out" && ok "score - reads stdin" || bad "score - reads stdin"
 "$MDPM" gen grid --width 4 --height 4 -o "$T/norew.mdp"
@@ -332,7 +332,7 @@ for c in "xd1 auto" "xd1 0.3" "$T/grid.demo 0.05" "xd2 0.001"; do
         --demo "$dm" --sigma "$sg" --gamma 0.9 --out "$T/xdo" --quiet
     xp=$(awk -F'\t' '{ print $2, $4, $6 }' "$T/out")
     "$MDPM" classify "$T/g32.mdpm" "$dm" --sigma "$sg" 2>"$T/cerr" | "$MDPM" score "$EX/grid.mdp" - --demo "$dm" >"$T/sc" 2>/dev/null
-    want=$(awk -F'\t' '{ printf "%s%.4f", (NR > 1 ? " " : ""), 100 * $2 }' "$T/sc")
+    want=$(awk -F'\t' 'NR <= 2 { printf "%s%.4f", (NR > 1 ? " " : ""), 100 * $2 }' "$T/sc")
     [ "${xp% *}" = "$want" ] && ok "experiment --demo = classify | score ($want)" || bad "experiment --demo ${xp% *}, classify | score $want"
     if [ "$sg" = auto ]; then
         csg=$(sed -n 's/.*sigma auto = \([^ ]*\) .*/\1/p' "$T/cerr")

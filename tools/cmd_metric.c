@@ -104,6 +104,49 @@ static store_info store_of(const mdpm_rt_metric *v)
 
 /* A JSON string of untrusted text: escaped for a terminal first (cli_esc),
  * then for JSON. */
+/* The learner section, decoded (the reader validated it). */
+typedef struct learner_info {
+    uint32_t member, prior, tasks, hop_max, rows;
+    double alpha, score_hops, score_pairs;
+    uint32_t k_max[MDPM_LRN_ROWS_MAX], rmember[MDPM_LRN_ROWS_MAX];
+    double sigma[MDPM_LRN_ROWS_MAX], score[MDPM_LRN_ROWS_MAX];
+} learner_info;
+
+static uint32_t ld32le(const uint8_t *p)
+{
+    return (uint32_t)p[0] | (uint32_t)p[1] << 8 | (uint32_t)p[2] << 16 | (uint32_t)p[3] << 24;
+}
+
+static double f32le(const uint8_t *p)
+{
+    uint32_t u = ld32le(p);
+    float f;
+    memcpy(&f, &u, 4);
+    return f;
+}
+
+static learner_info learner_of(const mdpm_rt_metric *v)
+{
+    const uint8_t *q = v->learner;
+    learner_info li;
+    li.rows = ld32le(q + MDPM_LRN_ROWS);
+    li.hop_max = ld32le(q + MDPM_LRN_HOP_MAX);
+    li.prior = q[MDPM_LRN_PRIOR];
+    li.tasks = (uint32_t)q[MDPM_LRN_TASKS] | (uint32_t)q[MDPM_LRN_TASKS + 1] << 8;
+    li.alpha = f32le(q + MDPM_LRN_ALPHA);
+    li.score_pairs = f32le(q + MDPM_LRN_SCORE_PAIRS);
+    li.score_hops = f32le(q + MDPM_LRN_SCORE_HOPS);
+    for (uint32_t r = 0; r < li.rows; r++) {
+        const uint8_t *w = q + MDPM_LRN_HEAD_BYTES + MDPM_LRN_ROW_BYTES * r;
+        li.k_max[r] = ld32le(w);
+        li.rmember[r] = ld32le(w + 4);
+        li.sigma[r] = f32le(w + 8);
+        li.score[r] = f32le(w + 12);
+    }
+    li.member = li.rmember[0];
+    return li;
+}
+
 static void json_str(const char *s)
 {
     s = cli_esc(s);
@@ -164,6 +207,19 @@ int cmd_inspect(int argc, char **argv)
                    "\"d_error\":%.9g",
                    si.max_support, si.successors, MDPM_RT_STATES_WORKSPACE(si.max_support), si.prob_tv,
                    si.d_error);
+        if (v.learner) {
+            learner_info li = learner_of(&v);
+            printf(",\"learner\":{\"member\":\"%s\",\"prior\":\"%s\",\"alpha\":%.9g,\"tasks\":%u,"
+                   "\"score_hops\":%.9g,\"score_pairs\":%.9g,\"hop_max\":%u,\"rows\":[",
+                   li.member ? "hops" : "pairs", li.prior ? "labels" : "uniform", li.alpha, li.tasks,
+                   li.score_hops, li.score_pairs, li.hop_max);
+            for (uint32_t r = 0; r < li.rows; r++)
+                printf("%s{\"k_max\":%u,\"member\":\"%s\",\"sigma\":%.9g,\"score\":%.9g}", r ? "," : "",
+                       li.k_max[r], li.rmember[r] ? "hops" : "pairs", li.sigma[r], li.score[r]);
+            printf("]}");
+        } else {
+            printf(",\"learner\":null");
+        }
         if (v.state_names) {
             printf(",\"state_names\":[");
             for (uint32_t x = 0; x < v.n_states; x++) {
@@ -203,6 +259,24 @@ int cmd_inspect(int argc, char **argv)
         else
             printf("store:          pairs: D stored for every pair of pairs\n");
         printf("ground:         %s, weight c_g = %.9g\n", cli_ground_name(v.ground_kind), cg);
+        if (v.learner) {
+            learner_info li = learner_of(&v);
+            printf("learner:        %s kernel, %s prior (alpha %g); simulated accuracy over %u goal tasks:\n"
+                   "                hops %.3f, pairs %.3f; hop distances up to %u\n",
+                   li.member ? "hops" : "pairs", li.prior ? "label-frequency" : "uniform", li.alpha,
+                   li.tasks, li.score_hops, li.score_pairs, li.hop_max);
+            for (uint32_t r = 0; r < li.rows; r++) {
+                if (li.k_max[r] == 0xFFFFFFFFu)
+                    printf("                %s demonstrated states: sigma %.6g%s (simulated %.3f)\n",
+                           r ? "more" : "any number of", li.sigma[r], li.rmember[r] ? " hops" : "", li.score[r]);
+                else
+                    printf("                up to %u demonstrated states: sigma %.6g%s (simulated %.3f)\n",
+                           li.k_max[r], li.sigma[r], li.rmember[r] ? " hops" : "", li.score[r]);
+            }
+        } else {
+            printf("learner:        none (the paper's rule, Eqs. 5-6; compiled with --learner paper or\n"
+                   "                by a format 1.0/1.1 writer)\n");
+        }
         printf("reward weight:  c_r = %.9g\n", cr);
         printf("gamma:          %.9g\n", gamma);
         printf("iterations:     %u (%s), last change %.6g\n", v.iterations,
