@@ -268,11 +268,12 @@ static int model_demo(const xp_run_opts *o, mdpm_ctx *ctx, const mdpm_model *mdl
             goto out;
         }
         /* as `mdpm score`: every answer is right where every action is
-         * optimal; elsewhere a tie ('?') is no decision */
+         * optimal; elsewhere a tie ('?', mdpm_decision) is no decision */
         uint32_t k = 0;
         for (uint32_t a = 0; a < m; a++)
             k += tr.opt[(size_t)s * m + a];
-        int c = k == m || (mdpm_rt_top_count(nhat + m, m) == 1 && tr.opt[(size_t)s * m + (uint32_t)b]);
+        b = mdpm_decision(&rt, s, nhat + m); /* as `mdpm classify` prints it */
+        int c = k == m || (b >= 0 && tr.opt[(size_t)s * m + (uint32_t)b]);
         ok += c;
         if (!seen[s])
             un++, ok_u += c;

@@ -21,7 +21,7 @@
 # that calls only mdpm_rt_open links) and the states store's solver
 # (states.c, linked by mdpm_rt_open_states).
 # Budgets: every target 0 bytes of .data and .bss (no global mutable state);
-# cortex-m4f at most 3072 bytes of flash for the pairs-only objects
+# cortex-m4f at most 4096 bytes of flash for the pairs-only objects
 # (.text + .rodata), at most 3072 more for states.c, and 256 bytes of stack
 # for the worst pairs-only public call chain.  The solver is reached through
 # a function pointer that no call graph shows: its chain (mdpm_rt_classify >
@@ -46,7 +46,8 @@ case ${1:-} in
         ;;
 esac
 
-FLASH_BUDGET=3072 # cortex-m4f, bytes of .text + .rodata, pairs-only objects
+FLASH_BUDGET=4096 # cortex-m4f, bytes of .text + .rodata, pairs-only objects (the reader, the
+                  # default learner's kernels and table: 3072 before the learner section)
 STATES_BUDGET=3072 # cortex-m4f, bytes of .text + .rodata of states.c
 STACK_BUDGET=256  # cortex-m4f, bytes, worst public call chain
 errors=0

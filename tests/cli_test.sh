@@ -291,9 +291,10 @@ expect 0 "query --top 3" "$MDPM" query "$T/fig1.mdpm" "$T/fig1.demo" --sigma 0.1
 [ "$(cut -f1 "$T/out" | tr '\n' ' ')" = "1 " ] && ok "query --top lists only eligible states" || bad "query --top lists only eligible states"
 expect 0 "query an empty demo without --sigma" "$MDPM" query "$T/fig1.mdpm" /dev/null
 grep -qx "[01]" "$T/out" && ok "query from nothing asks s1 or s2" || bad "query from nothing asks s1 or s2"
-# ties are ties: one sample at a tiny sigma reaches nothing; uniform rows print '?'
+# ties are ties: one sample at a tiny sigma reaches nothing; uniform rows print '?',
+# except at the absorbing s3, whose actions are one action in effect (D = 0): its first
 expect 0 "classify sigma 0.001" "$MDPM" classify "$T/fig1.mdpm" "$T/fig1.demo" --sigma 0.001
-[ "$(cut -f2 "$T/out" | tr '\n' ' ')" = "action 2 ? ? " ] && ok "uniform rows print ?" || bad "uniform rows print ? ($(cut -f2 "$T/out" | tr '\n' ' '))"
+[ "$(cut -f2 "$T/out" | tr '\n' ' ')" = "action 2 ? 0 " ] && ok "uniform rows print ?, one action in effect prints it" || bad "uniform rows print ? ($(cut -f2 "$T/out" | tr '\n' ' '))"
 expect 2 "classify --alpha 1e308 refused" "$MDPM" classify "$T/fig1.mdpm" "$T/fig1.demo" --alpha 1e308
 grep -q "1e200" "$T/err" && ok "alpha range stated" || bad "alpha range stated"
 expect 0 "classify --alpha 1e200" "$MDPM" classify "$T/fig1.mdpm" "$T/fig1.demo" --alpha 1e200

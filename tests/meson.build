@@ -14,6 +14,7 @@ unit_tests = {
   'metric' : files('test_metric.c'),
   'pi' : files('test_pi.c'),
   'runtime' : files('test_runtime.c'),
+  'learner' : files('test_learner.c'),
   'learn' : files('test_learn.c'),
   'part' : files('test_part.c'),
 }

@@ -156,7 +156,7 @@ ls "$T"/term.mdpm* >/dev/null 2>&1 && bad "SIGTERM: an output file is there"
 echo "ok: SIGTERM: exit $rc"
 
 # --- 3. resume after kill -9 of the whole job -----------------------------
-"$MDPM" compile "$T/slip-20x20.mdp" -o "$T/ref20.mdpm" -q
+"$MDPM" compile "$T/slip-20x20.mdp" -o "$T/ref20.mdpm" -q --learner paper
 ck="$T/ck"
 "$MPIEXEC" -n 3 "$MDPM_MPI" compile "$T/slip-20x20.mdp" -o "$T/res.mdpm" --threads 1 \
     --checkpoint "$ck" --checkpoint-every 3 2> "$T/res.err" &

@@ -285,23 +285,6 @@ static void put_action(const mdpm_rt_metric *v, uint32_t a, int names)
         printf("%u", a);
 }
 
-/* A tie whose actions are one action in effect at x (D = 0 between each
- * pair: moves into the same wall, a stake above the purse) is no tie to a
- * user: the lowest index stands for all of them. */
-static int same_in_effect(const mdpm_rt_metric *v, uint32_t x, const mdpm_real *pi)
-{
-    uint32_t na = v->n_actions;
-    mdpm_real top = 0;
-    for (uint32_t a = 0; a < na; a++)
-        top = pi[a] > top ? pi[a] : top;
-    top -= (mdpm_real)MDPM_RT_TIE_TOL;
-    for (uint32_t a = 0; a < na; a++)
-        for (uint32_t b = a + 1; b < na; b++)
-            if (pi[a] >= top && pi[b] >= top && mdpm_rt_pair_dist(v, x * na + a, x * na + b) > 0)
-                return 0;
-    return 1;
-}
-
 /* For the warnings: a near-uniform row, and a demonstrated state whose own
  * strict-majority label is not among its top actions. */
 static void note_row(const mdpm_rt_metric *v, const mdpm_rt_demo *d, uint32_t x, const mdpm_real *pi,
@@ -369,7 +352,9 @@ int cmd_classify(int argc, char **argv)
                     status = EXIT_FAIL;
                     break;
                 }
-                int tie = mdpm_rt_top_count(pi, v.n_actions) > 1 && !same_in_effect(&v, x, pi);
+                int dec = mdpm_decision(&v, x, pi), tie = dec < 0;
+                if (dec >= 0)
+                    best = dec;
                 note_row(&v, &d, x, pi, &uniform_rows, &outvoted);
                 if (la.layout) {
                     act[x] = tie ? -1 : best;

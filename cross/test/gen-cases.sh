@@ -54,9 +54,24 @@ awk '!/^#/ && NF' "$cases" | while read -r name model prec demo sigma alpha stor
     if [ ! -f "$out/metric_$base.h" ] || [ "$f" -nt "$out/metric_$base.h" ]; then
         "$mdpm" export-c "$f" --name "metric_$base" -o "$out/metric_$base.h"
     fi
-    "$mdpm" classify "$f" "$src/$demo" --sigma "$sigma" --alpha "$alpha" >"$out/$name.classify"
-    "$mdpm" query "$f" "$src/$demo" --strategy runtime --sigma "$sigma" --alpha "$alpha" >"$out/$name.query"
-    "$mdpm" dump "$f" --pairs | awk 'NR > 1 && $5 > m { m = $5 } END { printf "%.9g\n", m + 0 }' >"$out/$name.dmax"
+    learner=0
+    if [ "$sigma" = learner ]; then
+        # the file's learner: its sigma and alpha from classify's stderr line
+        learner=1
+        "$mdpm" classify "$f" "$src/$demo" >"$out/$name.classify" 2>"$out/$name.why"
+        "$mdpm" query "$f" "$src/$demo" --strategy runtime >"$out/$name.query" 2>/dev/null
+        sigma=$(sed -n 's/.*learner = .*, sigma \([^ ,]*\).*/\1/p' "$out/$name.why" | head -n 1)
+        alpha=$(sed -n 's/.*(alpha \([^)]*\)).*/\1/p' "$out/$name.why" | head -n 1)
+    else
+        "$mdpm" classify "$f" "$src/$demo" --sigma "$sigma" --alpha "$alpha" >"$out/$name.classify"
+        "$mdpm" query "$f" "$src/$demo" --strategy runtime --sigma "$sigma" --alpha "$alpha" >"$out/$name.query"
+    fi
+    if [ "$learner" = 1 ] && grep -q 'learner = hops' "$out/$name.why"; then
+        # the kernel's distance is the hop count: its largest
+        "$mdpm" inspect "$f" --json | sed -n 's/.*"hop_max":\([0-9]*\).*/\1/p' >"$out/$name.dmax"
+    else
+        "$mdpm" dump "$f" --pairs | awk 'NR > 1 && $5 > m { m = $5 } END { printf "%.9g\n", m + 0 }' >"$out/$name.dmax"
+    fi
     echo "$sigma $alpha $(awk '{ sub(/#.*/, "") } NF >= 2 { print $1, $2 }' "$src/$demo" | sort -u | wc -l)" \
         >"$out/$name.params"
     grep -q "metric_$base.h" "$h" || echo "#include \"metric_$base.h\"" >>"$h"
@@ -74,7 +89,7 @@ awk '!/^#/ && NF' "$cases" | while read -r name model prec demo sigma alpha stor
     } >>"$h"
     upper=$(echo "metric_$base" | tr '[:lower:]' '[:upper:]')
     echo "    {\"$name\", metric_$base.bytes, ${upper}_LEN, demo_$name," \
-        "(uint32_t)(sizeof demo_$name / sizeof demo_${name}[0]), (mdpm_real)$sigma, (mdpm_real)$alpha}," >>"$body"
+        "(uint32_t)(sizeof demo_$name / sizeof demo_${name}[0]), (mdpm_real)$sigma, (mdpm_real)$alpha, $learner}," >>"$body"
 done
 {
     echo

@@ -36,6 +36,7 @@ struct test_case {
     const uint16_t (*demo)[2];
     uint32_t n_demo;
     mdpm_real sigma, alpha;
+    int learner; /* 1: the file's learner (mdpm_rt_learner_of), not sigma/alpha */
 };
 
 #include "cases.h" /* test_cases[], N_TEST_CASES */
@@ -164,6 +165,7 @@ struct call {
     mdpm_rt_demo *d;
     uint32_t state;
     mdpm_real *nhat, *pi;
+    mdpm_rt_learner l;
 };
 
 /* The solver's workspace for states-store cases (mdpm_rt_open_states):
@@ -193,12 +195,16 @@ static int call_open(void *a)
 static int call_classify(void *a)
 {
     struct call *c = a;
+    if (c->tc->learner)
+        return mdpm_rt_classify_with(c->m, c->d, &c->l, c->state, c->nhat, c->pi);
     return mdpm_rt_classify(c->m, c->d, c->tc->sigma, c->tc->alpha, c->state, c->nhat, c->pi);
 }
 
 static int call_query(void *a)
 {
     struct call *c = a;
+    if (c->tc->learner)
+        return mdpm_rt_query_with(c->m, c->d, &c->l, c->nhat);
     return mdpm_rt_query(c->m, c->d, c->tc->sigma, c->tc->alpha, c->nhat);
 }
 
@@ -211,7 +217,7 @@ static void run_case(const struct test_case *tc)
 {
     mdpm_rt_metric m;
     mdpm_rt_demo d;
-    struct call c = {&m, tc, &d, 0, nhat, pi};
+    struct call c = {&m, tc, &d, 0, nhat, pi, {0, 0, 0, 0}};
     uint32_t st_open, st_classify = 0, st_query;
 
     int rc = probe(call_open, &c, &st_open);
@@ -243,6 +249,23 @@ static void run_case(const struct test_case *tc)
         rc = mdpm_rt_demo_add(&d, &m, tc->demo[k][0], tc->demo[k][1]);
         if (rc) {
             fail(tc->name, "mdpm_rt_demo_add", rc);
+            return;
+        }
+    }
+
+    if (tc->learner) {
+        rc = mdpm_rt_learner_of(&m, &d, &c.l);
+        put("learner ");
+        put(tc->name);
+        put(" ");
+        put_i(rc);
+        if (rc == 0) {
+            put(c.l.member == MDPM_MEMBER_HOPS ? " hops" : " pairs");
+            put_real(c.l.sigma);
+        }
+        flush();
+        if (rc) {
+            fail(tc->name, "mdpm_rt_learner_of", rc);
             return;
         }
     }
@@ -321,10 +344,16 @@ static union {
 
 static void file_checks(void)
 {
-    const struct test_case *tc = &test_cases[0];
-    for (uint32_t i = 1; i < N_TEST_CASES; i++)
-        if (test_cases[i].len < tc->len)
+    /* the smallest pairs-store case (flags at byte 44, bit 4: a states
+     * store, which mdpm_rt_open refuses) */
+    const struct test_case *tc = 0;
+    for (uint32_t i = 0; i < N_TEST_CASES; i++)
+        if (!(test_cases[i].bytes[44] & 0x10u) && (!tc || test_cases[i].len < tc->len))
             tc = &test_cases[i];
+    if (!tc) {
+        fail("file", "no pairs-store case for the copy checks", 0);
+        return;
+    }
     if (tc->len + 1 > sizeof copy_buf.b) {
         fail("file", "no case small enough for the copy checks", 0);
         return;

@@ -432,6 +432,16 @@ int mdpm_query_top_with(mdpm_ctx *ctx, const mdpm_rt_metric *m, const mdpm_rt_de
                         const mdpm_rt_learner *l, uint64_t seed, uint32_t k, uint32_t *states,
                         double *scores);
 
+/*
+ * The decision at state x for a posterior pi (mdpm_rt_classify): the top
+ * action when it is unique, else the lowest top action when all the top
+ * actions are one action in effect at x -- D((x,a),(x,b)) = 0 between the
+ * first and each other (moves into the same wall, an absorbing state) --
+ * else -1, a tie (`mdpm classify` prints '?').  Ties within
+ * MDPM_RT_TIE_TOL as mdpm_rt_top_count().
+ */
+int mdpm_decision(const mdpm_rt_metric *m, uint32_t x, const mdpm_real *pi);
+
 /* The first state of mdpm_query_top(). */
 int mdpm_query(mdpm_ctx *ctx, const mdpm_rt_metric *m, const mdpm_rt_demo *d, int strategy,
                double sigma, double alpha, uint64_t seed, uint32_t *state);

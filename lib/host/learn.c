@@ -697,3 +697,21 @@ int mdpm_query(mdpm_ctx *ctx, const mdpm_rt_metric *m, const mdpm_rt_demo *d, in
     int rc = mdpm_query_top(ctx, m, d, strategy, sigma, alpha, seed, 1, state, NULL);
     return rc < 0 ? rc : rc == 1 ? MDPM_OK : MDPM_ERR_INVAL;
 }
+
+int mdpm_decision(const mdpm_rt_metric *m, uint32_t x, const mdpm_real *pi)
+{
+    uint32_t na = m->n_actions, first = na;
+    mdpm_real top = 0;
+    for (uint32_t a = 0; a < na; a++)
+        top = pi[a] > top ? pi[a] : top;
+    top += (mdpm_real)(-MDPM_RT_TIE_TOL); /* as mdpm_rt_top_count() */
+    for (uint32_t a = 0; a < na; a++) {
+        if (!(pi[a] >= top))
+            continue;
+        if (first == na)
+            first = a;
+        else if (mdpm_rt_pair_dist(m, x * na + first, x * na + a) > 0)
+            return -1; /* two top actions that differ: a real tie */
+    }
+    return (int)first;
+}

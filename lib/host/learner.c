@@ -217,13 +217,21 @@ static void eval_state(const sim *s, uint32_t x, const uint32_t *dx, const uint3
     }
     for (uint32_t c = 0; c < N_CAND; c++) {
         const double *v = nh + c * na;
-        uint32_t best = 0, ties = 0;
+        uint32_t best = 0, first = na, tie = 0;
         for (uint32_t a = 1; a < na; a++)
             if (v[a] > v[best])
                 best = a;
-        for (uint32_t a = 0; a < na; a++)
-            ties += v[a] >= v[best] - 1e-12 * v[best];
-        if (ties == 1 && s->opt[(size_t)x * na + best])
+        /* mdpm_decision()'s rule: top actions that are one action in effect
+         * at x (D = 0) are a decision, the lowest of them */
+        for (uint32_t a = 0; a < na && !tie; a++) {
+            if (!(v[a] >= v[best] - 1e-12 * v[best]))
+                continue;
+            if (first == na)
+                first = a;
+            else
+                tie = mdpm_metric_pair(s->mt, x * na + first, x * na + a) > 0;
+        }
+        if (!tie && s->opt[(size_t)x * na + first])
             hit[c] += 1;
     }
 }

@@ -122,27 +122,41 @@ mdpm_real mdpm_rt_exp_neg(mdpm_real x)
 int mdpm_rt_classify(const mdpm_rt_metric *m, const mdpm_rt_demo *d, mdpm_real sigma,
                      mdpm_real alpha, uint32_t state, mdpm_real *nhat, mdpm_real *pi)
 {
+    mdpm_rt_learner l = {MDPM_MEMBER_PAIRS, MDPM_PRIOR_UNIFORM, sigma, alpha};
+    return mdpm_rt_classify_with(m, d, &l, state, nhat, pi);
+}
+
+/* One body for both members and priors (docs/runtime.md, "The default
+ * learner"); with the pairs member and the uniform prior it is Eq. (5)
+ * term for term, so mdpm_rt_classify() gives what it always gave. */
+int mdpm_rt_classify_with(const mdpm_rt_metric *m, const mdpm_rt_demo *d, const mdpm_rt_learner *l,
+                          uint32_t state, mdpm_real *nhat, mdpm_real *pi)
+{
     if (state >= m->n_states)
         return MDPM_ERR_RANGE;
+    mdpm_real sigma = l->sigma, alpha = l->alpha;
     /* NaN fails every comparison, infinity the second one (no subtraction:
      * see neg()). */
-    if (!(sigma > 0 && sigma <= REAL_MAX) || !(alpha >= 0 && alpha <= REAL_MAX))
+    if (!(sigma > 0 && sigma <= REAL_MAX) || !(alpha >= 0 && alpha <= REAL_MAX) ||
+        l->member > MDPM_MEMBER_HOPS || l->prior > MDPM_PRIOR_LABELS)
         return MDPM_ERR_INVAL;
     if (alpha == 0 && d->total == 0)
         return MDPM_ERR_INVAL;
+    if (l->member == MDPM_MEMBER_HOPS && !m->learner)
+        return MDPM_ERR_NO_LEARNER;
     uint32_t na = m->n_actions, best = 0;
-    mdpm_real inv = 1 / sigma, total = 0;
+    mdpm_real total = 0;
     for (uint32_t a = 0; a < na; a++) {
-        uint32_t i = state * na + a;
+        uint32_t i = state * na + a, c = 0;
         mdpm_real acc = 0;
         for (uint32_t s = 0; s < d->len; s++) {
-            mdpm_real t = mdpm_rt_pair_dist(m, i, d->samples[s].pair) * inv;
-            /* a subnormal sigma makes inv infinite: 0 * inf is NaN, and the
-             * kernel of distance 0 is 1 */
-            if (t != t)
-                t = 0;
-            acc += mdpm_rt_exp_neg(t) * (mdpm_real)d->samples[s].count;
+            uint32_t j = d->samples[s].pair;
+            c += j % na == a ? d->samples[s].count : 0;
+            acc += mdpm_rt_kernel(m, l, i, j) * (mdpm_real)d->samples[s].count;
         }
+        /* the label prior spreads the same mass alpha * m like the labels */
+        if (l->prior == MDPM_PRIOR_LABELS)
+            alpha = l->alpha * (mdpm_real)na * ((mdpm_real)c + 1 / (mdpm_real)na) / ((mdpm_real)d->total + 1);
         nhat[a] = acc + alpha;
         total += nhat[a];
         if (nhat[a] > nhat[best])
@@ -183,10 +197,17 @@ size_t mdpm_rt_workspace(const mdpm_rt_metric *m) { return (size_t)m->n_actions 
 int mdpm_rt_query(const mdpm_rt_metric *m, const mdpm_rt_demo *d, mdpm_real sigma,
                   mdpm_real alpha, void *work)
 {
+    mdpm_rt_learner l = {MDPM_MEMBER_PAIRS, MDPM_PRIOR_UNIFORM, sigma, alpha};
+    return mdpm_rt_query_with(m, d, &l, work);
+}
+
+int mdpm_rt_query_with(const mdpm_rt_metric *m, const mdpm_rt_demo *d, const mdpm_rt_learner *l,
+                       void *work)
+{
     mdpm_real *nhat = work, best_v = -1;
     int best = 0;
     for (uint32_t x = 0; x < m->n_states; x++) {
-        int rc = mdpm_rt_classify(m, d, sigma, alpha, x, nhat, 0);
+        int rc = mdpm_rt_classify_with(m, d, l, x, nhat, 0);
         if (rc < 0)
             return rc;
         mdpm_real v = mdpm_rt_variance(nhat, m->n_actions);

@@ -95,32 +95,38 @@ static int names_check(const uint8_t *p, uint32_t len, uint32_t want)
 }
 
 /* Check 11 of formats/mdpm-metric.md: the learner section (entry 10) and,
- * in a pairs store, the empty entries 4-9 before it.  *out is the payload. */
+ * in a pairs store, the empty entries 4-9 before it.  *out is the payload.
+ * Entries are re-read rather than copied: the frame stays small, and open's
+ * call chain inside the stack budget. */
+#if defined(__GNUC__)
+__attribute__((noinline))
+#endif
 static int learner_check(const uint8_t *p, uint32_t hdr, uint32_t size, uint32_t n, uint32_t st,
                          const uint8_t **out)
 {
     if (hdr < MDPM_HEADER_BYTES_LEARNER)
         return MDPM_ERR_HEADER;
-    uint32_t off[MDPM_SECTION_COUNT_LEARNER], sl[MDPM_SECTION_COUNT_LEARNER];
-    for (uint32_t i = 0; i < MDPM_SECTION_COUNT_LEARNER; i++) {
-        const uint8_t *e = p + MDPM_OFF_SECTIONS + i * MDPM_SECTION_ENTRY_BYTES;
-        off[i] = ld32(e + MDPM_SEC_OFFSET);
-        sl[i] = ld32(e + MDPM_SEC_LENGTH);
-        if (i < MDPM_SECTION_COUNT || (st && i < MDPM_SECTION_COUNT_STATES))
-            continue; /* checked by the directory loop above, or by states.c */
-        if (ld32(e + MDPM_SEC_KIND) != i + 1u || ld32(e + MDPM_SEC_RESERVED) != 0)
-            return MDPM_ERR_HEADER;
-        if (i < MDPM_SECTION_COUNT_STATES && (off[i] || sl[i]))
-            return MDPM_ERR_OFFSET;
-    }
-    uint32_t lo = off[10], len = sl[10];
+    const uint8_t *e10 = p + MDPM_OFF_SECTIONS + 10u * MDPM_SECTION_ENTRY_BYTES;
+    uint32_t lo = ld32(e10 + MDPM_SEC_OFFSET), len = ld32(e10 + MDPM_SEC_LENGTH);
+    if (ld32(e10 + MDPM_SEC_KIND) != MDPM_SECTION_LEARNER || ld32(e10 + MDPM_SEC_RESERVED) != 0)
+        return MDPM_ERR_HEADER;
     if (lo % MDPM_ALIGN)
         return MDPM_ERR_ALIGN;
     if (lo < hdr || lo > size || len > size - lo)
         return MDPM_ERR_OFFSET;
-    for (uint32_t i = 0; i < MDPM_SECTION_COUNT_STATES; i++)
-        if (sl[i] && lo < off[i] + sl[i] && off[i] < lo + len)
+    for (uint32_t i = 0; i < MDPM_SECTION_COUNT_STATES; i++) {
+        const uint8_t *e = p + MDPM_OFF_SECTIONS + i * MDPM_SECTION_ENTRY_BYTES;
+        uint32_t o = ld32(e + MDPM_SEC_OFFSET), l = ld32(e + MDPM_SEC_LENGTH);
+        if (i >= MDPM_SECTION_COUNT && !st) {
+            /* a pairs store's entries 4-9: kind i+1 and empty */
+            if (ld32(e + MDPM_SEC_KIND) != i + 1u || ld32(e + MDPM_SEC_RESERVED) != 0)
+                return MDPM_ERR_HEADER;
+            if (o || l)
+                return MDPM_ERR_OFFSET;
+        }
+        if (l && lo < o + l && o < lo + len)
             return MDPM_ERR_OVERLAP;
+    }
     if (len < MDPM_LRN_HEAD_BYTES)
         return MDPM_ERR_SIZE;
     const uint8_t *q = p + lo;
@@ -259,17 +265,16 @@ int mdpm__rt_open(mdpm_rt_metric *m, const void *buf, size_t len, int states)
         return MDPM_ERR_NAMES;
     }
 
-    const uint8_t *lrn = 0;
-    if (flags & MDPM_FLAG_LEARNER) {
-        if ((rc = learner_check(p, hdr, size, n, st, &lrn)))
-            return rc;
-    }
-
     if (prec == MDPM_PREC_F32) {
         for (uint32_t s = 0; s < 2; s++)
             for (uint32_t i = 0; i < slen[s]; i += 4)
                 if (!f32_ok(ld32(p + off[s] + i)))
                     return MDPM_ERR_VALUE;
+    }
+    const uint8_t *lrn = 0;
+    if (flags & MDPM_FLAG_LEARNER) {
+        if ((rc = learner_check(p, hdr, size, n, st, &lrn)))
+            return rc;
     }
     if (st && !states)
         return MDPM_ERR_STORE;

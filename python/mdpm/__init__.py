@@ -257,7 +257,7 @@ COMPILE_GAMMA = 0.9
 
 def compile(model, gamma=None, ground_weight=None, reward_weight=0.0, ground="hops", tol=1e-6,
             precision="f32", threads=None, max_iter=1000, progress=None, solver="fast",
-            names=True, store="pairs"):
+            names=True, store="pairs", learner="auto"):
     """Compute the lax-bisimulation metric of ``model`` (docs/metric.md).
 
     The same computation as ``mdpm compile`` with the same options::
@@ -286,6 +286,11 @@ def compile(model, gamma=None, ground_weight=None, reward_weight=0.0, ground="ho
       ``"states"`` (d*, d0, rewards and the transition rows; D is derived
       on demand, within the bound ``info["d_error"]`` of the compiled D --
       ``mdpm compile --store states``, formats/mdpm-metric.md).
+    * ``learner``: ``"auto"`` stores the default learner the compiler
+      chooses by simulating goal tasks on the model (``mdpm compile``'s
+      default; docs/runtime.md, "The default learner"), ``"paper"`` none
+      (the format 1.0/1.1 file; :meth:`Metric.classify` then uses the
+      paper's rule).
 
     The GIL is released while the compiler runs; Ctrl-C raises
     ``KeyboardInterrupt`` within about 0.1 s and frees everything.
@@ -308,6 +313,8 @@ def compile(model, gamma=None, ground_weight=None, reward_weight=0.0, ground="ho
         raise ValueError(f"solver must be fast or reference, got {solver!r}")
     if progress is not None and not callable(progress):
         raise TypeError("progress must be callable or None")
+    if learner not in ("auto", "paper"):
+        raise ValueError(f"learner must be auto or paper, got {learner!r}")
     gm = gpath = None
     if isinstance(ground, str) and ground in _GROUNDS:
         kind = _GROUNDS[ground]
@@ -316,7 +323,8 @@ def compile(model, gamma=None, ground_weight=None, reward_weight=0.0, ground="ho
     else:
         kind, gm = _mdpm.GROUND_FILE, _ground_matrix(ground, model.n_states)
     data, stats = _mdpm.compile(model._m, g, cg, cr, t, it, kind, gm, gpath, _SOLVERS[solver], th,
-                                _PRECISIONS[precision], _STORE_CODES[store], bool(names), progress)
+                                _PRECISIONS[precision], _STORE_CODES[store], bool(names), progress,
+                                learner == "auto")
     met = Metric(data, stats=stats)
     if stats["iterations"] == 0:
         warnings.warn("max_iter=0: no iteration; D = delta_{d0} and no bound on |d - d*|",
@@ -508,39 +516,66 @@ class Metric:
 
     @staticmethod
     def _sigma(sigma):
+        if sigma is None:
+            return -1.0  # the file's learner (the paper's rule, auto, without one)
         if isinstance(sigma, str):
             if sigma != "auto":
-                raise ValueError(f"sigma must be > 0 or 'auto', got {sigma!r}")
+                raise ValueError(f"sigma must be None, > 0 or 'auto', got {sigma!r}")
             return 0.0
         s = _real(sigma, "sigma")
         if not (s > 0 and math.isfinite(s)):
-            raise ValueError(f"sigma must be > 0 or 'auto', got {sigma!r}")
+            raise ValueError(f"sigma must be None, > 0 or 'auto', got {sigma!r}")
         return s
 
-    def classify(self, demo, sigma="auto", alpha=1e-3):
-        """Generalize a demonstration to every state (Melo & Lopes Eqs. 5-6)::
+    @staticmethod
+    def _alpha(alpha):
+        if alpha is None:
+            return -1.0  # the learner's own
+        a = _real(alpha, "alpha")
+        if not (a >= 0 and math.isfinite(a)):
+            raise ValueError(f"alpha must be a finite number >= 0, got {alpha!r}")
+        return a
+
+    @property
+    def learner(self):
+        """The file's default learner for a demonstration of each size, as
+        ``mdpm inspect`` shows it, or None (a file compiled with
+        ``learner="paper"`` or by a format 1.0/1.1 writer)."""
+        return self._f.learner()
+
+    def classify(self, demo, sigma=None, alpha=None):
+        """Generalize a demonstration to every state, as ``mdpm classify``.
+
+        ``sigma=None`` (the default): the file's default learner
+        (docs/runtime.md, "The default learner": the pairs kernel
+        exp(-D/sigma) or the hops kernel [a = b] exp(-h/sigma), with the
+        label-frequency prior, and the bandwidth the compiler chose for this
+        many demonstrated states); a file without one uses ``"auto"``.
+        A bandwidth > 0 or ``"auto"`` uses the paper's rule (Melo & Lopes
+        Eqs. 5-6, as ``mdpm classify --sigma S|auto``)::
 
             nhat_a(x) = sum_{(x_i, b) in demo} exp(-D((x,a),(x_i,b)) / sigma) n_b(x_i) + alpha
             pi(x, a)  = nhat_a(x) / sum_b nhat_b(x)
 
+        ``alpha``: None for the learner's own (1e-3 with the paper's rule).
         ``demo``: (state, action) pairs -- a list of tuples (indices or
         names) or a (k, 2) integer array; repeats count; may be empty.
-        ``sigma``: a bandwidth > 0 or ``"auto"`` (the library's rule, as
-        ``mdpm classify --sigma auto``; see :meth:`sigma_auto`).  Returns
-        pi, (n, m), the columns of ``mdpm classify``.  Rows whose largest
-        values are equal within 1e-12 are ties (``?`` in the CLI's action
-        column, the runtime's ``mdpm_rt_top_count``): :meth:`policy` gives
-        the decided action per state and -1 for those.
+        Returns pi, (n, m), the columns of ``mdpm classify``.  Rows whose
+        largest values are equal within 1e-12 are ties (``?`` in the CLI's
+        action column unless the tied actions are one action in effect):
+        :meth:`policy` gives the decided action per state and -1 for those.
         """
-        pi = self._f.classify(self._demo(demo), self._sigma(sigma), _real(alpha, "alpha"))[0]
+        pi = self._f.classify(self._demo(demo), self._sigma(sigma), self._alpha(alpha))[0]
         return np.frombuffer(pi, dtype=np.float64).reshape(self.n_states, self.n_actions).copy()
 
-    def policy(self, demo, sigma="auto", alpha=1e-3):
+    def policy(self, demo, sigma=None, alpha=None):
         """The action column of ``mdpm classify``: per state the action of
         largest pi, or -1 where two or more actions share it within 1e-12
-        (the CLI's ``?``: no decision, e.g. no demonstration in reach).
-        (n,) int64; arguments as :meth:`classify`."""
-        act = self._f.classify(self._demo(demo), self._sigma(sigma), _real(alpha, "alpha"))[1]
+        and differ in effect (the CLI's ``?``: no decision, e.g. no
+        demonstration in reach; tied actions that are one action in effect,
+        D = 0 between them, give the first).  (n,) int64; arguments as
+        :meth:`classify`."""
+        act = self._f.classify(self._demo(demo), self._sigma(sigma), self._alpha(alpha))[1]
         return np.frombuffer(act, dtype=np.int64).copy()
 
     def sigma_auto(self, demo, alpha=1e-3, details=False):
@@ -551,10 +586,10 @@ class Metric:
         loo_sigma and loo_loglik (the leave-one-out choice alone), floor
         (the demonstration's spacing), floored and halved -- what ``mdpm
         classify`` reports on stderr."""
-        c = self._f.sigma_auto(self._demo(demo), _real(alpha, "alpha"))
+        c = self._f.sigma_auto(self._demo(demo), self._alpha(alpha))
         return c if details else (c["sigma"], c["loo_loglik"])
 
-    def query(self, demo, strategy=None, top=None, scores=False, sigma="auto", alpha=1e-3, seed=1):
+    def query(self, demo, strategy=None, top=None, scores=False, sigma=None, alpha=None, seed=1):
         """The state to demonstrate next (Section 4.1), as ``mdpm query``.
 
         ``strategy``: None for the library's default (:data:`QUERY_DEFAULT`,
@@ -580,10 +615,10 @@ class Metric:
             code = _mdpm.strategy(strategy)
         k = 1 if top is None else _count(top, "top", 1)
         seed = _count(seed, "seed", 0, 2**64 - 1)
-        alpha = _real(alpha, "alpha")
+        alpha = self._alpha(alpha)
         arr = self._demo(demo)
         s = self._sigma(sigma)
-        if code in (_mdpm.strategy("random"), _mdpm.strategy("permutation")):
+        if code in (_mdpm.strategy("random"), _mdpm.strategy("permutation")) and s >= 0:
             s = 1.0  # sigma plays no part (as in `mdpm query`)
         got = self._f.query(arr, code, s, alpha, seed, k)[0]
         if top is None:

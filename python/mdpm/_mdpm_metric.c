@@ -283,7 +283,9 @@ static int demo_in(mdpm_ctx *ctx, const mdpm_rt_metric *v, PyObject *obj, mdpm_r
 }
 
 /* The learning calls share one shape: (demo, sigma, alpha, ...) with
- * sigma <= 0 meaning `auto`.  learn_begin() builds the context and the
+ * sigma 0 meaning `auto` and sigma < 0 the file's default learner (as
+ * `mdpm classify` without --sigma; `auto` when the file has none), alpha < 0
+ * the learner's own (1e-3 for the paper's rule).  learn_begin() builds the context and the
  * demonstration and resolves sigma as `mdpm classify` / `mdpm query` do
  * (tools/cmd_learn.c load_learn): auto is mdpm_sigma_choose(), which also
  * answers for an empty demonstration; a given sigma with alpha = 0 and no
@@ -293,6 +295,7 @@ typedef struct {
     mdpm_rt_demo d;
     double sigma;
     mdpm_sigma_choice c; /* when sigma was auto */
+    mdpm_rt_learner rl;  /* what classify and query use */
 } learn;
 
 static void learn_end(learn *l)
@@ -314,6 +317,28 @@ static int learn_begin(MetricObject *self, PyObject *demo, double sigma, double 
         return -1;
     if (demo_in(l->ctx, &self->v, demo, &l->d))
         return -1;
+    if (sigma < 0 && self->v.learner) {
+        mdpm_rt_learner_of(&self->v, &l->d, &l->rl);
+        if (alpha >= 0)
+            l->rl.alpha = (mdpm_real)alpha;
+        if (!isfinite(alpha) && alpha >= 0) {
+            PyErr_Format(PyExc_ValueError, "alpha must be a finite number >= 0, got %g", alpha);
+            return -1;
+        }
+        if (l->rl.alpha == 0 && l->d.total == 0) {
+            PyErr_SetString(pyext_Error, "empty demonstration with alpha 0: nothing to classify from");
+            return -1;
+        }
+        l->sigma = (double)l->rl.sigma;
+        return 0;
+    }
+    if (sigma < 0)
+        sigma = 0;
+    if (alpha < 0)
+        alpha = 1e-3;
+    l->rl.member = MDPM_MEMBER_PAIRS;
+    l->rl.prior = MDPM_PRIOR_UNIFORM;
+    l->rl.alpha = (mdpm_real)alpha;
     if (!(alpha >= 0) || !isfinite(alpha)) {
         PyErr_Format(PyExc_ValueError, "alpha must be a finite number >= 0, got %g", alpha);
         return -1;
@@ -324,6 +349,7 @@ static int learn_begin(MetricObject *self, PyObject *demo, double sigma, double 
                             "empty demonstration with alpha 0: nothing to classify from");
             return -1;
         }
+        l->rl.sigma = (mdpm_real)sigma;
         return 0;
     }
     int rc;
@@ -337,6 +363,7 @@ static int learn_begin(MetricObject *self, PyObject *demo, double sigma, double 
         return -1;
     }
     l->sigma = l->c.sigma;
+    l->rl.sigma = (mdpm_real)l->sigma;
     return 0;
 }
 
@@ -363,12 +390,12 @@ static PyObject *Metric_classify(MetricObject *self, PyObject *args)
         Py_BEGIN_ALLOW_THREADS
         view_acquire(self);
         for (uint32_t x = 0; !rc && x < n; x++) {
-            int b = mdpm_rt_classify(v, &l.d, (mdpm_real)l.sigma, (mdpm_real)alpha, x, nhat, nhat + na);
+            int b = mdpm_rt_classify_with(v, &l.d, &l.rl, x, nhat, nhat + na);
             if (b < 0) {
                 rc = b;
                 break;
             }
-            best[x] = mdpm_rt_top_count(nhat + na, v->n_actions) > 1 ? -1 : b;
+            best[x] = mdpm_decision(v, x, nhat + na); /* the CLI's action column */
             var[x] = (double)mdpm_rt_variance(nhat, v->n_actions);
             for (size_t a = 0; a < na; a++)
                 pi[x * na + a] = (double)nhat[na + a];
@@ -430,7 +457,7 @@ static PyObject *Metric_query(MetricObject *self, PyObject *args)
         if (xs && sc) {
             Py_BEGIN_ALLOW_THREADS
             view_acquire(self);
-            got = mdpm_query_top(l.ctx, &self->v, &l.d, strategy, l.sigma, alpha, seed, k, xs, sc);
+            got = mdpm_query_top_with(l.ctx, &self->v, &l.d, strategy, &l.rl, seed, k, xs, sc);
             view_release(self);
             Py_END_ALLOW_THREADS
         }
@@ -455,6 +482,53 @@ static PyObject *Metric_query(MetricObject *self, PyObject *args)
     return out;
 }
 
+/* learner() -> None or a dict: the learner section (formats/mdpm-metric.md), decoded */
+static float lrn_f32(const uint8_t *p)
+{
+    uint32_t u = (uint32_t)p[0] | (uint32_t)p[1] << 8 | (uint32_t)p[2] << 16 | (uint32_t)p[3] << 24;
+    float f;
+    memcpy(&f, &u, 4);
+    return f;
+}
+
+static uint32_t lrn_u32(const uint8_t *p)
+{
+    return (uint32_t)p[0] | (uint32_t)p[1] << 8 | (uint32_t)p[2] << 16 | (uint32_t)p[3] << 24;
+}
+
+static PyObject *Metric_learner(MetricObject *self, PyObject *Py_UNUSED(args))
+{
+    if (closed(self))
+        return NULL;
+    const uint8_t *q = self->v.learner;
+    if (!q)
+        Py_RETURN_NONE;
+    uint32_t rows = lrn_u32(q + MDPM_LRN_ROWS);
+    PyObject *list = PyList_New(rows);
+    for (uint32_t r = 0; list && r < rows; r++) {
+        const uint8_t *w = q + MDPM_LRN_HEAD_BYTES + MDPM_LRN_ROW_BYTES * r;
+        uint32_t k = lrn_u32(w);
+        PyObject *t = Py_BuildValue("{s:N,s:s,s:d,s:d}", "k_max",
+                                    k == 0xFFFFFFFFu ? Py_NewRef(Py_None) : PyLong_FromUnsignedLong(k),
+                                    "member", lrn_u32(w + 4) ? "hops" : "pairs", (double)lrn_f32(w + 8),
+                                    "score", (double)lrn_f32(w + 12));
+        if (!t)
+            Py_CLEAR(list);
+        else
+            PyList_SET_ITEM(list, r, t);
+    }
+    if (!list)
+        return NULL;
+    const char *member = lrn_u32(q + MDPM_LRN_HEAD_BYTES + 4) ? "hops" : "pairs";
+    const char *prior = q[MDPM_LRN_PRIOR] ? "labels" : "uniform";
+    unsigned tasks = (unsigned)(q[MDPM_LRN_TASKS] | q[MDPM_LRN_TASKS + 1] << 8);
+    return Py_BuildValue("{s:s,s:s,s:d,s:I,s:d,s:d,s:I,s:N}", "member", member, "prior", prior, "alpha",
+                         (double)lrn_f32(q + MDPM_LRN_ALPHA), "tasks", tasks, "score_hops",
+                         (double)lrn_f32(q + MDPM_LRN_SCORE_HOPS), "score_pairs",
+                         (double)lrn_f32(q + MDPM_LRN_SCORE_PAIRS), "hop_max",
+                         (unsigned)lrn_u32(q + MDPM_LRN_HOP_MAX), "rows", list);
+}
+
 static PyObject *Metric_bytes(MetricObject *self, void *Py_UNUSED(closure))
 {
     if (closed(self))
@@ -471,6 +545,7 @@ static PyMethodDef Metric_methods[] = {
     {"classify", (PyCFunction)Metric_classify, METH_VARARGS, "Eqs. (5)-(6) at every state"},
     {"sigma_auto", (PyCFunction)Metric_sigma_auto, METH_VARARGS, "the library's sigma rule"},
     {"query", (PyCFunction)Metric_query, METH_VARARGS, "mdpm_query_top"},
+    {"learner", (PyCFunction)Metric_learner, METH_NOARGS, "the learner section, or None"},
     {NULL, NULL, 0, NULL}};
 
 static PyGetSetDef Metric_getset[] = {{"data", (getter)Metric_bytes, NULL, "the file's bytes", NULL},

@@ -346,18 +346,19 @@ static int on_iterate(void *ud, uint32_t k, const double *d_prev, const double *
 
 /* compile(model, gamma, ground_weight, reward_weight, tol, max_iter, ground,
  *         ground_matrix or None, ground_path or None, solver, threads,
- *         precision, store, names, progress or None) -> (file bytes, stats dict) */
+ *         precision, store, names, progress or None, learner) -> (file bytes, stats dict);
+ * learner 1 appends the default learner as `mdpm compile` does (--learner auto) */
 PyObject *pymodel_compile(PyObject *Py_UNUSED(mod), PyObject *args)
 {
     ModelObject *mo;
     mdpm_compile_opts o;
     mdpm_compile_opts_default(&o);
     unsigned max_iter, threads;
-    int precision, store, names;
+    int precision, store, names, learner;
     PyObject *gm_obj, *gpath_obj, *progress;
-    if (!PyArg_ParseTuple(args, "O!ddddIiOOiIiipO", &pymodel_Type, &mo, &o.gamma, &o.ground_weight,
+    if (!PyArg_ParseTuple(args, "O!ddddIiOOiIiipOp", &pymodel_Type, &mo, &o.gamma, &o.ground_weight,
                           &o.reward_weight, &o.tol, &max_iter, &o.ground, &gm_obj, &gpath_obj,
-                          &o.solver, &threads, &precision, &store, &names, &progress))
+                          &o.solver, &threads, &precision, &store, &names, &progress, &learner))
         return NULL;
     o.max_iter = max_iter;
     o.threads = threads;
@@ -423,6 +424,19 @@ PyObject *pymodel_compile(PyObject *Py_UNUSED(mod), PyObject *args)
     rc = mdpm_compile(ctx, m, &o, &mt);
     if (!rc)
         rc = mdpm_metric_encode_opts(ctx, mt, &eo, &buf, &len);
+    if (!rc && learner) {
+        mdpm_learner l;
+        uint8_t *lb = NULL;
+        size_t ll = 0;
+        rc = mdpm_learner_choose(ctx, m, mt, NULL, &l);
+        if (!rc)
+            rc = mdpm_learner_attach(ctx, buf, len, &l, &lb, &ll);
+        mdpm_learner_free(ctx, &l);
+        if (!rc) {
+            mdpm_buffer_free(ctx, buf, len);
+            buf = lb, len = ll;
+        }
+    }
     PyEval_RestoreThread(cs.ts);
     if (rc) {
         pyext_raise_rc(ctx, rc, 0);

@@ -406,7 +406,7 @@ def test_classify(tmp_path):
             assert cols[2:] == ["%.12g" % v for v in pi[x]]
     # sigma auto: the CLI's choice, printed as the shortest text that reads
     # back as the same double
-    r = cli("classify", f, d)
+    r = cli("classify", f, d, "--sigma", "auto")
     chosen = float(re.search(r"sigma auto = (\S+)", r.stderr).group(1))
     s, ll = met.sigma_auto(DEMO)
     assert s == chosen and np.isfinite(ll)
@@ -415,7 +415,7 @@ def test_classify(tmp_path):
     # the rule of docs/runtime.md: the grid choice raised to the spacing
     # (here under half of the states are demonstrated: no halving)
     assert c["halved"] == 0 and s == max(c["loo_sigma"], c["floor"])
-    assert np.array_equal(met.classify(DEMO), met.classify(DEMO, sigma=s))
+    assert np.array_equal(met.classify(DEMO, sigma="auto"), met.classify(DEMO, sigma=s))
     # an empty demonstration: the grid's largest value, a uniform posterior
     assert met.sigma_auto([])[0] == max(mdpm.SIGMA_GRID)
     assert np.array_equal(met.classify([]), np.full(met.shape, 1 / met.n_actions))
@@ -437,24 +437,31 @@ def test_policy_ties(tmp_path):
     for demo, flags in ((DEMO, ("--sigma", 0.2)), (DEMO, ()), ([(0, 1)], ("--sigma", 0.01)),
                         ([], ()), ([(0, 1), (0, 2)], ("--sigma", 0.5))):
         write_demo(d, demo)
-        sigma = flags[1] if flags else "auto"
+        sigma = flags[1] if flags else None  # None: the file's learner, as no flags
         pol = met.policy(demo, sigma=sigma)
         assert pol.dtype == np.int64 and pol.shape == (met.n_states,)
         assert np.array_equal(pol, cli_policy(f, d, *flags))
         # independently: -1 exactly where the top of pi is shared within 1e-12
+        # by actions that differ in effect (D > 0 between the first and another)
         pi = met.classify(demo, sigma=sigma)
-        tie = (pi >= pi.max(1, keepdims=True) - 1e-12).sum(1) > 1
+        top = pi >= pi.max(1, keepdims=True) - 1e-12
+        D = met.pairs
+        one = np.array([all(D[x, np.argmax(top[x]), x, a] == 0 for a in np.nonzero(top[x])[0])
+                        for x in range(met.n_states)])
+        tie = (top.sum(1) > 1) & ~one
         assert np.array_equal(pol == -1, tie)
-        assert np.array_equal(pol[~tie], pi.argmax(1)[~tie])
+        assert np.array_equal(pol[~tie], pi.argmax(1)[~tie])  # argmax: the first top action
     # both kinds occur above: no demonstration in reach, and a state shown
     # two actions equally often
     assert (met.policy([(0, 1)], sigma=0.01) == -1).sum() > 1
     assert met.policy([(0, 1), (0, 2)], sigma=0.5)[0] == -1
-    # and a third: the absorbing goal 15, whose actions are equivalent
-    # (D((15,a),(15,b)) = 0), is a tie however it was demonstrated
+    # and the absorbing goal 15, whose actions are equivalent (D((15,a),(15,b))
+    # = 0): an exact tie however it was demonstrated, but one action in effect,
+    # so the first is printed, not -1
     assert np.all(met.pairs[15, :, 15, :] == 0)
     pol = met.policy(DEMO, sigma=0.2)
-    assert pol[15] == -1 and (pol[:15] >= 0).all()
+    pi = met.classify(DEMO, sigma=0.2)
+    assert np.all(pi[15] == pi[15, 0]) and pol[15] == 0 and (pol[:15] >= 0).all()
 
 
 def test_query(tmp_path):
@@ -462,13 +469,13 @@ def test_query(tmp_path):
     f, d = tmp_path / "g.mdpm", tmp_path / "g.demo"
     met.save(f)
     write_demo(d, DEMO)
-    # the default strategy is the CLI's default, with sigma auto
+    # the default strategy is the CLI's default, with the file's learner
     assert mdpm.QUERY_DEFAULT == "eer"
     assert met.query(DEMO) == int(cli("query", f, d).stdout)
     assert set(mdpm.STRATEGIES) >= {"eer", "variance", "random", "biased", "permutation", "runtime"}
     for strat in mdpm.STRATEGIES:
         for seed in (1, 7):
-            for flags, sig in ((("--sigma", 0.2), 0.2), ((), "auto")):
+            for flags, sig in ((("--sigma", 0.2), 0.2), ((), None), (("--sigma", "auto"), "auto")):
                 want = int(cli("query", f, d, "--strategy", strat, "--seed", seed, *flags).stdout)
                 assert met.query(DEMO, strategy=strat, seed=seed, sigma=sig) == want, strat
             # --top K: the same states and the printed scores
@@ -627,13 +634,14 @@ def test_bad_metric_files(tmp_path):
     (lambda m: m.classify([("nowhere", "north")], sigma=0.1), ValueError, "unknown state"),
     (lambda m: m.classify([(0, 1, 2)]), ValueError, "(state, action) pair"),
     (lambda m: m.classify([(0.5, 1)]), TypeError, "index or a name"),
-    (lambda m: m.classify([(0, 1)], sigma=-1), ValueError, "sigma must be > 0"),
-    (lambda m: m.classify([(0, 1)], sigma="big"), ValueError, "sigma must be > 0"),
+    (lambda m: m.classify([(0, 1)], sigma=-1), ValueError, "sigma must be None, > 0"),
+    (lambda m: m.classify([(0, 1)], sigma="big"), ValueError, "sigma must be None, > 0"),
     (lambda m: m.classify([(0, 1)], alpha=-1.0), ValueError, "alpha"),
-    (lambda m: m.classify([(0, 1)], alpha=0.0), ValueError, "alpha > 0"),
+    (lambda m: m.classify([(0, 1)], sigma="auto", alpha=0.0), ValueError, "alpha > 0"),
     (lambda m: m.classify([], sigma=0.1, alpha=0.0), mdpm.Error, "nothing to classify"),
     (lambda m: m.query([], strategy="random", alpha=0.0), mdpm.Error, "nothing to classify"),
-    (lambda m: m.classify([(0, 1)], alpha=0.0), mdpm.Error, "needs alpha > 0"),
+    (lambda m: m.classify([(0, 1)], sigma="auto", alpha=0.0), mdpm.Error, "needs alpha > 0"),
+    (lambda m: m.classify([], alpha=0.0), mdpm.Error, "nothing to classify"),
     (lambda m: m.query([(0, 1)], strategy="smart"), ValueError,
      "strategy must be one of variance, random, biased, permutation, eer, runtime, got 'smart'"),
     (lambda m: m.query([(0, 1)], strategy=4), ValueError, "strategy must be one of"),

@@ -271,12 +271,20 @@ def check_classify(name, met, counts, sigma, alpha, out):
         first, near = pick(nh[x], met.tie)
         srt = np.sort(want_pi[x])[::-1]
         gap = srt[0] - srt[1] if met.m > 1 else 1.0
+        # a tie whose top actions are one action in effect at x (D = 0
+        # between the first and each other) prints the first, not '?'
+        top = [a for a in range(met.m) if want_pi[x, a] >= srt[0] - 1e-12]
+        one = all(met.D[x * met.m + top[0], x * met.m + a] == 0 for a in top)
         if arg[x] == -1:
             if gap > 1e-12 + 1e-14:
                 why.append("state %d: '?' but the top is %.3g ahead" % (x, gap))
+            if one and len(top) > 1 and gap < 1e-12 - 1e-14:
+                why.append("state %d: '?' but its top actions are one in effect" % x)
             continue
-        if gap < 1e-12 - 1e-14:
+        if gap < 1e-12 - 1e-14 and not one:
             why.append("state %d: action %d but a tie (gap %.3g)" % (x, arg[x], gap))
+        if gap < 1e-12 - 1e-14 and one and arg[x] != top[0]:
+            why.append("state %d: action %d, want the first of a tie in effect, %d" % (x, arg[x], top[0]))
         if arg[x] != first:
             if arg[x] in near:
                 notes["argmax near-ties"] += 1
@@ -489,8 +497,12 @@ def check_model(tmp, label, model, names, demos, sigmas, alphas, auto_alphas):
                 if not pairs and pi is not None:
                     if np.all(np.abs(pi - 1.0 / met.m) <= 1e-9):
                         arg, _ = parse_classify(out, met)
-                        if np.all(arg == -1):
-                            ok(name + " uniform, '?' everywhere")
+                        # '?' except where every action is one in effect (D = 0)
+                        want = np.array([0 if all(met.D[x * met.m, x * met.m + a] == 0
+                                                  for a in range(met.m)) else -1
+                                         for x in range(met.n)])
+                        if np.all(arg == want):
+                            ok(name + " uniform, '?' everywhere but at one-action states")
                         else:
                             bad(name, "empty demo: not '?' everywhere")
                     else:
