@@ -4,7 +4,7 @@
  * worlds of several shapes (docs/results.md, "Bandwidth" and "Queries").
  *
  *   bench_learn sigma [--trials T] [--seed S] [--worlds LIST]
- *   bench_learn query [--trials T] [--seed S] [--worlds LIST]
+ *   bench_learn query [--trials T] [--seed S] [--worlds LIST] [--learner 1]
  *   bench_learn fig4 [--trials T] [--seed S] [--worlds LIST] [--eta E]
  *
  * sigma: for each world and demonstration size (5, 10, 20, 30, 50 % of the
@@ -13,7 +13,10 @@
  * (the rules see only the demonstration and the metric).
  * query: active learning from one random start state, every strategy
  * labelled by the optimal policy, classified with mdpm_sigma_auto at every
- * step; the all-state rate averaged over 10-50 % demonstrated.
+ * step; the all-state rate averaged over 10-50 % demonstrated.  With
+ * --learner 1 every world's file carries the default learner the compiler
+ * chose (mdpm_learner_choose), and the walk classifies and queries with it
+ * (mdpm_rt_learner_of at every step) instead of the paper's rule at sigma auto.
  * fig4: the same loop to the whole state space, the rate at 5 10 20 30 50
  * 70 100 % demonstrated (the paper's Fig. 4), optimal or Boltzmann labels.
  * A state counts as correct when the classifier's action is optimal; a tie
@@ -90,6 +93,8 @@ static const char *const fourrooms[] = {
 static const char *const obstacles[] = {"..#....", ".....#.", ".##....", "....#..",
                                         "#...#..", "..#....", "....#.."};
 
+static int use_learner; /* --learner 1: the file's default learner */
+
 static int world_make(mdpm_ctx *ctx, const char *name, world *w)
 {
     memset(w, 0, sizeof *w);
@@ -118,6 +123,17 @@ static int world_make(mdpm_ctx *ctx, const char *name, world *w)
     if ((rc = mdpm_compile(ctx, w->model, &o, &mt)))
         return rc;
     rc = mdpm_metric_encode(ctx, mt, w->model, MDPM_PREC_F32, &w->buf, &w->len);
+    if (!rc && use_learner) {
+        mdpm_learner l;
+        uint8_t *lb;
+        size_t ll;
+        if (!(rc = mdpm_learner_choose(ctx, w->model, mt, NULL, &l)) &&
+            !(rc = mdpm_learner_attach(ctx, w->buf, w->len, &l, &lb, &ll))) {
+            mdpm_buffer_free(ctx, w->buf, w->len);
+            w->buf = lb, w->len = ll;
+        }
+        mdpm_learner_free(ctx, &l);
+    }
     mdpm_metric_free(ctx, mt);
     if (rc || (rc = mdpm_rt_open(&w->v, w->buf, w->len)))
         return rc;
@@ -138,16 +154,23 @@ static void truth(const world *w, uint64_t *rng, double *Q, uint8_t *opt)
 }
 
 /* All-state correct rate; a tie at the top is not correct. */
-static double accuracy(const world *w, const mdpm_rt_demo *d, double sigma, const uint8_t *opt)
+static double accuracy_with(const world *w, const mdpm_rt_demo *d, const mdpm_rt_learner *l,
+                            const uint8_t *opt)
 {
     uint32_t n = w->v.n_states, m = w->v.n_actions, ok = 0;
     mdpm_real nhat[16], pi[16];
     for (uint32_t x = 0; x < n; x++) {
-        int b = mdpm_rt_classify(&w->v, d, (mdpm_real)sigma, (mdpm_real)XP_ALPHA, x, nhat, pi);
+        int b = mdpm_rt_classify_with(&w->v, d, l, x, nhat, pi);
         if (b >= 0 && mdpm_rt_top_count(pi, m) == 1 && opt[(size_t)x * m + (uint32_t)b])
             ok++;
     }
     return (double)ok / n;
+}
+
+static double accuracy(const world *w, const mdpm_rt_demo *d, double sigma, const uint8_t *opt)
+{
+    mdpm_rt_learner l = {MDPM_MEMBER_PAIRS, MDPM_PRIOR_UNIFORM, (mdpm_real)sigma, (mdpm_real)XP_ALPHA};
+    return accuracy_with(w, d, &l, opt);
 }
 
 /* ------------------------------------------------------------- sigma */
@@ -303,13 +326,19 @@ static uint32_t walk(mdpm_ctx *ctx, world *w, mdpm_rt_demo *d, int s, uint32_t s
     for (uint32_t k = 1; k <= last; k++) {
         mdpm_rt_demo_add(d, &w->v, x, xp_demo_label(m, Q + (size_t)x * m, opt + (size_t)x * m, eta, &lrng));
         double sg = 1;
-        if (need || want[k - 1])
-            mdpm_sigma_auto(ctx, &w->v, d, XP_ALPHA, &sg, NULL);
+        mdpm_rt_learner l = {MDPM_MEMBER_PAIRS, MDPM_PRIOR_UNIFORM, 1, (mdpm_real)XP_ALPHA};
+        if (use_learner)
+            mdpm_rt_learner_of(&w->v, d, &l);
+        else if (need || want[k - 1])
+            mdpm_sigma_auto(ctx, &w->v, d, XP_ALPHA, &sg, NULL), l.sigma = (mdpm_real)sg;
         if (want[k - 1])
-            acc[k - 1] = accuracy(w, d, sg, opt);
+            acc[k - 1] = accuracy_with(w, d, &l, opt);
         if (k == last)
             break;
-        int rc = mdpm_query(ctx, &w->v, d, strategies[s], sg, XP_ALPHA, xp_trial_seed(qseed, k, 0), &x);
+        uint32_t got;
+        int rc = mdpm_query_top_with(ctx, &w->v, d, strategies[s], &l, xp_trial_seed(qseed, k, 0), 1, &x, NULL);
+        got = rc == 1;
+        rc = rc < 0 ? rc : got ? MDPM_OK : MDPM_ERR_INVAL;
         if (rc) {
             fprintf(stderr, "query failed: %s\n", mdpm_strerror(rc));
             exit(1);
@@ -410,6 +439,8 @@ int main(int argc, char **argv)
             list = argv[i + 1];
         else if (!strcmp(argv[i], "--dense"))
             dense = atoi(argv[i + 1]);
+        else if (!strcmp(argv[i], "--learner"))
+            use_learner = atoi(argv[i + 1]);
     }
     double eta = 0;
     for (int i = 2; i + 1 < argc; i += 2)

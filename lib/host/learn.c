@@ -510,6 +510,11 @@ static double kernel(const mdpm_rt_metric *m, const mdpm_rt_learner *l, uint32_t
  * posterior pi(x,.).  An answer (x,a) adds exp(-D((y,b),(x,a))/sigma) to
  * every nhat(y,b), so the update is exact without reclassifying.  Cost
  * O((n m)^2) kernels per call; n m values of scratch. */
+/* The pseudo-count of the eer error model for the default learner's
+ * kernels (docs/runtime.md), chosen on bench_learn's grid and clusters
+ * among 0, 0.1, 0.3, 1, 3, 10, 30. */
+#define EER_BETA 3.0
+
 static int eer_scores(mdpm_ctx *ctx, const mdpm_rt_metric *m, const mdpm_rt_demo *d,
                       const mdpm_rt_learner *l, const uint8_t *ok, double *score)
 {
@@ -522,6 +527,14 @@ static int eer_scores(mdpm_ctx *ctx, const mdpm_rt_metric *m, const mdpm_rt_demo
     double *tot = nh + N, *err = tot + n, *k = err + n;
     mdpm_real *rn = (mdpm_real *)(void *)(k + na), *rp = rn + na;
     double base = 0;
+    /* The default learner's kernels are certain wherever one label
+     * reaches, however faintly (a hops kernel of e^-5 against a prior of
+     * 1e-3): their own posterior calls every state reached by one label
+     * correct, and the query would not explore.  The error model adds
+     * EER_BETA pseudo-counts per action (a unit of evidence is one
+     * demonstrated sample), so states reached by little kernel mass stay
+     * uncertain.  The paper's rule (uniform prior) keeps its own model. */
+    double beta = l->member == MDPM_MEMBER_HOPS || l->prior == MDPM_PRIOR_LABELS ? EER_BETA : 0;
     for (uint32_t y = 0; y < n; y++) {
         int rc = mdpm_rt_classify_with(m, d, l, y, rn, rp);
         if (rc < 0) {
@@ -530,9 +543,9 @@ static int eer_scores(mdpm_ctx *ctx, const mdpm_rt_metric *m, const mdpm_rt_demo
         }
         double t = 0, top = 0;
         for (uint32_t b = 0; b < na; b++) {
-            nh[(size_t)y * na + b] = rn[b];
-            t += rn[b];
-            top = rn[b] > top ? rn[b] : top;
+            nh[(size_t)y * na + b] = rn[b] + beta;
+            t += rn[b] + beta;
+            top = rn[b] + beta > top ? rn[b] + beta : top;
         }
         tot[y] = t;
         err[y] = t > 0 ? 1 - top / t : 1 - 1.0 / na;

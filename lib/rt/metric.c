@@ -145,7 +145,8 @@ static int learner_check(const uint8_t *p, uint32_t hdr, uint32_t size, uint32_t
     for (uint32_t r = 0; r < rows; r++) {
         const uint8_t *w = q + MDPM_LRN_HEAD_BYTES + MDPM_LRN_ROW_BYTES * r;
         uint32_t k = ld32(w), sg = ld32(w + 8);
-        if ((r && k <= prev) || ld32(w + 4) > 1 || !f32_ok(sg) || sg == 0 || ld32(w + 12) > 0x3F800000u)
+        /* sigma finite and > 0: bit patterns 0x00000001..0x7F7FFFFF */
+        if ((r && k <= prev) || ld32(w + 4) > 1 || sg - 1u > 0x7F7FFFFEu || ld32(w + 12) > 0x3F800000u)
             return MDPM_ERR_VALUE;
         prev = k;
     }
