@@ -122,6 +122,56 @@ static void check_classify(const mdpm_rt_metric *m, const mdpm_rt_demo *d, mdpm_
     CHECK(q >= 0 && (uint32_t)q < m->n_states, "query = %d", q);
 }
 
+/* I2l: the learner section of an accepted file.  Its table always answers
+ * (a finite sigma > 0, member and prior in range), hop distances are
+ * symmetric, 0 on the diagonal and at most hop_max, and classification and
+ * the query with the file's learner keep I2's promises; a file without one
+ * answers MDPM_ERR_NO_LEARNER and refuses the hops member. */
+static void check_learner(const mdpm_rt_metric *m, const mdpm_rt_demo *d, mdpm_real *nhat,
+                          mdpm_real *pi, void *work)
+{
+    mdpm_rt_learner l = {MDPM_MEMBER_HOPS, MDPM_PRIOR_LABELS, 1, (mdpm_real)1e-3};
+    uint32_t n = m->n_states, na = m->n_actions;
+    if (!m->learner) {
+        CHECK(mdpm_rt_learner_of(m, d, &l) == MDPM_ERR_NO_LEARNER, "learner_of without a section");
+        CHECK(mdpm_rt_classify_with(m, d, &l, 0, nhat, pi) == MDPM_ERR_NO_LEARNER,
+              "the hops member without a section");
+        return;
+    }
+    CHECK(mdpm_rt_learner_of(m, d, &l) == 0, "learner_of");
+    CHECK(l.member <= MDPM_MEMBER_HOPS && l.prior <= MDPM_PRIOR_LABELS, "member %u prior %u", l.member,
+          l.prior);
+    CHECK(l.sigma > 0 && l.sigma - l.sigma == 0 && l.alpha >= 0 && l.alpha - l.alpha == 0,
+          "sigma %g alpha %g", (double)l.sigma, (double)l.alpha);
+    uint32_t hmax = ld32(m->learner + MDPM_LRN_HOP_MAX), lim = n < 64 ? n : 64;
+    for (uint32_t x = 0; x < lim; x++)
+        for (uint32_t y = 0; y < lim; y++) {
+            uint32_t h = mdpm_rt_hops(m, x, y);
+            CHECK(h == mdpm_rt_hops(m, y, x) && (x != y || h == 0) && h <= hmax, "hops(%u, %u) = %u", x,
+                  y, h);
+        }
+    for (uint32_t member = 0; member <= MDPM_MEMBER_HOPS; member++) {
+        l.member = member;
+        for (uint32_t x = 0; x < n; x++) {
+            int best = mdpm_rt_classify_with(m, d, &l, x, nhat, pi);
+            if (l.alpha == 0 && d->total == 0) {
+                CHECK(best == MDPM_ERR_INVAL, "learner: alpha 0, no samples: %d", best);
+                return;
+            }
+            CHECK(best >= 0 && (uint32_t)best < na, "classify_with(%u) = %d", x, best);
+            double sum = 0;
+            for (uint32_t a = 0; a < na; a++) {
+                CHECK(nhat[a] >= 0 && nhat[a] - nhat[a] == 0, "nhat[%u] = %g", a, (double)nhat[a]);
+                CHECK(pi[a] >= 0 && pi[a] <= 1, "pi[%u] = %g", a, (double)pi[a]);
+                sum += pi[a];
+            }
+            CHECK(fabs(sum - 1) <= 1e-4, "learner: pi sums to %g", sum);
+        }
+        int q = mdpm_rt_query_with(m, d, &l, work);
+        CHECK(q >= 0 && (uint32_t)q < n, "query_with = %d", q);
+    }
+}
+
 #ifndef MDPM_FUZZ_RT_ONLY
 static void check_host(const mdpm_rt_metric *m, mdpm_rt_demo *d, uint64_t seed)
 {
@@ -247,6 +297,7 @@ static void check_view(const mdpm_rt_metric *m, const uint8_t *buf, size_t len, 
     }
     check_classify(m, &d, 0.5f, 1e-3f, nhat, pi, work);
     check_classify(m, &d, 1e-30f, 0, nhat, pi, work); /* kernels underflow */
+    check_learner(m, &d, nhat, pi, work);
 #ifndef MDPM_FUZZ_RT_ONLY
     check_host(m, &d, ld64(buf + MDPM_OFF_CRC32 - 4));
 #endif
@@ -270,7 +321,7 @@ static int known_error(int rc)
            rc == MDPM_ERR_ALIGN || rc == MDPM_ERR_OFFSET || rc == MDPM_ERR_OVERLAP ||
            rc == MDPM_ERR_NAMES || rc == MDPM_ERR_VALUE || rc == MDPM_ERR_NAME_TEXT ||
            rc == MDPM_ERR_STORE || rc == MDPM_ERR_ROWS || rc == MDPM_ERR_SUCCESSOR ||
-           rc == MDPM_ERR_MASS || rc == MDPM_ERR_LIMIT;
+           rc == MDPM_ERR_MASS || rc == MDPM_ERR_LIMIT;  /* NO_LEARNER is never an open error */
 }
 
 /* Open either store: mdpm_rt_open, and for a states store (MDPM_ERR_STORE)

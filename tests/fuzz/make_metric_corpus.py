@@ -47,6 +47,8 @@ def compile_model(mdpm, text, prec, *extra):
         src, dst = os.path.join(t, "m.mdp"), os.path.join(t, "m.mdpm")
         with open(src, "w") as f:
             f.write(text)
+        if "--learner" not in extra:  # the files of format 1.0/1.1 unless asked
+            extra = extra + ("--learner", "paper")
         subprocess.run([mdpm, "compile", src, "-o", dst, "--precision", prec, "--quiet",
                         "--threads", "1", *extra], check=True)
         with open(dst, "rb") as f:
@@ -225,6 +227,32 @@ def main():
     for name, fn in states_evil.items():
         if fn is not None:
             files[name] = edit(fn, src=sb)
+
+    # the learner section (format 1.2): a pairs and a states file, and one
+    # edit per check-11 failure
+    lb = compile_model(mdpm, fig1, "f32", "--learner", "auto")
+    files["ok-fig1-learner-f32.bin"] = lb
+    files["ok-corridor-learner-states-u8.bin"] = compile_model(
+        mdpm, CORRIDOR, "u8", "--learner", "auto", "--store", "states")
+    lo, ll = u32(lb, sec(10, 8)), u32(lb, sec(10, 12))
+    hops = lo + 32 + 16 * u32(lb, lo)
+    learner_evil = {
+        "err12-learner-header-short.bin": lambda b: put32(b, 12, 288),
+        "err12-learner-kind.bin": lambda b: put32(b, sec(10, 0), 12),
+        "err16-learner-entry5-not-empty.bin": lambda b: put32(b, sec(5, 12), 8),
+        "err15-learner-misaligned.bin": lambda b: put32(b, sec(10, 8), lo + 4),
+        "err17-learner-overlap.bin": lambda b: put32(b, sec(10, 8), u32(b, sec(0, 8))),
+        "err16-learner-past-end.bin": lambda b: put32(b, sec(10, 12), ll + 64),
+        "err14-learner-length.bin": lambda b: put32(b, sec(10, 12), ll - 1),
+        "err12-learner-rows-zero.bin": lambda b: put32(b, lo, 0),
+        "err12-learner-hop-bytes.bin": lambda b: b.__setitem__(lo + 8, 3),
+        "err19-learner-sigma-nan.bin": lambda b: put32(b, lo + 32 + 8, 0x7FC00000),
+        "err19-learner-member.bin": lambda b: put32(b, lo + 32 + 4, 2),
+        "err19-learner-last-row.bin": lambda b: put32(b, lo + 32 + 16 * (u32(b, lo) - 1), 7),
+        "err19-learner-hop-code.bin": lambda b: b.__setitem__(hops, u32(b, lo + 4) + 1),
+    }
+    for name, fn in learner_evil.items():
+        files[name] = edit(fn, src=lb)
 
     for name, data in sorted(files.items()):
         with open(os.path.join(OUT, name), "wb") as f:
