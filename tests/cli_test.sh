@@ -443,6 +443,80 @@ for t in 1 3; do
     cmp -s "$T/ck_whole.mdpm" "$T/ck_t$t.mdpm" && ok "--threads $t bit-identical" || bad "--threads $t bit-identical"
 done
 
+# --- the default learner (docs/runtime.md): the learner section, its kernel by hand
+"$MDPM" compile "$EX/grid.mdp" -o "$T/lrn.mdpm" 2>"$T/lrn.err"
+"$MDPM" compile "$EX/grid.mdp" -o "$T/pap.mdpm" --learner paper -q
+grep -q "default learner: the hops kernel" "$T/lrn.err" && ok "compile says which kernel won" || bad "compile says which kernel won"
+expect 0 "inspect a learner file" "$MDPM" inspect "$T/lrn.mdpm"
+grep -q "format 1.2" "$T/out" && grep -q "^learner: *hops kernel" "$T/out" && ok "inspect: format 1.2, the learner" || bad "inspect: format 1.2, the learner"
+expect 0 "inspect a --learner paper file" "$MDPM" inspect "$T/pap.mdpm"
+grep -q "format 1.0" "$T/out" && grep -q "^learner: *none" "$T/out" && ok "--learner paper: format 1.0, no learner" || bad "--learner paper: format 1.0, no learner"
+"$MDPM" dump "$T/lrn.mdpm" --pairs >"$T/lrn.pairs"
+"$MDPM" dump "$T/pap.mdpm" --pairs >"$T/pap.pairs"
+cmp -s "$T/lrn.pairs" "$T/pap.pairs" && ok "the learner section leaves D as it was" || bad "the learner section leaves D as it was"
+expect 0 "classify with the file's learner" "$MDPM" classify "$T/lrn.mdpm" "$EX/grid.demo"
+grep -q "learner = hops kernel" "$T/err" && ok "classify says which learner and why" || bad "classify says which learner and why"
+cp "$T/out" "$T/lrn.pol"
+# by hand: on this 4x4 grid every move reaches the four neighbours, so a hop
+# distance is the Manhattan distance; nhat_a(x) = sum over samples labelled a
+# of exp(-h/sigma) + alpha m (c_a + 1/m) / (c + 1)
+sg=$(sed -n 's/.*sigma \([^ ]*\) hops.*/\1/p' "$T/err")
+al=$(sed -n 's/.*(alpha \([^)]*\)).*/\1/p' "$T/err")
+awk -v sg="$sg" -v al="$al" -v demo="$EX/grid.demo" '
+    BEGIN {
+        split("north south east west", an, " ")
+        for (i = 1; i <= 4; i++) aix[an[i]] = i - 1
+        while ((getline ln < demo) > 0) {
+            sub(/#.*/, "", ln); if (split(ln, f, " ") < 2) continue
+            r = substr(f[1], 2, 1); c = substr(f[1], 4, 1)
+            k++; dx[k] = 4 * r + c; da[k] = aix[f[2]]; cnt[da[k]]++; tot++
+        }
+        bad = 0
+        for (x = 0; x < 16; x++) {
+            s = 0
+            for (a = 0; a < 4; a++) {
+                nh[a] = al * 4 * (cnt[a] + 0.25) / (tot + 1)
+                for (i = 1; i <= k; i++) if (da[i] == a) {
+                    h = (int(x / 4) > int(dx[i] / 4) ? int(x / 4) - int(dx[i] / 4) : int(dx[i] / 4) - int(x / 4)) + \
+                        (x % 4 > dx[i] % 4 ? x % 4 - dx[i] % 4 : dx[i] % 4 - x % 4)
+                    nh[a] += exp(-h / sg)
+                }
+                s += nh[a]
+            }
+            for (a = 0; a < 4; a++) want[x, a] = nh[a] / s
+        }
+    }
+    NR > 1 { for (a = 0; a < 4; a++) { d = $(a + 3) - want[NR - 2, a]; if (d > 1e-9 || d < -1e-9) bad++ } }
+    END { exit bad != 0 }' "$T/lrn.pol" && ok "hops kernel: every probability as computed by hand (sigma $sg)" ||
+    bad "hops kernel: every probability as computed by hand (sigma $sg)"
+"$MDPM" score "$EX/grid.mdp" "$T/lrn.pol" --demo "$EX/grid.demo" >"$T/lrn.sc"
+awk -F'\t' '$1 == "undemonstrated" { u = $2 } $1 == "best-constant" { b = $2 } END { exit !(u > b) }' "$T/lrn.sc" &&
+    ok "the default learner beats the best constant action on grid.demo" || bad "the default learner beats the best constant action on grid.demo"
+# the paper's rule stays exactly reachable: --learner paper on a 1.2 file is a 1.0 file's classify
+"$MDPM" classify "$T/lrn.mdpm" "$EX/grid.demo" --learner paper >"$T/p1" 2>/dev/null
+"$MDPM" classify "$T/pap.mdpm" "$EX/grid.demo" >"$T/p2" 2>"$T/p2.err"
+cmp -s "$T/p1" "$T/p2" && ok "--learner paper = the format 1.0 file's classify" || bad "--learner paper = the format 1.0 file's classify"
+grep -q "has no learner section" "$T/p2.err" && ok "a 1.0 file: classify says it uses the paper's rule" || bad "a 1.0 file: classify says it uses the paper's rule"
+"$MDPM" classify "$T/lrn.mdpm" "$EX/grid.demo" --sigma 0.3 >"$T/p3" 2>/dev/null
+"$MDPM" classify "$T/pap.mdpm" "$EX/grid.demo" --sigma 0.3 >"$T/p4" 2>/dev/null
+cmp -s "$T/p3" "$T/p4" && ok "--sigma S: the paper's rule on either file" || bad "--sigma S: the paper's rule on either file"
+expect 2 "--learner hops on a file without a learner section" "$MDPM" classify "$T/pap.mdpm" "$EX/grid.demo" --learner hops
+grep -q "needs a file with a learner section" "$T/err" && ok "... says why" || bad "... says why"
+expect 2 "classify --learner bogus" "$MDPM" classify "$T/lrn.mdpm" "$EX/grid.demo" --learner bogus
+expect 2 "compile --learner bogus" "$MDPM" compile "$EX/grid.mdp" -o "$T/x.mdpm" --learner bogus
+[ -e "$T/x.mdpm" ] && bad "no output after a usage error" || ok "no output after a usage error"
+expect 0 "query with the file's learner" "$MDPM" query "$T/lrn.mdpm" "$EX/grid.demo"
+grep -q "learner = hops kernel" "$T/err" && ok "query says which learner" || bad "query says which learner"
+# the warnings: a tiny sigma reaches nothing (near-uniform rows); a huge one outvotes
+printf 'r0c0 east\n' >"$T/one.demo"
+"$MDPM" classify "$T/pap.mdpm" "$T/one.demo" --sigma 0.001 >/dev/null 2>"$T/w1"
+grep -q "near-uniform posterior" "$T/w1" && ok "warns about near-uniform rows" || bad "warns about near-uniform rows"
+printf 'r0c0 east\nr0c1 south\nr1c0 south\nr1c1 south\n' >"$T/out.demo"
+"$MDPM" classify "$T/pap.mdpm" "$T/out.demo" --sigma 1000 >/dev/null 2>"$T/w2"
+grep -q "outvoted" "$T/w2" && ok "warns about outvoted demonstrated states" || bad "warns about outvoted demonstrated states"
+"$MDPM" classify "$T/lrn.mdpm" "$EX/grid.demo" >/dev/null 2>"$T/w3"
+grep -q "warning" "$T/w3" && bad "no warning on the README's demonstration" || ok "no warning on the README's demonstration"
+
 # --- a progress line on a terminal (script(1) provides one)
 if command -v script >/dev/null 2>&1; then
     script -qec "$MDPM compile $EX/grid.mdp -o $T/tty.mdpm --tol 1e-3" /dev/null >"$T/tty" 2>&1 </dev/null
