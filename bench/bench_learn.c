@@ -123,17 +123,8 @@ static int world_make(mdpm_ctx *ctx, const char *name, world *w)
     if ((rc = mdpm_compile(ctx, w->model, &o, &mt)))
         return rc;
     rc = mdpm_metric_encode(ctx, mt, w->model, MDPM_PREC_F32, &w->buf, &w->len);
-    if (!rc && use_learner) {
-        mdpm_learner l;
-        uint8_t *lb;
-        size_t ll;
-        if (!(rc = mdpm_learner_choose(ctx, w->model, mt, NULL, &l)) &&
-            !(rc = mdpm_learner_attach(ctx, w->buf, w->len, &l, &lb, &ll))) {
-            mdpm_buffer_free(ctx, w->buf, w->len);
-            w->buf = lb, w->len = ll;
-        }
-        mdpm_learner_free(ctx, &l);
-    }
+    if (!rc && use_learner)
+        rc = mdpm_learner_add(ctx, w->model, mt, &w->buf, &w->len, NULL);
     mdpm_metric_free(ctx, mt);
     if (rc || (rc = mdpm_rt_open(&w->v, w->buf, w->len)))
         return rc;

@@ -416,29 +416,21 @@ int cmd_compile(int argc, char **argv)
         goto done;
     if (ca.learner) {
         mdpm_learner l;
-        uint8_t *lb = NULL;
-        size_t ll = 0;
         if (!quiet && isatty(2))
             fputs("mdpm compile: choosing the default learner (simulated goal tasks)...", stderr);
         double t0 = cli_now();
-        rc = mdpm_learner_choose(ctx, model, mt, NULL, &l);
-        if (!rc)
-            rc = mdpm_learner_attach(ctx, buf, len, &l, &lb, &ll);
+        rc = mdpm_learner_add(ctx, model, mt, &buf, &len, &l);
         if (!quiet && isatty(2))
             fputs("\r\033[K", stderr);
         if (rc) {
-            mdpm_learner_free(ctx, &l);
             fprintf(stderr, "mdpm compile: %s\n", mdpm_last_diag(ctx)->message);
             goto done;
         }
-        mdpm_buffer_free(ctx, buf, len);
-        buf = lb, len = ll;
         if (!quiet)
             fprintf(stderr, "mdpm compile: default learner: the %s kernel (simulated accuracy over "
                     "%u goal tasks: hops %.3f, pairs %.3f; %.2f s)\n",
                     l.row[0].member == MDPM_MEMBER_HOPS ? "hops" : "pairs", l.tasks, l.score_hops,
                     l.score_pairs, cli_now() - t0);
-        mdpm_learner_free(ctx, &l);
         if (got_signal)
             goto done;
     }

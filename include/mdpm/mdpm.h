@@ -502,6 +502,15 @@ void mdpm_learner_free(mdpm_ctx *ctx, mdpm_learner *l);
 int mdpm_learner_attach(mdpm_ctx *ctx, const uint8_t *buf, size_t len, const mdpm_learner *l,
                         uint8_t **out, size_t *out_len);
 
+/*
+ * What `mdpm compile` does by default: choose (default options) and attach,
+ * replacing *buf and *len (from mdpm_metric_encode_opts) by the file with the
+ * learner section; on failure *buf is untouched.  info, when not NULL,
+ * receives the choice (its hops NULL: nothing to free).
+ */
+int mdpm_learner_add(mdpm_ctx *ctx, const mdpm_model *model, const mdpm_metric *mt, uint8_t **buf,
+                     size_t *len, mdpm_learner *info);
+
 /* ------------------------------------------------------------- file output */
 
 /*

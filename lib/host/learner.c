@@ -516,3 +516,22 @@ int mdpm_learner_attach(mdpm_ctx *ctx, const uint8_t *buf, size_t len, const mdp
     *out_len = (size_t)total;
     return MDPM_OK;
 }
+
+int mdpm_learner_add(mdpm_ctx *ctx, const mdpm_model *model, const mdpm_metric *mt, uint8_t **buf,
+                     size_t *len, mdpm_learner *info)
+{
+    mdpm_learner l;
+    uint8_t *nb = NULL;
+    size_t nl = 0;
+    int rc = mdpm_learner_choose(ctx, model, mt, NULL, &l);
+    if (!rc)
+        rc = mdpm_learner_attach(ctx, *buf, *len, &l, &nb, &nl);
+    mdpm_learner_free(ctx, &l);
+    if (rc)
+        return rc;
+    mdpm_buffer_free(ctx, *buf, *len);
+    *buf = nb, *len = nl;
+    if (info)
+        *info = l; /* hops already released: info->hops is NULL */
+    return MDPM_OK;
+}

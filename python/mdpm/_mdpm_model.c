@@ -424,19 +424,8 @@ PyObject *pymodel_compile(PyObject *Py_UNUSED(mod), PyObject *args)
     rc = mdpm_compile(ctx, m, &o, &mt);
     if (!rc)
         rc = mdpm_metric_encode_opts(ctx, mt, &eo, &buf, &len);
-    if (!rc && learner) {
-        mdpm_learner l;
-        uint8_t *lb = NULL;
-        size_t ll = 0;
-        rc = mdpm_learner_choose(ctx, m, mt, NULL, &l);
-        if (!rc)
-            rc = mdpm_learner_attach(ctx, buf, len, &l, &lb, &ll);
-        mdpm_learner_free(ctx, &l);
-        if (!rc) {
-            mdpm_buffer_free(ctx, buf, len);
-            buf = lb, len = ll;
-        }
-    }
+    if (!rc && learner)
+        rc = mdpm_learner_add(ctx, m, mt, &buf, &len, NULL);
     PyEval_RestoreThread(cs.ts);
     if (rc) {
         pyext_raise_rc(ctx, rc, 0);
