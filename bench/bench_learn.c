@@ -318,8 +318,9 @@ static uint32_t walk(mdpm_ctx *ctx, world *w, mdpm_rt_demo *d, int s, uint32_t s
         mdpm_rt_demo_add(d, &w->v, x, xp_demo_label(m, Q + (size_t)x * m, opt + (size_t)x * m, eta, &lrng));
         double sg = 1;
         mdpm_rt_learner l = {MDPM_MEMBER_PAIRS, MDPM_PRIOR_UNIFORM, 1, (mdpm_real)XP_ALPHA};
-        if (use_learner)
-            mdpm_rt_learner_of(&w->v, d, &l);
+        mdpm_learner_why why;
+        if (use_learner && !mdpm_learner_pick(ctx, &w->v, d, &why))
+            l = why.l;
         else if (need || want[k - 1])
             mdpm_sigma_auto(ctx, &w->v, d, XP_ALPHA, &sg, NULL), l.sigma = (mdpm_real)sg;
         if (want[k - 1])

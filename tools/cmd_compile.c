@@ -428,9 +428,11 @@ int cmd_compile(int argc, char **argv)
         }
         if (!quiet)
             fprintf(stderr, "mdpm compile: default learner: the %s kernel (simulated accuracy over "
-                    "%u goal tasks: hops %.3f, pairs %.3f; %.2f s)\n",
+                    "%u goal tasks: hops %.3f, pairs %.3f, standard error %.3f%s; %.2f s)\n",
                     l.row[0].member == MDPM_MEMBER_HOPS ? "hops" : "pairs", l.tasks, l.score_hops,
-                    l.score_pairs, cli_now() - t0);
+                    l.score_pairs, l.score_se,
+                    l.row[0].undecided ? ": undecided, classify asks the demonstration" : "",
+                    cli_now() - t0);
         if (got_signal)
             goto done;
     }

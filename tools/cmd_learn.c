@@ -86,6 +86,8 @@ typedef struct learn_args {
     double sigma, alpha;
     int sigma_auto, sigma_given, alpha_given, names, strategy, learner;
     mdpm_rt_learner rl; /* what classify and query use (load_learn) */
+    mdpm_learner_why why; /* with the file's learner: why, and the tie-break */
+    int from_file;
     uint32_t top;
     uint64_t seed;
 } learn_args;
@@ -191,39 +193,63 @@ static int load_learn(const char *cmd, mdpm_ctx *ctx, learn_args *la, uint8_t **
                 cmd, cli_esc(la->metric), (unsigned)(v->base[MDPM_OFF_MINOR] | v->base[MDPM_OFF_MINOR + 1] << 8));
     }
     if (from_file) {
-        mdpm_rt_learner_of(v, d, &la->rl);
+        mdpm_learner_why why;
+        int rc = mdpm_learner_pick(ctx, v, d, &why);
+        if (rc) {
+            fprintf(stderr, "mdpm %s: %s\n", cmd, mdpm_strerror(rc));
+            return EXIT_FAIL;
+        }
+        la->rl = why.l;
+        la->from_file = 1;
         if (la->learner == LEARNER_HOPS && la->rl.member != MDPM_MEMBER_HOPS) {
+            /* the row's own hops bandwidth */
             la->rl.member = MDPM_MEMBER_HOPS;
-            la->rl.sigma = 1;
+            const uint8_t *w = v->learner + MDPM_LRN_HEAD_BYTES;
+            uint32_t k;
+            for (;; w += MDPM_LRN_ROW_BYTES) {
+                memcpy(&k, w, 4); /* little-endian host: the reader refused any other */
+                if (k >= why.states)
+                    break;
+            }
+            float f;
+            memcpy(&f, w + MDPM_LRN_ROW_SIGMA_HOPS, 4);
+            la->rl.sigma = (mdpm_real)f;
         }
         if (la->sigma_given)
             la->rl.sigma = (mdpm_real)la->sigma;
         if (la->alpha_given)
             la->rl.alpha = (mdpm_real)la->alpha;
+        la->why = why;
+        la->why.l = la->rl;
         if (la->rl.alpha == 0 && d->total == 0) {
             fprintf(stderr, "mdpm %s: empty demonstration with --alpha 0: nothing to classify from\n", cmd);
             return EXIT_USAGE;
         }
         const uint8_t *q = v->learner;
-        float sp, sh;
+        float sp, sh, se;
         memcpy(&sp, q + MDPM_LRN_SCORE_PAIRS, 4); /* the host is little-endian or the reader refused */
         memcpy(&sh, q + MDPM_LRN_SCORE_HOPS, 4);
-        uint32_t k = 0;
-        for (uint32_t i = 0; i < d->len; i++) {
-            uint32_t x = d->samples[i].pair / v->n_actions, seen = 0;
-            for (uint32_t j = 0; j < i && !seen; j++)
-                seen = d->samples[j].pair / v->n_actions == x;
-            k += !seen;
-        }
-        fprintf(stderr, "mdpm %s: learner = %s, sigma %.9g%s, %s prior (alpha %g)%s: mdpm compile "
-                "simulated goal tasks on the model, hops kernel %.3f vs pairs kernel %.3f correct, "
-                "and this sigma for %u demonstrated state%s\n", cmd,
+        memcpy(&se, q + MDPM_LRN_SCORE_SE, 4);
+        char because[400];
+        if (la->learner == LEARNER_HOPS)
+            snprintf(because, sizeof because, "--learner hops");
+        else if (why.challenged)
+            snprintf(because, sizeof because, "mdpm compile's simulation could not tell the kernels "
+                     "apart (hops %.3f, pairs %.3f correct, standard error %.3f), so leave-one-out on "
+                     "the %u demonstrated states decided: label probability hops %.4g, pairs %.4g",
+                     (double)sh, (double)sp, (double)se, why.states, why.loo_hops, why.loo_pairs);
+        else
+            snprintf(because, sizeof because, "mdpm compile simulated goal tasks on the model: hops "
+                     "kernel %.3f vs pairs kernel %.3f correct (standard error %.3f)%s; this sigma for "
+                     "%u demonstrated state%s", (double)sh, (double)sp, (double)se,
+                     why.undecided ? ", too close to call but one state cannot be left out" : "",
+                     why.states, why.states == 1 ? "" : "s");
+        fprintf(stderr, "mdpm %s: learner = %s, sigma %.9g%s, %s prior (alpha %g)%s: %s\n", cmd,
                 la->rl.member == MDPM_MEMBER_HOPS ? "hops kernel (the same action nearby)"
                                                   : "pairs kernel (the paper's D)",
                 (double)la->rl.sigma, la->rl.member == MDPM_MEMBER_HOPS ? " hops" : "",
                 la->rl.prior == MDPM_PRIOR_LABELS ? "label-frequency" : "uniform", (double)la->rl.alpha,
-                la->learner == LEARNER_HOPS ? " (--learner hops)" : la->sigma_given ? " (--sigma)" : "",
-                (double)sh, (double)sp, k, k == 1 ? "" : "s");
+                la->sigma_given ? " (--sigma)" : "", because);
         return EXIT_OK;
     }
     la->rl.member = MDPM_MEMBER_PAIRS;
@@ -340,7 +366,8 @@ int cmd_classify(int argc, char **argv)
     if (status == EXIT_OK) {
         size_t na = v.n_actions, n = v.n_states;
         uint32_t uniform_rows = 0, outvoted = 0;
-        mdpm_real *nhat = malloc(2 * na * sizeof *nhat), *pi = nhat ? nhat + na : NULL;
+        mdpm_real *nhat = malloc(4 * na * sizeof *nhat), *pi = nhat ? nhat + na : NULL;
+        mdpm_real *nhat2 = nhat ? nhat + 2 * na : NULL; /* the tie-break's */
         int32_t *act = la.layout ? malloc(n * sizeof *act) : NULL;
         double *top = la.layout ? malloc(n * sizeof *top) : NULL;
         uint8_t *mark = la.layout ? calloc(n ? n : 1, 1) : NULL;
@@ -364,7 +391,9 @@ int cmd_classify(int argc, char **argv)
                     status = EXIT_FAIL;
                     break;
                 }
-                int dec = mdpm_decision(&v, x, pi), tie = dec < 0;
+                int dec = la.from_file ? mdpm_learner_decision(&v, &d, &la.why, x, pi, nhat2)
+                                       : mdpm_decision(&v, x, pi),
+                    tie = dec < 0;
                 if (dec >= 0)
                     best = dec;
                 note_row(&v, &d, x, pi, &uniform_rows, &outvoted);

@@ -107,9 +107,9 @@ static store_info store_of(const mdpm_rt_metric *v)
 /* The learner section, decoded (the reader validated it). */
 typedef struct learner_info {
     uint32_t member, prior, tasks, hop_max, rows;
-    double alpha, score_hops, score_pairs;
-    uint32_t k_max[MDPM_LRN_ROWS_MAX], rmember[MDPM_LRN_ROWS_MAX];
-    double sigma[MDPM_LRN_ROWS_MAX], score[MDPM_LRN_ROWS_MAX];
+    double alpha, score_hops, score_pairs, score_se;
+    uint32_t k_max[MDPM_LRN_ROWS_MAX], rmember[MDPM_LRN_ROWS_MAX], undecided[MDPM_LRN_ROWS_MAX];
+    double sigma_hops[MDPM_LRN_ROWS_MAX], sigma_pairs[MDPM_LRN_ROWS_MAX];
 } learner_info;
 
 static uint32_t ld32le(const uint8_t *p)
@@ -136,12 +136,14 @@ static learner_info learner_of(const mdpm_rt_metric *v)
     li.alpha = f32le(q + MDPM_LRN_ALPHA);
     li.score_pairs = f32le(q + MDPM_LRN_SCORE_PAIRS);
     li.score_hops = f32le(q + MDPM_LRN_SCORE_HOPS);
+    li.score_se = f32le(q + MDPM_LRN_SCORE_SE);
     for (uint32_t r = 0; r < li.rows; r++) {
         const uint8_t *w = q + MDPM_LRN_HEAD_BYTES + MDPM_LRN_ROW_BYTES * r;
         li.k_max[r] = ld32le(w);
-        li.rmember[r] = ld32le(w + 4);
-        li.sigma[r] = f32le(w + 8);
-        li.score[r] = f32le(w + 12);
+        li.rmember[r] = w[MDPM_LRN_ROW_MEMBER];
+        li.undecided[r] = w[MDPM_LRN_ROW_FLAGS] & MDPM_LRN_UNDECIDED;
+        li.sigma_hops[r] = f32le(w + MDPM_LRN_ROW_SIGMA_HOPS);
+        li.sigma_pairs[r] = f32le(w + MDPM_LRN_ROW_SIGMA_PAIRS);
     }
     li.member = li.rmember[0];
     return li;
@@ -210,12 +212,13 @@ int cmd_inspect(int argc, char **argv)
         if (v.learner) {
             learner_info li = learner_of(&v);
             printf(",\"learner\":{\"member\":\"%s\",\"prior\":\"%s\",\"alpha\":%.9g,\"tasks\":%u,"
-                   "\"score_hops\":%.9g,\"score_pairs\":%.9g,\"hop_max\":%u,\"rows\":[",
+                   "\"score_hops\":%.9g,\"score_pairs\":%.9g,\"score_se\":%.9g,\"hop_max\":%u,\"rows\":[",
                    li.member ? "hops" : "pairs", li.prior ? "labels" : "uniform", li.alpha, li.tasks,
-                   li.score_hops, li.score_pairs, li.hop_max);
+                   li.score_hops, li.score_pairs, li.score_se, li.hop_max);
             for (uint32_t r = 0; r < li.rows; r++)
-                printf("%s{\"k_max\":%u,\"member\":\"%s\",\"sigma\":%.9g,\"score\":%.9g}", r ? "," : "",
-                       li.k_max[r], li.rmember[r] ? "hops" : "pairs", li.sigma[r], li.score[r]);
+                printf("%s{\"k_max\":%u,\"member\":\"%s\",\"undecided\":%s,\"sigma_hops\":%.9g,"
+                       "\"sigma_pairs\":%.9g}", r ? "," : "", li.k_max[r], li.rmember[r] ? "hops" : "pairs",
+                       li.undecided[r] ? "true" : "false", li.sigma_hops[r], li.sigma_pairs[r]);
             printf("]}");
         } else {
             printf(",\"learner\":null");
@@ -262,16 +265,20 @@ int cmd_inspect(int argc, char **argv)
         if (v.learner) {
             learner_info li = learner_of(&v);
             printf("learner:        %s kernel, %s prior (alpha %g); simulated accuracy over %u goal tasks:\n"
-                   "                hops %.3f, pairs %.3f; hop distances up to %u\n",
+                   "                hops %.3f, pairs %.3f (standard error of the difference %.3f%s);\n"
+                   "                hop distances up to %u\n",
                    li.member ? "hops" : "pairs", li.prior ? "label-frequency" : "uniform", li.alpha,
-                   li.tasks, li.score_hops, li.score_pairs, li.hop_max);
+                   li.tasks, li.score_hops, li.score_pairs, li.score_se,
+                   li.undecided[0] ? ": undecided, the demonstration's leave-one-out decides" : "",
+                   li.hop_max);
             for (uint32_t r = 0; r < li.rows; r++) {
+                char upto[48];
                 if (li.k_max[r] == 0xFFFFFFFFu)
-                    printf("                %s demonstrated states: sigma %.6g%s (simulated %.3f)\n",
-                           r ? "more" : "any number of", li.sigma[r], li.rmember[r] ? " hops" : "", li.score[r]);
+                    snprintf(upto, sizeof upto, "%s", r ? "more" : "any number of");
                 else
-                    printf("                up to %u demonstrated states: sigma %.6g%s (simulated %.3f)\n",
-                           li.k_max[r], li.sigma[r], li.rmember[r] ? " hops" : "", li.score[r]);
+                    snprintf(upto, sizeof upto, "up to %u", li.k_max[r]);
+                printf("                %s demonstrated states: %s, sigma hops %.6g, pairs %.6g\n", upto,
+                       li.rmember[r] ? "hops" : "pairs", li.sigma_hops[r], li.sigma_pairs[r]);
             }
         } else {
             printf("learner:        none (the paper's rule, Eqs. 5-6; compiled with --learner paper or\n"

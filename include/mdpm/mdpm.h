@@ -442,6 +442,38 @@ int mdpm_query_top_with(mdpm_ctx *ctx, const mdpm_rt_metric *m, const mdpm_rt_de
  */
 int mdpm_decision(const mdpm_rt_metric *m, uint32_t x, const mdpm_real *pi);
 
+/*
+ * The learner `mdpm classify` uses without flags: the file's
+ * (mdpm_rt_learner_of), except that where the file marks the row
+ * UNDECIDED (the simulation could not tell the members apart) and at least
+ * two states are demonstrated, the demonstration's own leave-one-out
+ * decides between the row's two members at their own bandwidths: every
+ * demonstrated occurrence left out in turn, its label's probability summed
+ * (the file's member on a tie).  d is restored (the same samples, maybe in
+ * another order).  MDPM_ERR_NO_LEARNER for a file without a section.
+ */
+typedef struct mdpm_learner_why {
+    mdpm_rt_learner l;      /* what to use */
+    uint32_t states;        /* distinct demonstrated states */
+    uint32_t file_member;   /* the table's member for this size */
+    int undecided;          /* the row's UNDECIDED flag */
+    int challenged;         /* 1: leave-one-out was run */
+    double loo_hops, loo_pairs; /* its summed label probabilities */
+    double sigma_pairs;     /* the row's pairs bandwidth (tie-breaks) */
+} mdpm_learner_why;
+
+int mdpm_learner_pick(mdpm_ctx *ctx, const mdpm_rt_metric *m, mdpm_rt_demo *d, mdpm_learner_why *why);
+
+/*
+ * The action column of `mdpm classify` with the default learner:
+ * mdpm_decision(), and where the hops kernel leaves a tie between actions
+ * that differ in effect (equidistant samples with different labels), the
+ * pairs kernel at the row's pairs bandwidth breaks it among the tied
+ * actions (-1 when that ties too).  scratch: 2 n_actions reals.
+ */
+int mdpm_learner_decision(const mdpm_rt_metric *m, const mdpm_rt_demo *d, const mdpm_learner_why *why,
+                          uint32_t x, const mdpm_real *pi, mdpm_real *scratch);
+
 /* The first state of mdpm_query_top(). */
 int mdpm_query(mdpm_ctx *ctx, const mdpm_rt_metric *m, const mdpm_rt_demo *d, int strategy,
                double sigma, double alpha, uint64_t seed, uint32_t *state);
@@ -451,16 +483,19 @@ int mdpm_query(mdpm_ctx *ctx, const mdpm_rt_metric *m, const mdpm_rt_demo *d, in
 /*
  * The compiler's choice of the default learner (docs/runtime.md, "The
  * default learner"; lib/host/learner.c).  From the model alone -- its
- * rewards are not read -- it draws `tasks` goal tasks (reward 1 in one
- * uniformly drawn state), solves each by value iteration (gamma = the
- * metric's, clamped to [0.5, 0.95]), draws demonstrations of 5, 10, 20, 40
- * and 70 % of the non-absorbing states labelled with optimal actions, and
- * scores six candidates on up to eval_max of the states each leaves out:
- * the pairs kernel exp(-D/sigma) at sigma = 0.2, 1, 3 times the median d*,
- * and the hops kernel [a = b] exp(-h/sigma) at sigma = 0.3, 1, 3 hops, both
- * with the label-frequency prior (alpha = 1e-3).  The member is the one whose
- * best bandwidths score higher averaged over the sizes; each size's row then
- * takes that member's best bandwidth.  Deterministic for a given seed.
+ * rewards are not read -- it draws `tasks` goal tasks ("reach g": g made
+ * absorbing with a reward of 1 per step there; half of the goals among the
+ * model's absorbing states when it has any, the others uniform), solves
+ * each by value iteration (gamma = the metric's, clamped to [0.5, 0.95]),
+ * draws demonstrations of 5, 10, 20, 40 and 70 % of the non-absorbing
+ * states labelled with optimal actions, and scores six candidates on up to
+ * eval_max of the states each leaves out: the pairs kernel exp(-D/sigma)
+ * at sigma = 0.2, 1, 3 times the median d*, and the hops kernel [a = b]
+ * exp(-h/sigma) at sigma = 0.3, 1, 3 hops, both with the label-frequency
+ * prior (alpha = 1e-3).  The member whose best bandwidths score higher
+ * averaged over the sizes wins; each row keeps both members' best
+ * bandwidths; every row is marked undecided when the difference is below
+ * twice its standard error over the tasks.  Deterministic for a seed.
  */
 typedef struct mdpm_learner_opts {
     uint32_t tasks;    /* default 24 */
@@ -471,10 +506,13 @@ typedef struct mdpm_learner_opts {
 void mdpm_learner_opts_default(mdpm_learner_opts *o);
 
 typedef struct mdpm_learner_row {
-    uint32_t k_max;  /* demonstrations of at most k_max distinct states */
-    uint32_t member; /* enum mdpm_member (mdpm_rt.h) */
-    double sigma;
-    double score;    /* simulated accuracy of this row's choice */
+    uint32_t k_max;     /* demonstrations of at most k_max distinct states */
+    uint32_t member;    /* enum mdpm_member (mdpm_rt.h) */
+    int undecided;      /* the members' difference is below twice its standard error */
+    double sigma_hops;  /* each member's best bandwidth at this size */
+    double sigma_pairs;
+    double score_hops;  /* and its simulated accuracy */
+    double score_pairs;
 } mdpm_learner_row;
 
 typedef struct mdpm_learner {
@@ -484,6 +522,7 @@ typedef struct mdpm_learner {
     double alpha;
     uint32_t tasks;
     double score_pairs, score_hops; /* each member's simulated accuracy */
+    double score_se;                /* standard error of their difference */
     uint32_t n_states, hop_max;
     uint32_t *hops;                 /* hop counts, strict upper triangle (owned) */
 } mdpm_learner;

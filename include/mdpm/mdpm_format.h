@@ -103,9 +103,15 @@
 #define MDPM_LRN_ALPHA 12 /* f32 >= 0 */
 #define MDPM_LRN_SCORE_PAIRS 16 /* f32 in [0,1] (informational) */
 #define MDPM_LRN_SCORE_HOPS 20 /* f32 in [0,1] (informational) */
-#define MDPM_LRN_RESERVED 24 /* 8 bytes, zero */
+#define MDPM_LRN_SCORE_SE 24 /* f32 in [0,1]: standard error of their difference */
+#define MDPM_LRN_RESERVED 28 /* 4 bytes, zero */
 #define MDPM_LRN_HEAD_BYTES 32u
-#define MDPM_LRN_ROW_BYTES 16u /* u32 k_max, u32 member, f32 sigma, f32 score */
+#define MDPM_LRN_ROW_BYTES 16u /* u32 k_max, u16 member, u16 flags, f32 sigma_hops, f32 sigma_pairs */
+#define MDPM_LRN_ROW_MEMBER 4 /* u16 */
+#define MDPM_LRN_ROW_FLAGS 6 /* u16: MDPM_LRN_UNDECIDED */
+#define MDPM_LRN_ROW_SIGMA_HOPS 8 /* f32 */
+#define MDPM_LRN_ROW_SIGMA_PAIRS 12 /* f32 */
+#define MDPM_LRN_UNDECIDED 1u /* the simulation could not tell the members apart */
 #define MDPM_LRN_ROWS_MAX 8u
 
 #define MDPM_PARAMS_BYTES 56u

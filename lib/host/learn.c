@@ -728,3 +728,122 @@ int mdpm_decision(const mdpm_rt_metric *m, uint32_t x, const mdpm_real *pi)
     }
     return (int)first;
 }
+
+static float row_f32(const uint8_t *p)
+{
+    uint32_t u = (uint32_t)p[0] | (uint32_t)p[1] << 8 | (uint32_t)p[2] << 16 | (uint32_t)p[3] << 24;
+    float f;
+    memcpy(&f, &u, 4);
+    return f;
+}
+
+/* Leave-one-out of the demonstration under one learner: every occurrence
+ * left out in turn and its own label's probability summed. */
+static int loo_label_mass(const mdpm_rt_metric *m, mdpm_rt_demo *d, const mdpm_rt_learner *l,
+                          mdpm_real *nhat, double *out)
+{
+    uint32_t na = m->n_actions;
+    double sum = 0;
+    for (uint32_t i = 0; i < d->len; i++) {
+        uint32_t p = d->samples[i].pair, c = d->samples[i].count, x = p / na, a = p % na;
+        int rc = mdpm_rt_demo_remove(d, m, x, a);
+        if (!rc) {
+            rc = mdpm_rt_classify_with(m, d, l, x, nhat, nhat + na);
+            int back = mdpm_rt_demo_add(d, m, x, a);
+            if (!rc && back)
+                rc = back;
+        }
+        if (rc < 0)
+            return rc;
+        sum += (double)c * (double)nhat[na + a];
+        /* remove/add keeps the samples' set, not their order: find the pair again */
+        for (uint32_t j = 0; j < d->len; j++)
+            if (d->samples[j].pair == p && j != i) {
+                mdpm_rt_sample t = d->samples[i];
+                d->samples[i] = d->samples[j];
+                d->samples[j] = t;
+                break;
+            }
+    }
+    *out = sum;
+    return MDPM_OK;
+}
+
+int mdpm_learner_pick(mdpm_ctx *ctx, const mdpm_rt_metric *m, mdpm_rt_demo *d, mdpm_learner_why *why)
+{
+    memset(why, 0, sizeof *why);
+    int rc = mdpm_rt_learner_of(m, d, &why->l);
+    if (rc)
+        return rc;
+    const uint8_t *q = m->learner;
+    uint32_t na = m->n_actions;
+    for (uint32_t i = 0; i < d->len; i++) {
+        uint32_t x = d->samples[i].pair / na, seen = 0;
+        for (uint32_t j = 0; j < i && !seen; j++)
+            seen = d->samples[j].pair / na == x;
+        why->states += !seen;
+    }
+    const uint8_t *w = q + MDPM_LRN_HEAD_BYTES;
+    while ((uint32_t)(w[0] | w[1] << 8 | w[2] << 16 | (uint32_t)w[3] << 24) < why->states)
+        w += MDPM_LRN_ROW_BYTES;
+    why->file_member = why->l.member;
+    why->undecided = (w[MDPM_LRN_ROW_FLAGS] & MDPM_LRN_UNDECIDED) != 0;
+    why->sigma_pairs = row_f32(w + MDPM_LRN_ROW_SIGMA_PAIRS);
+    if (!why->undecided || why->states < 2)
+        return MDPM_OK;
+    /* the simulation could not tell the members apart: the demonstration's
+     * own leave-one-out decides, the file's member on a tie */
+    mdpm_real *nhat = mdpm__alloc(ctx, 2 * (size_t)na * sizeof *nhat);
+    if (!nhat)
+        return MDPM_ERR_NOMEM;
+    mdpm_rt_learner lh = why->l, lp = why->l;
+    lh.member = MDPM_MEMBER_HOPS;
+    lh.sigma = (mdpm_real)row_f32(w + MDPM_LRN_ROW_SIGMA_HOPS);
+    lp.member = MDPM_MEMBER_PAIRS;
+    lp.sigma = (mdpm_real)row_f32(w + MDPM_LRN_ROW_SIGMA_PAIRS);
+    rc = loo_label_mass(m, d, &lh, nhat, &why->loo_hops);
+    if (!rc)
+        rc = loo_label_mass(m, d, &lp, nhat, &why->loo_pairs);
+    mdpm__free(ctx, nhat, 2 * (size_t)na * sizeof *nhat);
+    if (rc)
+        return rc;
+    why->challenged = 1;
+    if (why->loo_hops > why->loo_pairs)
+        why->l = lh;
+    else if (why->loo_pairs > why->loo_hops)
+        why->l = lp;
+    return MDPM_OK;
+}
+
+int mdpm_learner_decision(const mdpm_rt_metric *m, const mdpm_rt_demo *d, const mdpm_learner_why *why,
+                          uint32_t x, const mdpm_real *pi, mdpm_real *scratch)
+{
+    int dec = mdpm_decision(m, x, pi);
+    if (dec >= 0 || why->l.member != MDPM_MEMBER_HOPS || !(why->sigma_pairs > 0))
+        return dec;
+    /* a tie of the hops kernel (equidistant samples with different labels):
+     * the pairs kernel, which knows where each action leads, breaks it among
+     * the tied actions */
+    uint32_t na = m->n_actions;
+    mdpm_rt_learner lp = why->l;
+    lp.member = MDPM_MEMBER_PAIRS;
+    lp.sigma = (mdpm_real)why->sigma_pairs;
+    if (mdpm_rt_classify_with(m, d, &lp, x, scratch, scratch + na) < 0)
+        return -1;
+    mdpm_real top = 0, best = -1;
+    for (uint32_t a = 0; a < na; a++)
+        top = pi[a] > top ? pi[a] : top;
+    top += (mdpm_real)(-MDPM_RT_TIE_TOL);
+    int pick = -1, tie = 0;
+    for (uint32_t a = 0; a < na; a++) {
+        if (!(pi[a] >= top))
+            continue;
+        mdpm_real v = scratch[na + a];
+        if (pick < 0 || v > best + (mdpm_real)MDPM_RT_TIE_TOL) {
+            pick = (int)a, best = v, tie = 0;
+        } else if (!(v < best + (mdpm_real)(-MDPM_RT_TIE_TOL))) {
+            tie = 1;
+        }
+    }
+    return tie ? -1 : pick;
+}

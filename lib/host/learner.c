@@ -150,7 +150,8 @@ typedef struct sim {
     unsigned char *opt;
 } sim;
 
-/* Value iteration for the state reward [x == g]; fills the optimal sets. */
+/* Value iteration for the task "reach g": g absorbing for the task with a
+ * reward of 1 per step there, 0 elsewhere; fills the optimal sets. */
 static void solve_goal(sim *s, uint32_t g)
 {
     uint32_t n = s->n, na = s->na;
@@ -163,8 +164,11 @@ static void solve_goal(sim *s, uint32_t g)
             for (uint32_t a = 0; a < na; a++) {
                 size_t p = (size_t)x * na + a;
                 double q = 0;
-                for (uint32_t e = s->rs[p]; e < s->rs[p + 1]; e++)
-                    q += s->prob[e] * s->V[s->succ[e]];
+                if (x == g) /* a self-loop for the task */
+                    q = s->V[g];
+                else
+                    for (uint32_t e = s->rs[p]; e < s->rs[p + 1]; e++)
+                        q += s->prob[e] * s->V[s->succ[e]];
                 q = (x == g) + s->gamma * q;
                 s->Q[p] = q;
                 if (q > best)
@@ -231,6 +235,22 @@ static void eval_state(const sim *s, uint32_t x, const uint32_t *dx, const uint3
             else
                 tie = mdpm_metric_pair(s->mt, x * na + first, x * na + a) > 0;
         }
+        if (tie && c < N_SIG) {
+            /* mdpm_learner_decision()'s: the pairs kernel (middle bandwidth)
+             * breaks a hops tie among the tied actions */
+            const double *w2 = nh + (N_SIG + 1) * na;
+            uint32_t pick = na, again = 0;
+            for (uint32_t a = 0; a < na; a++) {
+                if (!(v[a] >= v[best] - 1e-12 * v[best]))
+                    continue;
+                if (pick == na || w2[a] > w2[pick] * (1 + 1e-12))
+                    pick = a, again = 0;
+                else if (!(w2[a] < w2[pick] * (1 - 1e-12)))
+                    again = 1;
+            }
+            if (!again)
+                tie = 0, first = pick;
+        }
         if (!tie && s->opt[(size_t)x * na + first])
             hit[c] += 1;
     }
@@ -268,10 +288,13 @@ int mdpm_learner_choose(mdpm_ctx *ctx, const mdpm_model *md, const mdpm_metric *
     s.opt = mdpm__alloc(ctx, N ? N : 1);
     double *nh = mdpm__alloc(ctx, mdpm__mul((size_t)N_CAND * na, sizeof *nh));
     double *prior = mdpm__alloc(ctx, mdpm__mul(na, sizeof *prior));
+    size_t nper = (size_t)(o->tasks ? o->tasks : 1) * 5;
+    double *per = mdpm__alloc(ctx, mdpm__mul(nper * N_CAND, sizeof *per));
+    unsigned char *seen_t = mdpm__alloc(ctx, nper);
     double acc[5][N_CAND];
     int rc = MDPM_OK;
     if (!hops || !live || !perm || !dx || !db || !optl || !s.rs || !s.succ || !s.prob || !s.V || !s.Q ||
-        !s.opt || !nh || !prior) {
+        !s.opt || !nh || !prior || !per || !seen_t) {
         rc = MDPM_ERR_NOMEM;
         goto out;
     }
@@ -291,14 +314,17 @@ int mdpm_learner_choose(mdpm_ctx *ctx, const mdpm_model *md, const mdpm_metric *
         }
         s.rs[N] = (uint32_t)e;
     }
-    /* live states: not absorbing (some action leaves with positive probability) */
-    uint32_t L = 0;
+    /* live states first (some action leaves with positive probability),
+     * then the absorbing ones: live[L..n) */
+    uint32_t L = 0, A = n;
     for (uint32_t x = 0; x < n; x++) {
         int absorbing = 1;
         for (uint32_t a = 0; a < na && absorbing; a++)
             absorbing = md->P[((size_t)x * na + a) * n + x] == 1.0;
         if (!absorbing)
             live[L++] = x;
+        else
+            live[--A] = x;
     }
     /* demonstration sizes */
     uint32_t ks[5], R = 0;
@@ -313,13 +339,26 @@ int mdpm_learner_choose(mdpm_ctx *ctx, const mdpm_model *md, const mdpm_metric *
     memset(acc, 0, sizeof acc);
     uint64_t rng = o->seed;
     double evals[5] = {0};
+    /* absorbing states: where the model's episodes end, the natural goals */
+    uint32_t nab = n - L;
     for (uint32_t t = 0; t < o->tasks && R; t++) {
-        solve_goal(&s, mdpm_rng_below(&rng, n));
+        /* half the tasks end in one of the model's absorbing states (when
+         * it has any), the others in a uniformly drawn state made absorbing
+         * for the task */
+        uint32_t g = nab && mdpm_rng_uniform(&rng) < 0.5 ? live[L + mdpm_rng_below(&rng, nab)]
+                                                         : mdpm_rng_below(&rng, n);
+        solve_goal(&s, g);
+        /* the live states other than the goal: demonstrated or scored */
+        uint32_t Lg = 0;
+        for (uint32_t i = 0; i < L; i++)
+            if (live[i] != g)
+                perm[Lg++] = live[i];
         for (uint32_t r = 0; r < R; r++) {
-            uint32_t k = ks[r];
-            memcpy(perm, live, L * sizeof *perm);
-            for (uint32_t i = 0; i < L; i++) { /* full shuffle: demo first, eval after */
-                uint32_t j = i + mdpm_rng_below(&rng, L - i), tmp = perm[i];
+            uint32_t k = ks[r] < Lg ? ks[r] : Lg - 1;
+            if (!Lg || !k)
+                continue;
+            for (uint32_t i = 0; i < Lg; i++) { /* full shuffle: demo first, eval after */
+                uint32_t j = i + mdpm_rng_below(&rng, Lg - i), tmp = perm[i];
                 perm[i] = perm[j];
                 perm[j] = tmp;
             }
@@ -336,13 +375,16 @@ int mdpm_learner_choose(mdpm_ctx *ctx, const mdpm_model *md, const mdpm_metric *
             }
             for (uint32_t a = 0; a < na; a++) /* MDPM_PRIOR_LABELS */
                 prior[a] = ALPHA * na * (prior[a] + 1.0 / na) / (k + 1.0);
-            uint32_t ev = L - k < o->eval_max ? L - k : o->eval_max;
+            uint32_t ev = Lg - k < o->eval_max ? Lg - k : o->eval_max;
             double hit[N_CAND] = {0};
             for (uint32_t i = 0; i < ev; i++)
                 eval_state(&s, perm[k + i], dx, db, k, prior, nh, hit);
-            for (uint32_t c = 0; c < N_CAND; c++)
+            for (uint32_t c = 0; c < N_CAND; c++) {
                 acc[r][c] += hit[c];
+                per[((size_t)t * 5 + r) * N_CAND + c] = hit[c] / ev;
+            }
             evals[r] += ev;
+            seen_t[(size_t)t * 5 + r] = 1;
         }
     }
     /* the family by its best bandwidths pooled over every size: the member
@@ -362,25 +404,60 @@ int mdpm_learner_choose(mdpm_ctx *ctx, const mdpm_model *md, const mdpm_metric *
     uint32_t member = fam[0] > fam[1] ? MDPM_MEMBER_HOPS : MDPM_MEMBER_PAIRS;
     out->score_hops = fam[0];
     out->score_pairs = fam[1];
+    /* each row's best bandwidth per member, then the standard error of the
+     * members' difference over the tasks (paired: the same demonstrations) */
+    uint32_t bh[5] = {0}, bp[5] = {0};
+    for (uint32_t r = 0; r < R; r++) {
+        bh[r] = 1, bp[r] = N_SIG + 1; /* ties: the middle bandwidth */
+        for (uint32_t c = 0; c < N_SIG; c++) {
+            if (acc[r][c] > acc[r][bh[r]])
+                bh[r] = c;
+            if (acc[r][N_SIG + c] > acc[r][bp[r]])
+                bp[r] = N_SIG + c;
+        }
+    }
+    double dsum = 0, dsq = 0;
+    uint32_t nt = 0;
+    for (uint32_t t = 0; t < o->tasks && R; t++) {
+        double d = 0;
+        uint32_t c = 0;
+        for (uint32_t r = 0; r < R; r++)
+            if (seen_t[(size_t)t * 5 + r]) {
+                const double *pt = per + ((size_t)t * 5 + r) * N_CAND;
+                d += pt[bh[r]] - pt[bp[r]];
+                c++;
+            }
+        if (c) {
+            d /= c;
+            dsum += d, dsq += d * d, nt++;
+        }
+    }
+    double se = 0;
+    if (nt > 1) {
+        double mean = dsum / nt, var = (dsq - nt * mean * mean) / (nt - 1);
+        se = var > 0 ? sqrt(var / nt) : 0;
+    }
+    out->score_se = se > 1 ? 1 : se;
+    int undecided = fabs(fam[0] - fam[1]) < 2 * se;
     out->tasks = R ? o->tasks : 0;
     out->prior = MDPM_PRIOR_LABELS;
     out->alpha = ALPHA;
     out->n_states = n;
     out->rows = R ? R : 1;
     for (uint32_t r = 0; r < R; r++) {
-        uint32_t f = member == MDPM_MEMBER_HOPS ? 0 : 1, bc = 1; /* ties: the middle bandwidth */
-        for (uint32_t c = 0; c < N_SIG; c++)
-            if (acc[r][f * N_SIG + c] > acc[r][f * N_SIG + bc])
-                bc = c;
         mdpm_learner_row *w = &out->row[r];
         w->member = member;
-        w->sigma = f == 0 ? hops_sigmas[bc] : pairs_sigmas[bc] * s.scale;
-        w->score = acc[r][f * N_SIG + bc];
+        w->undecided = undecided;
+        w->sigma_hops = hops_sigmas[bh[r]];
+        w->sigma_pairs = pairs_sigmas[bp[r] - N_SIG] * s.scale;
+        w->score_hops = acc[r][bh[r]];
+        w->score_pairs = acc[r][bp[r]];
         w->k_max = r + 1 < R ? (uint32_t)floor(sqrt((double)ks[r] * ks[r + 1])) : UINT32_MAX;
     }
     if (!R) { /* fewer than two live states: nothing to learn from a simulation */
         out->row[0].member = MDPM_MEMBER_PAIRS;
-        out->row[0].sigma = s.scale;
+        out->row[0].sigma_hops = 1;
+        out->row[0].sigma_pairs = s.scale;
         out->row[0].k_max = UINT32_MAX;
     }
     out->hops = hops;
@@ -400,6 +477,8 @@ out:
     mdpm__free(ctx, s.opt, N ? N : 1);
     mdpm__free(ctx, nh, (size_t)N_CAND * na * sizeof *nh);
     mdpm__free(ctx, prior, na * sizeof *prior);
+    mdpm__free(ctx, per, nper * N_CAND * sizeof *per);
+    mdpm__free(ctx, seen_t, nper);
     if (rc == MDPM_ERR_NOMEM)
         mdpm__diag(ctx, NULL, 0, 0, "learner: out of memory");
     return rc;
@@ -491,12 +570,14 @@ int mdpm_learner_attach(mdpm_ctx *ctx, const uint8_t *buf, size_t len, const mdp
     stf32(q + MDPM_LRN_ALPHA, l->alpha);
     stf32(q + MDPM_LRN_SCORE_PAIRS, l->score_pairs);
     stf32(q + MDPM_LRN_SCORE_HOPS, l->score_hops);
+    stf32(q + MDPM_LRN_SCORE_SE, l->score_se);
     for (uint32_t r = 0; r < l->rows; r++) {
         uint8_t *w = q + MDPM_LRN_HEAD_BYTES + MDPM_LRN_ROW_BYTES * r;
         st32(w, l->row[r].k_max);
-        st32(w + 4, l->row[r].member);
-        stf32(w + 8, l->row[r].sigma);
-        stf32(w + 12, l->row[r].score);
+        w[MDPM_LRN_ROW_MEMBER] = (uint8_t)l->row[r].member;
+        w[MDPM_LRN_ROW_FLAGS] = l->row[r].undecided ? MDPM_LRN_UNDECIDED : 0;
+        stf32(w + MDPM_LRN_ROW_SIGMA_HOPS, l->row[r].sigma_hops);
+        stf32(w + MDPM_LRN_ROW_SIGMA_PAIRS, l->row[r].sigma_pairs);
     }
     uint8_t *h = q + MDPM_LRN_HEAD_BYTES + MDPM_LRN_ROW_BYTES * l->rows;
     for (uint64_t k = 0; k < T; k++) {

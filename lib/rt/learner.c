@@ -38,8 +38,8 @@ int mdpm_rt_learner_of(const mdpm_rt_metric *m, const mdpm_rt_demo *d, mdpm_rt_l
     const uint8_t *w = q + MDPM_LRN_HEAD_BYTES;
     while (ld32(w) < k) /* the reader checked that the last k_max is 2^32 - 1 */
         w += MDPM_LRN_ROW_BYTES;
-    l->member = ld32(w + 4);
-    l->sigma = (mdpm_real)f32_at(w + 8);
+    l->member = w[MDPM_LRN_ROW_MEMBER];
+    l->sigma = (mdpm_real)f32_at(w + (l->member ? MDPM_LRN_ROW_SIGMA_HOPS : MDPM_LRN_ROW_SIGMA_PAIRS));
     l->prior = q[MDPM_LRN_PRIOR];
     l->alpha = (mdpm_real)f32_at(q + MDPM_LRN_ALPHA);
     return MDPM_OK;

@@ -133,20 +133,25 @@ static int learner_check(const uint8_t *p, uint32_t hdr, uint32_t size, uint32_t
     uint32_t rows = ld32(q + MDPM_LRN_ROWS), hmax = ld32(q + MDPM_LRN_HOP_MAX);
     uint32_t hb = q[MDPM_LRN_HOP_BYTES], tri;
     if (rows == 0 || rows > MDPM_LRN_ROWS_MAX || hmax == 0 || (hb != 1 && hb != 2 && hb != 4) ||
-        q[MDPM_LRN_PRIOR] > 1 || ld64(q + MDPM_LRN_RESERVED))
+        q[MDPM_LRN_PRIOR] > 1 || ld32(q + MDPM_LRN_RESERVED))
         return MDPM_ERR_HEADER;
     if (tri_bytes(n, hb, &tri) || len != MDPM_LRN_HEAD_BYTES + MDPM_LRN_ROW_BYTES * rows + tri)
         return MDPM_ERR_SIZE;
     /* scores in [0,1]: non-negative floats order like their bits */
-    if (!f32_ok(ld32(q + MDPM_LRN_ALPHA)) || ld32(q + MDPM_LRN_SCORE_PAIRS) > 0x3F800000u ||
-        ld32(q + MDPM_LRN_SCORE_HOPS) > 0x3F800000u)
+    for (uint32_t o = MDPM_LRN_SCORE_PAIRS; o <= MDPM_LRN_SCORE_SE; o += 4)
+        if (ld32(q + o) > 0x3F800000u)
+            return MDPM_ERR_VALUE;
+    if (!f32_ok(ld32(q + MDPM_LRN_ALPHA)))
         return MDPM_ERR_VALUE;
     uint32_t prev = 0;
     for (uint32_t r = 0; r < rows; r++) {
         const uint8_t *w = q + MDPM_LRN_HEAD_BYTES + MDPM_LRN_ROW_BYTES * r;
-        uint32_t k = ld32(w), sg = ld32(w + 8);
-        /* sigma finite and > 0: bit patterns 0x00000001..0x7F7FFFFF */
-        if ((r && k <= prev) || ld32(w + 4) > 1 || sg - 1u > 0x7F7FFFFEu || ld32(w + 12) > 0x3F800000u)
+        uint32_t k = ld32(w);
+        /* member 0/1 and flags 0/1 in one word; each sigma finite and > 0:
+         * bit patterns 0x00000001..0x7F7FFFFF */
+        if ((r && k <= prev) || (ld32(w + MDPM_LRN_ROW_MEMBER) & 0xFFFEFFFEu) ||
+            ld32(w + MDPM_LRN_ROW_SIGMA_HOPS) - 1u > 0x7F7FFFFEu ||
+            ld32(w + MDPM_LRN_ROW_SIGMA_PAIRS) - 1u > 0x7F7FFFFEu)
             return MDPM_ERR_VALUE;
         prev = k;
     }

@@ -318,7 +318,18 @@ static int learn_begin(MetricObject *self, PyObject *demo, double sigma, double 
     if (demo_in(l->ctx, &self->v, demo, &l->d))
         return -1;
     if (sigma < 0 && self->v.learner) {
-        mdpm_rt_learner_of(&self->v, &l->d, &l->rl);
+        mdpm_learner_why why;
+        int prc;
+        Py_BEGIN_ALLOW_THREADS
+        view_acquire(self);
+        prc = mdpm_learner_pick(l->ctx, &self->v, &l->d, &why);
+        view_release(self);
+        Py_END_ALLOW_THREADS
+        if (prc) {
+            pyext_raise_rc(l->ctx, prc, 0);
+            return -1;
+        }
+        l->rl = why.l;
         if (alpha >= 0)
             l->rl.alpha = (mdpm_real)alpha;
         if (!isfinite(alpha) && alpha >= 0) {
@@ -508,10 +519,12 @@ static PyObject *Metric_learner(MetricObject *self, PyObject *Py_UNUSED(args))
     for (uint32_t r = 0; list && r < rows; r++) {
         const uint8_t *w = q + MDPM_LRN_HEAD_BYTES + MDPM_LRN_ROW_BYTES * r;
         uint32_t k = lrn_u32(w);
-        PyObject *t = Py_BuildValue("{s:N,s:s,s:d,s:d}", "k_max",
+        PyObject *t = Py_BuildValue("{s:N,s:s,s:O,s:d,s:d}", "k_max",
                                     k == 0xFFFFFFFFu ? Py_NewRef(Py_None) : PyLong_FromUnsignedLong(k),
-                                    "member", lrn_u32(w + 4) ? "hops" : "pairs", (double)lrn_f32(w + 8),
-                                    "score", (double)lrn_f32(w + 12));
+                                    "member", w[MDPM_LRN_ROW_MEMBER] ? "hops" : "pairs", "undecided",
+                                    (w[MDPM_LRN_ROW_FLAGS] & MDPM_LRN_UNDECIDED) ? Py_True : Py_False,
+                                    "sigma_hops", (double)lrn_f32(w + MDPM_LRN_ROW_SIGMA_HOPS), "sigma_pairs",
+                                    (double)lrn_f32(w + MDPM_LRN_ROW_SIGMA_PAIRS));
         if (!t)
             Py_CLEAR(list);
         else
@@ -519,13 +532,14 @@ static PyObject *Metric_learner(MetricObject *self, PyObject *Py_UNUSED(args))
     }
     if (!list)
         return NULL;
-    const char *member = lrn_u32(q + MDPM_LRN_HEAD_BYTES + 4) ? "hops" : "pairs";
+    const char *member = q[MDPM_LRN_HEAD_BYTES + MDPM_LRN_ROW_MEMBER] ? "hops" : "pairs";
     const char *prior = q[MDPM_LRN_PRIOR] ? "labels" : "uniform";
     unsigned tasks = (unsigned)(q[MDPM_LRN_TASKS] | q[MDPM_LRN_TASKS + 1] << 8);
-    return Py_BuildValue("{s:s,s:s,s:d,s:I,s:d,s:d,s:I,s:N}", "member", member, "prior", prior, "alpha",
+    return Py_BuildValue("{s:s,s:s,s:d,s:I,s:d,s:d,s:d,s:I,s:N}", "member", member, "prior", prior, "alpha",
                          (double)lrn_f32(q + MDPM_LRN_ALPHA), "tasks", tasks, "score_hops",
                          (double)lrn_f32(q + MDPM_LRN_SCORE_HOPS), "score_pairs",
-                         (double)lrn_f32(q + MDPM_LRN_SCORE_PAIRS), "hop_max",
+                         (double)lrn_f32(q + MDPM_LRN_SCORE_PAIRS), "score_se",
+                         (double)lrn_f32(q + MDPM_LRN_SCORE_SE), "hop_max",
                          (unsigned)lrn_u32(q + MDPM_LRN_HOP_MAX), "rows", list);
 }
 
