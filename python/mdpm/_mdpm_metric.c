@@ -296,6 +296,8 @@ typedef struct {
     double sigma;
     mdpm_sigma_choice c; /* when sigma was auto */
     mdpm_rt_learner rl;  /* what classify and query use */
+    mdpm_learner_why why; /* with the file's learner (from_file) */
+    int from_file;
 } learn;
 
 static void learn_end(learn *l)
@@ -330,6 +332,8 @@ static int learn_begin(MetricObject *self, PyObject *demo, double sigma, double 
             return -1;
         }
         l->rl = why.l;
+        l->why = why;
+        l->from_file = 1;
         if (alpha >= 0)
             l->rl.alpha = (mdpm_real)alpha;
         if (!isfinite(alpha) && alpha >= 0) {
@@ -340,6 +344,7 @@ static int learn_begin(MetricObject *self, PyObject *demo, double sigma, double 
             PyErr_SetString(pyext_Error, "empty demonstration with alpha 0: nothing to classify from");
             return -1;
         }
+        l->why.l = l->rl;
         l->sigma = (double)l->rl.sigma;
         return 0;
     }
@@ -396,7 +401,7 @@ static PyObject *Metric_classify(MetricObject *self, PyObject *args)
         size_t na = v->n_actions, n = v->n_states, N = v->n_pairs;
         double *pi = malloc((N + n) * sizeof *pi), *var = pi ? pi + N : NULL;
         int64_t *best = malloc(n * sizeof *best);
-        mdpm_real *nhat = malloc(2 * na * sizeof *nhat);
+        mdpm_real *nhat = malloc(4 * na * sizeof *nhat);
         int rc = pi && best && nhat ? 0 : MDPM_ERR_NOMEM;
         Py_BEGIN_ALLOW_THREADS
         view_acquire(self);
@@ -406,7 +411,9 @@ static PyObject *Metric_classify(MetricObject *self, PyObject *args)
                 rc = b;
                 break;
             }
-            best[x] = mdpm_decision(v, x, nhat + na); /* the CLI's action column */
+            /* the CLI's action column */
+            best[x] = l.from_file ? mdpm_learner_decision(v, &l.d, &l.why, x, nhat + na, nhat + 2 * na)
+                                  : mdpm_decision(v, x, nhat + na);
             var[x] = (double)mdpm_rt_variance(nhat, v->n_actions);
             for (size_t a = 0; a < na; a++)
                 pi[x * na + a] = (double)nhat[na + a];

@@ -441,6 +441,8 @@ def test_policy_ties(tmp_path):
         pol = met.policy(demo, sigma=sigma)
         assert pol.dtype == np.int64 and pol.shape == (met.n_states,)
         assert np.array_equal(pol, cli_policy(f, d, *flags))
+        if sigma is None:
+            continue  # the file's learner also breaks hops ties (mdpm_learner_decision): the CLI's above
         # independently: -1 exactly where the top of pi is shared within 1e-12
         # by actions that differ in effect (D > 0 between the first and another)
         pi = met.classify(demo, sigma=sigma)
