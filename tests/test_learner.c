@@ -4,7 +4,8 @@
  * "What a reader checks"), the runtime's use of it (mdpm_rt.h, "the default
  * learner": mdpm_rt_learner_of, mdpm_rt_hops, mdpm_rt_kernel,
  * mdpm_rt_classify_with, mdpm_rt_query_with) and the host's choice and
- * writer (mdpm.h: mdpm_learner_choose, mdpm_learner_attach).
+ * writer (mdpm.h: mdpm_learner_choose, mdpm_learner_attach) and the host's
+ * use of a row's UNDECIDED flag (mdpm.h: mdpm_learner_pick).
  *
  * Every expected value is computed here, independently of the code under
  * test: hop distances by Floyd-Warshall on the model's transition table (and
@@ -14,7 +15,12 @@
  * from the spec's list.  Learners for the runtime tests are built by hand
  * (mdpm_learner with our own rows and hop codes) so the table's contents
  * are known exactly; hand-built metrics use multiples of 1/64 so the f32
- * file stores them exactly (rt_testutil.h).
+ * file stores them exactly (rt_testutil.h).  Every row gives its two
+ * bandwidths different values, so reading the other member's is caught.
+ * mdpm_learner_pick's leave-one-out is recomputed twice: through
+ * mdpm_rt_classify_with on a demonstration rebuilt without the left-out
+ * occurrence, and through the formulas with libm's exp; which member wins
+ * is derived by hand from the fixture (test_pick_undecided).
  *
  * test_check_order holds the reader to the spec's order of checks 10 and 11
  * (a file failing both must report check 10's MDPM_ERR_VALUE);
@@ -33,6 +39,11 @@ static void wr32(uint8_t *p, uint32_t v)
 {
     for (int i = 0; i < 4; i++)
         p[i] = (uint8_t)(v >> 8 * i);
+}
+static void wr16(uint8_t *p, uint32_t v)
+{
+    p[0] = (uint8_t)v;
+    p[1] = (uint8_t)(v >> 8);
 }
 static uint32_t fbits(float f)
 {
@@ -161,6 +172,7 @@ static void hand_learner(mdpm_learner *l, uint32_t n, const uint32_t *full, uint
     l->tasks = 24;
     l->score_pairs = 0.5;
     l->score_hops = 0.625;
+    l->score_se = 0.0625;
     l->n_states = n;
     l->hop_max = H;
     size_t T = (size_t)n * (n - 1) / 2;
@@ -182,7 +194,9 @@ static uint32_t *chain_hops(uint32_t n)
     return h;
 }
 
-static const mdpm_learner_row one_row_hops[1] = {{UINT32_MAX, MDPM_MEMBER_HOPS, 1.0, 0.5}};
+/* rows: {k_max, member, undecided, sigma_hops, sigma_pairs, score_hops, score_pairs}
+ * (the scores are the host's, not in the file) */
+static const mdpm_learner_row one_row_hops[1] = {{UINT32_MAX, MDPM_MEMBER_HOPS, 0, 1.0, 0.5, 0.5, 0.5}};
 
 /* ------------------------------------------------------------- 1. hops */
 
@@ -411,7 +425,8 @@ static void hand_file(tmet *t, tview *base, uint8_t **ab, size_t *alen, mdpm_rt_
     tm_encode(t, MDPM_PREC_F32, base);
     uint32_t *h = chain_hops(4);
     mdpm_learner l;
-    static const mdpm_learner_row rw[2] = {{2, MDPM_MEMBER_HOPS, 1.0, 0.5}, {UINT32_MAX, MDPM_MEMBER_PAIRS, 0.5, 0.75}};
+    static const mdpm_learner_row rw[2] = {{2, MDPM_MEMBER_HOPS, 0, 1.0, 0.25, 0.5, 0.5},
+                                           {UINT32_MAX, MDPM_MEMBER_PAIRS, 0, 0.75, 0.5, 0.5, 0.75}};
     hand_learner(&l, 4, h, 3, 2, rw, MDPM_PRIOR_LABELS, 0.1);
     assert_int_equal(mdpm_learner_attach(t->ctx, base->buf, base->len, &l, ab, alen), 0);
     assert_int_equal(mdpm_rt_open(v, *ab, *alen), 0);
@@ -733,9 +748,15 @@ static void test_learner_of_rows(void **state)
     uint32_t ones[64];
     for (uint32_t k = 0; k < 64; k++)
         ones[k] = k / 8 == k % 8 ? 0 : 1;
-    static const mdpm_learner_row rw[3] = {{2, MDPM_MEMBER_PAIRS, 0.25, 0.5},
-                                           {5, MDPM_MEMBER_HOPS, 0.5, 0.5},
-                                           {UINT32_MAX, MDPM_MEMBER_PAIRS, 2.0, 0.5}};
+    /* each row's two bandwidths differ, so the member's own is the only
+     * right answer; the last row UNDECIDED, which mdpm_rt_learner_of ignores
+     * (formats/mdpm-metric.md: "a reader that ignores it uses the member as
+     * stored") */
+    static const mdpm_learner_row rw[3] = {{2, MDPM_MEMBER_PAIRS, 0, 0.75, 0.25, 0.5, 0.5},
+                                           {5, MDPM_MEMBER_HOPS, 0, 0.5, 1.25, 0.5, 0.5},
+                                           {UINT32_MAX, MDPM_MEMBER_PAIRS, 1, 3.0, 2.0, 0.5, 0.5}};
+    static const uint32_t want_member[3] = {MDPM_MEMBER_PAIRS, MDPM_MEMBER_HOPS, MDPM_MEMBER_PAIRS};
+    static const double want_sigma[3] = {0.25, 0.5, 2.0}; /* pairs, hops, pairs */
     mdpm_learner l;
     hand_learner(&l, 8, ones, 1, 3, rw, MDPM_PRIOR_LABELS, 0.125);
     uint8_t *ab;
@@ -777,20 +798,22 @@ static void test_learner_of_rows(void **state)
         mdpm_rt_learner got;
         memset(&got, 0xA5, sizeof got);
         assert_int_equal(mdpm_rt_learner_of(&v, &d, &got), 0);
-        const mdpm_learner_row *w = &rw[cases[c].want];
-        if (got.member != w->member || got.sigma != (mdpm_real)(float)w->sigma)
+        int w = cases[c].want;
+        if (got.member != want_member[w] || got.sigma != (mdpm_real)want_sigma[w])
             fail_msg("%s: member %u sigma %g, want row %d (member %u sigma %g)", cases[c].what, got.member,
-                     (double)got.sigma, cases[c].want, w->member, w->sigma);
+                     (double)got.sigma, w, want_member[w], want_sigma[w]);
         assert_int_equal(got.prior, MDPM_PRIOR_LABELS);
         assert_true(got.alpha == 0.125);
     }
 
     /* a second table with a k_max 0 row, and the uniform prior */
     {
-        static const mdpm_learner_row r4[4] = {{0, MDPM_MEMBER_HOPS, 0.125, 0},
-                                               {1, MDPM_MEMBER_PAIRS, 0.375, 0},
-                                               {3, MDPM_MEMBER_HOPS, 1.5, 0},
-                                               {UINT32_MAX, MDPM_MEMBER_HOPS, 6.0, 0}};
+        static const mdpm_learner_row r4[4] = {{0, MDPM_MEMBER_HOPS, 1, 0.125, 0.5, 0, 0},
+                                               {1, MDPM_MEMBER_PAIRS, 1, 4.0, 0.375, 0, 0},
+                                               {3, MDPM_MEMBER_HOPS, 1, 1.5, 0.0625, 0, 0},
+                                               {UINT32_MAX, MDPM_MEMBER_HOPS, 1, 6.0, 10.0, 0, 0}};
+        static const uint32_t m4[4] = {MDPM_MEMBER_HOPS, MDPM_MEMBER_PAIRS, MDPM_MEMBER_HOPS, MDPM_MEMBER_HOPS};
+        static const double s4[4] = {0.125, 0.375, 1.5, 6.0};
         hand_learner(&l, 8, ones, 1, 4, r4, MDPM_PRIOR_UNIFORM, 3.0);
         uint8_t *ab2;
         size_t alen2;
@@ -809,8 +832,8 @@ static void test_learner_of_rows(void **state)
             }
             mdpm_rt_learner got;
             assert_int_equal(mdpm_rt_learner_of(&v2, &d, &got), 0);
-            const mdpm_learner_row *w = &r4[want_row[k]];
-            if (got.member != w->member || got.sigma != (mdpm_real)w->sigma)
+            int w = want_row[k];
+            if (got.member != m4[w] || got.sigma != (mdpm_real)s4[w])
                 fail_msg("%u states: member %u sigma %g, want row %d", k, got.member, (double)got.sigma,
                          want_row[k]);
             assert_int_equal(got.prior, MDPM_PRIOR_UNIFORM);
@@ -835,9 +858,12 @@ typedef struct rfile {
     size_t len;
 } rfile;
 
-static const mdpm_learner_row rf_rows[3] = {{1, MDPM_MEMBER_HOPS, 0.5, 0.25},
-                                            {4, MDPM_MEMBER_PAIRS, 2.0, 0.75},
-                                            {UINT32_MAX, MDPM_MEMBER_HOPS, 1.5, 1.0}};
+/* Rows 0 and 2 UNDECIDED, row 1 not (the compiler sets it on all rows or
+ * none; the reader checks each row's flags alone, and a mixed table shows
+ * which bytes are whose). */
+static const mdpm_learner_row rf_rows[3] = {{1, MDPM_MEMBER_HOPS, 1, 0.5, 0.25, 0.5, 0.5},
+                                            {4, MDPM_MEMBER_PAIRS, 0, 2.0, 0.75, 0.5, 0.5},
+                                            {UINT32_MAX, MDPM_MEMBER_HOPS, 1, 1.5, 1.0, 0.5, 0.5}};
 
 static void rfile_make(rfile *f)
 {
@@ -912,14 +938,28 @@ static void test_section_layout(void **state)
     assert_int_equal(rd32(q + 12), fbits(1e-3f));
     assert_int_equal(rd32(q + 16), fbits(0.5f));
     assert_int_equal(rd32(q + 20), fbits(0.625f));
-    for (int k = 24; k < 32; k++)
+    assert_int_equal(rd32(q + 24), fbits(0.0625f)); /* score_se */
+    for (int k = 28; k < 32; k++)
         assert_int_equal(q[k], 0);
+    /* rows: u32 k_max, u16 member, u16 flags, f32 sigma_hops, f32 sigma_pairs,
+     * every value written out here (not taken from rf_rows) */
+    static const uint32_t kmax[3] = {1, 4, 0xFFFFFFFFu}, mem[3] = {1, 0, 1}, flg[3] = {1, 0, 1};
+    static const float sh[3] = {0.5f, 2.0f, 1.5f}, sp[3] = {0.25f, 0.75f, 1.0f};
     for (uint32_t r = 0; r < 3; r++) {
-        assert_int_equal(rd32(q + 32 + 16 * r), rf_rows[r].k_max);
-        assert_int_equal(rd32(q + 36 + 16 * r), rf_rows[r].member);
-        assert_int_equal(rd32(q + 40 + 16 * r), fbits((float)rf_rows[r].sigma));
-        assert_int_equal(rd32(q + 44 + 16 * r), fbits((float)rf_rows[r].score));
+        const uint8_t *w = q + 32 + 16 * r;
+        assert_int_equal(rd32(w), kmax[r]);
+        assert_int_equal(rd16(w + 4), mem[r]);
+        assert_int_equal(rd16(w + 6), flg[r]);
+        assert_int_equal(rd32(w + 8), fbits(sh[r]));
+        assert_int_equal(rd32(w + 12), fbits(sp[r]));
     }
+    assert_int_equal(MDPM_LRN_ROW_MEMBER, 4);
+    assert_int_equal(MDPM_LRN_ROW_FLAGS, 6);
+    assert_int_equal(MDPM_LRN_ROW_SIGMA_HOPS, 8);
+    assert_int_equal(MDPM_LRN_ROW_SIGMA_PAIRS, 12);
+    assert_int_equal(MDPM_LRN_SCORE_SE, 24);
+    assert_int_equal(MDPM_LRN_RESERVED, 28);
+    assert_int_equal(MDPM_LRN_UNDECIDED, 1);
     /* codes row by row over the strict upper triangle: (0,1) .. (3,4) */
     static const uint8_t codes[10] = {1, 2, 3, 4, 1, 2, 3, 1, 2, 1};
     assert_memory_equal(q + 80, codes, 10);
@@ -969,8 +1009,8 @@ static void e_hb3(uint8_t *p, size_t l) { (void)l; Q(p)[8] = 3; }
 static void e_hb0(uint8_t *p, size_t l) { (void)l; Q(p)[8] = 0; }
 static void e_hb2(uint8_t *p, size_t l) { (void)l; Q(p)[8] = 2; }
 static void e_prior2(uint8_t *p, size_t l) { (void)l; Q(p)[9] = 2; }
-static void e_res0(uint8_t *p, size_t l) { (void)l; Q(p)[24] = 1; }
-static void e_res7(uint8_t *p, size_t l) { (void)l; Q(p)[31] = 0x80; }
+static void e_res0(uint8_t *p, size_t l) { (void)l; Q(p)[28] = 1; }
+static void e_res3(uint8_t *p, size_t l) { (void)l; Q(p)[31] = 0x80; }
 static void e_alpha_nan(uint8_t *p, size_t l) { (void)l; wr32(Q(p) + 12, 0x7FC00000u); }
 static void e_alpha_neg(uint8_t *p, size_t l) { (void)l; wr32(Q(p) + 12, fbits(-1e-3f)); }
 static void e_alpha_inf(uint8_t *p, size_t l) { (void)l; wr32(Q(p) + 12, 0x7F800000u); }
@@ -978,20 +1018,34 @@ static void e_sp_big(uint8_t *p, size_t l) { (void)l; wr32(Q(p) + 16, fbits(1.5f
 static void e_sp_ulp(uint8_t *p, size_t l) { (void)l; wr32(Q(p) + 16, 0x3F800001u); }
 static void e_sh_nan(uint8_t *p, size_t l) { (void)l; wr32(Q(p) + 20, 0x7FC00000u); }
 static void e_sh_neg(uint8_t *p, size_t l) { (void)l; wr32(Q(p) + 20, fbits(-0.25f)); }
+static void e_se_big(uint8_t *p, size_t l) { (void)l; wr32(Q(p) + 24, fbits(1.25f)); }
+static void e_se_ulp(uint8_t *p, size_t l) { (void)l; wr32(Q(p) + 24, 0x3F800001u); }
+static void e_se_nan(uint8_t *p, size_t l) { (void)l; wr32(Q(p) + 24, 0x7FC00000u); }
+static void e_se_neg(uint8_t *p, size_t l) { (void)l; wr32(Q(p) + 24, fbits(-0.0625f)); }
+static void e_se_inf(uint8_t *p, size_t l) { (void)l; wr32(Q(p) + 24, 0x7F800000u); }
 static void e_k_equal(uint8_t *p, size_t l) { (void)l; wr32(ROW(p, 1), 1); }
 static void e_k_down(uint8_t *p, size_t l) { (void)l; wr32(ROW(p, 1), 0); }
 static void e_k_first_max(uint8_t *p, size_t l) { (void)l; wr32(ROW(p, 0), 0xFFFFFFFFu); }
 static void e_k_last(uint8_t *p, size_t l) { (void)l; wr32(ROW(p, 2), 0xFFFFFFFEu); }
-static void e_member2(uint8_t *p, size_t l) { (void)l; wr32(ROW(p, 0) + 4, 2); }
+static void e_member2(uint8_t *p, size_t l) { (void)l; wr16(ROW(p, 0) + 4, 2); }
+static void e_member_hi(uint8_t *p, size_t l) { (void)l; wr16(ROW(p, 1) + 4, 0x0100); }
+static void e_member_top(uint8_t *p, size_t l) { (void)l; wr16(ROW(p, 2) + 4, 0x8001); }
 static void e_member_max(uint8_t *p, size_t l) { (void)l; wr32(ROW(p, 2) + 4, 0xFFFFFFFFu); }
-static void e_sigma0(uint8_t *p, size_t l) { (void)l; wr32(ROW(p, 1) + 8, 0); }
-static void e_sigma_m0(uint8_t *p, size_t l) { (void)l; wr32(ROW(p, 1) + 8, 0x80000000u); }
-static void e_sigma_nan(uint8_t *p, size_t l) { (void)l; wr32(ROW(p, 1) + 8, 0x7FC00000u); }
-static void e_sigma_neg(uint8_t *p, size_t l) { (void)l; wr32(ROW(p, 2) + 8, fbits(-1.5f)); }
-static void e_sigma_inf(uint8_t *p, size_t l) { (void)l; wr32(ROW(p, 0) + 8, 0x7F800000u); }
-static void e_score_big(uint8_t *p, size_t l) { (void)l; wr32(ROW(p, 1) + 12, fbits(1.25f)); }
-static void e_score_ulp(uint8_t *p, size_t l) { (void)l; wr32(ROW(p, 2) + 12, 0x3F800001u); }
-static void e_score_nan(uint8_t *p, size_t l) { (void)l; wr32(ROW(p, 0) + 12, 0x7FC00000u); }
+static void e_flags2(uint8_t *p, size_t l) { (void)l; wr16(ROW(p, 1) + 6, 2); }
+static void e_flags3(uint8_t *p, size_t l) { (void)l; wr16(ROW(p, 0) + 6, 3); }
+static void e_flags_hi(uint8_t *p, size_t l) { (void)l; wr16(ROW(p, 2) + 6, 0x0101); }
+static void e_flags_top(uint8_t *p, size_t l) { (void)l; wr16(ROW(p, 1) + 6, 0x8000); }
+static void e_sh0(uint8_t *p, size_t l) { (void)l; wr32(ROW(p, 1) + 8, 0); }
+static void e_sh_m0(uint8_t *p, size_t l) { (void)l; wr32(ROW(p, 1) + 8, 0x80000000u); }
+static void e_sgh_nan(uint8_t *p, size_t l) { (void)l; wr32(ROW(p, 1) + 8, 0x7FC00000u); }
+static void e_sh_negv(uint8_t *p, size_t l) { (void)l; wr32(ROW(p, 2) + 8, fbits(-1.5f)); }
+static void e_sh_inf(uint8_t *p, size_t l) { (void)l; wr32(ROW(p, 0) + 8, 0x7F800000u); }
+static void e_sp0(uint8_t *p, size_t l) { (void)l; wr32(ROW(p, 0) + 12, 0); }
+static void e_sp_m0(uint8_t *p, size_t l) { (void)l; wr32(ROW(p, 2) + 12, 0x80000000u); }
+static void e_sp_nan(uint8_t *p, size_t l) { (void)l; wr32(ROW(p, 1) + 12, 0x7FC00000u); }
+static void e_sp_negv(uint8_t *p, size_t l) { (void)l; wr32(ROW(p, 1) + 12, fbits(-0.75f)); }
+static void e_sp_inf(uint8_t *p, size_t l) { (void)l; wr32(ROW(p, 2) + 12, 0x7F800000u); }
+static void e_sp_minf(uint8_t *p, size_t l) { (void)l; wr32(ROW(p, 0) + 12, 0xFF800000u); }
 static void e_hop_above(uint8_t *p, size_t l) { (void)l; Q(p)[80 + 9] = 5; }
 static void e_hop_255(uint8_t *p, size_t l) { (void)l; Q(p)[80] = 255; }
 static void e_len_plus(uint8_t *p, size_t l) { (void)l; wr32(dir(p, 10) + 12, rd32(dir(p, 10) + 12) + 1); }
@@ -1038,10 +1092,27 @@ static void ok_scores1(uint8_t *p, size_t l)
     (void)l;
     wr32(Q(p) + 16, 0x3F800000u);
     wr32(Q(p) + 20, 0);
-    wr32(ROW(p, 0) + 12, 0x3F800000u);
+    wr32(Q(p) + 24, 0x3F800000u);
 }
+static void ok_se0(uint8_t *p, size_t l) { (void)l; wr32(Q(p) + 24, 0); }
+static void ok_se_sub(uint8_t *p, size_t l) { (void)l; Q(p)[24] = 1, Q(p)[25] = Q(p)[26] = Q(p)[27] = 0; }
 static void ok_hop_H(uint8_t *p, size_t l) { (void)l; Q(p)[80 + 4] = 4; }
 static void ok_sigma_sub(uint8_t *p, size_t l) { (void)l; wr32(ROW(p, 1) + 8, 1); }
+static void ok_sigmap_sub(uint8_t *p, size_t l) { (void)l; wr32(ROW(p, 2) + 12, 1); }
+static void ok_sigmas_max(uint8_t *p, size_t l)
+{
+    (void)l;
+    wr32(ROW(p, 0) + 8, 0x7F7FFFFFu);
+    wr32(ROW(p, 0) + 12, 0x7F7FFFFFu);
+}
+static void ok_flags_set(uint8_t *p, size_t l) { (void)l; wr16(ROW(p, 1) + 6, 1); }
+static void ok_flags_clear(uint8_t *p, size_t l) { (void)l; wr16(ROW(p, 0) + 6, 0), wr16(ROW(p, 2) + 6, 0); }
+static void ok_member_swap(uint8_t *p, size_t l)
+{
+    (void)l;
+    wr16(ROW(p, 0) + 4, 0);
+    wr16(ROW(p, 1) + 4, 1);
+}
 static void ok_k0(uint8_t *p, size_t l) { (void)l; wr32(ROW(p, 0), 0); }
 static void ok_tasks(uint8_t *p, size_t l) { (void)l; Q(p)[10] = 0xFF, Q(p)[11] = 0xFF; }
 static void ok_prior0(uint8_t *p, size_t l) { (void)l; Q(p)[9] = 0; }
@@ -1064,8 +1135,8 @@ static void test_reader_checks(void **state)
         {"hop_bytes 0", e_hb0, MDPM_ERR_HEADER},
         {"hop_bytes 2 (length mismatch)", e_hb2, MDPM_ERR_SIZE},
         {"prior 2", e_prior2, MDPM_ERR_HEADER},
-        {"reserved byte 0", e_res0, MDPM_ERR_HEADER},
-        {"reserved byte 7", e_res7, MDPM_ERR_HEADER},
+        {"reserved byte 28", e_res0, MDPM_ERR_HEADER},
+        {"reserved byte 31", e_res3, MDPM_ERR_HEADER},
         {"alpha NaN", e_alpha_nan, MDPM_ERR_VALUE},
         {"alpha negative", e_alpha_neg, MDPM_ERR_VALUE},
         {"alpha inf", e_alpha_inf, MDPM_ERR_VALUE},
@@ -1073,20 +1144,34 @@ static void test_reader_checks(void **state)
         {"score_pairs 1 + ulp", e_sp_ulp, MDPM_ERR_VALUE},
         {"score_hops NaN", e_sh_nan, MDPM_ERR_VALUE},
         {"score_hops negative", e_sh_neg, MDPM_ERR_VALUE},
+        {"score_se 1.25", e_se_big, MDPM_ERR_VALUE},
+        {"score_se 1 + ulp", e_se_ulp, MDPM_ERR_VALUE},
+        {"score_se NaN", e_se_nan, MDPM_ERR_VALUE},
+        {"score_se negative", e_se_neg, MDPM_ERR_VALUE},
+        {"score_se inf", e_se_inf, MDPM_ERR_VALUE},
         {"k_max repeated", e_k_equal, MDPM_ERR_VALUE},
         {"k_max decreasing", e_k_down, MDPM_ERR_VALUE},
         {"first k_max 2^32-1", e_k_first_max, MDPM_ERR_VALUE},
         {"last k_max not 2^32-1", e_k_last, MDPM_ERR_VALUE},
         {"member 2", e_member2, MDPM_ERR_VALUE},
-        {"member 2^32-1", e_member_max, MDPM_ERR_VALUE},
-        {"sigma 0", e_sigma0, MDPM_ERR_VALUE},
-        {"sigma -0", e_sigma_m0, MDPM_ERR_VALUE},
-        {"sigma NaN", e_sigma_nan, MDPM_ERR_VALUE},
-        {"sigma negative", e_sigma_neg, MDPM_ERR_VALUE},
-        {"sigma inf", e_sigma_inf, MDPM_ERR_VALUE},
-        {"row score 1.25", e_score_big, MDPM_ERR_VALUE},
-        {"row score 1 + ulp", e_score_ulp, MDPM_ERR_VALUE},
-        {"row score NaN", e_score_nan, MDPM_ERR_VALUE},
+        {"member 0x0100 (high byte)", e_member_hi, MDPM_ERR_VALUE},
+        {"member 0x8001", e_member_top, MDPM_ERR_VALUE},
+        {"member and flags 0xFFFF", e_member_max, MDPM_ERR_VALUE},
+        {"flags 2", e_flags2, MDPM_ERR_VALUE},
+        {"flags 3", e_flags3, MDPM_ERR_VALUE},
+        {"flags 0x0101 (high byte)", e_flags_hi, MDPM_ERR_VALUE},
+        {"flags 0x8000", e_flags_top, MDPM_ERR_VALUE},
+        {"sigma_hops 0", e_sh0, MDPM_ERR_VALUE},
+        {"sigma_hops -0", e_sh_m0, MDPM_ERR_VALUE},
+        {"sigma_hops NaN", e_sgh_nan, MDPM_ERR_VALUE},
+        {"sigma_hops negative", e_sh_negv, MDPM_ERR_VALUE},
+        {"sigma_hops inf", e_sh_inf, MDPM_ERR_VALUE},
+        {"sigma_pairs 0", e_sp0, MDPM_ERR_VALUE},
+        {"sigma_pairs -0", e_sp_m0, MDPM_ERR_VALUE},
+        {"sigma_pairs NaN", e_sp_nan, MDPM_ERR_VALUE},
+        {"sigma_pairs negative", e_sp_negv, MDPM_ERR_VALUE},
+        {"sigma_pairs inf", e_sp_inf, MDPM_ERR_VALUE},
+        {"sigma_pairs -inf", e_sp_minf, MDPM_ERR_VALUE},
         {"hop code H + 1", e_hop_above, MDPM_ERR_VALUE},
         {"hop code 255", e_hop_255, MDPM_ERR_VALUE},
         {"length + 1", e_len_plus, MDPM_ERR_SIZE},
@@ -1120,8 +1205,15 @@ static void test_reader_checks(void **state)
         {"minor 9", ok_minor9, 0},
         {"alpha 0", ok_alpha0, 0},
         {"scores exactly 1 and 0", ok_scores1, 0},
+        {"score_se 0", ok_se0, 0},
+        {"score_se subnormal (byte 24, once reserved)", ok_se_sub, 0},
         {"a hop code equal to H", ok_hop_H, 0},
-        {"a subnormal sigma", ok_sigma_sub, 0},
+        {"a subnormal sigma_hops", ok_sigma_sub, 0},
+        {"a subnormal sigma_pairs", ok_sigmap_sub, 0},
+        {"both sigmas FLT_MAX", ok_sigmas_max, 0},
+        {"UNDECIDED set on a decided row", ok_flags_set, 0},
+        {"UNDECIDED cleared", ok_flags_clear, 0},
+        {"members swapped", ok_member_swap, 0},
         {"a first k_max of 0", ok_k0, 0},
         {"tasks 65535", ok_tasks, 0},
         {"prior 0", ok_prior0, 0},
@@ -1149,12 +1241,24 @@ static void test_reader_checks(void **state)
                      cases[i].want);
     }
     /* every byte of the reserved field */
-    for (int k = 24; k < 32; k++) {
+    for (int k = 28; k < 32; k++) {
         memcpy(copy, f.buf, f.len);
         lsec(copy)[k] = 0x10;
         fix_crc(copy, f.len);
         assert_int_equal(mdpm_rt_open(&v, copy, f.len), MDPM_ERR_HEADER);
     }
+    /* every bit of member and flags but bit 0, in every row */
+    for (uint32_t r = 0; r < 3; r++)
+        for (uint32_t off = 4; off <= 6; off += 2)
+            for (uint32_t b = 1; b < 16; b++) {
+                memcpy(copy, f.buf, f.len);
+                wr16(ROW(copy, r) + off, rd16(ROW(copy, r) + off) | 1u << b);
+                fix_crc(copy, f.len);
+                int rc = mdpm_rt_open(&v, copy, f.len);
+                if (rc != MDPM_ERR_VALUE)
+                    fail_msg("row %u, %s bit %u: got %d (%s), want MDPM_ERR_VALUE", r, off == 4 ? "member" : "flags",
+                             b, rc, mdpm_strerror(rc));
+            }
     /* every hop code, one above H */
     for (int k = 0; k < 10; k++) {
         memcpy(copy, f.buf, f.len);
@@ -1392,26 +1496,35 @@ static void same_learner(const mdpm_learner *a, const mdpm_learner *b)
     for (uint32_t r = 0; r < a->rows; r++) {
         assert_int_equal(a->row[r].k_max, b->row[r].k_max);
         assert_int_equal(a->row[r].member, b->row[r].member);
-        assert_memory_equal(&a->row[r].sigma, &b->row[r].sigma, sizeof(double));
-        assert_memory_equal(&a->row[r].score, &b->row[r].score, sizeof(double));
+        assert_int_equal(a->row[r].undecided, b->row[r].undecided);
+        assert_memory_equal(&a->row[r].sigma_hops, &b->row[r].sigma_hops, sizeof(double));
+        assert_memory_equal(&a->row[r].sigma_pairs, &b->row[r].sigma_pairs, sizeof(double));
+        assert_memory_equal(&a->row[r].score_hops, &b->row[r].score_hops, sizeof(double));
+        assert_memory_equal(&a->row[r].score_pairs, &b->row[r].score_pairs, sizeof(double));
     }
     assert_int_equal(a->prior, b->prior);
     assert_memory_equal(&a->alpha, &b->alpha, sizeof(double));
     assert_int_equal(a->tasks, b->tasks);
     assert_memory_equal(&a->score_pairs, &b->score_pairs, sizeof(double));
     assert_memory_equal(&a->score_hops, &b->score_hops, sizeof(double));
+    assert_memory_equal(&a->score_se, &b->score_se, sizeof(double));
     assert_int_equal(a->n_states, b->n_states);
     assert_int_equal(a->hop_max, b->hop_max);
     size_t T = (size_t)a->n_states * (a->n_states - 1) / 2;
     assert_memory_equal(a->hops, b->hops, T * sizeof *a->hops);
 }
 
-/* The documented shape of every choice (mdpm.h, docs/runtime.md): label
- * prior, alpha 1e-3, k_max strictly increasing and last 2^32-1, one member
- * in every row (the one with the higher pooled score), sigma from the
+/* The documented shape of every choice (mdpm.h, docs/runtime.md, "The
+ * default learner"; formats/mdpm-metric.md): label prior, alpha 1e-3,
+ * k_max strictly increasing and last 2^32-1, one member in every row (the
+ * one whose rows' best scores are higher on average, the averages being the
+ * head's two scores), each row keeping both members' sigma from the
  * documented candidates (hops 0.3, 1, 3; pairs 0.2, 1, 3 times the median
- * positive d*), scores in [0,1]; and the file it makes opens, with
- * mdpm_rt_learner_of agreeing with the struct row by row. */
+ * positive d*), scores and their standard error in [0,1], UNDECIDED on
+ * every row exactly when the averages differ by less than twice the
+ * standard error; and the file it makes opens, holds those values, and
+ * mdpm_rt_learner_of agrees with the struct row by row (the row's member
+ * with that member's sigma). */
 static void check_choice_shape(mdpm_ctx *ctx, const mdpm_metric *mt, const mdpm_learner *l, uint32_t member)
 {
     uint32_t n = mt->n_states;
@@ -1420,10 +1533,20 @@ static void check_choice_shape(mdpm_ctx *ctx, const mdpm_metric *mt, const mdpm_
     assert_true(l->alpha == 1e-3);
     assert_true(l->score_pairs >= 0 && l->score_pairs <= 1);
     assert_true(l->score_hops >= 0 && l->score_hops <= 1);
+    assert_true(l->score_se >= 0 && l->score_se <= 1);
     if (member == MDPM_MEMBER_HOPS)
         assert_true(l->score_hops > l->score_pairs);
     else
         assert_true(l->score_pairs >= l->score_hops);
+    /* the averages over the sizes are the head's scores */
+    double mh = 0, mp = 0;
+    for (uint32_t r = 0; r < l->rows; r++) {
+        mh += l->row[r].score_hops / l->rows;
+        mp += l->row[r].score_pairs / l->rows;
+    }
+    CHECK_CLOSE(l->score_hops, mh, 1e-12, 1e-15);
+    CHECK_CLOSE(l->score_pairs, mp, 1e-12, 1e-15);
+    int undecided = fabs(l->score_hops - l->score_pairs) < 2 * l->score_se;
     /* the median positive d*, both middles accepted */
     size_t T = (size_t)n * (n - 1) / 2, k = 0;
     double *v = malloc((T + 1) * sizeof *v);
@@ -1443,19 +1566,23 @@ static void check_choice_shape(mdpm_ctx *ctx, const mdpm_metric *mt, const mdpm_
         if (r)
             assert_true(w->k_max > l->row[r - 1].k_max);
         assert_int_equal(w->member, member);
-        assert_true(w->score >= 0 && w->score <= 1);
-        int ok = 0;
+        if (w->undecided != undecided)
+            fail_msg("row %u: undecided %d, want %d (scores %.17g / %.17g, se %.17g)", r, w->undecided, undecided,
+                     l->score_hops, l->score_pairs, l->score_se);
+        assert_true(w->score_hops >= 0 && w->score_hops <= 1);
+        assert_true(w->score_pairs >= 0 && w->score_pairs <= 1);
+        int okh = 0, okp = 0;
         for (int c = 0; c < 3; c++) {
             static const double hs[3] = {0.3, 1, 3}, ps[3] = {0.2, 1, 3};
-            if (member == MDPM_MEMBER_HOPS)
-                ok |= w->sigma == hs[c];
-            else
-                ok |= fabs(w->sigma - ps[c] * med_lo) <= 1e-12 * w->sigma ||
-                      fabs(w->sigma - ps[c] * med_hi) <= 1e-12 * w->sigma;
+            okh |= w->sigma_hops == hs[c];
+            okp |= fabs(w->sigma_pairs - ps[c] * med_lo) <= 1e-12 * w->sigma_pairs ||
+                   fabs(w->sigma_pairs - ps[c] * med_hi) <= 1e-12 * w->sigma_pairs;
         }
-        if (!ok)
-            fail_msg("row %u: sigma %.17g is none of the candidates (median %g / %g)", r, w->sigma, med_lo,
-                     med_hi);
+        if (!okh)
+            fail_msg("row %u: sigma_hops %.17g is none of the candidates", r, w->sigma_hops);
+        if (!okp)
+            fail_msg("row %u: sigma_pairs %.17g is none of the candidates (median %g / %g)", r, w->sigma_pairs,
+                     med_lo, med_hi);
     }
     assert_int_equal(l->row[l->rows - 1].k_max, UINT32_MAX);
 
@@ -1470,9 +1597,19 @@ static void check_choice_shape(mdpm_ctx *ctx, const mdpm_metric *mt, const mdpm_
     assert_int_equal(rd32(q + 12), fbits((float)l->alpha));
     assert_int_equal(rd32(q + 16), fbits((float)l->score_pairs));
     assert_int_equal(rd32(q + 20), fbits((float)l->score_hops));
+    assert_int_equal(rd32(q + 24), fbits((float)l->score_se));
+    assert_int_equal(rd32(q + 28), 0);
     assert_int_equal(rd16(q + 10), l->tasks);
+    for (uint32_t r = 0; r < l->rows; r++) {
+        const uint8_t *w = q + 32 + 16 * r;
+        assert_int_equal(rd32(w), l->row[r].k_max);
+        assert_int_equal(rd16(w + 4), l->row[r].member);
+        assert_int_equal(rd16(w + 6), undecided ? 1 : 0);
+        assert_int_equal(rd32(w + 8), fbits((float)l->row[r].sigma_hops));
+        assert_int_equal(rd32(w + 12), fbits((float)l->row[r].sigma_pairs));
+    }
     /* mdpm_rt_learner_of against the struct: k distinct states -> the first
-     * row with k <= k_max */
+     * row with k <= k_max, its member with that member's sigma */
     for (uint32_t kk = 0; kk <= n; kk++) {
         mdpm_rt_sample st[64];
         mdpm_rt_demo d;
@@ -1485,7 +1622,8 @@ static void check_choice_shape(mdpm_ctx *ctx, const mdpm_metric *mt, const mdpm_
         mdpm_rt_learner g;
         assert_int_equal(mdpm_rt_learner_of(&rv, &d, &g), 0);
         assert_int_equal(g.member, l->row[r].member);
-        assert_true(g.sigma == (mdpm_real)(float)l->row[r].sigma);
+        double ws = member == MDPM_MEMBER_HOPS ? l->row[r].sigma_hops : l->row[r].sigma_pairs;
+        assert_true(g.sigma == (mdpm_real)(float)ws);
         assert_true(g.alpha == (mdpm_real)(float)1e-3);
         assert_int_equal(g.prior, MDPM_PRIOR_LABELS);
     }
@@ -1625,6 +1763,519 @@ static void test_choose_degenerate(void **state)
     mdpm_ctx_free(ctx);
 }
 
+/* ------------------------------------------------- 7. mdpm_learner_pick */
+
+/* The fixture of the pick tests: a 6-state chain (hops |x - y|, H = 5), 2
+ * actions, label prior, alpha 1/64, and a hand-made D in which a pair is
+ * "good" when its action is its state's parity (a = x % 2):
+ *
+ *     D((x,a),(y,b)) = 0 for the same pair, 1/64 when both are good or both
+ *     bad, 2 otherwise.
+ *
+ * So the pairs kernel predicts "the good action", the hops kernel "the
+ * action of the nearest demonstrated states".  Rows, each bandwidth its own
+ * value:
+ *
+ *     row 0  k_max 1       hops   sigma_hops 0.5   sigma_pairs 0.125
+ *     row 1  k_max 5       pairs  sigma_hops 1     sigma_pairs 0.25
+ *     row 2  k_max 2^32-1  hops   sigma_hops 0.75  sigma_pairs 0.375
+ *
+ * written with UNDECIDED clear; pk_flags() sets it by editing the flag
+ * bytes and fixing the CRC. */
+#define PK_N 6
+#define PK_ALPHA 0.015625
+static const double pk_sh[3] = {0.5, 1.0, 0.75}, pk_sp[3] = {0.125, 0.25, 0.375};
+static const uint32_t pk_member[3] = {MDPM_MEMBER_HOPS, MDPM_MEMBER_PAIRS, MDPM_MEMBER_HOPS};
+
+typedef struct pkfile {
+    tmet t;
+    tview tv;
+    uint8_t *buf; /* with the learner section */
+    size_t len;
+    uint32_t *hops; /* full n x n */
+} pkfile;
+
+static int pk_good(uint32_t p) { return p % 2 == (p / 2) % 2; }
+
+static void pk_make(pkfile *f, const double *sh, const double *sp, const uint32_t *member, uint32_t rows,
+                    const uint32_t *kmax)
+{
+    tm_init(&f->t, PK_N, 2);
+    for (uint32_t x = 0; x < PK_N; x++)
+        for (uint32_t y = x + 1; y < PK_N; y++)
+            set_d(&f->t, x, y, (y - x) / 8.0);
+    for (uint32_t i = 0; i < f->t.N; i++)
+        for (uint32_t j = i + 1; j < f->t.N; j++)
+            set_D(&f->t, i, j, pk_good(i) == pk_good(j) ? 1.0 / 64 : 2.0);
+    tm_encode(&f->t, MDPM_PREC_F32, &f->tv);
+    f->hops = chain_hops(PK_N);
+    mdpm_learner_row rw[3];
+    for (uint32_t r = 0; r < rows; r++)
+        rw[r] = (mdpm_learner_row){kmax[r], member[r], 0, sh[r], sp[r], 0.5, 0.5};
+    mdpm_learner l;
+    hand_learner(&l, PK_N, f->hops, PK_N - 1, rows, rw, MDPM_PRIOR_LABELS, PK_ALPHA);
+    assert_int_equal(mdpm_learner_attach(f->t.ctx, f->tv.buf, f->tv.len, &l, &f->buf, &f->len), 0);
+    free(l.hops);
+}
+
+static void pk_make_default(pkfile *f)
+{
+    static const uint32_t kmax[3] = {1, 5, UINT32_MAX};
+    pk_make(f, pk_sh, pk_sp, pk_member, 3, kmax);
+}
+
+static void pk_free(pkfile *f)
+{
+    free(f->hops);
+    mdpm_buffer_free(f->t.ctx, f->buf, f->len);
+    tv_free(&f->t, &f->tv);
+    tm_free(&f->t);
+}
+
+/* UNDECIDED on the rows in `mask` (bit r: row r), clear on the others, by
+ * editing the flag bytes (+6 of each row) and fixing the CRC; then open. */
+static void pk_flags(pkfile *f, uint32_t mask, mdpm_rt_metric *v)
+{
+    uint32_t rows = rd32(lsec(f->buf));
+    for (uint32_t r = 0; r < rows; r++)
+        wr16(lsec(f->buf) + 32 + 16 * r + 6, mask >> r & 1);
+    fix_crc(f->buf, f->len);
+    assert_int_equal(rd32(f->buf + 28), own_crc(f->buf, f->len));
+    assert_int_equal(mdpm_rt_open(v, f->buf, f->len), 0);
+    for (uint32_t r = 0; r < rows; r++)
+        assert_int_equal(rd16(v->learner + 32 + 16 * r + 6), mask >> r & 1);
+}
+
+/* A demonstration from (state, action) lists, in order. */
+static void pk_demo(const mdpm_rt_metric *v, mdpm_rt_demo *d, mdpm_rt_sample *st, uint32_t cap, const uint32_t *xs,
+                    const uint32_t *as, uint32_t len)
+{
+    mdpm_rt_demo_init(d, st, cap);
+    for (uint32_t k = 0; k < len; k++)
+        assert_int_equal(mdpm_rt_demo_add(d, v, xs[k], as[k]), 0);
+}
+
+/* d holds the same samples as the snapshot (as a set: the same pairs, each
+ * once, with the same counts; the same total), in the same storage. */
+static void pk_same_set(const mdpm_rt_demo *d, const mdpm_rt_sample *storage, uint32_t cap, const mdpm_rt_sample *snap,
+                        uint32_t len, uint32_t total)
+{
+    assert_ptr_equal(d->samples, storage);
+    assert_int_equal(d->capacity, cap);
+    assert_int_equal(d->len, len);
+    assert_int_equal(d->total, total);
+    uint32_t sum = 0;
+    for (uint32_t i = 0; i < len; i++) {
+        uint32_t found = 0;
+        for (uint32_t j = 0; j < d->len; j++)
+            if (d->samples[j].pair == snap[i].pair) {
+                found++;
+                if (d->samples[j].count != snap[i].count)
+                    fail_msg("pair %u: count %u after the pick, %u before", snap[i].pair, d->samples[j].count,
+                             snap[i].count);
+            }
+        if (found != 1)
+            fail_msg("pair %u: %u entries after the pick, want 1", snap[i].pair, found);
+        sum += d->samples[i].count;
+    }
+    assert_int_equal(sum, total);
+}
+
+/* Our leave-one-out: for each demonstrated occurrence (snapshot entry i,
+ * count c_i, all c_i occurrences alike), a new demonstration holding
+ * everything but that one occurrence, classified at its state with one
+ * member at `sigma` (label prior, `alpha`); the sum of c_i times its
+ * label's probability, through mdpm_rt_classify_with (*via) and, when t is
+ * given (a hand-built metric with full hop matrix `hops`), through the
+ * formulas with libm (ref_nhat; the return value, else *via). */
+static double loo_ours(const tmet *t, const uint32_t *hops, const mdpm_rt_metric *v, const mdpm_rt_sample *snap,
+                       uint32_t len, uint32_t member, double sigma, double alpha, double *via)
+{
+    uint32_t m = v->n_actions, N = v->n_pairs;
+    double s_via = 0, s_ref = 0;
+    assert_true(N <= 64 && len <= 32);
+    for (uint32_t i = 0; i < len; i++) {
+        mdpm_rt_sample st[32];
+        mdpm_rt_demo d;
+        mdpm_rt_demo_init(&d, st, 32);
+        uint32_t cnt[64] = {0};
+        for (uint32_t j = 0; j < len; j++) {
+            uint32_t c = snap[j].count - (j == i);
+            for (uint32_t k = 0; k < c; k++)
+                assert_int_equal(mdpm_rt_demo_add(&d, v, snap[j].pair / m, snap[j].pair % m), 0);
+            cnt[snap[j].pair] += c;
+        }
+        uint32_t x = snap[i].pair / m, a = snap[i].pair % m;
+        mdpm_rt_learner L = {member, MDPM_PRIOR_LABELS, sigma, alpha};
+        mdpm_real nh[16], pi[16];
+        assert_true(m <= 16);
+        assert_true(mdpm_rt_classify_with(v, &d, &L, x, nh, pi) >= 0);
+        s_via += snap[i].count * (double)pi[a];
+        if (t) {
+            double want[16], tot = 0;
+            ref_nhat(t, hops, cnt, (int)member, MDPM_PRIOR_LABELS, sigma, alpha, x, want);
+            for (uint32_t b = 0; b < m; b++)
+                tot += want[b];
+            s_ref += snap[i].count * want[a] / tot;
+        }
+    }
+    *via = s_via;
+    return t ? s_ref : s_via;
+}
+
+static double pk_loo(const pkfile *f, const mdpm_rt_metric *v, const mdpm_rt_sample *snap, uint32_t len,
+                     uint32_t member, double sigma, double *via)
+{
+    return loo_ours(&f->t, f->hops, v, snap, len, member, sigma, PK_ALPHA, via);
+}
+
+/* The two demonstrations of the pick tests, derived by hand:
+ *
+ * A, all label 0 at states 0-4, (2,0) twice: 5 states, row 1 (file member
+ * pairs, sigma_hops 1, sigma_pairs 0.25).  Hops: a left-out state's label 0
+ * comes from its neighbours at 1-4 hops, label 1 from the prior alone
+ * (alpha_1 = alpha 2 (0 + 1/2)/6 ~ 0.003): each occurrence ~0.99, the sum
+ * ~5.99.  Pairs: labels 0 at even states are good, at odd ones bad; the
+ * left-out label gets e^(-1/16) from each remaining occurrence of its kind
+ * (1 from its twin), the other action from the other kind: (0,0) 3:2 ->
+ * 0.6, (1,0) 1:4 -> 0.2, (2,0) 2.9:1.9 -> 0.6 each, (3,0) 0.2, (4,0) 0.6:
+ * ~2.8.  Hops wins.
+ *
+ * B, the parity labels at states 0-5 (every pair good), (2,0) and (5,1)
+ * twice: 6 states, row 2 (file member hops, sigma_hops 0.75, sigma_pairs
+ * 0.375).  Pairs: the left-out label gets e^(-1/24) ~ 0.96 from every other
+ * occurrence, the other action e^(-16/3) ~ 0.005: each ~0.99, the sum ~7.9.
+ * Hops: the nearest states (1 hop) have the other label; with
+ * e^(-h/0.75) = 0.264, 0.070, 0.018, 0.005, 0.001 at 1-5 hops, (0,0) gets
+ * 0.144 : 0.284 -> 0.34, (1,1) 0.079 : 0.809 -> 0.09, (3,1) 0.21 : 0.81 ->
+ * 0.20, (4,0) 0.14 : 0.81 -> 0.15, and the repeated ones keep their twin at
+ * 0 hops: (2,0) 1.14 : 0.56 -> 0.67 each, (5,1) 1.07 : 0.30 -> 0.78 each:
+ * ~3.7.  Pairs wins. */
+static const uint32_t pkA_x[6] = {0, 1, 2, 3, 2, 4}, pkA_a[6] = {0, 0, 0, 0, 0, 0};
+static const uint32_t pkB_x[8] = {0, 1, 2, 3, 4, 5, 2, 5}, pkB_a[8] = {0, 1, 0, 1, 0, 1, 0, 1};
+
+/* (a) rows without UNDECIDED: the file's learner, nothing run. */
+static void test_pick_decided(void **state)
+{
+    (void)state;
+    pkfile f;
+    pk_make_default(&f);
+    mdpm_rt_metric v;
+    pk_flags(&f, 0, &v);
+    static const struct {
+        const char *what;
+        const uint32_t *x, *a;
+        uint32_t len, states, member;
+        double sigma, sigma_pairs;
+    } cases[] = {
+        {"A (5 states: row 1, pairs)", pkA_x, pkA_a, 6, 5, MDPM_MEMBER_PAIRS, 0.25, 0.25},
+        {"B (6 states: row 2, hops)", pkB_x, pkB_a, 8, 6, MDPM_MEMBER_HOPS, 0.75, 0.375},
+        {"one state (row 0, hops)", pkA_x, pkA_a, 1, 1, MDPM_MEMBER_HOPS, 0.5, 0.125},
+        {"empty (row 0, hops)", pkA_x, pkA_a, 0, 0, MDPM_MEMBER_HOPS, 0.5, 0.125},
+    };
+    for (size_t c = 0; c < sizeof cases / sizeof cases[0]; c++) {
+        mdpm_rt_sample st[16], snap[16];
+        mdpm_rt_demo d;
+        pk_demo(&v, &d, st, 16, cases[c].x, cases[c].a, cases[c].len);
+        memcpy(snap, st, sizeof st);
+        uint32_t len = d.len, total = d.total;
+        mdpm_learner_why why;
+        memset(&why, 0xA5, sizeof why);
+        assert_int_equal(mdpm_learner_pick(f.t.ctx, &v, &d, &why), 0);
+        if (why.l.member != cases[c].member || why.l.sigma != (mdpm_real)cases[c].sigma)
+            fail_msg("%s: member %u sigma %g, want %u sigma %g", cases[c].what, why.l.member, (double)why.l.sigma,
+                     cases[c].member, cases[c].sigma);
+        assert_int_equal(why.l.prior, MDPM_PRIOR_LABELS);
+        assert_true(why.l.alpha == (mdpm_real)PK_ALPHA);
+        assert_int_equal(why.states, cases[c].states);
+        assert_int_equal(why.file_member, cases[c].member);
+        assert_int_equal(why.undecided, 0);
+        assert_int_equal(why.challenged, 0);
+        assert_true(why.loo_hops == 0 && why.loo_pairs == 0);
+        assert_true(why.sigma_pairs == cases[c].sigma_pairs); /* the row's, whatever its member */
+        /* and the same as mdpm_rt_learner_of */
+        mdpm_rt_learner g;
+        assert_int_equal(mdpm_rt_learner_of(&v, &d, &g), 0);
+        assert_memory_equal(&g, &why.l, sizeof g);
+        /* nothing run: the demonstration untouched, order included */
+        pk_same_set(&d, st, 16, snap, len, total);
+        assert_memory_equal(st, snap, len * sizeof *st);
+    }
+    /* a file without a learner section */
+    {
+        mdpm_rt_sample st[16];
+        mdpm_rt_demo d;
+        pk_demo(&f.tv.v, &d, st, 16, pkA_x, pkA_a, 6);
+        mdpm_learner_why why;
+        assert_int_equal(mdpm_learner_pick(f.t.ctx, &f.tv.v, &d, &why), MDPM_ERR_NO_LEARNER);
+    }
+    pk_free(&f);
+}
+
+/* One pick with UNDECIDED on the demonstration's row: the winner and the
+ * two sums against ours, the demonstration restored. */
+static void pk_challenge(pkfile *f, const mdpm_rt_metric *v, const char *what, const uint32_t *xs,
+                         const uint32_t *as, uint32_t n, uint32_t row, uint32_t want_states, uint32_t want_member,
+                         double want_sigma, double *got_hops, double *got_pairs)
+{
+    mdpm_rt_sample st[16], snap[16];
+    mdpm_rt_demo d;
+    pk_demo(v, &d, st, 16, xs, as, n);
+    memcpy(snap, st, sizeof st);
+    uint32_t len = d.len, total = d.total;
+    double via_h, via_p;
+    double ref_h = pk_loo(f, v, snap, len, MDPM_MEMBER_HOPS, pk_sh[row], &via_h);
+    double ref_p = pk_loo(f, v, snap, len, MDPM_MEMBER_PAIRS, pk_sp[row], &via_p);
+    /* the two computations of ours agree */
+    CHECK_CLOSE(via_h, ref_h, 1e-12, 0);
+    CHECK_CLOSE(via_p, ref_p, 1e-12, 0);
+    mdpm_learner_why why;
+    memset(&why, 0xA5, sizeof why);
+    assert_int_equal(mdpm_learner_pick(f->t.ctx, v, &d, &why), 0);
+    if (why.l.member != want_member || why.l.sigma != (mdpm_real)want_sigma)
+        fail_msg("%s: member %u sigma %g, want %u sigma %g (loo hops %.17g pairs %.17g, ours %.17g %.17g)", what,
+                 why.l.member, (double)why.l.sigma, want_member, want_sigma, why.loo_hops, why.loo_pairs, ref_h,
+                 ref_p);
+    assert_int_equal(why.l.prior, MDPM_PRIOR_LABELS);
+    assert_true(why.l.alpha == (mdpm_real)PK_ALPHA);
+    assert_int_equal(why.states, want_states);
+    assert_int_equal(why.file_member, pk_member[row]);
+    assert_int_equal(why.undecided, 1);
+    assert_int_equal(why.challenged, 1);
+    assert_true(why.sigma_pairs == pk_sp[row]);
+    CHECK_CLOSE(why.loo_hops, via_h, 1e-12, 0);
+    CHECK_CLOSE(why.loo_pairs, via_p, 1e-12, 0);
+    pk_same_set(&d, st, 16, snap, len, total);
+    *got_hops = why.loo_hops;
+    *got_pairs = why.loo_pairs;
+}
+
+/* (b) UNDECIDED: the demonstration's own leave-one-out decides. */
+static void test_pick_undecided(void **state)
+{
+    (void)state;
+    pkfile f;
+    pk_make_default(&f);
+    mdpm_rt_metric v;
+    double h, p;
+
+    /* every row UNDECIDED (what the compiler writes) */
+    pk_flags(&f, 7, &v);
+    /* A: hops wins over the file's pairs, at row 1's sigma_hops */
+    pk_challenge(&f, &v, "A", pkA_x, pkA_a, 6, 1, 5, MDPM_MEMBER_HOPS, 1.0, &h, &p);
+    assert_true(h > 5.9 && h < 6); /* the hand estimates above */
+    assert_true(p > 2.7 && p < 2.9);
+    /* B: pairs wins over the file's hops, at row 2's sigma_pairs */
+    pk_challenge(&f, &v, "B", pkB_x, pkB_a, 8, 2, 6, MDPM_MEMBER_PAIRS, 0.375, &h, &p);
+    assert_true(p > 7.9 && p < 8);
+    assert_true(h > 3.6 && h < 3.8);
+    /* B with its samples in another order: the same choice and sums */
+    {
+        static const uint32_t x2[8] = {5, 5, 4, 3, 2, 2, 1, 0}, a2[8] = {1, 1, 0, 1, 0, 0, 1, 0};
+        double h2, p2;
+        pk_challenge(&f, &v, "B reversed", x2, a2, 8, 2, 6, MDPM_MEMBER_PAIRS, 0.375, &h2, &p2);
+        CHECK_CLOSE(h2, h, 1e-12, 0);
+        CHECK_CLOSE(p2, p, 1e-12, 0);
+    }
+
+    /* the flag is read from the demonstration's own row: row 1 only */
+    pk_flags(&f, 2, &v);
+    pk_challenge(&f, &v, "A, row 1 undecided", pkA_x, pkA_a, 6, 1, 5, MDPM_MEMBER_HOPS, 1.0, &h, &p);
+    {
+        mdpm_rt_sample st[16];
+        mdpm_rt_demo d;
+        pk_demo(&v, &d, st, 16, pkB_x, pkB_a, 8);
+        mdpm_learner_why why;
+        assert_int_equal(mdpm_learner_pick(f.t.ctx, &v, &d, &why), 0);
+        assert_int_equal(why.undecided, 0);
+        assert_int_equal(why.challenged, 0);
+        assert_int_equal(why.l.member, MDPM_MEMBER_HOPS); /* the file's, though pairs would win */
+        assert_true(why.l.sigma == 0.75);
+    }
+    /* row 2 only */
+    pk_flags(&f, 4, &v);
+    pk_challenge(&f, &v, "B, row 2 undecided", pkB_x, pkB_a, 8, 2, 6, MDPM_MEMBER_PAIRS, 0.375, &h, &p);
+    {
+        mdpm_rt_sample st[16];
+        mdpm_rt_demo d;
+        pk_demo(&v, &d, st, 16, pkA_x, pkA_a, 6);
+        mdpm_learner_why why;
+        assert_int_equal(mdpm_learner_pick(f.t.ctx, &v, &d, &why), 0);
+        assert_int_equal(why.undecided, 0);
+        assert_int_equal(why.challenged, 0);
+        assert_int_equal(why.l.member, MDPM_MEMBER_PAIRS);
+        assert_true(why.l.sigma == 0.25);
+    }
+    pk_free(&f);
+}
+
+/* A tie goes to the file's member: bandwidths so small (2^-100) that no
+ * kernel reaches another state, so both members give every left-out label
+ * its prior share alone.  By hand, with the label prior
+ * alpha_a = alpha 2 (c_a + 1/2)/(c + 1):
+ *   2 states, (0,0) (3,1): each left out, one occurrence of the other label
+ *   remains: 0.5/(0.5 + 1.5) = 1/4 each, sum 1/2;
+ *   3 states, (0,0) (2,1) (4,1): (0,0) out: 0.5/(0.5 + 2.5) = 1/6; (2,1)
+ *   or (4,1) out: 1.5/(1.5 + 1.5) = 1/2 each; sum 7/6. */
+static void test_pick_tie(void **state)
+{
+    (void)state;
+    pkfile f;
+    const double tiny = ldexp(1.0, -100);
+    const double sh[2] = {tiny, tiny}, sp[2] = {tiny, tiny};
+    static const uint32_t kmax[2] = {2, UINT32_MAX};
+    static const struct {
+        uint32_t member[2];
+    } tables[2] = {{{MDPM_MEMBER_HOPS, MDPM_MEMBER_PAIRS}}, {{MDPM_MEMBER_PAIRS, MDPM_MEMBER_HOPS}}};
+    static const uint32_t x2[2] = {0, 3}, a2[2] = {0, 1}, x3[3] = {0, 2, 4}, a3[3] = {0, 1, 1};
+    for (int t = 0; t < 2; t++) {
+        pk_make(&f, sh, sp, tables[t].member, 2, kmax);
+        mdpm_rt_metric v;
+        pk_flags(&f, 3, &v);
+        for (int k = 0; k < 2; k++) {
+            mdpm_rt_sample st[8];
+            mdpm_rt_demo d;
+            pk_demo(&v, &d, st, 8, k ? x3 : x2, k ? a3 : a2, k ? 3 : 2);
+            mdpm_learner_why why;
+            assert_int_equal(mdpm_learner_pick(f.t.ctx, &v, &d, &why), 0);
+            assert_int_equal(why.challenged, 1);
+            assert_int_equal(why.states, k ? 3 : 2);
+            double want = k ? 7.0 / 6 : 0.5;
+            CHECK_CLOSE(why.loo_hops, want, 1e-12, 0);
+            CHECK_CLOSE(why.loo_pairs, want, 1e-12, 0);
+            assert_true(why.loo_hops == why.loo_pairs); /* an exact tie */
+            uint32_t fm = tables[t].member[k];
+            if (why.l.member != fm)
+                fail_msg("table %d, %d states: a tie chose member %u, want the file's %u", t, k ? 3 : 2,
+                         why.l.member, fm);
+            assert_int_equal(why.file_member, fm);
+            assert_true(why.l.sigma == (mdpm_real)tiny);
+            assert_true(why.sigma_pairs == tiny);
+        }
+        pk_free(&f);
+    }
+}
+
+/* (c) UNDECIDED but fewer than two demonstrated states: nothing to leave
+ * out against, the file's learner. */
+static void test_pick_one_state(void **state)
+{
+    (void)state;
+    pkfile f;
+    pk_make_default(&f);
+    mdpm_rt_metric v;
+    pk_flags(&f, 7, &v);
+    static const uint32_t xs[4] = {3, 3, 3, 3}, as[4] = {0, 1, 0, 0};
+    for (uint32_t n = 0; n <= 4; n++) { /* empty, then one state with 1-4 occurrences and two labels */
+        mdpm_rt_sample st[8], snap[8];
+        mdpm_rt_demo d;
+        pk_demo(&v, &d, st, 8, xs, as, n);
+        memcpy(snap, st, sizeof st);
+        uint32_t len = d.len, total = d.total;
+        mdpm_learner_why why;
+        memset(&why, 0xA5, sizeof why);
+        assert_int_equal(mdpm_learner_pick(f.t.ctx, &v, &d, &why), 0);
+        assert_int_equal(why.states, n ? 1 : 0);
+        assert_int_equal(why.undecided, 1);
+        assert_int_equal(why.challenged, 0);
+        assert_int_equal(why.file_member, MDPM_MEMBER_HOPS);
+        assert_int_equal(why.l.member, MDPM_MEMBER_HOPS); /* row 0 */
+        assert_true(why.l.sigma == 0.5);
+        assert_true(why.sigma_pairs == 0.125);
+        assert_true(why.loo_hops == 0 && why.loo_pairs == 0);
+        assert_memory_equal(st, snap, len * sizeof *st);
+        assert_int_equal(d.len, len);
+        assert_int_equal(d.total, total);
+    }
+    pk_free(&f);
+}
+
+/* A compiled model the simulation cannot decide, end to end: random 8 x 2
+ * (successor fractions 0.3-0.6, seed 2), whose two members' averages are
+ * about 1.1 standard errors apart (between 1 and 2, so a threshold of one
+ * standard error, or none, is caught).  Like test_choose_behaviour this
+ * fixture depends on the simulation: the explicit "undecided" below says
+ * so if it stops being one.  Then the file: every row UNDECIDED, and
+ * mdpm_learner_pick on it challenges a demonstration of several states,
+ * with sums equal to ours at the row's two bandwidths, the larger sum's
+ * member returned (the file's on a tie), the demonstration restored. */
+static void test_choose_undecided(void **state)
+{
+    (void)state;
+    mdpm_ctx *ctx = mdpm_ctx_new(NULL, NULL);
+    mdpm_model *md = NULL;
+    assert_int_equal(mdpm_gen_random(ctx, 8, 2, 0.3, 0.6, 2, &md), 0);
+    mdpm_metric *mt = compile_model(ctx, md);
+    mdpm_learner l;
+    assert_int_equal(mdpm_learner_choose(ctx, md, mt, NULL, &l), 0);
+    if (!(fabs(l.score_hops - l.score_pairs) < 2 * l.score_se))
+        fail_msg("fixture: random 8x2 seed 2 is no longer undecided (hops %.4f pairs %.4f se %.4f): pick another",
+                 l.score_hops, l.score_pairs, l.score_se);
+    for (uint32_t r = 0; r < l.rows; r++)
+        assert_int_equal(l.row[r].undecided, 1);
+    check_choice_shape(ctx, mt, &l, l.score_hops > l.score_pairs ? MDPM_MEMBER_HOPS : MDPM_MEMBER_PAIRS);
+
+    uint8_t *buf, *ab;
+    size_t len, alen;
+    encode_file(ctx, mt, md, MDPM_STORE_PAIRS, MDPM_PREC_F32, 0, &buf, &len);
+    assert_int_equal(mdpm_learner_attach(ctx, buf, len, &l, &ab, &alen), 0);
+    mdpm_rt_metric v;
+    assert_int_equal(mdpm_rt_open(&v, ab, alen), 0);
+    for (uint32_t r = 0; r < l.rows; r++)
+        assert_int_equal(rd16(v.learner + 32 + 16 * r + 6), MDPM_LRN_UNDECIDED);
+    /* demonstrations of 2, 3, 5 and 8 states with repeats, labels mixed
+     * (set 0) or all action 1 (set 1: the hops kernel sees the left-out
+     * label at every other state and the other action only in the prior,
+     * about one per occurrence, the most any member can get: hops wins
+     * whatever the file's member) */
+    static const uint32_t xs[12] = {0, 5, 5, 2, 7, 3, 1, 4, 6, 2, 0, 7};
+    static const uint32_t as[2][12] = {{1, 0, 0, 1, 1, 0, 0, 1, 1, 0, 1, 0}, {1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1}};
+    static const uint32_t lens[4] = {3, 4, 6, 12}, want_states[4] = {2, 3, 5, 8};
+    for (int c = 0; c < 8; c++) {
+        mdpm_rt_sample st[16], snap[16];
+        mdpm_rt_demo d;
+        pk_demo(&v, &d, st, 16, xs, as[c / 4], lens[c % 4]);
+        memcpy(snap, st, sizeof st);
+        uint32_t dl = d.len, total = d.total, r = 0;
+        while (l.row[r].k_max < want_states[c % 4])
+            r++;
+        double sh = (float)l.row[r].sigma_hops, sp = (float)l.row[r].sigma_pairs, al = (float)l.alpha;
+        double vh, vp;
+        loo_ours(NULL, NULL, &v, snap, dl, MDPM_MEMBER_HOPS, sh, al, &vh);
+        loo_ours(NULL, NULL, &v, snap, dl, MDPM_MEMBER_PAIRS, sp, al, &vp);
+        mdpm_learner_why why;
+        assert_int_equal(mdpm_learner_pick(ctx, &v, &d, &why), 0);
+        assert_int_equal(why.states, want_states[c % 4]);
+        assert_int_equal(why.undecided, 1);
+        assert_int_equal(why.challenged, 1);
+        assert_int_equal(why.file_member, l.row[r].member);
+        assert_true(why.sigma_pairs == sp);
+        CHECK_CLOSE(why.loo_hops, vh, 1e-12, 0);
+        CHECK_CLOSE(why.loo_pairs, vp, 1e-12, 0);
+        /* the larger sum's member at its own sigma (a near tie, which
+         * rounding could turn either way, is not judged) */
+        if (fabs(vh - vp) > 1e-9 * (vh + vp)) {
+            uint32_t want = vh > vp ? MDPM_MEMBER_HOPS : MDPM_MEMBER_PAIRS;
+            assert_int_equal(why.l.member, want);
+            assert_true(why.l.sigma == (mdpm_real)(want == MDPM_MEMBER_HOPS ? sh : sp));
+        }
+        if (c >= 4) {
+            assert_true(vh > 0.99 * total && vh < total);
+            assert_int_equal(why.l.member, MDPM_MEMBER_HOPS);
+            assert_true(why.l.sigma == (mdpm_real)sh);
+        }
+        assert_int_equal(why.l.prior, MDPM_PRIOR_LABELS);
+        assert_true(why.l.alpha == (mdpm_real)al);
+        pk_same_set(&d, st, 16, snap, dl, total);
+    }
+    mdpm_buffer_free(ctx, ab, alen);
+    mdpm_buffer_free(ctx, buf, len);
+    mdpm_learner_free(ctx, &l);
+    mdpm_metric_free(ctx, mt);
+    mdpm_model_free(ctx, md);
+    mdpm_ctx_free(ctx);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -1643,6 +2294,11 @@ int main(void)
         cmocka_unit_test(test_both_stores),
         cmocka_unit_test(test_choose_behaviour),
         cmocka_unit_test(test_choose_degenerate),
+        cmocka_unit_test(test_pick_decided),
+        cmocka_unit_test(test_pick_undecided),
+        cmocka_unit_test(test_pick_tie),
+        cmocka_unit_test(test_pick_one_state),
+        cmocka_unit_test(test_choose_undecided),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
