@@ -19,8 +19,10 @@ frequent demonstrated action, the nearest demonstrated state in hops of the
 undirected support graph, and the best constant action (an oracle that sees
 the answers: context only, not a competitor).
 
-Worlds are TUNING (the ones the defaults were designed on) or HELD-OUT (never
-used for design).  Output: markdown on stdout (progress on stderr).
+Worlds are TUNING (the ones the defaults were designed on) or HELD-OUT (not
+used for design; but obst10 and lake8, where the first version of the
+learner lost, prompted two of its later changes: docs/results.md, "The
+default learner against simple baselines").  Output: markdown on stdout (progress on stderr).
 
   /usr/bin/python3 experiments/learn_study.py [--trials T] [--quick]
       [--mdpm PATH] [--old PATH|none] [--worlds a,b,...] [--keep DIR]
