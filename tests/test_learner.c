@@ -2276,6 +2276,558 @@ static void test_choose_undecided(void **state)
     mdpm_ctx_free(ctx);
 }
 
+/* ------------------------------------------- mdpm_learner_decision by hand */
+
+/* The action column of `mdpm classify` with the default learner
+ * (mdpm.h, mdpm_learner_decision): mdpm_decision's rule -- the unique top
+ * action, or the lowest top action when the top actions are one action in
+ * effect at x (D = 0 between them), else a tie -- and, for a tie left by
+ * the hops member, the pairs kernel (same prior and alpha, sigma the row's
+ * sigma_pairs) among the tied actions: the one of largest probability, a
+ * tie (-1) if that ties too.
+ *
+ * The fixture: a star of 5 states (centre 0, leaves 1-4: h(0,leaf) = 1,
+ * h(leaf,leaf') = 2, hop_max 2), 3 actions, one learner row (hops,
+ * sigma_hops 1, sigma_pairs 1/2, the label prior, alpha 1/64), the pair
+ * metric the L1 distance between points of the plane that each test places
+ * by hand (multiples of 1/8: exact in f32; a true pseudometric, so D = 0
+ * between two pairs makes their kernels equal everywhere).  Demonstrated
+ * states at equal hop distance from x with the same number of occurrences
+ * of each label give the hops kernel an exact tie (the same exponentials,
+ * the same alpha_a).  Every expected action is derived by hand in the
+ * test's comment and checked against our own n-hat (libm exp over the
+ * hop matrix for the hops kernel, over mdpm_rt_pair_dist for the pairs
+ * kernel); the hops posterior passed in is the runtime's (as `mdpm
+ * classify` passes it) and, separately, ours. */
+#define LD_N 5
+#define LD_M 3
+#define LD_ALPHA 0.015625
+#define LD_SH 1.0
+#define LD_SP 0.5
+
+typedef struct ldfile {
+    tmet t;
+    tview tv;
+    uint8_t *buf;
+    size_t len;
+    mdpm_rt_metric v;
+    double pt[LD_N * LD_M][2];
+} ldfile;
+
+static uint32_t ld_hop(uint32_t x, uint32_t y) { return x == y ? 0 : x == 0 || y == 0 ? 1 : 2; }
+
+/* Points: pairs not placed by the test sit far out, apart from each other. */
+static void ld_points(double pt[LD_N * LD_M][2])
+{
+    for (uint32_t p = 0; p < LD_N * LD_M; p++)
+        pt[p][0] = 16 + 2.0 * p, pt[p][1] = 16;
+}
+
+static void ld_make(ldfile *f, const double pt[LD_N * LD_M][2])
+{
+    memcpy(f->pt, pt, sizeof f->pt);
+    tm_init(&f->t, LD_N, LD_M);
+    for (uint32_t x = 0; x < LD_N; x++)
+        for (uint32_t y = x + 1; y < LD_N; y++)
+            set_d(&f->t, x, y, ld_hop(x, y) / 8.0);
+    for (uint32_t i = 0; i < f->t.N; i++)
+        for (uint32_t j = i + 1; j < f->t.N; j++)
+            set_D(&f->t, i, j, fabs(pt[i][0] - pt[j][0]) + fabs(pt[i][1] - pt[j][1]));
+    tm_encode(&f->t, MDPM_PREC_F32, &f->tv);
+    uint32_t full[LD_N * LD_N];
+    for (uint32_t x = 0; x < LD_N; x++)
+        for (uint32_t y = 0; y < LD_N; y++)
+            full[x * LD_N + y] = ld_hop(x, y);
+    static const mdpm_learner_row rw[1] = {{UINT32_MAX, MDPM_MEMBER_HOPS, 0, LD_SH, LD_SP, 0.5, 0.5}};
+    mdpm_learner l;
+    hand_learner(&l, LD_N, full, 2, 1, rw, MDPM_PRIOR_LABELS, LD_ALPHA);
+    assert_int_equal(mdpm_learner_attach(f->t.ctx, f->tv.buf, f->tv.len, &l, &f->buf, &f->len), 0);
+    free(l.hops);
+    assert_int_equal(mdpm_rt_open(&f->v, f->buf, f->len), 0);
+    /* the file holds our D exactly, and our hops */
+    for (uint32_t i = 0; i < f->t.N; i++)
+        for (uint32_t j = 0; j < f->t.N; j++)
+            assert_true((double)mdpm_rt_pair_dist(&f->v, i, j) == f->t.D[i * f->t.N + j]);
+    for (uint32_t x = 0; x < LD_N; x++)
+        for (uint32_t y = 0; y < LD_N; y++)
+            assert_int_equal(mdpm_rt_hops(&f->v, x, y), ld_hop(x, y));
+}
+
+static void ld_free(ldfile *f)
+{
+    mdpm_buffer_free(f->t.ctx, f->buf, f->len);
+    tv_free(&f->t, &f->tv);
+    tm_free(&f->t);
+}
+
+/* Our n-hat and posterior at x: the hops kernel over ld_hop with action
+ * identity, or the pairs kernel over mdpm_rt_pair_dist; libm exp; the label
+ * prior alpha_a = alpha m (c_a + 1/m)/(c + 1) or the uniform alpha. */
+static void ld_nhat(const mdpm_rt_metric *v, const mdpm_rt_demo *d, uint32_t member, uint32_t prior, double sigma,
+                    double alpha, uint32_t x, double *pi)
+{
+    const uint32_t m = LD_M;
+    double ca[LD_M] = {0}, c = 0, nh[LD_M], tot = 0;
+    for (uint32_t k = 0; k < d->len; k++) {
+        ca[d->samples[k].pair % m] += d->samples[k].count;
+        c += d->samples[k].count;
+    }
+    for (uint32_t a = 0; a < m; a++) {
+        double s = 0;
+        for (uint32_t k = 0; k < d->len; k++) {
+            uint32_t p = d->samples[k].pair, n = d->samples[k].count;
+            if (member == MDPM_MEMBER_PAIRS)
+                s += exp(-(double)mdpm_rt_pair_dist(v, x * m + a, p) / sigma) * n;
+            else if (p % m == a)
+                s += exp(-(double)ld_hop(x, p / m) / sigma) * n;
+        }
+        nh[a] = s + (prior == MDPM_PRIOR_UNIFORM ? alpha : alpha * m * (ca[a] + 1.0 / m) / (c + 1));
+        tot += nh[a];
+    }
+    for (uint32_t a = 0; a < m; a++)
+        pi[a] = nh[a] / tot;
+}
+
+/* The top actions of a posterior as a mask (the header's tolerance). */
+static uint32_t ld_top(const double *pi)
+{
+    double mx = 0;
+    uint32_t mask = 0;
+    for (uint32_t a = 0; a < LD_M; a++)
+        mx = pi[a] > mx ? pi[a] : mx;
+    for (uint32_t a = 0; a < LD_M; a++)
+        mask |= (uint32_t)(pi[a] >= mx - MDPM_RT_TIE_TOL) << a;
+    return mask;
+}
+
+static void ld_demo(const mdpm_rt_metric *v, mdpm_rt_demo *d, mdpm_rt_sample *st, const uint32_t *xs,
+                    const uint32_t *as, uint32_t len)
+{
+    mdpm_rt_demo_init(d, st, 8);
+    for (uint32_t k = 0; k < len; k++)
+        assert_int_equal(mdpm_rt_demo_add(d, v, xs[k], as[k]), 0);
+}
+
+/* The file's default learner for d, as `mdpm classify` gets it. */
+static void ld_why(ldfile *f, mdpm_rt_demo *d, mdpm_learner_why *why)
+{
+    assert_int_equal(mdpm_learner_pick(f->t.ctx, &f->v, d, why), 0);
+    assert_int_equal(why->l.member, MDPM_MEMBER_HOPS);
+    assert_int_equal(why->l.prior, MDPM_PRIOR_LABELS);
+    assert_true(why->l.sigma == LD_SH);
+    assert_true(why->l.alpha == LD_ALPHA);
+    assert_true(why->sigma_pairs == LD_SP);
+}
+
+/* Our pairs kernel's claim for a hand-derived answer among the actions in
+ * `top`: want >= 0 beats every other one by far more than the tolerance;
+ * want < 0: the largest of them is shared exactly. */
+static void ld_pairs_claim(const char *what, const double *pp, uint32_t top, int want)
+{
+    double best = -1;
+    uint32_t at = 0;
+    for (uint32_t a = 0; a < LD_M; a++)
+        if (top >> a & 1) {
+            if (pp[a] > best)
+                best = pp[a], at = 1;
+            else if (pp[a] == best)
+                at++;
+        }
+    for (uint32_t a = 0; a < LD_M; a++) {
+        if (!(top >> a & 1))
+            continue;
+        if (want >= 0 && (uint32_t)want != a && !(pp[want] - pp[a] > 1e-6))
+            fail_msg("%s: fixture: our pairs pi[%d] = %.17g does not beat pi[%u] = %.17g", what, want, pp[want], a,
+                     pp[a]);
+    }
+    if (want >= 0 && !(top >> want & 1))
+        fail_msg("%s: fixture: action %d is not tied", what, want);
+    if (want < 0 && at < 2)
+        fail_msg("%s: fixture: our pairs kernel does not tie among the tied actions", what);
+}
+
+/* One hops tie (or decision) from a demonstration: the file's learner, the
+ * runtime's hops posterior against ours and its top actions against the
+ * hand-derived `top`; then the decision, from the runtime's posterior and
+ * from ours, must be `want`. */
+static void ld_case(ldfile *f, const char *what, const uint32_t *xs, const uint32_t *as, uint32_t len, uint32_t x,
+                    uint32_t top, const mdpm_learner_why *override, int want)
+{
+    mdpm_rt_sample st[8];
+    mdpm_rt_demo d;
+    ld_demo(&f->v, &d, st, xs, as, len);
+    mdpm_learner_why why;
+    ld_why(f, &d, &why);
+    mdpm_real nh[LD_M], pi[LD_M], scratch[2 * LD_M];
+    assert_true(mdpm_rt_classify_with(&f->v, &d, &why.l, x, nh, pi) >= 0);
+    double ours[LD_M], lib[LD_M];
+    ld_nhat(&f->v, &d, MDPM_MEMBER_HOPS, MDPM_PRIOR_LABELS, LD_SH, LD_ALPHA, x, ours);
+    for (uint32_t a = 0; a < LD_M; a++) {
+        CHECK_CLOSE(pi[a], ours[a], 1e-12, 0);
+        lib[a] = (double)pi[a];
+    }
+    if (ld_top(ours) != top || ld_top(lib) != top)
+        fail_msg("%s: fixture: top actions %#x (ours) %#x (runtime), want %#x", what, ld_top(ours), ld_top(lib), top);
+    if (override)
+        why = *override;
+    int got = mdpm_learner_decision(&f->v, &d, &why, x, pi, scratch);
+    if (got != want)
+        fail_msg("%s: mdpm_learner_decision = %d, want %d (member %u, sigma_pairs %g)", what, got, want, why.l.member,
+                 why.sigma_pairs);
+    mdpm_real mine[LD_M];
+    for (uint32_t a = 0; a < LD_M; a++)
+        mine[a] = (mdpm_real)ours[a];
+    got = mdpm_learner_decision(&f->v, &d, &why, x, mine, scratch);
+    if (got != want)
+        fail_msg("%s (our posterior): mdpm_learner_decision = %d, want %d", what, got, want);
+}
+
+/* Our pairs posterior at x at sigma_pairs with the label prior. */
+static void ld_pairs(ldfile *f, const uint32_t *xs, const uint32_t *as, uint32_t len, uint32_t x, double sigma,
+                     uint32_t prior, double alpha, double *pp)
+{
+    mdpm_rt_sample st[8];
+    mdpm_rt_demo d;
+    ld_demo(&f->v, &d, st, xs, as, len);
+    ld_nhat(&f->v, &d, MDPM_MEMBER_PAIRS, prior, sigma, alpha, x, pp);
+}
+
+/* The decision for a posterior given by hand (the function's input), with
+ * the file's learner for the demonstration or `override`. */
+static int ld_hand(ldfile *f, const uint32_t *xs, const uint32_t *as, uint32_t len, uint32_t x, const double *p,
+                   const mdpm_learner_why *override)
+{
+    mdpm_rt_sample st[8];
+    mdpm_rt_demo d;
+    ld_demo(&f->v, &d, st, xs, as, len);
+    mdpm_learner_why why;
+    ld_why(f, &d, &why);
+    if (override)
+        why = *override;
+    mdpm_real pi[LD_M], scratch[2 * LD_M];
+    for (uint32_t a = 0; a < LD_M; a++)
+        pi[a] = (mdpm_real)p[a];
+    return mdpm_learner_decision(&f->v, &d, &why, x, pi, scratch);
+}
+
+/* The three learners a test runs each case under: the file's (hops, the
+ * tie-break on), the pairs member (no tie-break), no pairs bandwidth. */
+static void ld_variants(mdpm_learner_why w[3])
+{
+    memset(w, 0, 3 * sizeof *w);
+    for (int k = 0; k < 3; k++) {
+        w[k].l = (mdpm_rt_learner){MDPM_MEMBER_HOPS, MDPM_PRIOR_LABELS, LD_SH, LD_ALPHA};
+        w[k].states = 2;
+        w[k].file_member = MDPM_MEMBER_HOPS;
+        w[k].sigma_pairs = LD_SP;
+    }
+    w[1].l.member = MDPM_MEMBER_PAIRS;
+    w[1].l.sigma = LD_SP;
+    w[2].sigma_pairs = 0;
+}
+
+/* Fixture A (tests 1-3): demonstrated points (1,0) at (0,0), (2,1) at (1,0).
+ * At the centre x = 0: (0,0) at (1/2,0), 1/2 from both; (0,1) at (0,1/8),
+ * 1/8 and 9/8; (0,2) at (0,0), on (1,0).  At the leaf x = 3 the first two
+ * swapped: (3,0) at (0,1/8), (3,1) at (1/2,0); (3,2) at (1,0), on (2,1).
+ * With sigma_pairs 1/2 the kernel sums are
+ *   x = 0: a0 2e^-1 = 0.736, a1 e^-1/4 + e^-9/4 = 0.884, a2 1 + e^-2 = 1.135
+ * (x = 3 the same with a0 and a1 swapped): the pairs kernel's overall
+ * favourite is action 2, and between 0 and 1 it is 1 at x = 0, 0 at x = 3.
+ * (At sigma 1, the hops bandwidth, 0 and 1 would swap: 2e^-1/2 = 1.213 >
+ * e^-1/8 + e^-9/8 = 1.207.)  The label prior gives both 4 alpha/3 (one
+ * occurrence each) and action 2 alpha/3, so these orders hold for the
+ * probabilities too. */
+static void ld_fixture_a(ldfile *f)
+{
+    double pt[LD_N * LD_M][2];
+    ld_points(pt);
+    pt[1 * LD_M + 0][0] = 0, pt[1 * LD_M + 0][1] = 0;
+    pt[2 * LD_M + 1][0] = 1, pt[2 * LD_M + 1][1] = 0;
+    pt[0 * LD_M + 0][0] = 0.5, pt[0 * LD_M + 0][1] = 0;
+    pt[0 * LD_M + 1][0] = 0, pt[0 * LD_M + 1][1] = 0.125;
+    pt[0 * LD_M + 2][0] = 0, pt[0 * LD_M + 2][1] = 0;
+    pt[3 * LD_M + 0][0] = 0, pt[3 * LD_M + 0][1] = 0.125;
+    pt[3 * LD_M + 1][0] = 0.5, pt[3 * LD_M + 1][1] = 0;
+    pt[3 * LD_M + 2][0] = 1, pt[3 * LD_M + 2][1] = 0;
+    ld_make(f, pt);
+}
+static const uint32_t ldA_x[2] = {1, 2}, ldA_a[2] = {0, 1};
+
+/* (1) a unique top action is the answer, whatever the member and the
+ * pairs kernel (which at these states would pick another action). */
+static void test_decision_unique(void **state)
+{
+    (void)state;
+    ldfile f;
+    ld_fixture_a(&f);
+    mdpm_learner_why w[3];
+    ld_variants(w);
+    /* demonstrations with a unique hops top at the centre:
+     *   (1,0) twice, (2,1): a0 2e^-1 + alpha 3 (2 + 1/3)/4 beats a1 e^-1 + alpha 3 (1 + 1/3)/4: 0;
+     *     pairs there: a0 3e^-1 = 1.10, a1 2e^-1/4 + e^-9/4 = 1.66, a2 2 + e^-2: 2
+     *   (1,0), (2,1) twice: 1; pairs a0 3e^-1 = 1.10, a1 e^-1/4 + 2e^-9/4 = 0.99,
+     *     a2 1 + 2e^-2 = 1.27: 2 */
+    static const uint32_t x1[3] = {1, 1, 2}, a1[3] = {0, 0, 1}, x2[3] = {1, 2, 2}, a2[3] = {0, 1, 1};
+    double pp[LD_M];
+    ld_pairs(&f, x1, a1, 3, 0, LD_SP, MDPM_PRIOR_LABELS, LD_ALPHA, pp);
+    ld_pairs_claim("unique 0: pairs favour 2", pp, 7, 2);
+    ld_pairs(&f, x2, a2, 3, 0, LD_SP, MDPM_PRIOR_LABELS, LD_ALPHA, pp);
+    ld_pairs_claim("unique 1: pairs favour 2", pp, 7, 2);
+    for (int k = 0; k < 3; k++) {
+        ld_case(&f, "(1,0)x2 (2,1) at 0", x1, a1, 3, 0, 1, k ? &w[k] : NULL, 0);
+        ld_case(&f, "(1,0) (2,1)x2 at 0", x2, a2, 3, 0, 2, k ? &w[k] : NULL, 1);
+    }
+    /* posteriors by hand at the centre, with the tie demonstration (where a
+     * tie between 0 and 1 would go to 1, and one of all three to 2) */
+    static const struct {
+        double pi[LD_M];
+        int want;
+    } hp[] = {
+        {{0.6, 0.4, 0}, 0},
+        {{0.5, 0.5 - 1e-9, 0}, 0}, /* beyond the tolerance: not a tie */
+        {{0.5 - 1e-9, 0.5, 0}, 1},
+        {{0.25, 0.25, 0.5}, 2},
+        {{0.3, 0.4, 0.3}, 1},
+        {{0.5, 0.1, 0.4}, 0},
+    };
+    for (size_t c = 0; c < sizeof hp / sizeof hp[0]; c++)
+        for (int k = 0; k < 3; k++) {
+            int got = ld_hand(&f, ldA_x, ldA_a, 2, 0, hp[c].pi, k ? &w[k] : NULL);
+            if (got != hp[c].want)
+                fail_msg("pi {%g, %g, %g} variant %d: %d, want %d", hp[c].pi[0], hp[c].pi[1], hp[c].pi[2], k, got,
+                         hp[c].want);
+        }
+    ld_free(&f);
+}
+
+/* Fixture B (test 2, three tied): (1,0) at (0,0), (2,1) at (1,0), (3,2) at
+ * (2,0), one hop from the centre each: the hops kernel ties all three.  At
+ * the centre (0,0) at (1,1/2): distances 3/2 1/2 3/2; (0,1) at (1,1): 2 1 2;
+ * (0,2) at (1,1/4): 5/4 1/4 5/4.  Sigma 1/2: a0 2e^-3 + e^-1 = 0.468,
+ * a1 2e^-4 + e^-2 = 0.172, a2 2e^-5/2 + e^-1/2 = 0.771: 2 (the last
+ * tied, after a first that is not the best and a second that is worse). */
+static void ld_fixture_b(ldfile *f)
+{
+    double pt[LD_N * LD_M][2];
+    ld_points(pt);
+    pt[1 * LD_M + 0][0] = 0, pt[1 * LD_M + 0][1] = 0;
+    pt[2 * LD_M + 1][0] = 1, pt[2 * LD_M + 1][1] = 0;
+    pt[3 * LD_M + 2][0] = 2, pt[3 * LD_M + 2][1] = 0;
+    pt[0 * LD_M + 0][0] = 1, pt[0 * LD_M + 0][1] = 0.5;
+    pt[0 * LD_M + 1][0] = 1, pt[0 * LD_M + 1][1] = 1;
+    pt[0 * LD_M + 2][0] = 1, pt[0 * LD_M + 2][1] = 0.25;
+    ld_make(f, pt);
+}
+static const uint32_t ldB_x[3] = {1, 2, 3}, ldB_a[3] = {0, 1, 2};
+
+/* Fixture P (tests 2 and 5, the prior): (1,0) and (1,1) both at (0,0),
+ * (2,2) at (1,0); at the centre (0,0) at (1/2,1/4) and (0,1) at (1/2,-1/4):
+ * 3/4 from every demonstrated point, so their kernel sums are equal and only
+ * the prior can order them.  Demonstration (1,0), (2,2) x3: c = (1,0,3),
+ * alpha_0 = alpha 3 (4/3)/5 = 4 alpha/5 > alpha_1 = alpha/5: action 0 with
+ * the label prior; (1,1), (2,2) x3: action 1; the uniform prior, or alpha 0:
+ * a tie. */
+static void ld_fixture_p(ldfile *f)
+{
+    double pt[LD_N * LD_M][2];
+    ld_points(pt);
+    pt[1 * LD_M + 0][0] = 0, pt[1 * LD_M + 0][1] = 0;
+    pt[1 * LD_M + 1][0] = 0, pt[1 * LD_M + 1][1] = 0;
+    pt[2 * LD_M + 2][0] = 1, pt[2 * LD_M + 2][1] = 0;
+    pt[0 * LD_M + 0][0] = 0.5, pt[0 * LD_M + 0][1] = 0.25;
+    pt[0 * LD_M + 1][0] = 0.5, pt[0 * LD_M + 1][1] = -0.25;
+    ld_make(f, pt);
+}
+static const uint32_t ldP_x[4] = {1, 2, 2, 2}, ldP_a0[4] = {0, 2, 2, 2}, ldP_a1[4] = {1, 2, 2, 2};
+
+/* (2) a hops tie between actions that differ in effect goes to the pairs
+ * kernel's favourite among the tied actions. */
+static void test_decision_tie_break(void **state)
+{
+    (void)state;
+    ldfile f;
+    ld_fixture_a(&f);
+    double pp[LD_M];
+    /* (1,0), (2,1): equidistant (1 hop from the centre, 2 from leaf 3),
+     * different labels: the hops kernel ties 0 and 1 exactly, D > 0 */
+    assert_true(mdpm_rt_pair_dist(&f.v, 0 * LD_M + 0, 0 * LD_M + 1) > 0);
+    assert_true(mdpm_rt_pair_dist(&f.v, 3 * LD_M + 0, 3 * LD_M + 1) > 0);
+    ld_pairs(&f, ldA_x, ldA_a, 2, 0, LD_SP, MDPM_PRIOR_LABELS, LD_ALPHA, pp);
+    ld_pairs_claim("A at 0", pp, 3, 1);
+    ld_pairs_claim("A at 0, overall", pp, 7, 2); /* not the tied set's */
+    ld_pairs(&f, ldA_x, ldA_a, 2, 0, LD_SH, MDPM_PRIOR_LABELS, LD_ALPHA, pp);
+    ld_pairs_claim("A at 0, hops sigma", pp, 3, 0); /* the wrong bandwidth's answer */
+    ld_case(&f, "A at 0", ldA_x, ldA_a, 2, 0, 3, NULL, 1);
+    ld_pairs(&f, ldA_x, ldA_a, 2, 3, LD_SP, MDPM_PRIOR_LABELS, LD_ALPHA, pp);
+    ld_pairs_claim("A at 3", pp, 3, 0);
+    ld_case(&f, "A at 3", ldA_x, ldA_a, 2, 3, 3, NULL, 0);
+    /* the same ties given by hand, within the tolerance either way */
+    static const double t1[LD_M] = {0.5, 0.5 - 1e-13, 0}, t2[LD_M] = {0.5 - 1e-13, 0.5, 0};
+    assert_int_equal(ld_hand(&f, ldA_x, ldA_a, 2, 0, t1, NULL), 1);
+    assert_int_equal(ld_hand(&f, ldA_x, ldA_a, 2, 0, t2, NULL), 1);
+    assert_int_equal(ld_hand(&f, ldA_x, ldA_a, 2, 3, t1, NULL), 0);
+    assert_int_equal(ld_hand(&f, ldA_x, ldA_a, 2, 3, t2, NULL), 0);
+    /* all three tied by hand: the overall favourite, 2 */
+    static const double t3[LD_M] = {1.0 / 3, 1.0 / 3, 1.0 / 3};
+    assert_int_equal(ld_hand(&f, ldA_x, ldA_a, 2, 0, t3, NULL), 2);
+    ld_free(&f);
+
+    /* three tied by the hops kernel */
+    ld_fixture_b(&f);
+    ld_pairs(&f, ldB_x, ldB_a, 3, 0, LD_SP, MDPM_PRIOR_LABELS, LD_ALPHA, pp);
+    ld_pairs_claim("B at 0", pp, 7, 2);
+    ld_pairs_claim("B at 0 (0 beats 1)", pp, 3, 0);
+    ld_case(&f, "B at 0", ldB_x, ldB_a, 3, 0, 7, NULL, 2);
+    ld_free(&f);
+
+    /* the learner's prior and alpha are the tie-break's: a tie given by
+     * hand, which only the label prior decides */
+    ld_fixture_p(&f);
+    static const double t01[LD_M] = {0.5, 0.5, 0};
+    ld_pairs(&f, ldP_x, ldP_a0, 4, 0, LD_SP, MDPM_PRIOR_LABELS, LD_ALPHA, pp);
+    ld_pairs_claim("P0 at 0", pp, 3, 0);
+    assert_int_equal(ld_hand(&f, ldP_x, ldP_a0, 4, 0, t01, NULL), 0);
+    ld_pairs(&f, ldP_x, ldP_a1, 4, 0, LD_SP, MDPM_PRIOR_LABELS, LD_ALPHA, pp);
+    ld_pairs_claim("P1 at 0", pp, 3, 1);
+    assert_int_equal(ld_hand(&f, ldP_x, ldP_a1, 4, 0, t01, NULL), 1);
+    ld_free(&f);
+}
+
+/* (3) the same ties with the pairs member, or without a pairs bandwidth:
+ * no tie-break, -1. */
+static void test_decision_no_break(void **state)
+{
+    (void)state;
+    ldfile f;
+    mdpm_learner_why w[3];
+    ld_variants(w);
+    ld_fixture_a(&f);
+    ld_case(&f, "A at 0, file's learner", ldA_x, ldA_a, 2, 0, 3, &w[0], 1); /* the control */
+    ld_case(&f, "A at 0, pairs member", ldA_x, ldA_a, 2, 0, 3, &w[1], -1);
+    ld_case(&f, "A at 0, sigma_pairs 0", ldA_x, ldA_a, 2, 0, 3, &w[2], 1);
+    ld_case(&f, "A at 3, pairs member", ldA_x, ldA_a, 2, 3, 3, &w[1], -1);
+    ld_case(&f, "A at 3, sigma_pairs 0", ldA_x, ldA_a, 2, 3, 3, &w[2], -1);
+    /* the pairs member at the hops bandwidth, and with sigma_pairs 0 too */
+    mdpm_learner_why p = w[1];
+    p.l.sigma = LD_SH;
+    ld_case(&f, "A at 0, pairs member sigma 1", ldA_x, ldA_a, 2, 0, 3, &p, -1);
+    p.sigma_pairs = 0;
+    ld_case(&f, "A at 0, pairs member, sigma_pairs 0", ldA_x, ldA_a, 2, 0, 3, &p, -1);
+    ld_free(&f);
+    ld_fixture_b(&f);
+    ld_case(&f, "B at 0, pairs member", ldB_x, ldB_a, 3, 0, 7, &w[1], -1);
+    ld_case(&f, "B at 0, sigma_pairs 0", ldB_x, ldB_a, 3, 0, 7, &w[2], -1);
+    ld_free(&f);
+}
+
+/* (4) a tie in effect: the lowest tied action, with no tie-break needed.
+ * Fixture: the centre is absorbing, its three actions at one point (1/2,
+ * 1/2), so D = 0 between them and their pairs kernels are equal (a
+ * tie-break would tie: -1); (1,0) at (0,0), (2,1) at (1,0), (1,1) at (0,1),
+ * (2,2) at (1,1), (3,2) at (2,0).  Leaf 4: (4,0) and (4,1) at (3,3) (one
+ * action in effect: into a wall), (4,2) at (3,7/2), not. */
+static void test_decision_same_effect(void **state)
+{
+    (void)state;
+    ldfile f;
+    double pt[LD_N * LD_M][2];
+    ld_points(pt);
+    for (uint32_t a = 0; a < LD_M; a++)
+        pt[a][0] = pt[a][1] = 0.5;
+    pt[1 * LD_M + 0][0] = 0, pt[1 * LD_M + 0][1] = 0;
+    pt[2 * LD_M + 1][0] = 1, pt[2 * LD_M + 1][1] = 0;
+    pt[1 * LD_M + 1][0] = 0, pt[1 * LD_M + 1][1] = 1;
+    pt[2 * LD_M + 2][0] = 1, pt[2 * LD_M + 2][1] = 1;
+    pt[3 * LD_M + 2][0] = 2, pt[3 * LD_M + 2][1] = 0;
+    pt[4 * LD_M + 0][0] = 3, pt[4 * LD_M + 0][1] = 3;
+    pt[4 * LD_M + 1][0] = 3, pt[4 * LD_M + 1][1] = 3;
+    pt[4 * LD_M + 2][0] = 3, pt[4 * LD_M + 2][1] = 3.5;
+    ld_make(&f, pt);
+    for (uint32_t a = 0; a < LD_M; a++)
+        for (uint32_t b = 0; b < LD_M; b++)
+            assert_true(mdpm_rt_pair_dist(&f.v, a, b) == 0);
+    assert_true(mdpm_rt_pair_dist(&f.v, 4 * LD_M + 0, 4 * LD_M + 1) == 0);
+    assert_true(mdpm_rt_pair_dist(&f.v, 4 * LD_M + 0, 4 * LD_M + 2) > 0);
+    mdpm_learner_why w[3];
+    ld_variants(w);
+    static const uint32_t x01[2] = {1, 2}, a01[2] = {0, 1}, x12[2] = {1, 2}, a12[2] = {1, 2};
+    static const struct {
+        const char *what;
+        const uint32_t *x, *a;
+        uint32_t len, at, top;
+        int want;
+    } cs[] = {
+        {"(1,0) (2,1) at 0: 0 and 1 tied", x01, a01, 2, 0, 3, 0},
+        {"(1,1) (2,2) at 0: 1 and 2 tied", x12, a12, 2, 0, 6, 1},
+        {"(1,0) (2,1) (3,2) at 0: all tied", ldB_x, ldB_a, 3, 0, 7, 0},
+        {"(1,0) (2,1) at 4: 0 and 1 tied, 2 not", x01, a01, 2, 4, 3, 0},
+    };
+    for (size_t c = 0; c < sizeof cs / sizeof cs[0]; c++) {
+        double pp[LD_M];
+        ld_pairs(&f, cs[c].x, cs[c].a, cs[c].len, cs[c].at, LD_SP, MDPM_PRIOR_LABELS, LD_ALPHA, pp);
+        ld_pairs_claim(cs[c].what, pp, cs[c].top, -1); /* the tie-break could not decide */
+        for (int k = 0; k < 3; k++)
+            ld_case(&f, cs[c].what, cs[c].x, cs[c].a, cs[c].len, cs[c].at, cs[c].top, k ? &w[k] : NULL, cs[c].want);
+    }
+    ld_free(&f);
+}
+
+/* (5) a tie the pairs kernel ties on too: -1.  Fixture: (1,0) at (0,0),
+ * (2,1) at (1,0); at the centre (0,0) at (1/4,0) and (0,1) at (3/4,0):
+ * distances 1/4 3/4 and 3/4 1/4, equal sums (D((0,0),(0,1)) = 1/2 > 0);
+ * (0,2) at (0,0), the pairs kernel's favourite but not tied.  At leaf 3,
+ * (3,0) at (1/2,1/4), (3,1) at (1/2,-1/4), 3/4 from both points; (3,2) at
+ * (1,0). */
+static void test_decision_pairs_tie(void **state)
+{
+    (void)state;
+    ldfile f;
+    double pt[LD_N * LD_M][2];
+    ld_points(pt);
+    pt[1 * LD_M + 0][0] = 0, pt[1 * LD_M + 0][1] = 0;
+    pt[2 * LD_M + 1][0] = 1, pt[2 * LD_M + 1][1] = 0;
+    pt[0 * LD_M + 0][0] = 0.25, pt[0 * LD_M + 0][1] = 0;
+    pt[0 * LD_M + 1][0] = 0.75, pt[0 * LD_M + 1][1] = 0;
+    pt[0 * LD_M + 2][0] = 0, pt[0 * LD_M + 2][1] = 0;
+    pt[3 * LD_M + 0][0] = 0.5, pt[3 * LD_M + 0][1] = 0.25;
+    pt[3 * LD_M + 1][0] = 0.5, pt[3 * LD_M + 1][1] = -0.25;
+    pt[3 * LD_M + 2][0] = 1, pt[3 * LD_M + 2][1] = 0;
+    ld_make(&f, pt);
+    assert_true(mdpm_rt_pair_dist(&f.v, 0, 1) == 0.5);
+    assert_true(mdpm_rt_pair_dist(&f.v, 3 * LD_M + 0, 3 * LD_M + 1) == 0.5);
+    double pp[LD_M];
+    ld_pairs(&f, ldA_x, ldA_a, 2, 0, LD_SP, MDPM_PRIOR_LABELS, LD_ALPHA, pp);
+    ld_pairs_claim("at 0", pp, 3, -1);
+    ld_pairs_claim("at 0, overall", pp, 7, 2);
+    ld_case(&f, "at 0", ldA_x, ldA_a, 2, 0, 3, NULL, -1);
+    ld_pairs(&f, ldA_x, ldA_a, 2, 3, LD_SP, MDPM_PRIOR_LABELS, LD_ALPHA, pp);
+    ld_pairs_claim("at 3", pp, 3, -1);
+    ld_pairs_claim("at 3, overall", pp, 7, 2);
+    ld_case(&f, "at 3", ldA_x, ldA_a, 2, 3, 3, NULL, -1);
+    ld_free(&f);
+
+    /* fixture P's ties given by hand, with the uniform prior or alpha 0:
+     * the kernel sums alone, equal */
+    ld_fixture_p(&f);
+    static const double t01[LD_M] = {0.5, 0.5, 0};
+    mdpm_learner_why w[3];
+    ld_variants(w);
+    mdpm_learner_why u = w[0], z = w[0];
+    u.l.prior = MDPM_PRIOR_UNIFORM;
+    z.l.alpha = 0;
+    const uint32_t *as[2] = {ldP_a0, ldP_a1};
+    for (int k = 0; k < 2; k++) {
+        ld_pairs(&f, ldP_x, as[k], 4, 0, LD_SP, MDPM_PRIOR_UNIFORM, LD_ALPHA, pp);
+        ld_pairs_claim("P, uniform", pp, 3, -1);
+        ld_pairs(&f, ldP_x, as[k], 4, 0, LD_SP, MDPM_PRIOR_LABELS, 0, pp);
+        ld_pairs_claim("P, alpha 0", pp, 3, -1);
+        assert_int_equal(ld_hand(&f, ldP_x, as[k], 4, 0, t01, &u), -1);
+        assert_int_equal(ld_hand(&f, ldP_x, as[k], 4, 0, t01, &z), -1);
+    }
+    ld_free(&f);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -2299,6 +2851,11 @@ int main(void)
         cmocka_unit_test(test_pick_tie),
         cmocka_unit_test(test_pick_one_state),
         cmocka_unit_test(test_choose_undecided),
+        cmocka_unit_test(test_decision_unique),
+        cmocka_unit_test(test_decision_tie_break),
+        cmocka_unit_test(test_decision_no_break),
+        cmocka_unit_test(test_decision_same_effect),
+        cmocka_unit_test(test_decision_pairs_tie),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
