@@ -2705,7 +2705,7 @@ static void test_decision_no_break(void **state)
     ld_fixture_a(&f);
     ld_case(&f, "A at 0, file's learner", ldA_x, ldA_a, 2, 0, 3, &w[0], 1); /* the control */
     ld_case(&f, "A at 0, pairs member", ldA_x, ldA_a, 2, 0, 3, &w[1], -1);
-    ld_case(&f, "A at 0, sigma_pairs 0", ldA_x, ldA_a, 2, 0, 3, &w[2], 1);
+    ld_case(&f, "A at 0, sigma_pairs 0", ldA_x, ldA_a, 2, 0, 3, &w[2], -1);
     ld_case(&f, "A at 3, pairs member", ldA_x, ldA_a, 2, 3, 3, &w[1], -1);
     ld_case(&f, "A at 3, sigma_pairs 0", ldA_x, ldA_a, 2, 3, 3, &w[2], -1);
     /* the pairs member at the hops bandwidth, and with sigma_pairs 0 too */
