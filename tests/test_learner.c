@@ -2595,8 +2595,8 @@ static void test_decision_unique(void **state)
         for (int k = 0; k < 3; k++) {
             int got = ld_hand(&f, ldA_x, ldA_a, 2, 0, hp[c].pi, k ? &w[k] : NULL);
             if (got != hp[c].want)
-                fail_msg("pi {%.17g, %.17g, %.17g} variant %d: %d, want %d", hp[c].pi[0], hp[c].pi[1], hp[c].pi[2], k, got,
-                         hp[c].want);
+                fail_msg("pi {%.17g, %.17g, %.17g} variant %d: %d, want %d", hp[c].pi[0], hp[c].pi[1],
+                         hp[c].pi[2], k, got, hp[c].want);
         }
     ld_free(&f);
 }

@@ -842,7 +842,8 @@ int mdpm_learner_decision(const mdpm_rt_metric *m, const mdpm_rt_demo *d, const 
         if (pick < 0 || v > best + (mdpm_real)MDPM_RT_TIE_TOL) {
             pick = (int)a, best = v, tie = 0;
         } else if (!(v < best + (mdpm_real)(-MDPM_RT_TIE_TOL))) {
-            tie = 1;
+            /* tied again: still a decision when one action in effect */
+            tie |= mdpm_rt_pair_dist(m, x * na + (uint32_t)pick, x * na + a) > 0;
         }
     }
     return tie ? -1 : pick;
