@@ -298,6 +298,8 @@ int mdpm_learner_choose(mdpm_ctx *ctx, const mdpm_model *md, const mdpm_metric *
         rc = MDPM_ERR_NOMEM;
         goto out;
     }
+    memset(seen_t, 0, nper); /* a row a task skips (too few states) has no score */
+    memset(per, 0, nper * N_CAND * sizeof *per);
     if ((rc = hops_compute(ctx, md, hops, &out->hop_max)))
         goto out;
     s.hops = hops;
@@ -395,7 +397,7 @@ int mdpm_learner_choose(mdpm_ctx *ctx, const mdpm_model *md, const mdpm_metric *
         for (uint32_t f = 0; f < 2; f++) {
             double b = 0;
             for (uint32_t c = 0; c < N_SIG; c++) {
-                acc[r][f * N_SIG + c] /= evals[r];
+                acc[r][f * N_SIG + c] = evals[r] > 0 ? acc[r][f * N_SIG + c] / evals[r] : 0;
                 if (acc[r][f * N_SIG + c] > b)
                     b = acc[r][f * N_SIG + c];
             }
