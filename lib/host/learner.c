@@ -451,7 +451,13 @@ int mdpm_learner_choose(mdpm_ctx *ctx, const mdpm_model *md, const mdpm_metric *
         w->member = member;
         w->undecided = undecided;
         w->sigma_hops = hops_sigmas[bh[r]];
-        w->sigma_pairs = pairs_sigmas[bp[r] - N_SIG] * s.scale;
+        /* the stored pairs bandwidth: the better of 1 and 3 times the median
+         * d*.  0.2 takes part in the member's score, but on the tuning worlds'
+         * real tasks (rand30, lake4, taxi3) it was never the best bandwidth
+         * at any size, 0.3-28 points below the better of these two, while
+         * the simulation favours it on random MDPs (docs/results.md) */
+        uint32_t bq = acc[r][2 * N_SIG - 1] > acc[r][N_SIG + 1] ? 2 * N_SIG - 1 : N_SIG + 1;
+        w->sigma_pairs = pairs_sigmas[bq - N_SIG] * s.scale;
         w->score_hops = acc[r][bh[r]];
         w->score_pairs = acc[r][bp[r]];
         w->k_max = r + 1 < R ? (uint32_t)floor(sqrt((double)ks[r] * ks[r + 1])) : UINT32_MAX;
