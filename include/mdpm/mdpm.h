@@ -493,9 +493,10 @@ int mdpm_query(mdpm_ctx *ctx, const mdpm_rt_metric *m, const mdpm_rt_demo *d, in
  * at sigma = 0.2, 1, 3 times the median d*, and the hops kernel [a = b]
  * exp(-h/sigma) at sigma = 0.3, 1, 3 hops, both with the label-frequency
  * prior (alpha = 1e-3).  The member whose best bandwidths score higher
- * averaged over the sizes wins; each row keeps both members' best
- * bandwidths; every row is marked undecided when the difference is below
- * twice its standard error over the tasks.  Deterministic for a seed.
+ * averaged over the sizes wins; each row keeps the hops kernel's best
+ * bandwidth and the pairs kernel's better of 1 and 3 times the median d*;
+ * every row is marked undecided when the difference is below twice its
+ * standard error over the tasks.  Deterministic for a seed.
  */
 typedef struct mdpm_learner_opts {
     uint32_t tasks;    /* default 24 */
