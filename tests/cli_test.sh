@@ -517,6 +517,30 @@ grep -q "outvoted" "$T/w2" && ok "warns about outvoted demonstrated states" || b
 "$MDPM" classify "$T/lrn.mdpm" "$EX/grid.demo" >/dev/null 2>"$T/w3"
 grep -q "warning" "$T/w3" && bad "no warning on the README's demonstration" || ok "no warning on the README's demonstration"
 
+# --- no input is ever overwritten by --svg or convert's -o; stdin is read once
+cp "$EX/grid.mdp" "$T/g.mdp"
+cp "$EX/grid.demo" "$T/g.demo"
+"$MDPM" compile "$T/g.mdp" -o "$T/g.mdpm" -q
+cp "$T/g.mdpm" "$T/g.keep"
+"$MDPM" classify "$T/g.mdpm" "$T/g.demo" >"$T/g.pol" 2>/dev/null
+cp "$T/g.pol" "$T/g.pol.keep"
+ln -sf "$T/g.mdp" "$T/g.link"
+ln -f "$T/g.demo" "$T/g.hard"
+expect 2 "classify --svg METRIC refused" "$MDPM" classify "$T/g.mdpm" "$T/g.demo" --layout 4x4 --svg "$T/g.mdpm"
+cmp -s "$T/g.mdpm" "$T/g.keep" && ok "... the metric intact" || bad "... the metric intact"
+expect 2 "classify --svg DEMO (a hard link) refused" "$MDPM" classify "$T/g.mdpm" "$T/g.demo" --layout 4x4 --svg "$T/g.hard"
+cmp -s "$T/g.demo" "$EX/grid.demo" && ok "... the demonstration intact" || bad "... the demonstration intact"
+expect 2 "score --svg MODEL (a symlink) refused" "$MDPM" score "$T/g.mdp" "$T/g.pol" --layout 4x4 --svg "$T/g.link"
+cmp -s "$T/g.mdp" "$EX/grid.mdp" && ok "... the model intact" || bad "... the model intact"
+expect 2 "score --svg POLICY (./x) refused" sh -c "cd \"$T\" && \"$MDPM\" score g.mdp g.pol --layout 4x4 --svg ./g.pol"
+cmp -s "$T/g.pol" "$T/g.pol.keep" && ok "... the policy intact" || bad "... the policy intact"
+expect 2 "convert OUT = IN refused" "$MDPM" convert "$T/g.mdpm" -o "$T/g.mdpm" --store pairs
+cmp -s "$T/g.mdpm" "$T/g.keep" && ok "... IN intact" || bad "... IN intact"
+expect 2 "convert OUT = --model refused" "$MDPM" convert "$T/g.mdpm" -o "$T/g.link" --store states --model "$T/g.mdp"
+cmp -s "$T/g.mdp" "$EX/grid.mdp" && ok "... the model intact" || bad "... the model intact"
+expect 2 "classify - - refused" sh -c "\"$MDPM\" classify - - </dev/null"
+expect 2 "score MODEL - --demo - refused" sh -c "\"$MDPM\" score \"$T/g.mdp\" - --demo - <\"$T/g.pol\""
+
 # --- a progress line on a terminal (script(1) provides one)
 if command -v script >/dev/null 2>&1; then
     script -qec "$MDPM compile $EX/grid.mdp -o $T/tty.mdpm --tol 1e-3" /dev/null >"$T/tty" 2>&1 </dev/null

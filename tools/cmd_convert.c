@@ -67,6 +67,11 @@ int cmd_convert(int argc, char **argv)
         cli_usage_error("convert", "give --store pairs or --store states");
     if (store == MDPM_STORE_STATES && !model_path)
         cli_usage_error("convert", "--store states needs --model MODEL (the model IN was compiled from)");
+    {
+        /* nothing the user gave is overwritten: not IN, the model or the ground */
+        const char *inputs[] = {in, model_path, ground};
+        cli_refuse_same_file("convert", out, 3, inputs);
+    }
 
     cli_metric cm;
     if (!cli_metric_load(&cm, in))

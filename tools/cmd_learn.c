@@ -164,6 +164,13 @@ static void parse_learn(const char *cmd, const char *help, int argc, char **argv
         cli_usage_error(cmd, "need METRIC and DEMO");
     if (la->svg && !la->layout)
         cli_usage_error(cmd, "--svg needs --layout COLSxROWS");
+    if (!strcmp(la->metric, "-") && !strcmp(la->demo, "-"))
+        cli_usage_error(cmd, "standard input named twice (METRIC and DEMO)");
+    {
+        /* nothing the user gave is overwritten */
+        const char *inputs[] = {la->metric, la->demo};
+        cli_refuse_same_file(cmd, la->svg, 2, inputs);
+    }
 }
 
 /* Open the metric and read the demonstration; prints errors, returns an exit status. */

@@ -206,6 +206,12 @@ int cmd_score(int argc, char **argv)
         cli_usage_error("score", "need MODEL and POLICY");
     if (svg && !layout)
         cli_usage_error("score", "--svg needs --layout COLSxROWS");
+    if (!strcmp(policy, "-") && demo && !strcmp(demo, "-"))
+        cli_usage_error("score", "standard input named twice (POLICY and --demo)");
+    {
+        const char *inputs[] = {model, policy, demo};
+        cli_refuse_same_file("score", svg, 3, inputs);
+    }
     mdpm_ctx *ctx = mdpm_ctx_new(NULL, NULL);
     if (!ctx)
         return EXIT_FAIL;
