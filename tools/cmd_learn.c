@@ -211,16 +211,7 @@ static int load_learn(const char *cmd, mdpm_ctx *ctx, learn_args *la, uint8_t **
         if (la->learner == LEARNER_HOPS && la->rl.member != MDPM_MEMBER_HOPS) {
             /* the row's own hops bandwidth */
             la->rl.member = MDPM_MEMBER_HOPS;
-            const uint8_t *w = v->learner + MDPM_LRN_HEAD_BYTES;
-            uint32_t k;
-            for (;; w += MDPM_LRN_ROW_BYTES) {
-                memcpy(&k, w, 4); /* little-endian host: the reader refused any other */
-                if (k >= why.states)
-                    break;
-            }
-            float f;
-            memcpy(&f, w + MDPM_LRN_ROW_SIGMA_HOPS, 4);
-            la->rl.sigma = (mdpm_real)f;
+            la->rl.sigma = (mdpm_real)why.sigma_hops;
         }
         if (la->sigma_given)
             la->rl.sigma = (mdpm_real)la->sigma;
@@ -232,11 +223,7 @@ static int load_learn(const char *cmd, mdpm_ctx *ctx, learn_args *la, uint8_t **
             fprintf(stderr, "mdpm %s: empty demonstration with --alpha 0: nothing to classify from\n", cmd);
             return EXIT_USAGE;
         }
-        const uint8_t *q = v->learner;
-        float sp, sh, se;
-        memcpy(&sp, q + MDPM_LRN_SCORE_PAIRS, 4); /* the host is little-endian or the reader refused */
-        memcpy(&sh, q + MDPM_LRN_SCORE_HOPS, 4);
-        memcpy(&se, q + MDPM_LRN_SCORE_SE, 4);
+        double sh = why.score_hops, sp = why.score_pairs, se = why.score_se;
         char because[400];
         if (la->learner == LEARNER_HOPS)
             snprintf(because, sizeof because, "--learner hops");
@@ -244,11 +231,11 @@ static int load_learn(const char *cmd, mdpm_ctx *ctx, learn_args *la, uint8_t **
             snprintf(because, sizeof because, "mdpm compile's simulation could not tell the kernels "
                      "apart (hops %.3f, pairs %.3f correct, standard error %.3f), so leave-one-out on "
                      "the %u demonstrated states decided: label probability hops %.4g, pairs %.4g",
-                     (double)sh, (double)sp, (double)se, why.states, why.loo_hops, why.loo_pairs);
+                     sh, sp, se, why.states, why.loo_hops, why.loo_pairs);
         else
             snprintf(because, sizeof because, "mdpm compile simulated goal tasks on the model: hops "
                      "kernel %.3f vs pairs kernel %.3f correct (standard error %.3f)%s; this sigma for "
-                     "%u demonstrated state%s", (double)sh, (double)sp, (double)se,
+                     "%u demonstrated state%s", sh, sp, se,
                      why.undecided ? ", too close to call but one state cannot be left out" : "",
                      why.states, why.states == 1 ? "" : "s");
         fprintf(stderr, "mdpm %s: learner = %s, sigma %.9g%s, %s prior (alpha %g)%s: %s\n", cmd,

@@ -104,51 +104,6 @@ static store_info store_of(const mdpm_rt_metric *v)
 
 /* A JSON string of untrusted text: escaped for a terminal first (cli_esc),
  * then for JSON. */
-/* The learner section, decoded (the reader validated it). */
-typedef struct learner_info {
-    uint32_t member, prior, tasks, hop_max, rows;
-    double alpha, score_hops, score_pairs, score_se;
-    uint32_t k_max[MDPM_LRN_ROWS_MAX], rmember[MDPM_LRN_ROWS_MAX], undecided[MDPM_LRN_ROWS_MAX];
-    double sigma_hops[MDPM_LRN_ROWS_MAX], sigma_pairs[MDPM_LRN_ROWS_MAX];
-} learner_info;
-
-static uint32_t ld32le(const uint8_t *p)
-{
-    return (uint32_t)p[0] | (uint32_t)p[1] << 8 | (uint32_t)p[2] << 16 | (uint32_t)p[3] << 24;
-}
-
-static double f32le(const uint8_t *p)
-{
-    uint32_t u = ld32le(p);
-    float f;
-    memcpy(&f, &u, 4);
-    return f;
-}
-
-static learner_info learner_of(const mdpm_rt_metric *v)
-{
-    const uint8_t *q = v->learner;
-    learner_info li;
-    li.rows = ld32le(q + MDPM_LRN_ROWS);
-    li.hop_max = ld32le(q + MDPM_LRN_HOP_MAX);
-    li.prior = q[MDPM_LRN_PRIOR];
-    li.tasks = (uint32_t)q[MDPM_LRN_TASKS] | (uint32_t)q[MDPM_LRN_TASKS + 1] << 8;
-    li.alpha = f32le(q + MDPM_LRN_ALPHA);
-    li.score_pairs = f32le(q + MDPM_LRN_SCORE_PAIRS);
-    li.score_hops = f32le(q + MDPM_LRN_SCORE_HOPS);
-    li.score_se = f32le(q + MDPM_LRN_SCORE_SE);
-    for (uint32_t r = 0; r < li.rows; r++) {
-        const uint8_t *w = q + MDPM_LRN_HEAD_BYTES + MDPM_LRN_ROW_BYTES * r;
-        li.k_max[r] = ld32le(w);
-        li.rmember[r] = w[MDPM_LRN_ROW_MEMBER];
-        li.undecided[r] = w[MDPM_LRN_ROW_FLAGS] & MDPM_LRN_UNDECIDED;
-        li.sigma_hops[r] = f32le(w + MDPM_LRN_ROW_SIGMA_HOPS);
-        li.sigma_pairs[r] = f32le(w + MDPM_LRN_ROW_SIGMA_PAIRS);
-    }
-    li.member = li.rmember[0];
-    return li;
-}
-
 static void json_str(const char *s)
 {
     s = cli_esc(s);
@@ -209,16 +164,16 @@ int cmd_inspect(int argc, char **argv)
                    "\"d_error\":%.9g",
                    si.max_support, si.successors, MDPM_RT_STATES_WORKSPACE(si.max_support), si.prob_tv,
                    si.d_error);
-        if (v.learner) {
-            learner_info li = learner_of(&v);
+        mdpm_learner li;
+        if (mdpm_learner_read(&v, &li) == MDPM_OK) {
             printf(",\"learner\":{\"member\":\"%s\",\"prior\":\"%s\",\"alpha\":%.9g,\"tasks\":%u,"
                    "\"score_hops\":%.9g,\"score_pairs\":%.9g,\"score_se\":%.9g,\"hop_max\":%u,\"rows\":[",
-                   li.member ? "hops" : "pairs", li.prior ? "labels" : "uniform", li.alpha, li.tasks,
+                   li.row[0].member ? "hops" : "pairs", li.prior ? "labels" : "uniform", li.alpha, li.tasks,
                    li.score_hops, li.score_pairs, li.score_se, li.hop_max);
             for (uint32_t r = 0; r < li.rows; r++)
                 printf("%s{\"k_max\":%u,\"member\":\"%s\",\"undecided\":%s,\"sigma_hops\":%.9g,"
-                       "\"sigma_pairs\":%.9g}", r ? "," : "", li.k_max[r], li.rmember[r] ? "hops" : "pairs",
-                       li.undecided[r] ? "true" : "false", li.sigma_hops[r], li.sigma_pairs[r]);
+                       "\"sigma_pairs\":%.9g}", r ? "," : "", li.row[r].k_max, li.row[r].member ? "hops" : "pairs",
+                       li.row[r].undecided ? "true" : "false", li.row[r].sigma_hops, li.row[r].sigma_pairs);
             printf("]}");
         } else {
             printf(",\"learner\":null");
@@ -262,23 +217,23 @@ int cmd_inspect(int argc, char **argv)
         else
             printf("store:          pairs: D stored for every pair of pairs\n");
         printf("ground:         %s, weight c_g = %.9g\n", cli_ground_name(v.ground_kind), cg);
-        if (v.learner) {
-            learner_info li = learner_of(&v);
+        mdpm_learner li;
+        if (mdpm_learner_read(&v, &li) == MDPM_OK) {
             printf("learner:        %s kernel, %s prior (alpha %g); simulated accuracy over %u goal tasks:\n"
                    "                hops %.3f, pairs %.3f (standard error of the difference %.3f%s);\n"
                    "                hop distances up to %u\n",
-                   li.member ? "hops" : "pairs", li.prior ? "label-frequency" : "uniform", li.alpha,
+                   li.row[0].member ? "hops" : "pairs", li.prior ? "label-frequency" : "uniform", li.alpha,
                    li.tasks, li.score_hops, li.score_pairs, li.score_se,
-                   li.undecided[0] ? ": undecided, the demonstration's leave-one-out decides" : "",
+                   li.row[0].undecided ? ": undecided, the demonstration's leave-one-out decides" : "",
                    li.hop_max);
             for (uint32_t r = 0; r < li.rows; r++) {
                 char upto[48];
-                if (li.k_max[r] == 0xFFFFFFFFu)
+                if (li.row[r].k_max == 0xFFFFFFFFu)
                     snprintf(upto, sizeof upto, "%s", r ? "more" : "any number of");
                 else
-                    snprintf(upto, sizeof upto, "up to %u", li.k_max[r]);
+                    snprintf(upto, sizeof upto, "up to %u", li.row[r].k_max);
                 printf("                %s demonstrated states: %s, sigma hops %.6g, pairs %.6g\n", upto,
-                       li.rmember[r] ? "hops" : "pairs", li.sigma_hops[r], li.sigma_pairs[r]);
+                       li.row[r].member ? "hops" : "pairs", li.row[r].sigma_hops, li.row[r].sigma_pairs);
             }
         } else {
             printf("learner:        none (the paper's rule, Eqs. 5-6; compiled with --learner paper or\n"

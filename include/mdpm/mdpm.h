@@ -459,7 +459,8 @@ typedef struct mdpm_learner_why {
     int undecided;          /* the row's UNDECIDED flag */
     int challenged;         /* 1: leave-one-out was run */
     double loo_hops, loo_pairs; /* its summed label probabilities */
-    double sigma_pairs;     /* the row's pairs bandwidth (tie-breaks) */
+    double sigma_hops, sigma_pairs; /* the row's bandwidths (--learner hops, tie-breaks) */
+    double score_hops, score_pairs, score_se; /* the file's simulated accuracies */
 } mdpm_learner_why;
 
 int mdpm_learner_pick(mdpm_ctx *ctx, const mdpm_rt_metric *m, mdpm_rt_demo *d, mdpm_learner_why *why);
@@ -541,6 +542,16 @@ void mdpm_learner_free(mdpm_ctx *ctx, mdpm_learner *l);
  */
 int mdpm_learner_attach(mdpm_ctx *ctx, const uint8_t *buf, size_t len, const mdpm_learner *l,
                         uint8_t **out, size_t *out_len);
+
+/*
+ * The learner section of an open file, decoded into `out` (hops NULL, the
+ * rows' scores NaN: the file keeps only the head's), for tools and
+ * bindings, so that none decodes it by offset.  MDPM_ERR_NO_LEARNER
+ * without one.  mdpm_learner_row_for() is the row that serves a
+ * demonstration of `states` distinct states (mdpm_rt_learner_of's).
+ */
+int mdpm_learner_read(const mdpm_rt_metric *m, mdpm_learner *out);
+const mdpm_learner_row *mdpm_learner_row_for(const mdpm_learner *l, uint32_t states);
 
 /*
  * What `mdpm compile` does by default: choose (default options) and attach,

@@ -729,14 +729,6 @@ int mdpm_decision(const mdpm_rt_metric *m, uint32_t x, const mdpm_real *pi)
     return (int)first;
 }
 
-static float row_f32(const uint8_t *p)
-{
-    uint32_t u = (uint32_t)p[0] | (uint32_t)p[1] << 8 | (uint32_t)p[2] << 16 | (uint32_t)p[3] << 24;
-    float f;
-    memcpy(&f, &u, 4);
-    return f;
-}
-
 /* Leave-one-out of the demonstration under one learner: every occurrence
  * left out in turn and its own label's probability summed. */
 static int loo_label_mass(const mdpm_rt_metric *m, mdpm_rt_demo *d, const mdpm_rt_learner *l,
@@ -772,23 +764,29 @@ static int loo_label_mass(const mdpm_rt_metric *m, mdpm_rt_demo *d, const mdpm_r
 int mdpm_learner_pick(mdpm_ctx *ctx, const mdpm_rt_metric *m, mdpm_rt_demo *d, mdpm_learner_why *why)
 {
     memset(why, 0, sizeof *why);
-    int rc = mdpm_rt_learner_of(m, d, &why->l);
+    mdpm_learner f;
+    int rc = mdpm_learner_read(m, &f);
     if (rc)
         return rc;
-    const uint8_t *q = m->learner;
     uint32_t na = m->n_actions;
-    for (uint32_t i = 0; i < d->len; i++) {
+    for (uint32_t i = 0; i < d->len; i++) { /* as mdpm_rt_learner_of counts them */
         uint32_t x = d->samples[i].pair / na, seen = 0;
         for (uint32_t j = 0; j < i && !seen; j++)
             seen = d->samples[j].pair / na == x;
         why->states += !seen;
     }
-    const uint8_t *w = q + MDPM_LRN_HEAD_BYTES;
-    while ((uint32_t)(w[0] | w[1] << 8 | w[2] << 16 | (uint32_t)w[3] << 24) < why->states)
-        w += MDPM_LRN_ROW_BYTES;
-    why->file_member = why->l.member;
-    why->undecided = (w[MDPM_LRN_ROW_FLAGS] & MDPM_LRN_UNDECIDED) != 0;
-    why->sigma_pairs = row_f32(w + MDPM_LRN_ROW_SIGMA_PAIRS);
+    const mdpm_learner_row *w = mdpm_learner_row_for(&f, why->states);
+    why->file_member = w->member;
+    why->undecided = w->undecided;
+    why->sigma_hops = w->sigma_hops;
+    why->sigma_pairs = w->sigma_pairs;
+    why->score_hops = f.score_hops;
+    why->score_pairs = f.score_pairs;
+    why->score_se = f.score_se;
+    why->l.member = w->member;
+    why->l.prior = f.prior;
+    why->l.sigma = (mdpm_real)(w->member == MDPM_MEMBER_HOPS ? w->sigma_hops : w->sigma_pairs);
+    why->l.alpha = (mdpm_real)f.alpha;
     if (!why->undecided || why->states < 2)
         return MDPM_OK;
     /* the simulation could not tell the members apart: the demonstration's
@@ -798,9 +796,9 @@ int mdpm_learner_pick(mdpm_ctx *ctx, const mdpm_rt_metric *m, mdpm_rt_demo *d, m
         return MDPM_ERR_NOMEM;
     mdpm_rt_learner lh = why->l, lp = why->l;
     lh.member = MDPM_MEMBER_HOPS;
-    lh.sigma = (mdpm_real)row_f32(w + MDPM_LRN_ROW_SIGMA_HOPS);
+    lh.sigma = (mdpm_real)w->sigma_hops;
     lp.member = MDPM_MEMBER_PAIRS;
-    lp.sigma = (mdpm_real)row_f32(w + MDPM_LRN_ROW_SIGMA_PAIRS);
+    lp.sigma = (mdpm_real)w->sigma_pairs;
     rc = loo_label_mass(m, d, &lh, nhat, &why->loo_hops);
     if (!rc)
         rc = loo_label_mass(m, d, &lp, nhat, &why->loo_pairs);

@@ -624,3 +624,49 @@ int mdpm_learner_add(mdpm_ctx *ctx, const mdpm_model *model, const mdpm_metric *
         *info = l; /* hops already released: info->hops is NULL */
     return MDPM_OK;
 }
+
+static float lf32(const uint8_t *p)
+{
+    uint32_t u = ld32h(p);
+    float f;
+    memcpy(&f, &u, 4);
+    return f;
+}
+
+int mdpm_learner_read(const mdpm_rt_metric *m, mdpm_learner *out)
+{
+    const uint8_t *q = m->learner;
+    memset(out, 0, sizeof *out);
+    if (!q)
+        return MDPM_ERR_NO_LEARNER;
+    /* the reader validated the section (formats/mdpm-metric.md, check 11) */
+    out->rows = ld32h(q + MDPM_LRN_ROWS);
+    out->hop_max = ld32h(q + MDPM_LRN_HOP_MAX);
+    out->prior = q[MDPM_LRN_PRIOR];
+    out->tasks = (uint32_t)q[MDPM_LRN_TASKS] | (uint32_t)q[MDPM_LRN_TASKS + 1] << 8;
+    out->alpha = lf32(q + MDPM_LRN_ALPHA);
+    out->score_pairs = lf32(q + MDPM_LRN_SCORE_PAIRS);
+    out->score_hops = lf32(q + MDPM_LRN_SCORE_HOPS);
+    out->score_se = lf32(q + MDPM_LRN_SCORE_SE);
+    out->n_states = m->n_states;
+    for (uint32_t r = 0; r < out->rows; r++) {
+        const uint8_t *w = q + MDPM_LRN_HEAD_BYTES + MDPM_LRN_ROW_BYTES * r;
+        mdpm_learner_row *o = &out->row[r];
+        o->k_max = ld32h(w);
+        o->member = w[MDPM_LRN_ROW_MEMBER];
+        o->undecided = (w[MDPM_LRN_ROW_FLAGS] & MDPM_LRN_UNDECIDED) != 0;
+        o->sigma_hops = lf32(w + MDPM_LRN_ROW_SIGMA_HOPS);
+        o->sigma_pairs = lf32(w + MDPM_LRN_ROW_SIGMA_PAIRS);
+        /* per-row scores are the compiler's, not stored */
+        o->score_hops = o->score_pairs = NAN;
+    }
+    return MDPM_OK;
+}
+
+const mdpm_learner_row *mdpm_learner_row_for(const mdpm_learner *l, uint32_t states)
+{
+    uint32_t r = 0;
+    while (r + 1 < l->rows && l->row[r].k_max < states)
+        r++;
+    return &l->row[r];
+}

@@ -500,38 +500,22 @@ static PyObject *Metric_query(MetricObject *self, PyObject *args)
     return out;
 }
 
-/* learner() -> None or a dict: the learner section (formats/mdpm-metric.md), decoded */
-static float lrn_f32(const uint8_t *p)
-{
-    uint32_t u = (uint32_t)p[0] | (uint32_t)p[1] << 8 | (uint32_t)p[2] << 16 | (uint32_t)p[3] << 24;
-    float f;
-    memcpy(&f, &u, 4);
-    return f;
-}
-
-static uint32_t lrn_u32(const uint8_t *p)
-{
-    return (uint32_t)p[0] | (uint32_t)p[1] << 8 | (uint32_t)p[2] << 16 | (uint32_t)p[3] << 24;
-}
-
+/* learner() -> None or a dict: the learner section (mdpm_learner_read) */
 static PyObject *Metric_learner(MetricObject *self, PyObject *Py_UNUSED(args))
 {
     if (closed(self))
         return NULL;
-    const uint8_t *q = self->v.learner;
-    if (!q)
+    mdpm_learner f;
+    if (mdpm_learner_read(&self->v, &f) != MDPM_OK)
         Py_RETURN_NONE;
-    uint32_t rows = lrn_u32(q + MDPM_LRN_ROWS);
-    PyObject *list = PyList_New(rows);
-    for (uint32_t r = 0; list && r < rows; r++) {
-        const uint8_t *w = q + MDPM_LRN_HEAD_BYTES + MDPM_LRN_ROW_BYTES * r;
-        uint32_t k = lrn_u32(w);
+    PyObject *list = PyList_New(f.rows);
+    for (uint32_t r = 0; list && r < f.rows; r++) {
+        const mdpm_learner_row *w = &f.row[r];
         PyObject *t = Py_BuildValue("{s:N,s:s,s:O,s:d,s:d}", "k_max",
-                                    k == 0xFFFFFFFFu ? Py_NewRef(Py_None) : PyLong_FromUnsignedLong(k),
-                                    "member", w[MDPM_LRN_ROW_MEMBER] ? "hops" : "pairs", "undecided",
-                                    (w[MDPM_LRN_ROW_FLAGS] & MDPM_LRN_UNDECIDED) ? Py_True : Py_False,
-                                    "sigma_hops", (double)lrn_f32(w + MDPM_LRN_ROW_SIGMA_HOPS), "sigma_pairs",
-                                    (double)lrn_f32(w + MDPM_LRN_ROW_SIGMA_PAIRS));
+                                    w->k_max == 0xFFFFFFFFu ? Py_NewRef(Py_None) : PyLong_FromUnsignedLong(w->k_max),
+                                    "member", w->member ? "hops" : "pairs", "undecided",
+                                    w->undecided ? Py_True : Py_False, "sigma_hops", w->sigma_hops,
+                                    "sigma_pairs", w->sigma_pairs);
         if (!t)
             Py_CLEAR(list);
         else
@@ -539,15 +523,10 @@ static PyObject *Metric_learner(MetricObject *self, PyObject *Py_UNUSED(args))
     }
     if (!list)
         return NULL;
-    const char *member = q[MDPM_LRN_HEAD_BYTES + MDPM_LRN_ROW_MEMBER] ? "hops" : "pairs";
-    const char *prior = q[MDPM_LRN_PRIOR] ? "labels" : "uniform";
-    unsigned tasks = (unsigned)(q[MDPM_LRN_TASKS] | q[MDPM_LRN_TASKS + 1] << 8);
-    return Py_BuildValue("{s:s,s:s,s:d,s:I,s:d,s:d,s:d,s:I,s:N}", "member", member, "prior", prior, "alpha",
-                         (double)lrn_f32(q + MDPM_LRN_ALPHA), "tasks", tasks, "score_hops",
-                         (double)lrn_f32(q + MDPM_LRN_SCORE_HOPS), "score_pairs",
-                         (double)lrn_f32(q + MDPM_LRN_SCORE_PAIRS), "score_se",
-                         (double)lrn_f32(q + MDPM_LRN_SCORE_SE), "hop_max",
-                         (unsigned)lrn_u32(q + MDPM_LRN_HOP_MAX), "rows", list);
+    return Py_BuildValue("{s:s,s:s,s:d,s:I,s:d,s:d,s:d,s:I,s:N}", "member", f.row[0].member ? "hops" : "pairs",
+                         "prior", f.prior ? "labels" : "uniform", "alpha", f.alpha, "tasks", (unsigned)f.tasks,
+                         "score_hops", f.score_hops, "score_pairs", f.score_pairs, "score_se", f.score_se,
+                         "hop_max", (unsigned)f.hop_max, "rows", list);
 }
 
 static PyObject *Metric_bytes(MetricObject *self, void *Py_UNUSED(closure))
