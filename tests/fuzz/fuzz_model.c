@@ -284,8 +284,12 @@ static void fuzz_one(const uint8_t *data, size_t size)
             mdpm_model *m0 = NULL;
             CHECK(mdpm_model_parse(ctx, text, size, FILE_NAME, NULL, &m0) == 0, "not deterministic");
             size_t cells = (size_t)m0->n_states * m0->n_states * m0->n_actions;
+            /* P and R one by one: R has its own allocation since the reward
+             * table can be dropped (mdpm_parse_opts.drop_reward_table), so
+             * comparing 2 * cells from P read past P into whatever followed */
             CHECK(mp->n_states == m0->n_states && mp->n_actions == m0->n_actions &&
-                      !memcmp(mp->P, m0->P, 2 * cells * sizeof(double)),
+                      !memcmp(mp->P, m0->P, cells * sizeof(double)) &&
+                      !memcmp(mp->R, m0->R, cells * sizeof(double)),
                   "ignore_observations changes an MDP");
             mdpm_model_free(ctx, m0);
         }
