@@ -319,9 +319,10 @@ static uint32_t walk(mdpm_ctx *ctx, world *w, mdpm_rt_demo *d, int s, uint32_t s
         double sg = 1;
         mdpm_rt_learner l = {MDPM_MEMBER_PAIRS, MDPM_PRIOR_UNIFORM, 1, (mdpm_real)XP_ALPHA};
         mdpm_learner_why why;
-        if (use_learner && !mdpm_learner_pick(ctx, &w->v, d, &why))
-            l = why.l;
-        else if (need || want[k - 1])
+        if (use_learner && !mdpm_learner_pick(ctx, &w->v, d, &why)) {
+            l = why.l; /* the kernel: the query strategies score kernels */
+            mdpm_learner_why_free(ctx, &why);
+        } else if (need || want[k - 1])
             mdpm_sigma_auto(ctx, &w->v, d, XP_ALPHA, &sg, NULL), l.sigma = (mdpm_real)sg;
         if (want[k - 1])
             acc[k - 1] = accuracy_with(w, d, &l, opt);

@@ -245,6 +245,34 @@ def random_mdp(n, m, seed, lo=0.2, hi=0.4, reward='goal', gamma=0.95):
                 states=['s%d' % i for i in range(n)], actions=['a%d' % a for a in range(m)])
 
 
+def two_goals(W, H, a, b, rb, gamma=0.95):
+    """Two absorbing exits, a worth 1 and b worth rb < 1: near b the better
+    action heads for b, farther away for a -- no single state is the task."""
+    return grid(W, H, goals=[a], holes=[b], hole_r=rb, gamma=gamma)
+
+
+def terrain(W, H, seed, mud=0.3, cost=4.0, gamma=0.95):
+    """A goal and random mud cells that cost `cost` more to enter than the
+    others (-1): the task's reward is spread over many states."""
+    rng = np.random.default_rng(seed)
+    goal = (0, W - 1)
+    w = grid(W, H, goals=[goal], step=-1.0, goal_r=0.0, gamma=gamma)
+    cells = [(r, c) for r in range(H) for c in range(W)]
+    muds = {rc for rc in cells if rc != goal and rng.random() < mud}
+    idx = {rc: i for i, rc in enumerate(cells)}
+    for rc in muds:
+        j = idx[rc]
+        w['R'] -= cost * w['P'][:, :, j]
+    return w
+
+
+def random_sa(n, m, seed, gamma=0.95):
+    """Random MDP whose reward is uniform per state-action pair."""
+    w = random_mdp(n, m, seed, gamma=gamma)
+    w['R'] = np.random.default_rng(seed + 1000).random((n, m))
+    return w
+
+
 def q_opt(w, tol=1e-10):
     P, R, g = w['P'], w['R'], w['gamma']
     V = np.zeros(P.shape[0])
@@ -308,6 +336,13 @@ WORLDS = [
     ('rand25', 'held-out', lambda: random_mdp(25, 4, 11), 'random, goal reward'),
     ('rand50u', 'held-out', lambda: random_mdp(50, 8, 12, reward='uniform'), 'random, uniform rewards'),
     ('rand35', 'held-out', lambda: random_mdp(35, 5, 13), 'random, goal reward'),
+    # held out, added with the goal member: tasks that are not "reward in
+    # one state" (two exits of different worth, terrain costs, rewards per
+    # state-action pair), where that member must stand down
+    ('exits7', 'held-out', lambda: two_goals(7, 7, (0, 6), (6, 0), 0.6), 'two exits, worth 1 and 0.6'),
+    ('mud8', 'held-out', lambda: terrain(8, 8, 3), 'goal and random mud cells (-5 to enter)'),
+    ('randsa30', 'held-out', lambda: random_sa(30, 5, 21), 'random, reward per state-action'),
+    ('randsa45', 'held-out', lambda: random_sa(45, 8, 22), 'random, reward per state-action'),
 ]
 QUICK = ['grid6', 'lake4', 'rand30', 'grid9x6cost', 'cliff12x4', 'lake8', 'rand25']
 FRACS = (0.1, 0.2, 0.4)

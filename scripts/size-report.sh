@@ -17,12 +17,14 @@
 #     other C-library symbol (memcpy, memset, abort, ...) are errors;
 #   - the flash of an image that links every public function (--gc-sections),
 #     libgcc helpers included.
-# Two configurations: pairs-only (every object but states.c, what firmware
-# that calls only mdpm_rt_open links) and the states store's solver
-# (states.c, linked by mdpm_rt_open_states).
+# Three configurations: pairs-only (every object but states.c and goals.c,
+# what firmware that calls only mdpm_rt_open links), the states store's
+# solver (states.c, linked by mdpm_rt_open_states) and the goal member
+# (goals.c, linked by mdpm_rt_goals_*).
 # Budgets: every target 0 bytes of .data and .bss (no global mutable state);
 # cortex-m4f at most 4096 bytes of flash for the pairs-only objects
-# (.text + .rodata), at most 3072 more for states.c, and 256 bytes of stack
+# (.text + .rodata), at most 3072 more for states.c, 1536 more for goals.c,
+# and 256 bytes of stack
 # for the worst pairs-only public call chain.  The solver is reached through
 # a function pointer that no call graph shows: its chain (mdpm_rt_classify >
 # mdpm_rt_pair_dist > states_pair_dist > ...) is added by hand below.  Exit 1 when a budget is
@@ -49,6 +51,7 @@ esac
 FLASH_BUDGET=4096 # cortex-m4f, bytes of .text + .rodata, pairs-only objects (the reader, the
                   # default learner's kernels and table: 3072 before the learner section)
 STATES_BUDGET=3072 # cortex-m4f, bytes of .text + .rodata of states.c
+GOALS_BUDGET=1536  # cortex-m4f, bytes of .text + .rodata of goals.c (the goal member, format 1.3)
 STACK_BUDGET=256  # cortex-m4f, bytes, worst public call chain
 errors=0
 skipped=""
@@ -118,8 +121,14 @@ for t in cortex-m0 cortex-m4f rv32imac; do
     # shellcheck disable=SC2046
     set -- $(awk '$1 == "states" { print $2 + $3 } END { }' "$bdir/sizes.txt") 0
     sflash=$1
-    flash=$((text + rodata - sflash))
-    printf '  %-12s %7d %7d %7d %7d   flash (.text+.rodata) %d bytes: pairs-only %d, states.c %d\n' total "$text" "$rodata" "$data" "$bss" "$((flash + sflash))" "$flash" "$sflash"
+    # shellcheck disable=SC2046
+    set -- $(awk '$1 == "goals" { print $2 + $3 } END { }' "$bdir/sizes.txt") 0
+    gflash=$1
+    flash=$((text + rodata - sflash - gflash))
+    printf '  %-12s %7d %7d %7d %7d   flash (.text+.rodata) %d bytes: pairs-only %d, states.c %d, goals.c %d\n' total "$text" "$rodata" "$data" "$bss" "$((flash + sflash + gflash))" "$flash" "$sflash" "$gflash"
+    if [ "$t" = cortex-m4f ] && [ "$gflash" -gt "$GOALS_BUDGET" ]; then
+        err "$t: goals.c flash $gflash bytes > budget $GOALS_BUDGET (over by $((gflash - GOALS_BUDGET)))"
+    fi
     if [ "$data" -ne 0 ] || [ "$bss" -ne 0 ]; then
         err "$t: .data/.bss not empty ($data/$bss bytes): global mutable state"
     fi
@@ -315,4 +324,4 @@ if [ "$errors" -gt 0 ]; then
     echo "size-report: $errors error(s)"
     exit 1
 fi
-echo "size-report: all budgets met (cortex-m4f: pairs-only flash <= $FLASH_BUDGET B, states.c <= $STATES_BUDGET B, pairs-only stack <= $STACK_BUDGET B, no .data/.bss; no forbidden symbols)"
+echo "size-report: all budgets met (cortex-m4f: pairs-only flash <= $FLASH_BUDGET B, states.c <= $STATES_BUDGET B, goals.c <= $GOALS_BUDGET B, pairs-only stack <= $STACK_BUDGET B, no .data/.bss; no forbidden symbols)"

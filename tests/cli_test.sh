@@ -448,14 +448,17 @@ done
 "$MDPM" compile "$EX/grid.mdp" -o "$T/pap.mdpm" --learner paper -q
 grep -q "default learner: the hops kernel" "$T/lrn.err" && ok "compile says which kernel won" || bad "compile says which kernel won"
 expect 0 "inspect a learner file" "$MDPM" inspect "$T/lrn.mdpm"
-grep -q "format 1.2" "$T/out" && grep -q "^learner: *hops kernel" "$T/out" && ok "inspect: format 1.2, the learner" || bad "inspect: format 1.2, the learner"
+grep -q "format 1.3" "$T/out" && grep -q "^learner: *hops kernel" "$T/out" && grep -q "^goals: *a goal table" "$T/out" && ok "inspect: format 1.3, the learner, its goal table" || bad "inspect: format 1.3, the learner, its goal table"
 expect 0 "inspect a --learner paper file" "$MDPM" inspect "$T/pap.mdpm"
 grep -q "format 1.0" "$T/out" && grep -q "^learner: *none" "$T/out" && ok "--learner paper: format 1.0, no learner" || bad "--learner paper: format 1.0, no learner"
 "$MDPM" dump "$T/lrn.mdpm" --pairs >"$T/lrn.pairs"
 "$MDPM" dump "$T/pap.mdpm" --pairs >"$T/pap.pairs"
 cmp -s "$T/lrn.pairs" "$T/pap.pairs" && ok "the learner section leaves D as it was" || bad "the learner section leaves D as it was"
 expect 0 "classify with the file's learner" "$MDPM" classify "$T/lrn.mdpm" "$EX/grid.demo"
-grep -q "learner = hops kernel" "$T/err" && ok "classify says which learner and why" || bad "classify says which learner and why"
+grep -q "learner = \(hops kernel\|goals\)" "$T/err" && grep -q "because\|leave-one-out" "$T/err" && ok "classify says which learner and why" || bad "classify says which learner and why"
+# the goal member stands down for a kernel asked for by flag
+expect 0 "classify --learner hops" "$MDPM" classify "$T/lrn.mdpm" "$EX/grid.demo" --learner hops
+grep -q "learner = hops kernel" "$T/err" && ok "--learner hops: the hops kernel, not the goals" || bad "--learner hops: the hops kernel, not the goals"
 cp "$T/out" "$T/lrn.pol"
 # by hand: on this 4x4 grid every move reaches the four neighbours, so a hop
 # distance is the Manhattan distance; nhat_a(x) = sum over samples labelled a

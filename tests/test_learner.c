@@ -1009,7 +1009,7 @@ static void e_hb3(uint8_t *p, size_t l) { (void)l; Q(p)[8] = 3; }
 static void e_hb0(uint8_t *p, size_t l) { (void)l; Q(p)[8] = 0; }
 static void e_hb2(uint8_t *p, size_t l) { (void)l; Q(p)[8] = 2; }
 static void e_prior2(uint8_t *p, size_t l) { (void)l; Q(p)[9] = 2; }
-static void e_res0(uint8_t *p, size_t l) { (void)l; Q(p)[28] = 1; }
+static void e_res0(uint8_t *p, size_t l) { (void)l; Q(p)[28] = 2; /* 1 = a goal table, format 1.3 */ }
 static void e_res3(uint8_t *p, size_t l) { (void)l; Q(p)[31] = 0x80; }
 static void e_alpha_nan(uint8_t *p, size_t l) { (void)l; wr32(Q(p) + 12, 0x7FC00000u); }
 static void e_alpha_neg(uint8_t *p, size_t l) { (void)l; wr32(Q(p) + 12, fbits(-1e-3f)); }
@@ -1135,7 +1135,7 @@ static void test_reader_checks(void **state)
         {"hop_bytes 0", e_hb0, MDPM_ERR_HEADER},
         {"hop_bytes 2 (length mismatch)", e_hb2, MDPM_ERR_SIZE},
         {"prior 2", e_prior2, MDPM_ERR_HEADER},
-        {"reserved byte 28", e_res0, MDPM_ERR_HEADER},
+        {"goals word 2", e_res0, MDPM_ERR_HEADER},
         {"reserved byte 31", e_res3, MDPM_ERR_HEADER},
         {"alpha NaN", e_alpha_nan, MDPM_ERR_VALUE},
         {"alpha negative", e_alpha_neg, MDPM_ERR_VALUE},
@@ -1355,7 +1355,7 @@ static void test_both_stores(void **state)
                 before[(size_t)i * N + j] = (double)mdpm_rt_pair_dist(&v0, i, j);
         assert_int_equal(mdpm_learner_attach(ctx, buf, len, &l, &ab, &alen), 0);
         assert_int_equal(rd32(ab + 12), 304);
-        assert_int_equal(rd16(ab + 10), 2);
+        assert_int_equal(rd16(ab + 10), l.goals ? 3 : 2);
         assert_int_equal(alen % 8, 0);
         assert_int_equal(rd32(ab + 28), own_crc(ab, alen));
         for (uint32_t i = 4; i < 10; i++) /* the store's sections stay, aligned */
@@ -1363,7 +1363,10 @@ static void test_both_stores(void **state)
         assert_int_equal(rd32(dir(ab, 4) + 12), 56);
         /* Size: the 288-byte header grows to 304, the section adds its padded length */
         assert_int_equal(rd32(dir(ab, 10) + 12), 32 + 16 * l.rows + n * (n - 1) / 2);
-        assert_int_equal(alen, len - 288 + 304 + pad8(rd32(dir(ab, 10) + 12)));
+        /* ... and the goal table (format 1.3) after it: an 8-byte head,
+         * n*n*m bits, padded to 8 */
+        assert_int_equal(alen, len - 288 + 304 + pad8(rd32(dir(ab, 10) + 12)) +
+                                   (l.goals ? pad8(8 + (n * n * na + 7) / 8) : 0));
         for (uint32_t i = 0; i < 10; i++) /* every section moved by 16, payload unchanged */
             if (rd32(dir(buf, i) + 12)) {
                 assert_int_equal(rd32(dir(ab, i) + 8), rd32(dir(buf, i) + 8) + 16);
@@ -1598,7 +1601,7 @@ static void check_choice_shape(mdpm_ctx *ctx, const mdpm_metric *mt, const mdpm_
     assert_int_equal(rd32(q + 16), fbits((float)l->score_pairs));
     assert_int_equal(rd32(q + 20), fbits((float)l->score_hops));
     assert_int_equal(rd32(q + 24), fbits((float)l->score_se));
-    assert_int_equal(rd32(q + 28), 0);
+    assert_int_equal(rd32(q + 28), l->goals != NULL);
     assert_int_equal(rd16(q + 10), l->tasks);
     for (uint32_t r = 0; r < l->rows; r++) {
         const uint8_t *w = q + 32 + 16 * r;

@@ -217,6 +217,12 @@ static int load_learn(const char *cmd, mdpm_ctx *ctx, learn_args *la, uint8_t **
             la->rl.sigma = (mdpm_real)la->sigma;
         if (la->alpha_given)
             la->rl.alpha = (mdpm_real)la->alpha;
+        if (why.goals && (la->learner == LEARNER_HOPS || la->sigma_given || la->alpha_given ||
+                          strcmp(cmd, "classify"))) {
+            /* a kernel asked for by flag, or a query (the strategies score
+             * kernels): the goal member stands down */
+            mdpm_learner_why_free(ctx, &why);
+        }
         la->why = why;
         la->why.l = la->rl;
         if (la->rl.alpha == 0 && d->total == 0) {
@@ -238,6 +244,16 @@ static int load_learn(const char *cmd, mdpm_ctx *ctx, learn_args *la, uint8_t **
                      "%u demonstrated state%s", sh, sp, se,
                      why.undecided ? ", too close to call but one state cannot be left out" : "",
                      why.states, why.states == 1 ? "" : "s");
+        if (why.goals) {
+            fprintf(stderr, "mdpm %s: learner = goals: which \"reward 1 in state g\" task the demonstration "
+                    "follows (a posterior over every g, error rate %g); leave-one-out on the %u demonstrated "
+                    "states gave its labels a higher likelihood than the %s kernel, sigma %.9g%s, %s prior "
+                    "(alpha %g), that mdpm compile's simulation chose\n", cmd, (double)why.g.eps, why.states,
+                    la->rl.member == MDPM_MEMBER_HOPS ? "hops" : "pairs", (double)la->rl.sigma,
+                    la->rl.member == MDPM_MEMBER_HOPS ? " hops" : "",
+                    la->rl.prior == MDPM_PRIOR_LABELS ? "label-frequency" : "uniform", (double)la->rl.alpha);
+            return EXIT_OK;
+        }
         fprintf(stderr, "mdpm %s: learner = %s, sigma %.9g%s, %s prior (alpha %g)%s: %s\n", cmd,
                 la->rl.member == MDPM_MEMBER_HOPS ? "hops kernel (the same action nearby)"
                                                   : "pairs kernel (the paper's D)",
@@ -379,7 +395,8 @@ int cmd_classify(int argc, char **argv)
                 putchar('\n');
             }
             for (uint32_t x = 0; x < v.n_states && status == EXIT_OK; x++) {
-                int best = mdpm_rt_classify_with(&v, &d, &la.rl, x, nhat, pi);
+                int best = la.from_file ? mdpm_learner_classify(&v, &d, &la.why, x, nhat, pi)
+                                        : mdpm_rt_classify_with(&v, &d, &la.rl, x, nhat, pi);
                 if (best < 0) {
                     fprintf(stderr, "mdpm classify: %s\n", mdpm_strerror(best));
                     status = EXIT_FAIL;
@@ -436,6 +453,8 @@ int cmd_classify(int argc, char **argv)
         free(mark);
         free(an);
     }
+    if (la.from_file)
+        mdpm_learner_why_free(ctx, &la.why);
     learn_close(ctx, &d, buf, len);
     return status;
 }

@@ -174,7 +174,14 @@ int cmd_inspect(int argc, char **argv)
                 printf("%s{\"k_max\":%u,\"member\":\"%s\",\"undecided\":%s,\"sigma_hops\":%.9g,"
                        "\"sigma_pairs\":%.9g}", r ? "," : "", li.row[r].k_max, li.row[r].member ? "hops" : "pairs",
                        li.row[r].undecided ? "true" : "false", li.row[r].sigma_hops, li.row[r].sigma_pairs);
-            printf("]}");
+            mdpm_rt_goals g;
+            int grc = mdpm_rt_goals_open(&v, &g);
+            if (grc == MDPM_OK)
+                printf("],\"goals\":{\"eps\":%.9g}}", (double)g.eps);
+            else if (grc == MDPM_ERR_NO_LEARNER)
+                printf("],\"goals\":null}");
+            else
+                printf("],\"goals\":{\"error\":\"%s\"}}", mdpm_strerror(grc));
         } else {
             printf(",\"learner\":null");
         }
@@ -235,6 +242,17 @@ int cmd_inspect(int argc, char **argv)
                 printf("                %s demonstrated states: %s, sigma hops %.6g, pairs %.6g\n", upto,
                        li.row[r].member ? "hops" : "pairs", li.row[r].sigma_hops, li.row[r].sigma_pairs);
             }
+            mdpm_rt_goals g;
+            int grc = mdpm_rt_goals_open(&v, &g);
+            if (grc == MDPM_OK)
+                printf("goals:          a goal table (format 1.3): the optimal actions of \"reward 1 in g\" for\n"
+                       "                all %u states g, error rate %g; classify's leave-one-out chooses\n"
+                       "                between it and the kernel above\n", v.n_states, (double)g.eps);
+            else if (grc == MDPM_ERR_NO_LEARNER)
+                printf("goals:          none (models of more than %u states, or a format 1.2 writer)\n",
+                       MDPM_GOALS_MAX_STATES);
+            else
+                printf("goals:          malformed goal table: %s\n", mdpm_strerror(grc));
         } else {
             printf("learner:        none (the paper's rule, Eqs. 5-6; compiled with --learner paper or\n"
                    "                by a format 1.0/1.1 writer)\n");

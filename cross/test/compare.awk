@@ -11,7 +11,7 @@
 # each followed by indented details on failure.
 #
 # Classification passes when every state is present, its argmax equals the
-# host's and every probability p satisfies |p_target - p_host| <= tol * p_host
+# host's (or another action the host's printed probabilities tie with it) and every probability p satisfies |p_target - p_host| <= tol * p_host
 # (relative: all terms of the kernel sum are positive, so there is no
 # cancellation and small probabilities are as accurate as large ones).
 
@@ -102,9 +102,13 @@ END {
             hb = 0
             for (a = 1; a < host_m; a++) if (host_p[x, a] > host_p[x, hb]) hb = a
         }
-        # exact ties on the host (equal printed probabilities): argmax is the lowest index
+        # exact ties on the host (equal printed probabilities): argmax is the
+        # lowest index on the target, while the host may break the tie (the
+        # goal member: by the kernel); any of the tied actions is the answer
+        tied = 0
         for (a = 0; a < host_m; a++)
-            if (a != hb && host_p[x, a] == host_p[x, hb]) { ties++; break }
+            if (a != hb && host_p[x, a] == host_p[x, hb]) { tied = 1; if (t_best[x] == a) hb = a }
+        ties += tied
         if (t_best[x] != hb) {
             ok = 0
             tb = t_best[x]

@@ -166,7 +166,14 @@ struct call {
     uint32_t state;
     mdpm_real *nhat, *pi;
     mdpm_rt_learner l;
+    int goals; /* 1: the goal member serves (mdpm_rt_goals_prefer) */
+    mdpm_rt_goals g;
 };
+
+/* The goal member's weights (mdpm_rt_goals_workspace) for models of up to
+ * GOALS_MAX_STATES states. */
+#define GOALS_MAX_STATES 64u
+static mdpm_real goal_w[GOALS_MAX_STATES];
 
 /* The solver's workspace for states-store cases (mdpm_rt_open_states):
  * enough for a largest row support of STATES_MAX_SUPPORT. */
@@ -195,6 +202,12 @@ static int call_open(void *a)
 static int call_classify(void *a)
 {
     struct call *c = a;
+    if (c->goals) {
+        int rc = mdpm_rt_goals_classify(&c->g, goal_w, c->state, c->pi);
+        for (uint32_t a = 0; rc >= 0 && a < c->m->n_actions; a++)
+            c->nhat[a] = c->pi[a];
+        return rc;
+    }
     if (c->tc->learner)
         return mdpm_rt_classify_with(c->m, c->d, &c->l, c->state, c->nhat, c->pi);
     return mdpm_rt_classify(c->m, c->d, c->tc->sigma, c->tc->alpha, c->state, c->nhat, c->pi);
@@ -211,13 +224,13 @@ static int call_query(void *a)
 /* ------------------------------------------------------------ cases */
 
 static mdpm_rt_sample demo_storage[DEMO_CAPACITY];
-static mdpm_real nhat[MAX_ACTIONS], pi[MAX_ACTIONS], work[MAX_ACTIONS];
+static mdpm_real nhat[MAX_ACTIONS], pi[MAX_ACTIONS], work[MAX_ACTIONS], goal_work[2 * MAX_ACTIONS];
 
 static void run_case(const struct test_case *tc)
 {
     mdpm_rt_metric m;
     mdpm_rt_demo d;
-    struct call c = {&m, tc, &d, 0, nhat, pi, {0, 0, 0, 0}};
+    struct call c = {&m, tc, &d, 0, nhat, pi, {0, 0, 0, 0}, 0, {0, 0, 0, 0}};
     uint32_t st_open, st_classify = 0, st_query;
 
     int rc = probe(call_open, &c, &st_open);
@@ -267,6 +280,31 @@ static void run_case(const struct test_case *tc)
         if (rc) {
             fail(tc->name, "mdpm_rt_learner_of", rc);
             return;
+        }
+        /* the goal member, where the file has one and two or more states
+         * are demonstrated: the same leave-one-out as the host's */
+        uint32_t states = 0;
+        for (uint32_t i = 0; i < d.len; i++) {
+            uint32_t seen = 0;
+            for (uint32_t j = 0; j < i; j++)
+                seen |= d.samples[j].pair / m.n_actions == d.samples[i].pair / m.n_actions;
+            states += !seen;
+        }
+        rc = mdpm_rt_goals_open(&m, &c.g);
+        if (rc == 0 && states >= 2 && m.n_states <= GOALS_MAX_STATES) {
+            rc = mdpm_rt_goals_fit(&c.g, &d, goal_w);
+            if (rc == 0)
+                rc = mdpm_rt_goals_prefer(&m, &c.g, &d, &c.l, goal_w, goal_work);
+            if (rc < 0) {
+                fail(tc->name, "mdpm_rt_goals", rc);
+                return;
+            }
+            c.goals = rc;
+            put("goals ");
+            put(tc->name);
+            put(" ");
+            put_i(rc);
+            flush();
         }
     }
 

@@ -461,16 +461,36 @@ typedef struct mdpm_learner_why {
     double loo_hops, loo_pairs; /* its summed label probabilities */
     double sigma_hops, sigma_pairs; /* the row's bandwidths (--learner hops, tie-breaks) */
     double score_hops, score_pairs, score_se; /* the file's simulated accuracies */
+    /* The goal member (format 1.3): with a goal table and at least two
+     * demonstrated states, mdpm_rt_goals_prefer() compares it with the
+     * kernel chosen above; goals = 1 when it serves the demonstration
+     * (goal_w then holds its posterior weights, owned: release with
+     * mdpm_learner_why_free).  has_goals: the file has a table. */
+    int has_goals, goals;
+    mdpm_rt_goals g;
+    mdpm_real *goal_w;
 } mdpm_learner_why;
 
 int mdpm_learner_pick(mdpm_ctx *ctx, const mdpm_rt_metric *m, mdpm_rt_demo *d, mdpm_learner_why *why);
+void mdpm_learner_why_free(mdpm_ctx *ctx, mdpm_learner_why *why);
+
+/*
+ * Classification at x with the learner mdpm_learner_pick() chose: the goal
+ * member's posterior mixture (nhat = pi then) or mdpm_rt_classify_with()
+ * with why->l.  Returns as those do.
+ */
+int mdpm_learner_classify(const mdpm_rt_metric *m, const mdpm_rt_demo *d, const mdpm_learner_why *why,
+                          uint32_t x, mdpm_real *nhat, mdpm_real *pi);
 
 /*
  * The action column of `mdpm classify` with the default learner:
  * mdpm_decision(), and where the hops kernel leaves a tie between actions
  * that differ in effect (equidistant samples with different labels), the
  * pairs kernel at the row's pairs bandwidth breaks it among the tied
- * actions (-1 when that ties too).  scratch: 2 n_actions reals.
+ * actions (-1 when that ties too).  With the goal member a tie means every
+ * tied action is optimal for every likely goal: the kernel why->l breaks
+ * it, then the lowest index (always a decision).  scratch: 2 n_actions
+ * reals.
  */
 int mdpm_learner_decision(const mdpm_rt_metric *m, const mdpm_rt_demo *d, const mdpm_learner_why *why,
                           uint32_t x, const mdpm_real *pi, mdpm_real *scratch);
@@ -527,7 +547,19 @@ typedef struct mdpm_learner {
     double score_se;                /* standard error of their difference */
     uint32_t n_states, hop_max;
     uint32_t *hops;                 /* hop counts, strict upper triangle (owned) */
+    /* The goal table (format 1.3; NULL for models of more than
+     * MDPM_GOALS_MAX_STATES states): bit (g*n + x)*m + a set when a is
+     * optimal at x for "reward 1 in state g" (owned), and the goal
+     * member's error rate.  mdpm_learner_read sets has_goals only. */
+    uint8_t *goals;
+    size_t goal_bytes;
+    double goal_eps;
+    int has_goals;
 } mdpm_learner;
+
+/* The largest model that gets a goal table: n^2 m bits, n value
+ * iterations at compile time. */
+#define MDPM_GOALS_MAX_STATES 1024u
 
 /* Choose (opts NULL: defaults).  mt must hold D (both stores' compiles do). */
 int mdpm_learner_choose(mdpm_ctx *ctx, const mdpm_model *model, const mdpm_metric *mt,

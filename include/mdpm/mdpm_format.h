@@ -22,7 +22,7 @@
 #define MDPM_MAGIC_BYTES "\x89MDPM\r\n\x1a"
 
 #define MDPM_FORMAT_MAJOR 1u /* readers refuse any other major */
-#define MDPM_FORMAT_MINOR 2u /* readers accept any minor of their major */
+#define MDPM_FORMAT_MINOR 3u /* readers accept any minor of their major */
 /* The minor a writer puts in a file is the smallest that has every feature
  * the file uses: pairs-store files are 1.0 (byte for byte as before), the
  * states store (MDPM_FLAG_STATES) and policy-iteration files
@@ -31,6 +31,7 @@
 #define MDPM_FORMAT_MINOR_STATES 1u
 /* A file with a learner section (MDPM_FLAG_LEARNER) is 1.2. */
 #define MDPM_FORMAT_MINOR_LEARNER 2u
+#define MDPM_FORMAT_MINOR_GOALS 3u /* a learner section with a goal table */
 
 #define MDPM_ENDIAN_TAG 0x01020304u /* u32 self-test: reads 0x04030201 if swapped */
 #define MDPM_FLOAT_TAG_BITS 0x43B94000u /* f32 370.5: catches non-IEEE floats */
@@ -104,7 +105,8 @@
 #define MDPM_LRN_SCORE_PAIRS 16 /* f32 in [0,1] (informational) */
 #define MDPM_LRN_SCORE_HOPS 20 /* f32 in [0,1] (informational) */
 #define MDPM_LRN_SCORE_SE 24 /* f32 in [0,1]: standard error of their difference */
-#define MDPM_LRN_RESERVED 28 /* 4 bytes, zero */
+#define MDPM_LRN_GOALS 28 /* u32: 0, or 1 = a goal table follows the sections (format 1.3) */
+#define MDPM_LRN_RESERVED MDPM_LRN_GOALS /* its 1.2 name: zero there */
 #define MDPM_LRN_HEAD_BYTES 32u
 #define MDPM_LRN_ROW_BYTES 16u /* u32 k_max, u16 member, u16 flags, f32 sigma_hops, f32 sigma_pairs */
 #define MDPM_LRN_ROW_MEMBER 4 /* u16 */
@@ -113,6 +115,14 @@
 #define MDPM_LRN_ROW_SIGMA_PAIRS 12 /* f32 */
 #define MDPM_LRN_UNDECIDED 1u /* the simulation could not tell the members apart */
 #define MDPM_LRN_ROWS_MAX 8u
+/* The goal table (format 1.3, MDPM_LRN_GOALS = 1): after every section, at
+ * the first multiple of 8 past the learner section's end, to the end of
+ * the file (zero padded to 8): an 8-byte head and then n*n*m bits, bit
+ * i = (g*n + x)*m + a being bit i%8 of byte i/8, set when action a is
+ * optimal at x for the task "reward 1 in state g". */
+#define MDPM_GOAL_EPS 0 /* f32 in (0,1): the demonstrator's error rate */
+#define MDPM_GOAL_RESERVED 4 /* u32, zero */
+#define MDPM_GOAL_HEAD_BYTES 8u
 
 #define MDPM_PARAMS_BYTES 56u
 #define MDPM_PAR_MAX_SUPPORT 0 /* u32 K: largest row support, 1..n */

@@ -343,6 +343,55 @@ int mdpm_rt_classify_with(const mdpm_rt_metric *m, const mdpm_rt_demo *d, const 
 int mdpm_rt_query_with(const mdpm_rt_metric *m, const mdpm_rt_demo *d, const mdpm_rt_learner *l,
                        void *work);
 
+/* ------------------------------------------------ the goal member (1.3) */
+
+/*
+ * The goal member (docs/runtime.md, "The default learner"; lib/rt/goals.c,
+ * a separate object that firmware links only when it calls it).  A file
+ * with a goal table holds, for every state g and every pair (x, a),
+ * whether a is optimal at x for the task "reward 1 in state g" under the
+ * model's dynamics.  A demonstration gives each g the likelihood
+ *     L(g) = prod_i p(b_i | x_i, g)^(n_i),
+ *     p(a | x, g) = (1 - eps) [a optimal at x for g] / #optimal + eps / m,
+ * and classification is the posterior mixture (uniform prior over g):
+ *     pi[a] = sum_g L(g) p(a | x, g) / sum_g L(g).
+ * Rewards of the model are never read: the demonstration tells which g.
+ */
+typedef struct mdpm_rt_goals {
+    const uint8_t *bits;   /* the table inside the file */
+    mdpm_real eps;         /* in (0,1) */
+    uint32_t n_states, n_actions;
+} mdpm_rt_goals;
+
+/* Check the file's goal table (reader check 18, formats/mdpm-metric.md)
+ * and describe it in *g: O(n^2 m) bit tests, once.  MDPM_ERR_NO_LEARNER
+ * when the file has none (format 1.2 and earlier, or a model too large
+ * for one), MDPM_ERR_SIZE or MDPM_ERR_VALUE for a malformed table. */
+int mdpm_rt_goals_open(const mdpm_rt_metric *m, mdpm_rt_goals *g);
+
+/* Bytes of the weights mdpm_rt_goals_fit() fills: n_states reals. */
+size_t mdpm_rt_goals_workspace(const mdpm_rt_metric *m);
+
+/* The posterior weights of every g for demonstration d, scaled so that
+ * the largest is 1 (no logarithm; O(n) per demonstrated occurrence).
+ * MDPM_ERR_RANGE for a sample outside the table. */
+int mdpm_rt_goals_fit(const mdpm_rt_goals *g, const mdpm_rt_demo *d, mdpm_real *w);
+
+/* pi over the actions at `state` from the weights; returns the index of
+ * the largest (the lowest on a tie), MDPM_ERR_RANGE for a bad state. */
+int mdpm_rt_goals_classify(const mdpm_rt_goals *g, const mdpm_real *w, uint32_t state, mdpm_real *pi);
+
+/*
+ * Which member serves demonstration d: every demonstrated occurrence left
+ * out in turn, the product of the probabilities each member then gives
+ * its label (the goal member from w, the kernel learner l through
+ * mdpm_rt_classify_with); 1 when the goal member's is strictly larger,
+ * 0 otherwise, a negative error from the kernel.  d is restored (the same
+ * samples, maybe in another order); work: 2 n_actions reals.
+ */
+int mdpm_rt_goals_prefer(const mdpm_rt_metric *m, const mdpm_rt_goals *g, mdpm_rt_demo *d,
+                         const mdpm_rt_learner *l, const mdpm_real *w, mdpm_real *work);
+
 /*
  * exp(-x) for x >= 0 without libm.  Relative error at most 2^-51 with
  * double and 2^-22 with float over the whole range (tests/test_runtime.c

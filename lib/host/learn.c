@@ -761,6 +761,36 @@ static int loo_label_mass(const mdpm_rt_metric *m, mdpm_rt_demo *d, const mdpm_r
     return MDPM_OK;
 }
 
+static size_t mdpm_rt_goals_workspace_n(uint32_t n) { return (size_t)n * sizeof(mdpm_real); }
+
+/* The goal member against the kernel just chosen, on the demonstration's
+ * leave-one-out (mdpm_rt_goals_prefer); at least two states needed. */
+static int goals_pick(mdpm_ctx *ctx, const mdpm_rt_metric *m, mdpm_rt_demo *d, mdpm_learner_why *why)
+{
+    int rc = mdpm_rt_goals_open(m, &why->g);
+    if (rc == MDPM_ERR_NO_LEARNER)
+        return MDPM_OK;
+    if (rc)
+        return rc;
+    why->has_goals = 1;
+    if (why->states < 2)
+        return MDPM_OK;
+    uint32_t na = m->n_actions;
+    size_t wb = mdpm_rt_goals_workspace(m);
+    mdpm_real *w = mdpm__alloc(ctx, wb), *work = mdpm__alloc(ctx, 2 * (size_t)na * sizeof *work);
+    rc = !w || !work ? MDPM_ERR_NOMEM : mdpm_rt_goals_fit(&why->g, d, w);
+    if (!rc)
+        rc = mdpm_rt_goals_prefer(m, &why->g, d, &why->l, w, work);
+    mdpm__free(ctx, work, 2 * (size_t)na * sizeof *work);
+    if (rc == 1) {
+        why->goals = 1;
+        why->goal_w = w;
+        return MDPM_OK;
+    }
+    mdpm__free(ctx, w, wb);
+    return rc;
+}
+
 int mdpm_learner_pick(mdpm_ctx *ctx, const mdpm_rt_metric *m, mdpm_rt_demo *d, mdpm_learner_why *why)
 {
     memset(why, 0, sizeof *why);
@@ -788,7 +818,7 @@ int mdpm_learner_pick(mdpm_ctx *ctx, const mdpm_rt_metric *m, mdpm_rt_demo *d, m
     why->l.sigma = (mdpm_real)(w->member == MDPM_MEMBER_HOPS ? w->sigma_hops : w->sigma_pairs);
     why->l.alpha = (mdpm_real)f.alpha;
     if (!why->undecided || why->states < 2)
-        return MDPM_OK;
+        return goals_pick(ctx, m, d, why);
     /* the simulation could not tell the members apart: the demonstration's
      * own leave-one-out decides, the file's member on a tie */
     mdpm_real *nhat = mdpm__alloc(ctx, 2 * (size_t)na * sizeof *nhat);
@@ -810,19 +840,53 @@ int mdpm_learner_pick(mdpm_ctx *ctx, const mdpm_rt_metric *m, mdpm_rt_demo *d, m
         why->l = lh;
     else if (why->loo_pairs > why->loo_hops)
         why->l = lp;
-    return MDPM_OK;
+    return goals_pick(ctx, m, d, why);
+}
+
+void mdpm_learner_why_free(mdpm_ctx *ctx, mdpm_learner_why *why)
+{
+    if (why->goal_w)
+        mdpm__free(ctx, why->goal_w, mdpm_rt_goals_workspace_n(why->g.n_states));
+    why->goal_w = NULL;
+    why->goals = 0;
+}
+
+int mdpm_learner_classify(const mdpm_rt_metric *m, const mdpm_rt_demo *d, const mdpm_learner_why *why,
+                          uint32_t x, mdpm_real *nhat, mdpm_real *pi)
+{
+    if (!why->goals)
+        return mdpm_rt_classify_with(m, d, &why->l, x, nhat, pi);
+    int rc = mdpm_rt_goals_classify(&why->g, why->goal_w, x, pi);
+    for (uint32_t a = 0; rc >= 0 && a < m->n_actions; a++)
+        nhat[a] = pi[a];
+    return rc;
 }
 
 int mdpm_learner_decision(const mdpm_rt_metric *m, const mdpm_rt_demo *d, const mdpm_learner_why *why,
                           uint32_t x, const mdpm_real *pi, mdpm_real *scratch)
 {
+    uint32_t na = m->n_actions;
+    if (why->goals) {
+        /* tied actions are optimal for every likely goal: the kernel, then
+         * the lowest index, picks one */
+        if (mdpm_rt_classify_with(m, d, &why->l, x, scratch, scratch + na) < 0)
+            return -1;
+        mdpm_real top = 0;
+        for (uint32_t a = 0; a < na; a++)
+            top = pi[a] > top ? pi[a] : top;
+        top += (mdpm_real)(-MDPM_RT_TIE_TOL);
+        int pick = -1;
+        for (uint32_t a = 0; a < na; a++)
+            if (pi[a] >= top && (pick < 0 || scratch[na + a] > scratch[na + (uint32_t)pick]))
+                pick = (int)a;
+        return pick;
+    }
     int dec = mdpm_decision(m, x, pi);
     if (dec >= 0 || why->l.member != MDPM_MEMBER_HOPS || !(why->sigma_pairs > 0))
         return dec;
     /* a tie of the hops kernel (equidistant samples with different labels):
      * the pairs kernel, which knows where each action leads, breaks it among
      * the tied actions */
-    uint32_t na = m->n_actions;
     mdpm_rt_learner lp = why->l;
     lp.member = MDPM_MEMBER_PAIRS;
     lp.sigma = (mdpm_real)why->sigma_pairs;

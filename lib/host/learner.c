@@ -27,6 +27,7 @@ static const double row_fracs[] = {0.05, 0.1, 0.2, 0.4, 0.7};
 #define EVAL_MAX 256
 #define ALPHA 1e-3
 #define TIE 1e-7
+#define GOAL_EPS 0.1 /* the goal member's demonstrator error rate */
 
 void mdpm_learner_opts_default(mdpm_learner_opts *o)
 {
@@ -151,8 +152,10 @@ typedef struct sim {
 } sim;
 
 /* Value iteration for the task "reach g": g absorbing for the task with a
- * reward of 1 per step there, 0 elsewhere; fills the optimal sets. */
-static void solve_goal(sim *s, uint32_t g)
+ * reward of 1 per step there, 0 elsewhere (absorb = 1, the simulation's),
+ * or "reward 1 in g" under the model's own dynamics (absorb = 0, the goal
+ * table's); fills the optimal sets. */
+static void solve_goal(sim *s, uint32_t g, int absorb)
 {
     uint32_t n = s->n, na = s->na;
     for (uint32_t x = 0; x < n; x++)
@@ -164,7 +167,7 @@ static void solve_goal(sim *s, uint32_t g)
             for (uint32_t a = 0; a < na; a++) {
                 size_t p = (size_t)x * na + a;
                 double q = 0;
-                if (x == g) /* a self-loop for the task */
+                if (x == g && absorb) /* a self-loop for the task */
                     q = s->V[g];
                 else
                     for (uint32_t e = s->rs[p]; e < s->rs[p + 1]; e++)
@@ -349,7 +352,7 @@ int mdpm_learner_choose(mdpm_ctx *ctx, const mdpm_model *md, const mdpm_metric *
          * for the task */
         uint32_t g = nab && mdpm_rng_uniform(&rng) < 0.5 ? live[L + mdpm_rng_below(&rng, nab)]
                                                          : mdpm_rng_below(&rng, n);
-        solve_goal(&s, g);
+        solve_goal(&s, g, 1);
         /* the live states other than the goal: demonstrated or scored */
         uint32_t Lg = 0;
         for (uint32_t i = 0; i < L; i++)
@@ -468,6 +471,28 @@ int mdpm_learner_choose(mdpm_ctx *ctx, const mdpm_model *md, const mdpm_metric *
         out->row[0].sigma_pairs = s.scale;
         out->row[0].k_max = UINT32_MAX;
     }
+    /* the goal table: every state's "reward 1 there" task, solved once
+     * here so that a demonstration only has to say which (docs/runtime.md) */
+    if (R && n <= MDPM_GOALS_MAX_STATES) {
+        size_t gb = ((size_t)n * n * na + 7) / 8;
+        uint8_t *gt = mdpm__alloc(ctx, gb);
+        if (!gt) {
+            rc = MDPM_ERR_NOMEM;
+            goto out;
+        }
+        memset(gt, 0, gb);
+        for (uint32_t g = 0; g < n; g++) {
+            solve_goal(&s, g, 0);
+            for (size_t i = 0; i < N; i++)
+                if (s.opt[i]) {
+                    size_t b = (size_t)g * N + i;
+                    gt[b >> 3] |= (uint8_t)(1u << (b & 7));
+                }
+        }
+        out->goals = gt;
+        out->goal_bytes = gb;
+        out->goal_eps = GOAL_EPS;
+    }
     out->hops = hops;
     hops = NULL;
 out:
@@ -499,6 +524,9 @@ void mdpm_learner_free(mdpm_ctx *ctx, mdpm_learner *l)
         mdpm__free(ctx, l->hops, (T + 1) * sizeof *l->hops);
     }
     l->hops = NULL;
+    if (l->goals)
+        mdpm__free(ctx, l->goals, l->goal_bytes);
+    l->goals = NULL;
 }
 
 static void st32(uint8_t *p, uint32_t v)
@@ -540,7 +568,8 @@ int mdpm_learner_attach(mdpm_ctx *ctx, const uint8_t *buf, size_t len, const mdp
     uint64_t T = (uint64_t)n * (n - 1) / 2;
     uint64_t body = len - hdr, lrn = MDPM_LRN_HEAD_BYTES + (uint64_t)MDPM_LRN_ROW_BYTES * l->rows + T * hb;
     uint64_t lo = MDPM_HEADER_BYTES_LEARNER + ((body + 7) & ~(uint64_t)7);
-    uint64_t total = lo + ((lrn + 7) & ~(uint64_t)7);
+    uint64_t gat = lo + ((lrn + 7) & ~(uint64_t)7); /* the goal table, after every section */
+    uint64_t total = gat + (l->goals ? (MDPM_GOAL_HEAD_BYTES + l->goal_bytes + 7) & ~(uint64_t)7 : 0);
     if (total > 0xFFFFFFFFu) {
         mdpm__diag(ctx, NULL, 0, 0, "learner: the file would exceed 4 GiB");
         return MDPM_ERR_LIMIT;
@@ -593,7 +622,12 @@ int mdpm_learner_attach(mdpm_ctx *ctx, const uint8_t *buf, size_t len, const mdp
         for (uint32_t b = 0; b < hb; b++)
             h[k * hb + b] = (uint8_t)(v >> (8 * b));
     }
-    p[MDPM_OFF_MINOR] = MDPM_FORMAT_MINOR_LEARNER;
+    if (l->goals) {
+        st32(q + MDPM_LRN_GOALS, 1);
+        stf32(p + gat + MDPM_GOAL_EPS, l->goal_eps);
+        memcpy(p + gat + MDPM_GOAL_HEAD_BYTES, l->goals, l->goal_bytes);
+    }
+    p[MDPM_OFF_MINOR] = l->goals ? MDPM_FORMAT_MINOR_GOALS : MDPM_FORMAT_MINOR_LEARNER;
     p[MDPM_OFF_MINOR + 1] = 0;
     st32(p + MDPM_OFF_HEADER_BYTES, MDPM_HEADER_BYTES_LEARNER);
     st32(p + MDPM_OFF_FLAGS, flags | MDPM_FLAG_LEARNER);
@@ -621,7 +655,7 @@ int mdpm_learner_add(mdpm_ctx *ctx, const mdpm_model *model, const mdpm_metric *
     mdpm_buffer_free(ctx, *buf, *len);
     *buf = nb, *len = nl;
     if (info)
-        *info = l; /* hops already released: info->hops is NULL */
+        *info = l; /* hops and goals already released: both NULL */
     return MDPM_OK;
 }
 
@@ -649,6 +683,7 @@ int mdpm_learner_read(const mdpm_rt_metric *m, mdpm_learner *out)
     out->score_hops = lf32(q + MDPM_LRN_SCORE_HOPS);
     out->score_se = lf32(q + MDPM_LRN_SCORE_SE);
     out->n_states = m->n_states;
+    out->has_goals = ld32h(q + MDPM_LRN_GOALS) != 0;
     for (uint32_t r = 0; r < out->rows; r++) {
         const uint8_t *w = q + MDPM_LRN_HEAD_BYTES + MDPM_LRN_ROW_BYTES * r;
         mdpm_learner_row *o = &out->row[r];

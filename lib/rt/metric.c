@@ -132,8 +132,10 @@ static int learner_check(const uint8_t *p, uint32_t hdr, uint32_t size, uint32_t
     const uint8_t *q = p + lo;
     uint32_t rows = ld32(q + MDPM_LRN_ROWS), hmax = ld32(q + MDPM_LRN_HOP_MAX);
     uint32_t hb = q[MDPM_LRN_HOP_BYTES], tri;
+    /* goals 1: a goal table follows the section (format 1.3), checked by
+     * mdpm_rt_goals_open, the only reader of its bytes */
     if (rows == 0 || rows > MDPM_LRN_ROWS_MAX || hmax == 0 || (hb != 1 && hb != 2 && hb != 4) ||
-        q[MDPM_LRN_PRIOR] > 1 || ld32(q + MDPM_LRN_RESERVED))
+        q[MDPM_LRN_PRIOR] > 1 || ld32(q + MDPM_LRN_GOALS) > 1)
         return MDPM_ERR_HEADER;
     if (tri_bytes(n, hb, &tri) || len != MDPM_LRN_HEAD_BYTES + MDPM_LRN_ROW_BYTES * rows + tri)
         return MDPM_ERR_SIZE;

@@ -303,6 +303,8 @@ typedef struct {
 static void learn_end(learn *l)
 {
     if (l->ctx) {
+        if (l->from_file)
+            mdpm_learner_why_free(l->ctx, &l->why);
         mdpm_demo_release(l->ctx, &l->d);
         mdpm_ctx_free(l->ctx);
     }
@@ -331,6 +333,8 @@ static int learn_begin(MetricObject *self, PyObject *demo, double sigma, double 
             pyext_raise_rc(l->ctx, prc, 0);
             return -1;
         }
+        if (alpha >= 0 && why.goals) /* a kernel parameter given: the kernel serves */
+            mdpm_learner_why_free(l->ctx, &why);
         l->rl = why.l;
         l->why = why;
         l->from_file = 1;
@@ -406,7 +410,8 @@ static PyObject *Metric_classify(MetricObject *self, PyObject *args)
         Py_BEGIN_ALLOW_THREADS
         view_acquire(self);
         for (uint32_t x = 0; !rc && x < n; x++) {
-            int b = mdpm_rt_classify_with(v, &l.d, &l.rl, x, nhat, nhat + na);
+            int b = l.from_file ? mdpm_learner_classify(v, &l.d, &l.why, x, nhat, nhat + na)
+                                : mdpm_rt_classify_with(v, &l.d, &l.rl, x, nhat, nhat + na);
             if (b < 0) {
                 rc = b;
                 break;

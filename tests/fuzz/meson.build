@@ -24,7 +24,8 @@ endforeach
 fuzz_rt_float_args = ['-UMDPM_RT_DOUBLE'] + cc.get_supported_arguments('-ffreestanding')
 fuzz_rt_float = static_library('fuzz_mdpm_rt_float',
   files('../../lib/rt/metric.c', '../../lib/rt/classify.c', '../../lib/rt/crc32.c',
-        '../../lib/rt/strerror.c', '../../lib/rt/states.c', '../../lib/rt/learner.c'),
+        '../../lib/rt/strerror.c', '../../lib/rt/states.c', '../../lib/rt/learner.c',
+        '../../lib/rt/goals.c'),
   include_directories : inc,
   c_args : fuzz_rt_float_args)
 test('fuzz-replay-metric-float',
