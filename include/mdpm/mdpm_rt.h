@@ -70,7 +70,7 @@ enum mdpm_error {
     MDPM_ERR_OFFSET = -16,    /* a section lies outside the file */
     MDPM_ERR_OVERLAP = -17,   /* two sections overlap */
     MDPM_ERR_NAMES = -18,     /* name table malformed */
-    MDPM_ERR_VALUE = -19,     /* a stored distance is NaN, infinite or negative */
+    MDPM_ERR_VALUE = -19,     /* a stored value out of range (a distance NaN, infinite or negative; a learner or goal-table field) */
     MDPM_ERR_INTERRUPTED = -20, /* cancelled by the caller (signal, callback) */
     MDPM_ERR_LIMIT = -21,     /* input exceeds a documented limit */
     MDPM_ERR_RANGE = -22,     /* index out of range */

@@ -24,7 +24,7 @@ static const char texts[] =
     "section outside the file\0"
     "sections overlap\0"
     "name table malformed\0"
-    "distance NaN, infinite or negative\0"
+    "a stored value is out of range\0"
     "interrupted\0"
     "size limit exceeded\0"
     "index out of range\0"

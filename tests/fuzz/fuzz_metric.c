@@ -127,6 +127,61 @@ static void check_classify(const mdpm_rt_metric *m, const mdpm_rt_demo *d, mdpm_
  * symmetric, 0 on the diagonal and at most hop_max, and classification and
  * the query with the file's learner keep I2's promises; a file without one
  * answers MDPM_ERR_NO_LEARNER and refuses the hops member. */
+/* I2g: a goal table (format 1.3) is read only after mdpm_rt_goals_open
+ * accepted it; then fit, classify and prefer keep I2's promises. */
+static void check_goals(const mdpm_rt_metric *m, const mdpm_rt_demo *d, const mdpm_rt_learner *l, mdpm_real *pi)
+{
+    mdpm_rt_goals g;
+    int rc = mdpm_rt_goals_open(m, &g);
+    if (rc == MDPM_ERR_NO_LEARNER) {
+        CHECK(!m->learner || !ld32(m->learner + MDPM_LRN_GOALS), "goals_open: no table, but the word is set");
+        return;
+    }
+    if (rc) {
+        CHECK(rc == MDPM_ERR_SIZE || rc == MDPM_ERR_VALUE, "goals_open = %d", rc);
+        return;
+    }
+    uint32_t n = m->n_states, na = m->n_actions;
+    CHECK(g.eps > 0 && g.eps < 1 && g.n_states == n && g.n_actions == na, "goals: eps %g", (double)g.eps);
+    CHECK(mdpm_rt_goals_workspace(m) == n * sizeof(mdpm_real), "goals workspace");
+    mdpm_real *w = malloc(n * sizeof *w);
+    CHECK(w != NULL, "no memory");
+    CHECK(mdpm_rt_goals_fit(&g, d, w) == 0, "goals_fit");
+    mdpm_real top = 0;
+    for (uint32_t s = 0; s < n; s++) {
+        CHECK(w[s] >= 0 && w[s] <= 1, "w[%u] = %g", s, (double)w[s]);
+        top = w[s] > top ? w[s] : top;
+    }
+    CHECK(top == 1, "the largest weight is %g, not 1", (double)top);
+    uint32_t lim = n < 64 ? n : 64;
+    for (uint32_t x = 0; x < lim; x++) {
+        int best = mdpm_rt_goals_classify(&g, w, x, pi);
+        CHECK(best >= 0 && (uint32_t)best < na, "goals_classify(%u) = %d", x, best);
+        double sum = 0;
+        for (uint32_t a = 0; a < na; a++) {
+            CHECK(pi[a] >= 0 && pi[a] <= 1, "goals pi[%u] = %g", a, (double)pi[a]);
+            sum += pi[a];
+        }
+        CHECK(fabs(sum - 1) <= 1e-4, "goals: pi sums to %g", sum);
+    }
+    CHECK(mdpm_rt_goals_classify(&g, w, n, pi) == MDPM_ERR_RANGE, "goals_classify past the states");
+    mdpm_rt_demo dd = *d; /* prefer restores the samples; work on a copy of the array */
+    mdpm_rt_sample *sm = malloc((d->capacity ? d->capacity : 1) * sizeof *sm);
+    CHECK(sm != NULL, "no memory");
+    memcpy(sm, d->samples, d->len * sizeof *sm);
+    dd.samples = sm;
+    if (!(l->alpha == 0 && d->total == 0)) {
+        mdpm_real *work = malloc(2 * na * sizeof *work);
+        CHECK(work != NULL, "no memory");
+        int p = mdpm_rt_goals_prefer(m, &g, &dd, l, w, work);
+        free(work);
+        CHECK(p == 0 || p == 1 || p == MDPM_ERR_INVAL, "goals_prefer = %d", p);
+        CHECK(dd.len == d->len && dd.total == d->total, "prefer changed the demonstration");
+    }
+    free(sm);
+    free(w);
+}
+
 static void check_learner(const mdpm_rt_metric *m, const mdpm_rt_demo *d, mdpm_real *nhat,
                           mdpm_real *pi, void *work)
 {
@@ -170,6 +225,7 @@ static void check_learner(const mdpm_rt_metric *m, const mdpm_rt_demo *d, mdpm_r
         int q = mdpm_rt_query_with(m, d, &l, work);
         CHECK(q >= 0 && (uint32_t)q < n, "query_with = %d", q);
     }
+    check_goals(m, d, &l, pi);
 }
 
 #ifndef MDPM_FUZZ_RT_ONLY

@@ -55,6 +55,19 @@ def compile_model(mdpm, text, prec, *extra):
             return bytearray(f.read())
 
 
+def strip_goals(b):
+    """A format 1.3 file without its goal table: the 1.2 file."""
+    lo = u32(b, sec(10, 8))
+    if not u32(b, lo + 28):
+        return b
+    end = lo + (u32(b, sec(10, 12)) + 7) // 8 * 8
+    b = bytearray(b[:end])
+    put32(b, lo + 28, 0)
+    b[10] = 2
+    put32(b, 24, len(b))
+    return fix_crc(b)
+
+
 def u32(b, off):
     return struct.unpack_from("<I", b, off)[0]
 
@@ -229,11 +242,33 @@ def main():
             files[name] = edit(fn, src=sb)
 
     # the learner section (format 1.2): a pairs and a states file, and one
-    # edit per check-11 failure
-    lb = compile_model(mdpm, fig1, "f32", "--learner", "auto")
+    # edit per check-11 failure.  The compiler writes 1.3 (a goal table
+    # after the sections); without the table the bytes are 1.2's exactly.
+    gb = compile_model(mdpm, fig1, "f32", "--learner", "auto")
+    lb = strip_goals(gb)
     files["ok-fig1-learner-f32.bin"] = lb
-    files["ok-corridor-learner-states-u8.bin"] = compile_model(
+    files["ok-corridor-learner-states-u8.bin"] = strip_goals(compile_model(
+        mdpm, CORRIDOR, "u8", "--learner", "auto", "--store", "states"))
+    # the goal table (format 1.3): mdpm_rt_open accepts every edit below but
+    # the first; mdpm_rt_goals_open refuses all but the ok-goals-fig1 ones
+    glo = u32(gb, sec(10, 8))
+    gt = glo + (u32(gb, sec(10, 12)) + 7) // 8 * 8  # the table's head
+    files["ok-goals-fig1-f32.bin"] = gb
+    files["ok-goals-corridor-states-u8.bin"] = compile_model(
         mdpm, CORRIDOR, "u8", "--learner", "auto", "--store", "states")
+    goals_evil = {
+        "err12-goals-word-2.bin": lambda b: put32(b, glo + 28, 2),
+        "ok-goals-bad-eps-0.bin": lambda b: put32(b, gt, 0),
+        "ok-goals-bad-eps-1.bin": lambda b: put32(b, gt, 0x3F800000),
+        "ok-goals-bad-eps-nan.bin": lambda b: put32(b, gt, 0x7FC00000),
+        "ok-goals-bad-reserved.bin": lambda b: put32(b, gt + 4, 1),
+        "ok-goals-bad-empty-row.bin": lambda b: b.__setitem__(gt + 8, b[gt + 8] & 0xF0),
+        "ok-goals-bad-padding.bin": lambda b: b.__setitem__(len(b) - 1, 0x5A),
+        "ok-goals-bad-truncated.bin": lambda b: (b.__delitem__(slice(len(b) - 8, len(b))), put32(b, 24, len(b))),
+        "ok-goals-bad-word-0.bin": lambda b: put32(b, glo + 28, 0),
+    }
+    for name, fn in goals_evil.items():
+        files[name] = edit(fn, src=gb)
     lo, ll = u32(lb, sec(10, 8)), u32(lb, sec(10, 12))
     hops = lo + 32 + 16 * u32(lb, lo)
     learner_evil = {
