@@ -136,7 +136,7 @@ done
 vg 2 "unknown command" frobnicate
 vg 2 "usage error" compile "$EX/fig1.mdp" -o "$T/x.mdpm" --gamma abc
 vg 1 "missing model" compile "$T/none.mdp" -o "$T/x.mdpm"
-vg 1 "output into a missing directory" compile "$EX/fig1.mdp" -o "$T/no/dir.mdpm" --quiet
+vg 2 "output into a missing directory" compile "$EX/fig1.mdp" -o "$T/no/dir.mdpm" --quiet
 vg 2 "bad ground file" compile "$root/tests/data/models/corridor.mdp" -o "$T/x.mdpm" \
     --ground "$T/missing.tsv" --quiet
 for f in "$C"/model/err3-*.mdp "$C"/model/err21-*.mdp; do

@@ -208,7 +208,53 @@ expect 0 "compile --solver pi" "$MDPM" compile "$EX/fig1.mdp" -o "$T/pi.mdpm" --
 expect 1 "-o /dev/full" "$MDPM" compile "$EX/fig1.mdp" -o /dev/full --quiet
 grep -q "No space" "$T/err" && ok "/dev/full reason" || bad "/dev/full reason"
 [ -c /dev/full ] && ok "/dev/full still a device" || bad "/dev/full still a device"
-expect 1 "-o into a missing directory" "$MDPM" compile "$EX/fig1.mdp" -o "$T/no/such/dir.mdpm" --quiet
+# an output that cannot be written fails before any work (exit 2, the error
+# and the hint, nothing else: no discount note, no progress, no summary)
+outerr() { # outerr NAME PATTERN CMD...: exit 2, the two lines, PATTERN in the first
+    name=$1 pat=$2
+    shift 2
+    expect 2 "$name" "$@"
+    [ "$(wc -l <"$T/err")" -eq 2 ] && grep -q -- "$pat" "$T/err" && grep -q "^Try 'mdpm .* --help'.$" "$T/err" \
+        && ok "$name: said before any work" || bad "$name: said before any work"
+}
+outerr "-o into a missing directory" "-o $T/no/such/dir.mdpm: directory $T/no/such: does not exist" \
+    "$MDPM" compile "$EX/grid8.mdp" -o "$T/no/such/dir.mdpm" --solver reference
+outerr "-o /nonexist/x.mdpm" "directory /nonexist: does not exist" "$MDPM" compile "$EX/grid8.mdp" -o /nonexist/x.mdpm
+mkdir "$T/odir"
+outerr "-o DIR" "-o $T/odir: is a directory" "$MDPM" compile "$EX/grid8.mdp" -o "$T/odir"
+outerr "-o DIR/" "is a directory" "$MDPM" compile "$EX/grid8.mdp" -o "$T/odir/"
+outerr "-o under a file" "is not a directory" "$MDPM" compile "$EX/grid8.mdp" -o "$T/in.mdp/x.mdpm"
+outerr "--checkpoint into a missing directory" "--checkpoint $T/no/ck: directory $T/no: does not exist" \
+    "$MDPM" compile "$EX/grid8.mdp" -o "$T/ok.mdpm" --checkpoint "$T/no/ck"
+outerr "export-c -o DIR" "-o $T/odir: is a directory" "$MDPM" export-c "$T/fig1.mdpm" -o "$T/odir"
+outerr "convert -o missing dir" "does not exist" "$MDPM" convert "$T/fig1.mdpm" -o "$T/no/x" --store pairs
+outerr "gen -o missing dir" "does not exist" "$MDPM" gen grid --width 2 --height 2 -o "$T/no/x.mdp"
+outerr "classify --svg DIR" "--svg $T/odir: is a directory" "$MDPM" classify "$T/fig1.mdpm" /dev/null --layout 3x1 --svg "$T/odir"
+outerr "score --svg missing dir" "does not exist" "$MDPM" score "$EX/grid.mdp" /dev/null --layout 4x4 --svg "$T/no/p.svg"
+if [ "$(id -u)" -ne 0 ]; then
+    mkdir "$T/ro" && chmod 555 "$T/ro"
+    outerr "-o in an unwritable directory" "cannot write in directory" "$MDPM" compile "$EX/grid8.mdp" -o "$T/ro/x.mdpm"
+    chmod 755 "$T/ro"
+fi
+[ -e "$T/no" ] || [ -e "$T/ok.mdpm" ] || [ -n "$(ls -A "$T/odir")" ] && bad "no output when refused up front" || ok "no output when refused up front"
+# experiment --out: at most the last component is created, and an
+# experiment that is interrupted or writes nothing leaves no empty directory
+outerr "experiment --out missing parents" "directory $T/no/dir does not exist (only the last component is created)" \
+    "$MDPM" experiment table1 --quick --out "$T/no/dir/xp"
+[ -e "$T/no" ] && bad "experiment --out created no parents" || ok "experiment --out created no parents"
+outerr "experiment --out a file" "exists and is not a directory" "$MDPM" experiment table1 --quick --out "$T/in.mdp"
+expect 2 "experiment unknown NAME with a new --out" "$MDPM" experiment bogus --out "$T/xnew"
+[ -e "$T/xnew" ] && bad "no --out directory left by an unknown NAME" || ok "no --out directory left by an unknown NAME"
+for sig in INT TERM; do
+    "$MDPM" experiment fig4 --quick --jobs 1 --no-plot --quiet --out "$T/xint" 2>"$T/err" &
+    pid=$!
+    sleep 1
+    kill -$sig $pid
+    wait $pid
+    st=$?
+    [ $st -eq 130 ] || [ $st -eq 143 ] && ok "experiment SIG$sig exits $st" || bad "experiment SIG$sig exits $st"
+    [ -e "$T/xint" ] && bad "interrupted experiment leaves no empty --out (SIG$sig)" || ok "interrupted experiment leaves no empty --out (SIG$sig)"
+done
 
 # --- GLPK giving up (fault injection: a simplex iteration limit) is an error
 # naming the pair, exit 1, no output -- never an abort or GLPK's own output
@@ -352,6 +398,19 @@ expect 0 "classify --layout" "$MDPM" classify "$T/grid.mdpm" "$T/grid.demo" --la
 [ "$(wc -l <"$T/out")" -eq 4 ] && [ "$(grep -o '\[' "$T/out" | wc -l)" -eq 3 ] && ok "layout: 4 rows, 3 demonstrated" || bad "layout: 4 rows, 3 demonstrated"
 head -c 5 "$T/p.svg" | grep -q "<?xml" && [ "$(grep -c '<rect' "$T/p.svg")" -eq 16 ] && ok "svg: 16 cells" || bad "svg: 16 cells"
 expect 2 "layout too small" "$MDPM" classify "$T/grid.mdpm" "$T/grid.demo" --layout 3x3
+grep -q "^mdpm classify: --layout 3x3 has 9 cells, but the metric has 16 states$" "$T/err" && ok "layout too small: the counts" || bad "layout too small: the counts"
+"$MDPM" gen grid --width 11 --height 2 -o "$T/g22.mdp"
+for c in solve "score:$T/pol"; do
+    expect 2 "$c --layout 5x5 on 22 states" "$MDPM" ${c%%:*} "$T/g22.mdp" $(case $c in score:*) echo "${c#*:}" ;; esac) --layout 5x5
+    grep -q "^mdpm ${c%%:*}: --layout 5x5 has 25 cells, but the model has 22 states$" "$T/err" && [ ! -s "$T/out" ] \
+        && ok "${c%%:*} --layout 5x5 on 22 states: the counts, nothing printed" || bad "${c%%:*} --layout 5x5 on 22 states: the counts, nothing printed"
+done
+expect 2 "classify --layout 8x3 on 16 states" "$MDPM" classify "$T/grid.mdpm" "$T/grid.demo" --layout 8x3
+# the layout is checked before the solve (no "solved" line)
+expect 2 "solve --layout 4x4x" "$MDPM" solve "$EX/grid.mdp" --layout 4x4x
+grep -q "solved" "$T/err" && bad "solve --layout checked before the solve" || ok "solve --layout checked before the solve"
+expect 2 "solve --layout 5x5 on 16 states" "$MDPM" solve "$EX/grid.mdp" --layout 5x5
+grep -q "solved" "$T/err" && bad "solve --layout counts checked before the solve" || ok "solve --layout counts checked before the solve"
 expect 0 "score --layout" "$MDPM" score "$EX/grid.mdp" "$T/pol" --layout 4x4
 expect 0 "solve --layout" "$MDPM" solve "$EX/grid.mdp" --layout 4x4
 [ "$(sed -n 4p "$T/out")" = " $(printf '\342\206\222')  $(printf '\342\206\222')  $(printf '\342\206\222')  $(printf '\342\206\221') " ] && ok "solve --layout: the last row goes right to the goal" || bad "solve --layout: the last row goes right to the goal"

@@ -6,6 +6,7 @@
 #include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
+#include <unistd.h>
 
 #include "cli.h"
 
@@ -153,6 +154,45 @@ void cli_refuse_same_file(const char *cmd, const char *out, int n, const char *c
                 cli_esc(out), cli_esc(inputs[i]));
         exit(EXIT_USAGE);
     }
+}
+
+/* The directory part of `path` into dir ("." when it has none). */
+static void dir_of(const char *path, char *dir, size_t cap)
+{
+    const char *sl = strrchr(path, '/');
+    if (!sl)
+        snprintf(dir, cap, ".");
+    else if (sl == path)
+        snprintf(dir, cap, "/");
+    else
+        snprintf(dir, cap, "%.*s", (int)(sl - path), path);
+}
+
+void cli_check_output(const char *cmd, const char *what, const char *out)
+{
+    if (!out || !strcmp(out, "-"))
+        return;
+    struct stat st;
+    char dir[4096];
+    if (!*out)
+        cli_usage_error(cmd, "%s: an empty file name", what);
+    if (stat(out, &st) == 0 && S_ISDIR(st.st_mode))
+        cli_usage_error(cmd, "%s %s: is a directory", what, out);
+    if (out[strlen(out) - 1] == '/')
+        cli_usage_error(cmd, "%s %s: names a directory (ends in '/')", what, out);
+    if (stat(out, &st) == 0 && !S_ISREG(st.st_mode)) { /* a device such as /dev/full: written in place */
+        if (access(out, W_OK) != 0)
+            cli_usage_error(cmd, "%s %s: %s", what, out, strerror(errno));
+        return;
+    }
+    dir_of(out, dir, sizeof dir);
+    if (stat(dir, &st) != 0)
+        cli_usage_error(cmd, "%s %s: directory %s: %s", what, out, dir,
+                        errno == ENOENT ? "does not exist" : strerror(errno));
+    if (!S_ISDIR(st.st_mode))
+        cli_usage_error(cmd, "%s %s: %s is not a directory", what, out, dir);
+    if (access(dir, W_OK | X_OK) != 0)
+        cli_usage_error(cmd, "%s %s: cannot write in directory %s: %s", what, out, dir, strerror(errno));
 }
 
 const char *cli_shell_line(int argc, char **argv)

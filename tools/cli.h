@@ -82,6 +82,16 @@ const char *cli_c_comment(const char *s);
  */
 void cli_refuse_same_file(const char *cmd, const char *out, int n, const char *const *inputs);
 
+/*
+ * An output path is checked right after the options are parsed, before any
+ * work: exit 2 with "mdpm CMD: WHAT OUT: reason" when OUT is a directory,
+ * when its directory does not exist or is not a directory, or when that
+ * directory (or an existing OUT that is not a regular file, such as
+ * /dev/full) cannot be written.  NULL and "-" (stdout) pass.  `what` names
+ * the option ("-o", "--svg", "--checkpoint").
+ */
+void cli_check_output(const char *cmd, const char *what, const char *out);
+
 /* The arguments as one shell command line, each quoted when needed (for
  * "run this to continue" hints).  Returns a static buffer. */
 const char *cli_shell_line(int argc, char **argv);

@@ -278,6 +278,9 @@ void compile_parse(compile_args *ca, int argc, char **argv, const char *head)
     const char *inputs[] = {model_path, file_ground ? ground : NULL, out_path};
     cli_refuse_same_file("compile", out_path, 2, inputs);
     cli_refuse_same_file("compile", o.checkpoint_path, 3, inputs);
+    /* before any work: a compile of hours must not fail at its end */
+    cli_check_output("compile", "-o", out_path);
+    cli_check_output("compile", "--checkpoint", o.checkpoint_path);
     ca->model_path = model_path, ca->out_path = out_path, ca->ground = ground;
     ca->quiet = quiet, ca->precision = precision, ca->names = names, ca->store = store;
     ca->gamma_given = gamma_given;

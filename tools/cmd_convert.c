@@ -71,6 +71,7 @@ int cmd_convert(int argc, char **argv)
         /* nothing the user gave is overwritten: not IN, the model or the ground */
         const char *inputs[] = {in, model_path, ground};
         cli_refuse_same_file("convert", out, 3, inputs);
+        cli_check_output("convert", "-o", out);
     }
 
     cli_metric cm;

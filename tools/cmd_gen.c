@@ -101,6 +101,7 @@ int cmd_gen(int argc, char **argv)
         else
             cli_usage_error("gen", "unknown option %s for 'gen %s'", opt, kind);
     }
+    cli_check_output("gen", "-o", out);
     if (!strcmp(kind, "grid") && (w == 0 || h == 0))
         cli_usage_error("gen", "grid needs --width and --height (>= 1)");
     mdpm_ctx *ctx = mdpm_ctx_new(NULL, NULL);

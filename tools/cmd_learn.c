@@ -164,12 +164,17 @@ static void parse_learn(const char *cmd, const char *help, int argc, char **argv
         cli_usage_error(cmd, "need METRIC and DEMO");
     if (la->svg && !la->layout)
         cli_usage_error(cmd, "--svg needs --layout COLSxROWS");
+    if (la->layout) {
+        uint32_t c, r;
+        layout_parse(cmd, la->layout, 0, &c, &r);
+    }
     if (!strcmp(la->metric, "-") && !strcmp(la->demo, "-"))
         cli_usage_error(cmd, "standard input named twice (METRIC and DEMO)");
     {
         /* nothing the user gave is overwritten */
         const char *inputs[] = {la->metric, la->demo};
         cli_refuse_same_file(cmd, la->svg, 2, inputs);
+        cli_check_output(cmd, "--svg", la->svg);
     }
 }
 
@@ -179,6 +184,10 @@ static int load_learn(const char *cmd, mdpm_ctx *ctx, learn_args *la, uint8_t **
 {
     if (cli_open_metric(ctx, la->metric, buf, len, v))
         return EXIT_FAIL;
+    if (la->layout) {
+        uint32_t c, r;
+        layout_parse(cmd, la->layout, v->n_states, &c, &r);
+    }
     int rc = mdpm_demo_alloc(ctx, v, d);
     if (!rc)
         rc = mdpm_demo_load(ctx, la->demo, v, d);
@@ -508,6 +517,7 @@ int cmd_export_c(int argc, char **argv)
     if (!path)
         cli_usage_error("export-c", "no METRIC given");
     cli_refuse_same_file("export-c", out, 1, &path);
+    cli_check_output("export-c", "-o", out);
     char ident[128];
     if (!name) {
         const char *b = strrchr(path, '/');

@@ -206,11 +206,15 @@ int cmd_score(int argc, char **argv)
         cli_usage_error("score", "need MODEL and POLICY");
     if (svg && !layout)
         cli_usage_error("score", "--svg needs --layout COLSxROWS");
+    uint32_t cols = 0, rows = 0;
+    if (layout)
+        layout_parse("score", layout, 0, &cols, &rows);
     if (!strcmp(policy, "-") && demo && !strcmp(demo, "-"))
         cli_usage_error("score", "standard input named twice (POLICY and --demo)");
     {
         const char *inputs[] = {model, policy, demo};
         cli_refuse_same_file("score", svg, 3, inputs);
+        cli_check_output("score", "--svg", svg);
     }
     mdpm_ctx *ctx = mdpm_ctx_new(NULL, NULL);
     if (!ctx)
@@ -222,7 +226,7 @@ int cmd_score(int argc, char **argv)
         mdpm_ctx_free(ctx);
         return rc == MDPM_ERR_IO || rc == MDPM_ERR_NOMEM ? EXIT_FAIL : EXIT_USAGE;
     }
-    uint32_t n = mdl->n_states, m = mdl->n_actions, cols = 0, rows = 0;
+    uint32_t n = mdl->n_states, m = mdl->n_actions;
     size_t N = (size_t)n * m;
     if (layout)
         layout_parse("score", layout, n, &cols, &rows);

@@ -2,6 +2,9 @@
  * harness of experiments/ (docs/experiments.md) behind the tool's options. */
 #define _POSIX_C_SOURCE 200809L
 #include <errno.h>
+#include <signal.h>
+#include <sys/stat.h>
+#include <unistd.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -117,13 +120,17 @@ static int arg_reward(cli_args *a, const char *v)
 /* the model and the reward to solve it with (pairs) */
 static int load_truth(const char *cmd, mdpm_ctx *ctx, const char *path, const mdpm_parse_opts *po,
                       int reward, uint64_t seed, double gamma, int gamma_given, int use_discount,
-                      double tol, double tie,
+                      double tol, double tie, const char *layout,
                       mdpm_model **mdl, xp_mdp *x, double **Q, double **V, uint8_t **opt)
 {
     int rc = mdpm_model_load(ctx, path, po, mdl);
     if (rc) {
         mdpm_diag_print(ctx, stderr);
         return rc == MDPM_ERR_IO || rc == MDPM_ERR_NOMEM ? EXIT_FAIL : EXIT_USAGE;
+    }
+    if (layout) { /* the counts, before the solve */
+        uint32_t c, r;
+        layout_parse(cmd, layout, (*mdl)->n_states, &c, &r);
     }
     const char *why = gamma_given ? "--gamma" : "the default";
     if (use_discount && !gamma_given && (*mdl)->has_discount) {
@@ -270,6 +277,10 @@ static int cmd_solve_demo(int demo, int argc, char **argv)
         cli_usage_error(cmd, "no MODEL given");
     if (demo && (frac > 0) == (count > 0))
         cli_usage_error(cmd, "give exactly one of --fraction and --count");
+    if (layout) {
+        uint32_t c, r;
+        layout_parse(cmd, layout, 0, &c, &r);
+    }
     mdpm_ctx *ctx = mdpm_ctx_new(NULL, NULL);
     if (!ctx) {
         cli_error(cmd, "out of memory");
@@ -282,7 +293,7 @@ static int cmd_solve_demo(int demo, int argc, char **argv)
     uint8_t *opt_set = NULL;
     /* demo labels with the harness's fixed gamma: its demonstrations are
      * those of docs/experiments.md, whatever the model's discount */
-    int rc = load_truth(cmd, ctx, path, &po, reward, seed, gamma, gamma_given, !demo, tol, tie, &mdl, &x,
+    int rc = load_truth(cmd, ctx, path, &po, reward, seed, gamma, gamma_given, !demo, tol, tie, layout, &mdl, &x,
                         &Q, &V, &opt_set);
     if (!rc) {
         uint32_t n = mdl->n_states, m = mdl->n_actions;
@@ -339,6 +350,66 @@ static int cmd_solve_demo(int demo, int argc, char **argv)
 
 int cmd_solve(int argc, char **argv) { return cmd_solve_demo(0, argc, argv); }
 int cmd_demo(int argc, char **argv) { return cmd_solve_demo(1, argc, argv); }
+
+/* --out DIR when this run created it: removed on an interruption, and at
+ * the end, when the run wrote nothing into it (rmdir removes only an empty
+ * directory; both calls are async-signal-safe). */
+static char xp_made[4096];
+
+static void xp_on_signal(int sig)
+{
+    if (xp_made[0])
+        rmdir(xp_made);
+    signal(sig, SIG_DFL);
+    raise(sig);
+}
+
+/* --out DIR before any work: an existing writable directory, or one whose
+ * parent exists (only the last component is created, as mkdir does). */
+static void xp_out_dir(const char *dir)
+{
+    struct stat st;
+    size_t n = strlen(dir);
+    while (n > 1 && dir[n - 1] == '/')
+        n--;
+    if (n == 0 || n >= sizeof xp_made)
+        cli_usage_error("experiment", "--out '%s': not a usable directory name", dir);
+    if (stat(dir, &st) == 0) {
+        if (!S_ISDIR(st.st_mode))
+            cli_usage_error("experiment", "--out %s: exists and is not a directory", dir);
+        if (access(dir, W_OK | X_OK) != 0)
+            cli_usage_error("experiment", "--out %s: cannot write in it: %s", dir, strerror(errno));
+        return;
+    }
+    char parent[4096];
+    const char *sl = NULL;
+    for (size_t i = 0; i < n; i++)
+        sl = dir[i] == '/' ? dir + i : sl;
+    if (!sl)
+        snprintf(parent, sizeof parent, ".");
+    else if (sl == dir)
+        snprintf(parent, sizeof parent, "/");
+    else
+        snprintf(parent, sizeof parent, "%.*s", (int)(sl - dir), dir);
+    if (stat(parent, &st) != 0 || !S_ISDIR(st.st_mode))
+        cli_usage_error("experiment", "--out %s: directory %s does not exist (only the last component "
+                        "is created)", dir, parent);
+    if (access(parent, W_OK | X_OK) != 0)
+        cli_usage_error("experiment", "--out %s: cannot create it in %s: %s", dir, parent, strerror(errno));
+    memcpy(xp_made, dir, n);
+    xp_made[n] = 0;
+    struct sigaction sa;
+    memset(&sa, 0, sizeof sa);
+    sa.sa_handler = xp_on_signal;
+    sigemptyset(&sa.sa_mask);
+    sigaction(SIGINT, &sa, NULL);
+    sigaction(SIGTERM, &sa, NULL);
+    sigaction(SIGHUP, &sa, NULL);
+    if (mkdir(xp_made, 0777) != 0) {
+        fprintf(stderr, "mdpm experiment: cannot create %s: %s\n", cli_esc(xp_made), strerror(errno));
+        exit(EXIT_FAIL);
+    }
+}
 
 int cmd_experiment(int argc, char **argv)
 {
@@ -438,7 +509,10 @@ int cmd_experiment(int argc, char **argv)
             cli_refuse_same_file("experiment", p, o.demo_path ? 2 : 1, in);
         }
     }
+    xp_out_dir(o.out_dir);
     int rc = xp_experiment(name, &o);
+    if (xp_made[0] && rmdir(xp_made) == 0 && !rc)
+        fprintf(stderr, "mdpm experiment: nothing written; %s removed\n", cli_esc(xp_made));
     if (rc == MDPM_ERR_INVAL) {
         fprintf(stderr, "Try 'mdpm experiment --help'.\n");
         return EXIT_USAGE;

@@ -20,9 +20,9 @@ void layout_parse(const char *cmd, const char *s, uint32_t n_states, uint32_t *c
     }
     if (!ok || c < 1 || r < 1 || c > 4096 || r > 4096)
         cli_usage_error(cmd, "--layout must be COLSxROWS with 1..4096 each, got '%s'", s);
-    if ((uint64_t)c * r < n_states)
-        cli_usage_error(cmd, "--layout %lux%lu has %lu cells, fewer than the %u states", c, r, c * r,
-                        n_states);
+    if (n_states && (uint64_t)c * r != n_states)
+        cli_usage_error(cmd, "--layout %lux%lu has %lu cells, but the %s has %u state%s", c, r, c * r,
+                        strcmp(cmd, "classify") ? "model" : "metric", n_states, n_states == 1 ? "" : "s");
     *cols = (uint32_t)c;
     *rows = (uint32_t)r;
 }

@@ -21,8 +21,9 @@ typedef struct layout_policy {
     const double *top;
 } layout_policy;
 
-/* Parse COLSxROWS (both >= 1, cols * rows >= n_states, at most 4096 cells
- * per side); on failure print a usage error for `cmd` and exit 2. */
+/* Parse COLSxROWS (both >= 1, at most 4096 cells per side, and cols * rows
+ * = n_states unless n_states is 0: the syntax only, checked right after the
+ * options); on failure print a usage error for `cmd` and exit 2. */
 void layout_parse(const char *cmd, const char *s, uint32_t n_states, uint32_t *cols,
                   uint32_t *rows);
 
