@@ -430,6 +430,53 @@ expect 0 "export-c" "$MDPM" export-c "$T/fig1.mdpm"
 grep -q "FIG1_LEN $size" "$T/out" && ok "export-c length macro" || bad "export-c length macro"
 expect 1 "export-c refuses a corrupt file" "$MDPM" export-c "$T/flip.mdpm"
 expect 2 "export-c bad --name" "$MDPM" export-c "$T/fig1.mdpm" --name 9lives
+# keywords and reserved names would not compile: refused, nothing written
+for n in int _Bool while _Static_assert restrict _x __y _Z; do
+    expect 2 "export-c --name $n refused" "$MDPM" export-c "$T/fig1.mdpm" --name $n -o "$T/kw.h"
+    grep -q "^mdpm export-c: --name must be a C identifier that is not a keyword or reserved, got '$n'" "$T/err" && [ ! -e "$T/kw.h" ] \
+        && ok "export-c --name $n: said, nothing written" || bad "export-c --name $n: said, nothing written"
+done
+# a header: included from two translation units (and twice in one) it
+# compiles without a warning and links; the array opens with the runtime
+cp "$T/fig1.mdpm" "$T/int.mdpm"
+expect 0 "export-c of int.mdpm (default name)" "$MDPM" export-c "$T/int.mdpm" -o "$T/int_metric.h"
+grep -q "^} m_int MDPM_EXPORT_UNUSED = {{" "$T/int_metric.h" && ok "export-c: a keyword base name becomes m_int" || bad "export-c: a keyword base name becomes m_int"
+expect 0 "export-c --name fig1 -o" "$MDPM" export-c "$T/fig1.mdpm" --name fig1 -o "$T/fig1_metric.h"
+CC=${CC:-cc}
+rtlib=$(find "$(dirname "$MDPM")/../lib/rt" -name 'libmdpm_rt.a' 2>/dev/null | head -n 1)
+if command -v "$CC" >/dev/null 2>&1 && [ -n "$rtlib" ]; then
+    mkdir "$T/tu"
+    cat >"$T/tu/a.c" <<'C'
+#include "fig1_metric.h"
+#include "fig1_metric.h"
+#include "int_metric.h"
+int first_byte(void) { return fig1.bytes[0]; }
+C
+    cat >"$T/tu/b.c" <<'C'
+#include <stdint.h>
+#include "mdpm/mdpm_rt.h"
+#include "fig1_metric.h"
+int first_byte(void);
+int main(void)
+{
+    mdpm_rt_metric m;
+    if (first_byte() != fig1.bytes[0] || sizeof fig1.bytes != FIG1_LEN || (uintptr_t)fig1.bytes % 8)
+        return 1;
+    return mdpm_rt_open(&m, fig1.bytes, FIG1_LEN) == 0 && m.n_states == 3 ? 0 : 2;
+}
+C
+    # the runtime's real type (mdpm_rt.h: the open function's symbol names it)
+    rtdef=
+    nm "$rtlib" 2>/dev/null | grep -q "T mdpm_rt_open_f64" && rtdef=-DMDPM_RT_DOUBLE=1
+    if "$CC" -std=c99 -Wall -Wextra -pedantic -Werror $rtdef -I"$T" -I"$EX/../include" \
+            -o "$T/tu/two" "$T/tu/a.c" "$T/tu/b.c" "$rtlib" >"$T/err" 2>&1 && "$T/tu/two"; then
+        ok "export-c header: two translation units compile (-Wall -Werror), link and open"
+    else
+        bad "export-c header: two translation units compile (-Wall -Werror), link and open"
+    fi
+else
+    ok "(no C compiler or no libmdpm_rt.a: the two-translation-unit test is skipped)"
+fi
 
 # --- an interrupted compile with a checkpoint says how to continue, and
 # the command it prints does (quoted for a shell: the path has a space)
