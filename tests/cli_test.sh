@@ -49,6 +49,51 @@ expect 2 "bad precision" "$MDPM" compile "$EX/fig1.mdp" -o "$T/x" --precision f1
 expect 2 "dump needs a mode" "$MDPM" dump "$T/x"
 [ -e "$T/x" ] && bad "no output after usage errors" || ok "no output after usage errors"
 
+# --- claims that must be true (issue 24)
+# --version: the formats it reads and writes (formats/mdpm-metric.md)
+"$MDPM" --version >"$T/out" 2>&1
+grep -qx "mdpm [0-9.]* (reads metric file formats 1.0-1.2; writes 1.2 with the default learner, compile's default; without one 1.1 for a states store or --solver pi, else 1.0)" "$T/out" \
+    && ok "--version names the formats read and written" || bad "--version names the formats read and written ($(cat "$T/out"))"
+expect 0 "mdpm help help" "$MDPM" help help
+grep -q "^usage: mdpm COMMAND" "$T/out" && [ ! -s "$T/err" ] && ok "help help prints the command list" || bad "help help prints the command list"
+# gen's limits are the real ones, with the hint
+expect 2 "gen grid 100000x100000" "$MDPM" gen grid --width 100000 --height 100000
+grep -q "^mdpm gen: grid: need width, height >= 1, slip in \[0,1\] and width x height <= 23170 cells (states^2 x 4 actions <= 2^31 transition entries); got 100000 x 100000, slip 0$" "$T/err" \
+    && grep -q "^Try 'mdpm gen --help'.$" "$T/err" && ok "gen grid: the real limit and the hint" || bad "gen grid: the real limit and the hint"
+expect 2 "gen grid 200x200" "$MDPM" gen grid --width 200 --height 200
+grep -q "40000 states x 4 actions (the limit: states^2 x actions <= 2^31 transition entries)" "$T/err" && grep -q "^Try " "$T/err" \
+    && ok "gen grid 200x200: the limit said" || bad "gen grid 200x200: the limit said"
+# one spelling of "unknown option", the same for every command
+for c in "compile $EX/fig1.mdp -o $T/x" "convert $T/x" "classify $T/x $T/y" "query $T/x $T/y" "score $T/x $T/y" "gen random" "export-c $T/x" "experiment table1"; do
+    expect 2 "${c%% *} --zap" "$MDPM" $c --zap
+    [ "$(head -n 1 "$T/err")" = "mdpm ${c%% *}: unknown option --zap" ] && ok "${c%% *}: unknown option --zap, unquoted" || bad "${c%% *}: unknown option --zap, unquoted ($(head -n 1 "$T/err"))"
+done
+# single-valued options given twice are refused, whatever the spelling
+for c in "classify:--sigma 1 --sigma 2" "classify:--alpha=1 --alpha 2" "query:--top 1 --top=2" "compile:-o $T/a --output $T/b" "solve:--gamma 0.5 --gamma 0.6" "gen:--seed 1 --seed 2"; do
+    cmd=${c%%:*} args=${c#*:}
+    case $cmd in
+        classify | query) set -- "$T/fig1.mdpm" "$T/fig1.demo" ;;
+        compile | solve) set -- "$EX/fig1.mdp" ;;
+        gen) set -- random ;;
+    esac
+    printf 's1 c\n' >"$T/fig1.demo"
+    expect 2 "$cmd $args" "$MDPM" $cmd "$@" $args
+    grep -q "^mdpm $cmd: .* given twice$" "$T/err" && [ ! -s "$T/out" ] && [ ! -e "$T/a" ] && [ ! -e "$T/b" ] \
+        && ok "$cmd: $args refused as given twice" || bad "$cmd: $args refused as given twice"
+done
+grep -q "^mdpm gen: --seed given twice$" "$T/err" && ok "the message names the option" || bad "the message names the option"
+# mdpm-mpi compile --help offers only what it runs (no --solver pi, no learner)
+MPI_BIN=$(dirname "$MDPM")/mpi/mdpm-mpi
+if [ -x "$MPI_BIN" ]; then
+    "$MPI_BIN" compile --help >"$T/out" 2>&1
+    st=$?
+    [ $st -eq 0 ] && grep -q "pi does not run over ranks" "$T/out" && ! grep -q "or pi (policy iteration" "$T/out" \
+        && grep -q "accepted and ignored" "$T/out" && ok "mdpm-mpi compile --help: no --solver pi offered" || bad "mdpm-mpi compile --help: no --solver pi offered"
+    "$MDPM" compile --help | grep -q "or pi (policy iteration" && ok "mdpm compile --help still offers pi" || bad "mdpm compile --help still offers pi"
+else
+    ok "(mdpm-mpi not built: its --help is not tested)"
+fi
+
 # --- fig1 by hand: d*(s1,s2) = 1 - gamma, the rest 1
 expect 0 "compile fig1" "$MDPM" compile "$EX/fig1.mdp" -o "$T/fig1.mdpm" --precision f32 --tol 1e-9 --quiet --gamma 0.9
 [ -s "$T/err" ] && bad "--quiet prints nothing" || ok "--quiet prints nothing"
@@ -335,6 +380,11 @@ expect 0 "query fig1 variance" "$MDPM" query "$T/fig1.mdpm" "$T/fig1.demo" --sig
 grep -qx "s2" "$T/out" && ok "variance skips the absorbing s3" || bad "variance skips the absorbing s3"
 expect 0 "query --top 3" "$MDPM" query "$T/fig1.mdpm" "$T/fig1.demo" --sigma 0.1 --top 3
 [ "$(cut -f1 "$T/out" | tr '\n' ' ')" = "1 " ] && ok "query --top lists only eligible states" || bad "query --top lists only eligible states"
+for k in 0 99999999999 -1 x; do
+    expect 2 "query --top $k" "$MDPM" query "$T/fig1.mdpm" "$T/fig1.demo" --sigma 0.1 --top "$k"
+    grep -q "^mdpm query: option '--top' needs a whole number from 1 to 4294967295, got '$k'$" "$T/err" && [ ! -s "$T/out" ] \
+        && ok "query --top $k: the bad-number message" || bad "query --top $k: the bad-number message"
+done
 expect 0 "query an empty demo without --sigma" "$MDPM" query "$T/fig1.mdpm" /dev/null
 grep -qx "[01]" "$T/out" && ok "query from nothing asks s1 or s2" || bad "query from nothing asks s1 or s2"
 # ties are ties: one sample at a tiny sigma reaches nothing; uniform rows print '?',
@@ -477,6 +527,46 @@ C
 else
     ok "(no C compiler or no libmdpm_rt.a: the two-translation-unit test is skipped)"
 fi
+
+# plurals: one state, one action, one iteration
+printf 'states: 1\nactions: go\nT: go : 0 : 0 1.0\nR: go : 0 : * : * 1\n' >"$T/one.mdp"
+expect 0 "compile a one-state model" "$MDPM" compile "$T/one.mdp" -o "$T/one.mdpm"
+grep -q "wrote .*: 1 state, 1 action, [0-9]* iteration" "$T/err" && ! grep -q "1 states\|1 actions\|1 iterations\|1 LPs" "$T/err" \
+    && ok "compile summary: singular for one" || bad "compile summary: singular for one ($(tail -n 1 "$T/err"))"
+"$MDPM" inspect "$T/one.mdpm" >"$T/out"
+grep -q "^model: *1 state, 1 action, 1 state-action pair " "$T/out" && ok "inspect: singular for one" || bad "inspect: singular for one"
+"$MDPM" verify "$T/one.mdpm" >"$T/out"
+grep -q "1 state, 1 action," "$T/out" && ok "verify: singular for one" || bad "verify: singular for one"
+"$MDPM" demo "$T/one.mdp" --count 1 >"$T/out" 2>"$T/err"
+grep -q "^# mdpm demo .*: 1 state, " "$T/out" && grep -q "solved 1 state x 1 action," "$T/err" && ok "demo and solve: singular for one" || bad "demo and solve: singular for one"
+# demo --count above the state count: every state once, with a warning
+"$MDPM" gen grid --width 3 --height 3 -o "$T/g9.mdp"
+expect 0 "demo --count 100 on 9 states" "$MDPM" demo "$T/g9.mdp" --count 100 --reward goal
+[ "$(grep -vc '^#' "$T/out")" -eq 9 ] && grep -q "^mdpm demo: warning: --count 100 is more than the model's 9 states: each is demonstrated once$" "$T/err" \
+    && ok "demo --count 100: 9 samples and a warning" || bad "demo --count 100: 9 samples and a warning"
+"$MDPM" demo "$T/g9.mdp" --count 9 --reward goal >/dev/null 2>"$T/err"
+grep -q warning "$T/err" && bad "demo --count 9: no warning" || ok "demo --count 9: no warning"
+# --layout: actions that would share a first letter get distinct glyphs and a legend
+sed -e 's/north/grab/g; s/south/give/g' "$EX/grid.mdp" >"$T/gg.mdp"
+expect 0 "solve --layout, grab and give" "$MDPM" solve "$T/gg.mdp" --layout 4x4
+[ "$(sed -n 5p "$T/out")" = "legend: g grab, i give, $(printf '\342\206\222') east, $(printf '\342\206\220') west" ] && grep -q " i " "$T/out" \
+    && ok "layout: grab g, give i, and a legend" || bad "layout: grab g, give i, and a legend ($(sed -n 5p "$T/out"))"
+"$MDPM" solve "$EX/grid.mdp" --layout 4x4 >"$T/out" 2>/dev/null
+grep -q legend "$T/out" && bad "layout: no legend when glyphs are distinct" || ok "layout: no legend when glyphs are distinct"
+# a byte-order mark and bidirectional controls in names are escaped like controls
+for cp in "\357\273\277:\\xef\\xbb\\xbf" "\342\200\256:\\xe2\\x80\\xae" "\342\201\246:\\xe2\\x81\\xa6" "\342\201\251:\\xe2\\x81\\xa9" \
+    "\342\200\216:\\xe2\\x80\\x8e" "\342\200\217:\\xe2\\x80\\x8f" "\330\234:\\xd8\\x9c" "\342\200\252:\\xe2\\x80\\xaa" "\342\200\255:\\xe2\\x80\\xad"; do
+    raw=$(printf "${cp%%:*}") esc=${cp#*:}
+    sed "s/r0c0/r0${raw}c0/g" "$EX/grid.mdp" >"$T/bidi.mdp"
+    "$MDPM" solve "$T/bidi.mdp" >"$T/out" 2>/dev/null
+    printf '%s east\n' "x${raw}y" >"$T/bidi.demo"
+    "$MDPM" classify "$T/grid.mdpm" "$T/bidi.demo" >/dev/null 2>"$T/err"
+    if grep -qF "r0${esc}c0" "$T/out" && ! grep -qF "$raw" "$T/out" && grep -qF "x${esc}y" "$T/err" && ! grep -qF "$raw" "$T/err"; then
+        ok "name with $esc escaped (solve's TSV, a demonstration's message)"
+    else
+        bad "name with $esc escaped (solve's TSV, a demonstration's message)"
+    fi
+done
 
 # --- an interrupted compile with a checkpoint says how to continue, and
 # the command it prints does (quoted for a shell: the path has a space)

@@ -12,6 +12,11 @@
 
 const char *cli_prog = "mdpm";
 
+/* The long name (else the short) of the option cli_is matched last, and the
+ * option text it matched: the parse loops test options one by one and take
+ * the value of the match.  cli_next clears it. */
+static const char *last_match, *last_opt;
+
 void cli_init(cli_args *a, const char *cmd, int argc, char **argv)
 {
     memset(a, 0, sizeof *a);
@@ -26,6 +31,7 @@ int cli_next(cli_args *a, const char **opt, const char **pos)
     static char namebuf[64];
     *opt = *pos = NULL;
     a->inline_value = NULL;
+    last_opt = NULL;
     if (a->i >= a->argc)
         return 0;
     char *s = a->argv[a->i++];
@@ -52,8 +58,16 @@ int cli_next(cli_args *a, const char **opt, const char **pos)
     return 1;
 }
 
+
 const char *cli_value(cli_args *a)
 {
+    if (last_opt && last_opt == a->opt) {
+        for (int k = 0; k < a->n_seen; k++)
+            if (!strcmp(a->seen[k], last_match))
+                cli_usage_error(a->cmd, "%s given twice", a->opt);
+        if (a->n_seen < (int)(sizeof a->seen / sizeof a->seen[0]))
+            a->seen[a->n_seen++] = last_match;
+    }
     if (a->inline_value)
         return a->inline_value;
     if (a->i >= a->argc)
@@ -63,7 +77,12 @@ const char *cli_value(cli_args *a)
 
 int cli_is(const char *opt, const char *longname, const char *shortname)
 {
-    return (longname && strcmp(opt, longname) == 0) || (shortname && strcmp(opt, shortname) == 0);
+    int m = (longname && strcmp(opt, longname) == 0) || (shortname && strcmp(opt, shortname) == 0);
+    if (m) {
+        last_match = longname ? longname : shortname;
+        last_opt = opt;
+    }
+    return m;
 }
 
 static void vmessage(const char *cmd, const char *fmt, va_list ap)
@@ -92,6 +111,8 @@ void cli_error(const char *cmd, const char *fmt, ...)
     vmessage(cmd, fmt, ap);
     va_end(ap);
 }
+
+const char *cli_s(unsigned long long n) { return n == 1 ? "" : "s"; }
 
 const char *cli_esc(const char *s)
 {
@@ -240,6 +261,17 @@ double cli_double(cli_args *a, const char *s)
     double v = strtod(s, &end);
     if (end == s || *end || !isfinite(v) || errno == ERANGE)
         cli_usage_error(a->cmd, "option '%s' needs a finite number, got '%s'", a->opt, s);
+    return v;
+}
+
+uint64_t cli_uint(cli_args *a, const char *s, uint64_t lo, uint64_t hi)
+{
+    char *end;
+    errno = 0;
+    unsigned long long v = strtoull(s, &end, 10);
+    if (end == s || *end || errno || v < lo || v > hi || s[0] == '-' || s[0] == '+')
+        cli_usage_error(a->cmd, "option '%s' needs a whole number from %llu to %llu, got '%s'", a->opt,
+                        (unsigned long long)lo, (unsigned long long)hi, s);
     return v;
 }
 

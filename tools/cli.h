@@ -24,19 +24,26 @@ typedef struct cli_args {
     const char *cmd;     /* e.g. "compile", for messages */
     const char *opt;     /* current option name, as written */
     const char *inline_value; /* after '=' */
+    const char *seen[64]; /* options that took a value so far, by their long name */
+    int n_seen;
 } cli_args;
 
 void cli_init(cli_args *a, const char *cmd, int argc, char **argv);
 /* Next token: returns 1 with *opt set for an option, 1 with *opt NULL and
  * *pos set for a positional argument, 0 at the end. */
 int cli_next(cli_args *a, const char **opt, const char **pos);
-/* The current option's value (inline or next argv); exits 2 if missing. */
+/* The current option's value (inline or next argv); exits 2 if missing, and
+ * when the option (by the name cli_is matched last: -o and --output are
+ * one) already had a value: "--sigma given twice". */
 const char *cli_value(cli_args *a);
 int cli_is(const char *opt, const char *longname, const char *shortname);
 
 /* Strict number parsing; on failure print a usage error and exit 2. */
 double cli_double(cli_args *a, const char *s);
 uint32_t cli_u32(cli_args *a, const char *s);
+/* The same within [lo, hi]: "option '--top' needs a whole number from 1 to
+ * 4294967295, got '0'". */
+uint64_t cli_uint(cli_args *a, const char *s, uint64_t lo, uint64_t hi);
 
 /* Print "mdpm CMD: message" plus a hint, exit 2.  The whole message goes
  * through mdpm_escape, so an argument quoted in it cannot reach the
@@ -118,6 +125,9 @@ double cli_param(const mdpm_rt_metric *v, uint32_t off);
 const char *cli_ground_name(uint32_t kind);
 const char *cli_precision_name(uint32_t prec);
 
+/* "s" unless n is 1: "%u state%s", n, cli_s(n). */
+const char *cli_s(unsigned long long n);
+
 /* The program's name in messages ("mdpm"; "mdpm-mpi"). */
 extern const char *cli_prog;
 
@@ -132,6 +142,8 @@ typedef struct compile_args {
     mdpm_parse_opts po;
 } compile_args;
 extern const char compile_options_help[];
+/* The options as --help prints them; mpi: mdpm-mpi's (no --solver pi, no learner). */
+void compile_print_options(FILE *f, int mpi);
 /* Parse; --help prints head and the options and exits 0; a usage error
  * exits 2. */
 void compile_parse(compile_args *ca, int argc, char **argv, const char *head);

@@ -70,6 +70,35 @@ const char compile_options_help[] =
     "Exit status: 0 written; 1 failure (I/O, LP); 2 usage error or malformed\n"
     "model; 130/143 interrupted (SIGINT/SIGTERM).\n";
 
+/* mdpm-mpi's differ in two: --solver (no pi) and --learner (no learner) */
+static const char mpi_solver_help[] =
+    "  --solver S             fast (default) or reference (a fresh GLPK simplex per\n"
+    "                         LP: the ground truth); pi does not run over ranks\n"
+    "                         (refused, exit 2: use mdpm compile)\n";
+static const char mpi_learner_help[] =
+    "  --learner L            accepted and ignored: mdpm-mpi writes the file of\n"
+    "                         mdpm compile --learner paper (no learner section)\n";
+
+static void put_between(FILE *f, const char *from, const char *to)
+{
+    fwrite(from, 1, (size_t)(to - from), f);
+}
+
+void compile_print_options(FILE *f, int mpi)
+{
+    const char *h = compile_options_help, *s = strstr(h, "  --solver S"), *t = strstr(h, "  --threads N"),
+               *l = strstr(h, "  --learner L"), *c = strstr(h, "  --checkpoint FILE");
+    if (!mpi || !s || !t || !l || !c || !(s < t && t < l && l < c)) {
+        fputs(h, f);
+        return;
+    }
+    put_between(f, h, s);
+    fputs(mpi_solver_help, f);
+    put_between(f, t, l);
+    fputs(mpi_learner_help, f);
+    fputs(c, f);
+}
+
 volatile sig_atomic_t got_signal;
 
 static void on_signal(int sig) { got_signal = sig; }
@@ -191,7 +220,7 @@ void compile_parse(compile_args *ca, int argc, char **argv, const char *head)
             model_path = pos;
         } else if (cli_is(opt, "--help", "-h")) {
             fputs(head, stdout);
-            fputs(compile_options_help, stdout);
+            compile_print_options(stdout, strcmp(cli_prog, "mdpm") != 0);
             exit(EXIT_OK);
         } else if (cli_is(opt, "--output", "-o")) {
             out_path = cli_value(&a);
@@ -449,11 +478,12 @@ int cmd_compile(int argc, char **argv)
         remove(o.checkpoint_path); /* the state it holds is now in OUT */
     if (!quiet)
         fprintf(stderr,
-                "mdpm compile: wrote %s (%zu bytes): %u states, %u actions, %u iterations, "
-                "last change %.3g, %s%.3g; %llu LPs solved (%llu by a kept basis), %llu without an LP\n",
-                cli_esc(out_path), len, mt->n_states, mt->n_actions, mt->iterations, mt->last_change,
+                "mdpm compile: wrote %s (%zu byte%s): %u state%s, %u action%s, %u iteration%s, "
+                "last change %.3g, %s%.3g; %llu LP%s solved (%llu by a kept basis), %llu without an LP\n",
+                cli_esc(out_path), len, cli_s(len), mt->n_states, cli_s(mt->n_states), mt->n_actions,
+                cli_s(mt->n_actions), mt->iterations, cli_s(mt->iterations), mt->last_change,
                 mt->bound_valid ? "bound " : "no bound, change ", mt->bound_valid ? mt->bound : mt->last_change,
-                (unsigned long long)mt->lps_solved, (unsigned long long)mt->lps_warm,
+                (unsigned long long)mt->lps_solved, cli_s(mt->lps_solved), (unsigned long long)mt->lps_warm,
                 (unsigned long long)mt->lps_skipped);
 
 done:

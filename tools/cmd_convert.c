@@ -56,7 +56,7 @@ int cmd_convert(int argc, char **argv)
             if (!(precision = parse_prec(v)))
                 cli_usage_error("convert", "--precision must be f32, u16 or u8, got '%s'", v);
         } else {
-            cli_usage_error("convert", "unknown option '%s'", opt);
+            cli_unknown_option(&a);
         }
     }
     if (!in)

@@ -99,7 +99,7 @@ int cmd_gen(int argc, char **argv)
         else if (!strcmp(kind, "clusters") && cli_is(opt, "--link", NULL))
             link = cli_double(&a, cli_value(&a));
         else
-            cli_usage_error("gen", "unknown option %s for 'gen %s'", opt, kind);
+            cli_unknown_option(&a);
     }
     cli_check_output("gen", "-o", out);
     if (!strcmp(kind, "grid") && (w == 0 || h == 0))
@@ -121,9 +121,12 @@ int cmd_gen(int argc, char **argv)
         rc = mdpm_gen_clusters(ctx, link, &m);
     }
     if (rc) {
+        int usage = rc == MDPM_ERR_INVAL || rc == MDPM_ERR_LIMIT;
         fprintf(stderr, "mdpm gen: %s\n", mdpm_last_diag(ctx)->message);
+        if (usage)
+            fputs("Try 'mdpm gen --help'.\n", stderr);
         mdpm_ctx_free(ctx);
-        return rc == MDPM_ERR_INVAL || rc == MDPM_ERR_LIMIT ? EXIT_USAGE : EXIT_FAIL;
+        return usage ? EXIT_USAGE : EXIT_FAIL;
     }
     char *text = NULL;
     size_t len = 0;

@@ -196,8 +196,8 @@ int cmd_inspect(int argc, char **argv)
         printf("}\n");
     } else {
         printf("file:           %s (%u bytes, format %u.%u)\n", cli_esc(path), v.size, major, minor);
-        printf("model:          %u states, %u actions, %u state-action pairs (hash %016" PRIx64 ")\n",
-               v.n_states, v.n_actions, v.n_pairs, hash);
+        printf("model:          %u state%s, %u action%s, %u state-action pair%s (hash %016" PRIx64 ")\n",
+               v.n_states, cli_s(v.n_states), v.n_actions, cli_s(v.n_actions), v.n_pairs, cli_s(v.n_pairs), hash);
         printf("precision:      %s", cli_precision_name(v.precision));
         if (v.precision == MDPM_PREC_F32)
             printf(" (relative error <= 2^-24)\n");
@@ -274,8 +274,8 @@ int cmd_verify(int argc, char **argv)
     if (!cli_metric_load(&cm, path))
         return EXIT_FAIL;
     const mdpm_rt_metric v = cm.v;
-    printf("%s: ok (format %u, %u states, %u actions, %s, %s store)\n", cli_esc(path), MDPM_FORMAT_MAJOR,
-           v.n_states, v.n_actions, cli_precision_name(v.precision), v.states ? "states" : "pairs");
+    printf("%s: ok (format %u, %u state%s, %u action%s, %s, %s store)\n", cli_esc(path), MDPM_FORMAT_MAJOR,
+           v.n_states, cli_s(v.n_states), v.n_actions, cli_s(v.n_actions), cli_precision_name(v.precision), v.states ? "states" : "pairs");
     cli_metric_close(&cm);
     return EXIT_OK;
 }

@@ -159,7 +159,7 @@ static int read_policy(mdpm_ctx *ctx, const char *path, const mdpm_model *mdl, i
     }
     for (uint32_t x = 0; x < n && status == EXIT_OK; x++)
         if (!seen[x]) {
-            fprintf(stderr, "%s: no line for state %u (the model has %u states)\n", file, x, n);
+            fprintf(stderr, "%s: no line for state %u (the model has %u state%s)\n", file, x, n, cli_s(n));
             status = EXIT_USAGE;
         }
     free(seen);
@@ -199,7 +199,7 @@ int cmd_score(int argc, char **argv)
         } else if (cli_is(opt, "--svg", NULL)) {
             svg = cli_value(&a);
         } else {
-            cli_usage_error("score", "unknown option '%s'", opt);
+            cli_unknown_option(&a);
         }
     }
     if (!model || !policy)
@@ -326,7 +326,7 @@ int cmd_score(int argc, char **argv)
         printf("uniform-random\t%.9g\n", un ? (double)n_opt / ((double)un * m) : NAN);
         if (layout) {
             layout_policy lp = {n, m, (const char *const *)mdl->action_names, act, demo ? mark : NULL, top};
-            printf("\npolicy (%u of %u states optimal)\n", ok, n);
+            printf("\npolicy (%u of %u state%s optimal)\n", ok, n, cli_s(n));
             layout_text(stdout, &lp, cols, rows);
             layout_policy lo = {n, m, (const char *const *)mdl->action_names, best, NULL, NULL};
             printf("\noptimal (one optimal action per state)\n");

@@ -47,7 +47,8 @@ static const char demo_help[] =
     "the Boltzmann rule of Eq. (2), P(a|x) ~ exp(E (Q(x,a) - max_b Q(x,b))).\n"
     "\n"
     "  --fraction F   demonstrate round(F n) states, F in (0,1]\n"
-    "  --count N      demonstrate N states (at most n)\n"
+    "  --count N      demonstrate N states (at most n: a larger N gives every\n"
+    "                 state once, with a warning on stderr)\n"
     "  --eta E        Boltzmann labels with confidence E >= 0 (0: optimal labels)\n"
     "  --seed S       seed of the states, labels and a drawn reward (default 1)\n"
     "  --reward KIND  uniform, goal or sparse: as for `mdpm solve`\n"
@@ -173,8 +174,8 @@ static int load_truth(const char *cmd, mdpm_ctx *ctx, const char *path, const md
         return EXIT_FAIL;
     }
     xp_optimal_set(n, m, *Q, tie, *opt);
-    fprintf(stderr, "mdpm %s: solved %u states x %u actions, gamma %g (%s), %u sweeps, |V - V*| <= %g\n",
-            cmd, n, m, gamma, why, it, tol);
+    fprintf(stderr, "mdpm %s: solved %u state%s x %u action%s, gamma %g (%s), %u sweep%s, |V - V*| <= %g\n",
+            cmd, n, cli_s(n), m, cli_s(m), gamma, why, it, cli_s(it), tol);
     return EXIT_OK;
 }
 
@@ -262,9 +263,7 @@ static int cmd_solve_demo(int demo, int argc, char **argv)
             if (!(frac > 0) || frac > 1)
                 cli_usage_error(cmd, "--fraction must be in (0,1], got %g", frac);
         } else if (demo && cli_is(opt, "--count", NULL)) {
-            count = arg_u64(&a, cli_value(&a));
-            if (count == 0)
-                cli_usage_error(cmd, "--count must be >= 1");
+            count = cli_uint(&a, cli_value(&a), 1, UINT64_MAX);
         } else if (demo && cli_is(opt, "--eta", NULL)) {
             eta = cli_double(&a, cli_value(&a));
             if (eta < 0)
@@ -314,6 +313,9 @@ static int cmd_solve_demo(int demo, int argc, char **argv)
             uint32_t k = count ? (count > n ? n : (uint32_t)count) : (uint32_t)lround(frac * n);
             if (k < 1)
                 k = 1;
+            if (count > n)
+                cli_error(cmd, "warning: --count %llu is more than the model's %u state%s: each is "
+                          "demonstrated once", (unsigned long long)count, n, cli_s(n));
             uint32_t *st = malloc(k * sizeof *st), *ac = malloc(k * sizeof *ac);
             if (!st || !ac) {
                 cli_error(cmd, "out of memory");
@@ -323,7 +325,7 @@ static int cmd_solve_demo(int demo, int argc, char **argv)
                 uint64_t s = seed ^ 0x5DEECE66Dull;
                 mdpm_rng_next(&s);
                 xp_demo_sample(n, m, k, Q, opt_set, eta, &s, st, ac);
-                printf("# mdpm demo %s: %u states, %s, seed %llu\n", cli_esc(path), k,
+                printf("# mdpm demo %s: %u state%s, %s, seed %llu\n", cli_esc(path), k, cli_s(k),
                        eta > 0 ? "Boltzmann labels" : "optimal labels", (unsigned long long)seed);
                 if (eta > 0)
                     printf("# eta %g\n", eta);

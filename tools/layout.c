@@ -27,36 +27,86 @@ void layout_parse(const char *cmd, const char *s, uint32_t n_states, uint32_t *c
     *rows = (uint32_t)r;
 }
 
-const char *layout_glyph(const layout_policy *p, int32_t action, char buf[8])
+static const struct {
+    const char *name, *glyph;
+} arrows[] = {{"up", "\xe2\x86\x91"},   {"north", "\xe2\x86\x91"}, {"down", "\xe2\x86\x93"},
+              {"south", "\xe2\x86\x93"}, {"left", "\xe2\x86\x90"},  {"west", "\xe2\x86\x90"},
+              {"right", "\xe2\x86\x92"}, {"east", "\xe2\x86\x92"}};
+
+static int is_alnum(char c)
 {
-    static const struct {
-        const char *name, *glyph;
-    } arrows[] = {{"up", "\xe2\x86\x91"},   {"north", "\xe2\x86\x91"}, {"down", "\xe2\x86\x93"},
-                  {"south", "\xe2\x86\x93"}, {"left", "\xe2\x86\x90"},  {"west", "\xe2\x86\x90"},
-                  {"right", "\xe2\x86\x92"}, {"east", "\xe2\x86\x92"}};
-    if (action < 0)
-        return "?";
-    const char *name = p->action_names ? p->action_names[action] : NULL;
-    if (!name) {
-        snprintf(buf, 8, "%d", action % 10);
-        return buf;
-    }
-    for (size_t i = 0; i < sizeof arrows / sizeof arrows[0]; i++)
-        if (!strcasecmp(name, arrows[i].name))
-            return arrows[i].glyph;
-    /* first letter or digit: never a control byte or a partial UTF-8 sequence */
-    for (const char *c = name; *c; c++)
-        if ((*c >= 'a' && *c <= 'z') || (*c >= 'A' && *c <= 'Z') || (*c >= '0' && *c <= '9')) {
-            buf[0] = *c;
-            buf[1] = 0;
-            return buf;
-        }
-    return "*";
+    return (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9');
 }
+
+static int used(char (*g)[8], uint32_t upto, const char *s)
+{
+    for (uint32_t b = 0; b < upto; b++)
+        if (!strcmp(g[b], s))
+            return 1;
+    return 0;
+}
+
+int layout_glyphs(const layout_policy *p, char (*g)[8])
+{
+    int shared = 0;
+    for (uint32_t a = 0; a < p->n_actions; a++) {
+        const char *name = p->action_names ? p->action_names[a] : NULL;
+        g[a][0] = 0;
+        if (!name) {
+            snprintf(g[a], 8, "%u", a % 10);
+            shared |= a >= 10;
+            continue;
+        }
+        for (size_t i = 0; i < sizeof arrows / sizeof arrows[0] && !g[a][0]; i++)
+            if (!strcasecmp(name, arrows[i].name))
+                snprintf(g[a], 8, "%s", arrows[i].glyph);
+        if (g[a][0]) {
+            shared |= used(g, a, g[a]);
+            continue;
+        }
+        /* its first letter or digit (never a control byte or a partial
+         * UTF-8 sequence); when an earlier action has it, the next of its
+         * own that none has, then any free letter or digit */
+        char first = 0;
+        for (const char *c = name; *c; c++)
+            if (is_alnum(*c)) {
+                char t[2] = {*c, 0};
+                if (!first)
+                    first = *c;
+                if (!used(g, a, t)) {
+                    memcpy(g[a], t, 2);
+                    break;
+                }
+            }
+        if (!first) {
+            snprintf(g[a], 8, "*");
+            shared |= used(g, a, "*");
+            continue;
+        }
+        if (g[a][0] != first)
+            shared = 1;
+        static const char pool[] = "abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789";
+        for (const char *c = pool; !g[a][0] && *c; c++) {
+            char t[2] = {*c, 0};
+            if (!used(g, a, t))
+                memcpy(g[a], t, 2);
+        }
+        if (!g[a][0]) {
+            g[a][0] = first, g[a][1] = 0;
+            shared = 1;
+        }
+    }
+    return shared;
+}
+
+static const char *glyph(char (*g)[8], int32_t action) { return action < 0 ? "?" : g[action]; }
 
 int layout_text(FILE *f, const layout_policy *p, uint32_t cols, uint32_t rows)
 {
-    char buf[8];
+    char (*g)[8] = malloc((p->n_actions ? p->n_actions : 1) * sizeof *g);
+    if (!g)
+        return 1;
+    int shared = layout_glyphs(p, g);
     for (uint32_t r = 0; r < rows; r++) {
         for (uint32_t c = 0; c < cols; c++) {
             uint64_t x = (uint64_t)r * cols + c;
@@ -65,10 +115,22 @@ int layout_text(FILE *f, const layout_policy *p, uint32_t cols, uint32_t rows)
                 continue;
             }
             int mk = p->marked && p->marked[x];
-            fprintf(f, "%c%s%c", mk ? '[' : ' ', layout_glyph(p, p->action[x], buf), mk ? ']' : ' ');
+            fprintf(f, "%c%s%c", mk ? '[' : ' ', glyph(g, p->action[x]), mk ? ']' : ' ');
         }
         fputc('\n', f);
     }
+    if (shared) {
+        /* first letters would have collided: say which glyph is which action */
+        fputs("legend:", f);
+        for (uint32_t a = 0; a < p->n_actions; a++) {
+            char num[16];
+            snprintf(num, sizeof num, "%u", a);
+            fprintf(f, "%s %s %s", a ? "," : "", g[a],
+                    p->action_names ? cli_esc(p->action_names[a]) : num);
+        }
+        fputc('\n', f);
+    }
+    free(g);
     return ferror(f);
 }
 
@@ -111,7 +173,12 @@ int layout_svg(mdpm_ctx *ctx, const char *cmd, const char *path, const layout_po
 {
     enum { CELL = 40 };
     sbuf b = {0};
-    char buf[8];
+    char (*g)[8] = malloc((p->n_actions ? p->n_actions : 1) * sizeof *g);
+    if (!g) {
+        fprintf(stderr, "mdpm %s: out of memory drawing %s\n", cmd, cli_esc(path));
+        return 1;
+    }
+    layout_glyphs(p, g);
     double floor = p->n_actions ? 1.0 / p->n_actions : 0;
     sb_printf(&b,
               "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n"
@@ -131,7 +198,7 @@ int layout_svg(mdpm_ctx *ctx, const char *cmd, const char *path, const layout_po
                   c * CELL, r * CELL, CELL, CELL, (int)(255 - 175 * s + 0.5), (int)(255 - 115 * s + 0.5),
                   mk ? "black" : "#bbb", mk ? 3 : 1);
         sb_printf(&b, "<text x=\"%u\" y=\"%u\">%s</text>\n", c * CELL + CELL / 2, r * CELL + 29,
-                  layout_glyph(p, p->action[x], buf));
+                  glyph(g, p->action[x]));
     }
     sb_printf(&b, "</svg>\n");
     int rc = 1;
@@ -142,5 +209,6 @@ int layout_svg(mdpm_ctx *ctx, const char *cmd, const char *path, const layout_po
     else
         rc = 0;
     free(b.s);
+    free(g);
     return rc;
 }

@@ -27,13 +27,18 @@ typedef struct layout_policy {
 void layout_parse(const char *cmd, const char *s, uint32_t n_states, uint32_t *cols,
                   uint32_t *rows);
 
-/* The glyph of an action: an arrow for up/down/left/right and
- * north/south/east/west (any case), otherwise its first letter or digit,
- * '*' when it has none; "?" for a tie. */
-const char *layout_glyph(const layout_policy *p, int32_t action, char buf[8]);
+/* The glyph of every action into g[0..n_actions-1]: an arrow for
+ * up/down/left/right and north/south/east/west (any case), otherwise its
+ * first letter or digit, or when an earlier action has that one its next
+ * letter or digit that none has (grab g, give i), then any free one; '*'
+ * when it has none; the index's last digit for an unnamed action.  Returns
+ * 1 when a first letter was taken (or two actions still share a glyph):
+ * the text then needs a legend.  A tie is drawn "?". */
+int layout_glyphs(const layout_policy *p, char (*g)[8]);
 
 /* Rows of cells: " X " or "[X]" for a demonstrated state, "   " past the
- * last state.  Returns nonzero on a write error. */
+ * last state; then, when layout_glyphs says so, one line "legend: G NAME,
+ * ...".  Returns nonzero on a write error. */
 int layout_text(FILE *f, const layout_policy *p, uint32_t cols, uint32_t rows);
 
 /* The same as an SVG image written atomically to `path`; each cell's blue

@@ -43,7 +43,7 @@ int main(int argc, char **argv)
         return EXIT_USAGE;
     }
     if (!strcmp(argv[1], "--help") || !strcmp(argv[1], "-h") || !strcmp(argv[1], "help")) {
-        if (argc > 2 && strcmp(argv[1], "help") == 0) {
+        if (argc > 2 && strcmp(argv[1], "help") == 0 && strcmp(argv[2], "help") != 0) {
             for (size_t i = 0; i < sizeof commands / sizeof commands[0]; i++)
                 if (!strcmp(argv[2], commands[i].name)) {
                     char *hargv[] = {argv[2], "--help", NULL};
@@ -56,8 +56,13 @@ int main(int argc, char **argv)
         return EXIT_OK;
     }
     if (!strcmp(argv[1], "--version")) {
-        printf("mdpm %s (metric file format %u.%u)\n", MDPM_VERSION_STRING, MDPM_FORMAT_MAJOR,
-               MDPM_FORMAT_MINOR);
+        /* formats/mdpm-metric.md: a writer puts the smallest minor that has
+         * every feature the file uses */
+        printf("mdpm %s (reads metric file formats %u.0-%u.%u; writes %u.%u with the default learner, "
+               "compile's default; without one %u.%u for a states store or --solver pi, else %u.%u)\n",
+               MDPM_VERSION_STRING, MDPM_FORMAT_MAJOR, MDPM_FORMAT_MAJOR, MDPM_FORMAT_MINOR,
+               MDPM_FORMAT_MAJOR, MDPM_FORMAT_MINOR_LEARNER, MDPM_FORMAT_MAJOR, MDPM_FORMAT_MINOR_STATES,
+               MDPM_FORMAT_MAJOR, MDPM_FORMAT_MINOR_PAIRS);
         return EXIT_OK;
     }
     for (size_t i = 0; i < sizeof commands / sizeof commands[0]; i++)

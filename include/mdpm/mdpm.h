@@ -74,8 +74,11 @@ size_t mdpm_text_check(const void *s, size_t n);
 
 /*
  * Escape untrusted text for a terminal: every byte that mdpm_text_check()
- * would refuse (C0 and C1 controls, DEL, ill-formed UTF-8) becomes the four
- * characters \xNN (lower-case hex); everything else is copied.  Writes at
+ * would refuse (C0 and C1 controls, DEL, ill-formed UTF-8), and each byte of
+ * the byte-order mark U+FEFF and of the bidirectional controls U+061C,
+ * U+200E, U+200F, U+202A..U+202E and U+2066..U+2069 (valid in names, but
+ * they reorder what a terminal shows), becomes the four characters \xNN
+ * (lower-case hex); everything else is copied.  Writes at
  * most cap bytes including the terminating NUL, never splitting a character
  * or an escape; returns the length written (dst != NULL, cap > 0) or, with
  * dst == NULL, the length the whole escaped text needs.  Every diagnostic

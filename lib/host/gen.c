@@ -56,7 +56,9 @@ static int tables_new(mdpm_ctx *ctx, tables *t, uint32_t n, uint32_t m, size_t w
     size_t cells = mdpm__mul(mdpm__mul(n, n), m);
     t->bytes = mdpm__mul(cells, 2 * sizeof(double));
     if (!cells || !t->bytes || cells > ((size_t)1 << 31)) {
-        mdpm__diag(ctx, "", 0, 0, "model too large to generate: %u states x %u actions", n, m);
+        mdpm__diag(ctx, "", 0, 0, "model too large to generate: %u state%s x %u action%s (the limit: "
+                   "states^2 x actions <= 2^31 transition entries)", n,
+                   n == 1 ? "" : "s", m, m == 1 ? "" : "s");
         return MDPM_ERR_LIMIT;
     }
     t->P = mdpm__alloc(ctx, t->bytes);
@@ -132,7 +134,9 @@ static const int dir_dr[5] = {-1, 1, 0, 0, 0}, dir_dc[5] = {0, 0, -1, 1, 0};
 int mdpm_gen_grid(mdpm_ctx *ctx, uint32_t w, uint32_t h, double slip, mdpm_model **out)
 {
     if (w == 0 || h == 0 || !(slip >= 0) || slip > 1 || (uint64_t)w * h > 1000000) {
-        mdpm__diag(ctx, "", 0, 0, "grid: need width, height >= 1 and slip in [0,1]");
+        mdpm__diag(ctx, "", 0, 0, "grid: need width, height >= 1, slip in [0,1] and width x height "
+                   "<= 23170 cells (states^2 x 4 actions <= 2^31 transition entries); got %u x %u, slip %g",
+                   w, h, slip);
         return MDPM_ERR_INVAL;
     }
     uint32_t n = w * h, m = 4;

@@ -44,13 +44,35 @@ size_t mdpm_text_check(const void *s, size_t n)
     return i;
 }
 
+/* A printable sequence that still changes how a terminal shows the text
+ * around it: the byte-order mark U+FEFF and the bidirectional controls
+ * U+061C, U+200E, U+200F, U+202A..U+202E and U+2066..U+2069 (which can make
+ * a name read as another, "Trojan Source").  Escaped on display only; names
+ * that hold them stay valid. */
+static int display_control(const uint8_t *p, size_t k)
+{
+    if (k == 2)
+        return p[0] == 0xd8u && p[1] == 0x9cu;
+    if (k != 3)
+        return 0;
+    if (p[0] == 0xefu)
+        return p[1] == 0xbbu && p[2] == 0xbfu;
+    if (p[0] != 0xe2u)
+        return 0;
+    return (p[1] == 0x80u && (p[2] == 0x8eu || p[2] == 0x8fu || (p[2] >= 0xaau && p[2] <= 0xaeu))) ||
+           (p[1] == 0x81u && p[2] >= 0xa6u && p[2] <= 0xa9u);
+}
+
 size_t mdpm_escape(char *dst, size_t cap, const void *src, size_t n)
 {
     static const char hex[] = "0123456789abcdef";
     const uint8_t *p = (const uint8_t *)src;
     size_t out = 0, i = 0;
     while (i < n) {
-        size_t k = mdpm_text_seq(p + i, n - i), need = k ? k : 4;
+        size_t k = mdpm_text_seq(p + i, n - i);
+        if (display_control(p + i, k))
+            k = 0; /* each of its bytes as \xNN */
+        size_t need = k ? k : 4;
         /* Stop before a character that would not fit whole: never a
          * truncated sequence or half an escape. */
         if (dst && cap && out + need >= cap) {

@@ -371,11 +371,12 @@ static int compile_main(run *R, compile_args *ca, int stats)
     }
     if (R->rank == 0 && !ca->quiet)
         fprintf(stderr,
-                "mdpm-mpi compile: wrote %s: %u states, %u actions, %u iterations on %d ranks, last change "
-                "%.3g, %s%.3g; %llu LPs solved (%llu by a kept basis), %llu without an LP\n",
-                cli_esc(ca->out_path), mt->n_states, mt->n_actions, mt->iterations, R->size, mt->last_change,
+                "mdpm-mpi compile: wrote %s: %u state%s, %u action%s, %u iteration%s on %d rank%s, last change "
+                "%.3g, %s%.3g; %llu LP%s solved (%llu by a kept basis), %llu without an LP\n",
+                cli_esc(ca->out_path), mt->n_states, cli_s(mt->n_states), mt->n_actions, cli_s(mt->n_actions),
+                mt->iterations, cli_s(mt->iterations), R->size, cli_s((unsigned long long)R->size), mt->last_change,
                 mt->bound_valid ? "bound " : "no bound, change ", mt->bound_valid ? mt->bound : mt->last_change,
-                sum[0], sum[1], sum[2]);
+                sum[0], cli_s(sum[0]), sum[1], sum[2]);
     st = EXIT_OK;
 out:
     if (err != stderr)
