@@ -23,7 +23,7 @@ expect() {
 # --- help everywhere, usage errors exit 2 with a hint
 expect 0 "mdpm --help" "$MDPM" --help
 expect 0 "mdpm --version" "$MDPM" --version
-for c in compile inspect verify dump classify query score export-c gen solve demo experiment; do
+for c in compile inspect verify dump classify query score export-c convert gen solve demo experiment; do
     expect 0 "mdpm $c --help" "$MDPM" $c --help
     grep -q "^usage: mdpm $c" "$T/out" || bad "mdpm $c --help prints usage"
 done
@@ -48,6 +48,40 @@ expect 2 "weights above 1" "$MDPM" compile "$EX/fig1.mdp" -o "$T/x" --ground-wei
 expect 2 "bad precision" "$MDPM" compile "$EX/fig1.mdp" -o "$T/x" --precision f16
 expect 2 "dump needs a mode" "$MDPM" dump "$T/x"
 [ -e "$T/x" ] && bad "no output after usage errors" || ok "no output after usage errors"
+
+# --- every help page (every command 'mdpm --help' lists): exit 0, an
+# "Exit status:" section, one Example line that runs verbatim (in a folder
+# with the README's examples/, after compile's example made grid.mdpm), and
+# docs/cli.md names the command and every long option the page names
+DOCS=$EX/../docs/cli.md
+cmds=$("$MDPM" --help | awk '/^Commands:/ { on = 1; next } on && /^  [a-z]/ { print $1 } on && /^$/ { on = 0 }')
+[ "$(echo $cmds | wc -w)" -ge 13 ] && ok "mdpm --help lists the commands ($(echo $cmds))" || bad "mdpm --help lists the commands"
+"$MDPM" --help | grep -q "defaults" && "$MDPM" --help | grep -q "model (table1" && ok "mdpm --help names experiment defaults and model" || bad "mdpm --help names experiment defaults and model"
+mkdir "$T/hx"
+ln -s "$EX" "$T/hx/examples"
+for c in "" compile $(echo "$cmds" | grep -vx compile); do
+    name=${c:-"--help"}
+    if [ -n "$c" ]; then "$MDPM" "$c" --help >"$T/help" 2>"$T/err"; else "$MDPM" --help >"$T/help" 2>"$T/err"; fi
+    st=$?
+    [ $st -eq 0 ] && [ ! -s "$T/err" ] && ok "mdpm $name --help: exit 0" || bad "mdpm $name --help: exit 0 (got $st)"
+    grep -q "^Exit status: " "$T/help" && ok "mdpm $name --help: an Exit status section" || bad "mdpm $name --help: an Exit status section"
+    ex=$(sed -n 's/^Example: //p' "$T/help")
+    if [ "$(sed -n '/^Example: /p' "$T/help" | wc -l)" -eq 1 ]; then
+        line=$(printf '%s\n' "$ex" | sed 's/^mdpm /"$MDPM" /; s/| mdpm /| "$MDPM" /g')
+        (cd "$T/hx" && MDPM="$MDPM" sh -c "$line") >"$T/out" 2>"$T/err"
+        st=$?
+        [ $st -eq 0 ] && [ -s "$T/out" -o -n "$(ls -t "$T/hx" | head -n 1)" ] && ok "mdpm $name --help: its example runs ($ex)" || bad "mdpm $name --help: its example runs ($ex: exit $st)"
+    else
+        bad "mdpm $name --help: one Example line"
+    fi
+    [ -z "$c" ] && continue
+    grep -qF "mdpm $c " "$DOCS" && ok "docs/cli.md describes $c" || bad "docs/cli.md describes $c"
+    missing=
+    for f in $(grep -o -- '--[a-z][a-z0-9-]*' "$T/help" | sort -u); do
+        grep -qE -- "$f([^a-z0-9-]|\$)" "$DOCS" || missing="$missing $f"
+    done
+    [ -z "$missing" ] && ok "docs/cli.md has every option of $c" || bad "docs/cli.md has every option of $c (missing:$missing)"
+done
 
 # --- claims that must be true (issue 24)
 # --version: the formats it reads and writes (formats/mdpm-metric.md)

@@ -18,6 +18,8 @@ static const char compile_head[] =
     "formats/cassandra-mdp.md) and write it to OUT (formats/mdpm-metric.md).\n"
     "OUT is replaced atomically: on any error or interruption it is left as it was.\n"
     "OUT may not be the model or the ground file (refused, exit 2).\n"
+    "\n"
+    "Example: mdpm compile examples/grid.mdp -o grid.mdpm\n"
     "\n";
 
 /* The options, shared with mdpm-mpi compile (tools/mpi/). */
@@ -67,8 +69,9 @@ const char compile_options_help[] =
     "  d_{k+1}(x,y) = Hausdorff_{delta_{d_k}}({x}xA, {y}xA), d_0 = ground distance\n"
     "iterated until |d_{k+1}-d_k| <= T(1-G)/G; OUT holds d* and D = delta_{d*}.\n"
     "\n"
-    "Exit status: 0 written; 1 failure (I/O, LP); 2 usage error or malformed\n"
-    "model; 130/143 interrupted (SIGINT/SIGTERM).\n";
+    "Exit status: 0 written; 1 failure (I/O, LP); 2 usage error (an output that\n"
+    "cannot be written included: checked before any work) or malformed model;\n"
+    "130/143 interrupted (SIGINT/SIGTERM).\n";
 
 /* mdpm-mpi's differ in two: --solver (no pi) and --learner (no learner) */
 static const char mpi_solver_help[] =

@@ -18,6 +18,9 @@ static const char convert_help[] =
     "  --precision P    f32, u16 or u8 (default: IN's).  Values are re-encoded from\n"
     "                   what IN stores, so a second quantization may add its error\n"
     "  -o, --output OUT the file to write, atomically ('-' for stdout)\n"
+    "\n"
+    "Example: mdpm convert grid.mdpm -o grid-s.mdpm --store states --model examples/grid.mdp\n"
+    "\n"
     "Exit status: 0 written; 1 unreadable or invalid IN, I/O; 2 usage error, a\n"
     "model that does not match IN.\n";
 

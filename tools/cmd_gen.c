@@ -19,7 +19,14 @@ static const char gen_help[] =
     "            moves perpendicular with probability P (P/2 each side)\n"
     "  clusters  eight 3x3 clusters (72 states) joined by doors crossed with\n"
     "            probability --link (default 0.3); actions up/down/left/right/noop\n"
-    "--seed S (default 1): the same seed gives the same file, byte for byte.\n";
+    "--seed S (default 1): the same seed gives the same file, byte for byte.\n"
+    "-o, --output OUT: the file (default: standard output).  A model holds\n"
+    "states^2 x actions <= 2^31 transition entries (a grid: at most 23170 cells).\n"
+    "\n"
+    "Example: mdpm gen random --states 50 --actions 10 --seed 3 -o r50.mdp\n"
+    "\n"
+    "Exit status: 0 written; 1 out of memory, I/O; 2 usage error, a model\n"
+    "beyond the limits.\n";
 
 /* "X" or "LO:HI": *lo_s and *hi_s get the two halves (the same for "X"). */
 static void split_range(cli_args *a, const char *s, char *lo_s, size_t cap, const char **hi_s)

@@ -36,10 +36,14 @@ static const char classify_help[] =
     "                  file learner's)\n"
     "  --names         print state/action names instead of 0-based indices\n"
     "  --layout CxR    print the policy as C columns x R rows of arrows instead\n"
-    "                  (state x at row x/C, column x%C; [ ] marks demonstrated\n"
-    "                  states, ? a tie)\n"
+    "                  (state x at row x/C, column x%C; C x R must be the number\n"
+    "                  of states; [ ] marks demonstrated states, ? a tie; a\n"
+    "                  legend line when two actions' first letters collide)\n"
     "  --svg FILE      also draw that grid as SVG, each cell shaded by its top\n"
     "                  probability (needs --layout; written atomically)\n"
+    "\n"
+    "Example: mdpm classify grid.mdpm examples/grid.demo --layout 4x4\n"
+    "\n"
     "Exit status: 0 ok, 1 invalid metric file, 2 usage error or malformed DEMO.\n";
 
 static const char query_help[] =
@@ -64,8 +68,11 @@ static const char query_help[] =
     "               (state TAB score; random and biased draw K without replacement)\n"
     "--seed (default 1) fixes the random strategies.  --learner, --sigma and --alpha\n"
     "as in 'mdpm classify'; with the default learner eer's error model adds 3\n"
-    "pseudo-counts per action (docs/runtime.md).  DEMO may be empty.  Exit status\n"
-    "as for classify.\n";
+    "pseudo-counts per action (docs/runtime.md).  DEMO may be empty.\n"
+    "\n"
+    "Example: mdpm query grid.mdpm examples/grid.demo --top 3\n"
+    "\n"
+    "Exit status: 0 ok, 1 invalid metric file, 2 usage error or malformed DEMO.\n";
 
 static const char export_help[] =
     "usage: mdpm export-c METRIC [--name IDENT] [-o OUT]\n"

@@ -14,6 +14,9 @@ static const char inspect_help[] =
     "for a states store (compile --store states) also the largest row support, the\n"
     "solver workspace and the bound on |D derived - D compiled| the file states.\n"
     "  --json     one JSON object on stdout instead of the human summary\n"
+    "\n"
+    "Example: mdpm inspect grid.mdpm --json\n"
+    "\n"
     "Exit status: 0 ok, 1 unreadable or invalid file, 2 usage error.\n";
 
 static const char verify_help[] =
@@ -21,7 +24,11 @@ static const char verify_help[] =
     "\n"
     "Check every count, offset, checksum, self-test field and value of a metric\n"
     "file (formats/mdpm-metric.md).  Prints 'FILE: ok' and exits 0 when valid;\n"
-    "otherwise prints 'FILE: reason' on stderr and exits 1.  Usage errors exit 2.\n";
+    "otherwise prints 'FILE: reason' on stderr and exits 1.\n"
+    "\n"
+    "Example: mdpm verify grid.mdpm\n"
+    "\n"
+    "Exit status: 0 valid, 1 unreadable or invalid file, 2 usage error.\n";
 
 static const char dump_help[] =
     "usage: mdpm dump FILE (--states | --pairs)\n"
@@ -32,6 +39,9 @@ static const char dump_help[] =
     "  --pairs    x<TAB>a<TAB>y<TAB>b<TAB>dist  D((x,a),(y,b)), (n*m)^2 lines in\n"
     "             lexicographic order of (x,a,y,b); from a states store D is\n"
     "             derived on the fly (docs/runtime.md)\n"
+    "\n"
+    "Example: mdpm dump grid.mdpm --states\n"
+    "\n"
     "Exit status: 0 ok, 1 unreadable or invalid file, 2 usage error.\n";
 
 /* Parse "CMD FILE [flags]" where the flags are simple switches. */

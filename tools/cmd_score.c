@@ -37,6 +37,9 @@ static const char score_help[] =
     "  --layout CxR  then print the policy and an optimal policy as grids of arrows\n"
     "                (see 'mdpm classify --help'); --svg FILE draws the policy\n"
     "  --ignore-observations  accept a POMDP file and score its underlying MDP\n"
+    "\n"
+    "Example: mdpm classify grid.mdpm examples/grid.demo | mdpm score examples/grid.mdp - --demo examples/grid.demo\n"
+    "\n"
     "Exit status: 0 ok, 1 failure, 2 usage error or malformed input.\n";
 
 /* Names of a model's states and actions as a metric view, so that the

@@ -16,7 +16,7 @@
 
 static const char solve_help[] =
     "usage: mdpm solve MODEL [--gamma G] [--tol T] [--tie T] [--reward KIND] [--seed S]\n"
-    "                  [--ignore-observations]\n"
+    "                  [--layout COLSxROWS] [--ignore-observations]\n"
     "\n"
     "Value iteration on MODEL (formats/cassandra-mdp.md); prints TSV\n"
     "`state V Q_<action>... optimal`, where optimal lists the actions within --tie\n"
@@ -26,13 +26,16 @@ static const char solve_help[] =
     "  --tol T        bound on |V - V*| (default 1e-10)\n"
     "  --tie T        actions within T of the best are optimal (default 1e-7)\n"
     "  --layout CxR   instead, the greedy policy as C columns x R rows of arrows\n"
-    "                 (as 'mdpm classify --layout')\n"
+    "                 (as 'mdpm classify --layout'; C x R = the number of states,\n"
+    "                 checked before the solve)\n"
     "  --reward KIND  ignore the model's rewards and draw one with --seed: uniform\n"
     "                 (r(x) ~ U[0,1)), goal (r = 1 at one state) or sparse (n/10\n"
     "                 states U[0,1)); the default when the model has no reward\n"
     "  --seed S       seed of a drawn reward (default 1)\n"
     "  --ignore-observations  read a POMDP as its underlying MDP, observation-\n"
     "                 dependent rewards folded in as pomdp-solve does\n"
+    "\n"
+    "Example: mdpm solve examples/grid.mdp --layout 4x4\n"
     "\n"
     "Exit status: 0 ok, 1 failure (did not converge, I/O), 2 usage error or\n"
     "malformed model.\n";
@@ -54,6 +57,8 @@ static const char demo_help[] =
     "  --reward KIND  uniform, goal or sparse: as for `mdpm solve`\n"
     "  --ignore-observations  read a POMDP as its underlying MDP\n"
     "\n"
+    "Example: mdpm demo examples/grid.mdp --count 5\n"
+    "\n"
     "Exit status: 0 ok, 1 failure, 2 usage error or malformed model.\n";
 
 static const char experiment_help[] =
@@ -73,7 +78,9 @@ static const char experiment_help[] =
     "whatever --jobs.  Without gnuplot on PATH the plots are skipped (one line\n"
     "says so).\n"
     "\n"
-    "  --out DIR        output directory (default mdpm-experiments)\n"
+    "  --out DIR        output directory (default mdpm-experiments); only its last\n"
+    "                   component is created, and removed again when the run is\n"
+    "                   interrupted or writes nothing into it\n"
     "  --quick          fewer, smaller trials (a smoke run)\n"
     "  --trials N       trials (default: the experiment's)\n"
     "  --seed S         base seed (default 1)\n"
@@ -97,8 +104,11 @@ static const char experiment_help[] =
     "                   --gamma), 'mdpm classify', 'mdpm score --demo'.\n"
     "  --sigma S|auto   with --demo: kernel bandwidth (default auto, as classify)\n"
     "\n"
-    "Exit status: 0 ok, 1 failure, 2 usage error (unknown NAME) or malformed\n"
-    "model or demonstration.\n";
+    "Example: mdpm experiment table1 --quick --trials 2\n"
+    "\n"
+    "Exit status: 0 ok, 1 failure, 2 usage error (unknown NAME, an --out whose\n"
+    "parent does not exist) or malformed model or demonstration; 130/143\n"
+    "interrupted.\n";
 
 static uint64_t arg_u64(cli_args *a, const char *s)
 {

@@ -16,12 +16,13 @@ static const struct {
     {"classify", cmd_classify, "generalize a demonstration to a policy for every state"},
     {"query", cmd_query, "suggest the state to demonstrate next"},
     {"score", cmd_score, "rate a policy from classify against a model's optimal policy"},
-    {"export-c", cmd_export_c, "print a metric file as a const C array for firmware"},
+    {"export-c", cmd_export_c, "print a metric file as a C header (a static const array) for firmware"},
     {"convert", cmd_convert, "rewrite a metric file in the other store (pairs or states)"},
     {"gen", cmd_gen, "write a seeded random, grid or cluster model"},
     {"solve", cmd_solve, "value iteration: V*, Q* and the optimal action sets"},
     {"demo", cmd_demo, "sample a demonstration from a model's optimal or Boltzmann policy"},
-    {"experiment", cmd_experiment, "run the paper's experiments (table1, fig2, fig3a, fig3b, fig4)"},
+    {"experiment", cmd_experiment, "run the paper's experiments (table1, fig2, fig3a, fig3b, fig4),\n"
+     "              defaults (the metric's parameters) or model (table1 on your --model FILE)"},
 };
 
 static void usage(FILE *f)
@@ -31,7 +32,9 @@ static void usage(FILE *f)
                "Commands:\n");
     for (size_t i = 0; i < sizeof commands / sizeof commands[0]; i++)
         fprintf(f, "  %-11s %s\n", commands[i].name, commands[i].summary);
-    fprintf(f, "\n'mdpm COMMAND --help' describes a command.  'mdpm --version' prints the version.\n"
+    fprintf(f, "\n'mdpm COMMAND --help' (or 'mdpm help COMMAND') describes a command.  'mdpm --version'\n"
+               "prints the version and the metric file formats.\n\n"
+               "Example: mdpm compile examples/grid.mdp -o grid.mdpm\n\n"
                "Exit status: 0 success, 1 failure, 2 usage error or malformed input,\n"
                "130/143 interrupted by SIGINT/SIGTERM.\n");
 }

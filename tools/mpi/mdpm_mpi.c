@@ -45,6 +45,8 @@ static const char mpi_head[] =
     "--checkpoint FILE keeps FILE.rR and FILE.rR.alt per rank R; --resume needs\n"
     "the same number of ranks.\n"
     "  --stats                one line per rank: rows, time, wait, memory, traffic\n"
+    "\n"
+    "Example: mpiexec -n 2 mdpm-mpi compile examples/grid.mdp -o grid.mdpm\n"
     "\n";
 
 #define CHUNK ((size_t)1 << 14) /* values of D per message to rank 0 (128 KB) */
