@@ -747,6 +747,62 @@ grep -q "outvoted" "$T/w2" && ok "warns about outvoted demonstrated states" || b
 "$MDPM" classify "$T/lrn.mdpm" "$EX/grid.demo" >/dev/null 2>"$T/w3"
 grep -q "warning" "$T/w3" && bad "no warning on the README's demonstration" || ok "no warning on the README's demonstration"
 
+# --- --json: one JSON document on stdout, the same numbers as the text
+PY=/usr/bin/python3
+[ -x "$PY" ] || PY=python3
+json_vs() { # json_vs NAME TEXTFILE JSONFILE PYTHON-CHECK (t: text lines, j: the document)
+    name=$1
+    if "$PY" -c 'import json, sys
+t = open(sys.argv[1]).read().splitlines()
+j = json.load(open(sys.argv[2]))
+exec(sys.argv[3])' "$2" "$3" "$4" 2>"$T/pyerr"; then ok "$name"; else bad "$name: $(tail -n 1 "$T/pyerr")"; fi
+}
+"$MDPM" classify "$T/lrn.mdpm" "$EX/grid.demo" --names >"$T/c.txt" 2>/dev/null
+expect 0 "classify --json" "$MDPM" classify "$T/lrn.mdpm" "$EX/grid.demo" --json
+json_vs "classify --json = the TSV" "$T/c.txt" "$T/out" '
+assert j["learner"]["kernel"] == "hops" and j["actions"] == ["north", "south", "east", "west"], j["learner"]
+assert len(j["states"]) == 16 == len(t) - 1
+for row, s in zip(t[1:], j["states"]):
+    f = row.split("	")
+    assert f[0] == s["state_name"] and (f[1] == "?" and s["action"] is None or f[1] == s["action_name"]), (f, s)
+    assert [float(x) for x in f[2:]] == s["p"], (f, s)'
+"$MDPM" query "$T/lrn.mdpm" "$EX/grid.demo" --top 3 --names >"$T/q.txt" 2>/dev/null
+expect 0 "query --json" "$MDPM" query "$T/lrn.mdpm" "$EX/grid.demo" --top 3 --json
+json_vs "query --json = the text" "$T/q.txt" "$T/out" '
+assert j["strategy"] == "eer" and len(j["states"]) == 3 == len(t)
+for row, s in zip(t, j["states"]):
+    f = row.split("	")
+    assert f[0] == s["state_name"] and float(f[1]) == float("%.9g" % s["score"]), (f, s)'
+"$MDPM" score "$EX/grid.mdp" "$T/lrn.pol" --demo "$EX/grid.demo" >"$T/s.txt" 2>/dev/null
+expect 0 "score --json" "$MDPM" score "$EX/grid.mdp" "$T/lrn.pol" --demo "$EX/grid.demo" --json
+json_vs "score --json = the text" "$T/s.txt" "$T/out" '
+f = dict((l.split("	")[0], l.split("	")[1:]) for l in t)
+for k, key in (("all", "all"), ("undemonstrated", "undemonstrated"), ("best-constant", "best_constant"), ("uniform-random", "uniform_random")):
+    assert float(f[k][0]) == float("%.9g" % j[key]), (k, f[k], j[key])
+assert f["best-constant"][1] == j["best_constant_action_name"] and j["states"] == 16 and j["undemonstrated_states"] == 9'
+"$MDPM" solve "$EX/grid.mdp" >"$T/v.txt" 2>/dev/null
+expect 0 "solve --json" "$MDPM" solve "$EX/grid.mdp" --json
+json_vs "solve --json = the TSV" "$T/v.txt" "$T/out" '
+assert j["gamma"] == 0.95 and ["Q_" + a for a in j["actions"]] == t[0].split("	")[2:-1]
+for row, s in zip(t[1:], j["states"]):
+    f = row.split("	")
+    assert f[0] == s["state_name"] and float(f[1]) == s["V"] and [float(x) for x in f[2:-1]] == s["Q"], (f, s)
+    assert f[-1] == ",".join(j["actions"][b] for b in s["optimal"]), (f, s)'
+"$MDPM" demo "$EX/grid.mdp" --count 6 --seed 4 >"$T/d.txt" 2>/dev/null
+expect 0 "demo --json" "$MDPM" demo "$EX/grid.mdp" --count 6 --seed 4 --json
+json_vs "demo --json = the text" "$T/d.txt" "$T/out" '
+rows = [l.split() for l in t if not l.startswith("#")]
+assert len(rows) == 6 and j["seed"] == 4 and j["labels"] == "optimal"
+assert rows == [[s["state_name"], s["action_name"]] for s in j["samples"]], (rows, j["samples"])'
+"$MDPM" inspect "$T/lrn.mdpm" >"$T/i.txt"
+expect 0 "verify --json" "$MDPM" verify "$T/lrn.mdpm" --json
+json_vs "verify --json" "$T/i.txt" "$T/out" '
+assert j["valid"] is True and j["states"] == 16 and j["actions"] == 4 and j["store"] == "pairs"
+assert ("format %d.%d)" % (j["format_major"], j["format_minor"])) in t[0], t[0]'
+expect 1 "verify --json of a corrupt file" "$MDPM" verify "$T/flip.mdpm" --json
+[ ! -s "$T/out" ] && grep -q checksum "$T/err" && ok "verify --json: invalid, nothing on stdout, the reason on stderr" || bad "verify --json: invalid, nothing on stdout, the reason on stderr"
+expect 2 "classify --json --layout refused" "$MDPM" classify "$T/lrn.mdpm" "$EX/grid.demo" --json --layout 4x4
+
 # --- no input is ever overwritten by --svg or convert's -o; stdin is read once
 cp "$EX/grid.mdp" "$T/g.mdp"
 cp "$EX/grid.demo" "$T/g.demo"

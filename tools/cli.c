@@ -112,6 +112,34 @@ void cli_error(const char *cmd, const char *fmt, ...)
     va_end(ap);
 }
 
+void cli_json_str(const char *s)
+{
+    if (!s) {
+        fputs("null", stdout);
+        return;
+    }
+    s = cli_esc(s);
+    putchar('"');
+    for (; *s; s++) {
+        unsigned char c = (unsigned char)*s;
+        if (c == '"' || c == '\\')
+            printf("\\%c", c);
+        else if (c < 0x20)
+            printf("\\u%04x", c);
+        else
+            putchar(c);
+    }
+    putchar('"');
+}
+
+void cli_json_num(double v)
+{
+    if (isfinite(v))
+        printf("%.17g", v);
+    else
+        fputs("null", stdout);
+}
+
 const char *cli_s(unsigned long long n) { return n == 1 ? "" : "s"; }
 
 const char *cli_esc(const char *s)

@@ -125,6 +125,12 @@ double cli_param(const mdpm_rt_metric *v, uint32_t off);
 const char *cli_ground_name(uint32_t kind);
 const char *cli_precision_name(uint32_t prec);
 
+/* JSON on stdout: a string of untrusted text (escaped for a terminal by
+ * cli_esc first, then for JSON; NULL prints null), and a number (%.17g;
+ * NaN and infinities print null). */
+void cli_json_str(const char *s);
+void cli_json_num(double v);
+
 /* "s" unless n is 1: "%u state%s", n, cli_s(n). */
 const char *cli_s(unsigned long long n);
 

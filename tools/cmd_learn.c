@@ -9,7 +9,7 @@
 
 static const char classify_help[] =
     "usage: mdpm classify METRIC DEMO [--learner auto|paper|hops] [--sigma S|auto]\n"
-    "                     [--alpha A] [--names] [--layout COLSxROWS] [--svg FILE]\n"
+    "                     [--alpha A] [--names] [--layout COLSxROWS] [--svg FILE] [--json]\n"
     "\n"
     "Generalize a demonstration (formats/demo.md) to every state.  By default with\n"
     "the file's default learner (docs/runtime.md): the kernel mdpm compile chose by\n"
@@ -35,6 +35,8 @@ static const char classify_help[] =
     "  --alpha A       prior mass per action, 0 <= A <= 1e200 (default 1e-3, or the\n"
     "                  file learner's)\n"
     "  --names         print state/action names instead of 0-based indices\n"
+    "  --json          one JSON object on stdout instead of the TSV: the rule used\n"
+    "                  and every state's action and probabilities (docs/cli.md)\n"
     "  --layout CxR    print the policy as C columns x R rows of arrows instead\n"
     "                  (state x at row x/C, column x%C; C x R must be the number\n"
     "                  of states; [ ] marks demonstrated states, ? a tie; a\n"
@@ -49,6 +51,7 @@ static const char classify_help[] =
 static const char query_help[] =
     "usage: mdpm query METRIC DEMO [--strategy eer|variance|random|biased|permutation|runtime]\n"
     "                  [--top K] [--seed N] [--learner L] [--sigma S|auto] [--alpha A] [--names]\n"
+    "                  [--json]\n"
     "\n"
     "Print the state whose demonstration would teach most next (Section 4.1).  No\n"
     "strategy but runtime asks about a demonstrated state while others remain, nor about a\n"
@@ -66,6 +69,8 @@ static const char query_help[] =
     "               state (demonstrated and absorbing ones too; one state)\n"
     "  --top K      print the K best states, one per line, with their scores\n"
     "               (state TAB score; random and biased draw K without replacement)\n"
+    "  --json       one JSON object on stdout: the strategy and the states with\n"
+    "               their scores (docs/cli.md)\n"
     "--seed (default 1) fixes the random strategies.  --learner, --sigma and --alpha\n"
     "as in 'mdpm classify'; with the default learner eer's error model adds 3\n"
     "pseudo-counts per action (docs/runtime.md).  DEMO may be empty.\n"
@@ -124,7 +129,7 @@ enum { LEARNER_AUTO, LEARNER_PAPER, LEARNER_HOPS };
 typedef struct learn_args {
     const char *metric, *demo, *layout, *svg;
     double sigma, alpha;
-    int sigma_auto, sigma_given, alpha_given, names, strategy, learner;
+    int sigma_auto, sigma_given, alpha_given, names, strategy, learner, json;
     mdpm_rt_learner rl; /* what classify and query use (load_learn) */
     mdpm_learner_why why; /* with the file's learner: why, and the tie-break */
     int from_file;
@@ -182,6 +187,8 @@ static void parse_learn(const char *cmd, const char *help, int argc, char **argv
                 cli_usage_error(cmd, "--alpha must be in [0, 1e200], got %g", la->alpha);
         } else if (cli_is(opt, "--names", NULL)) {
             la->names = 1;
+        } else if (cli_is(opt, "--json", NULL)) {
+            la->json = 1;
         } else if (!with_query && cli_is(opt, "--layout", NULL)) {
             la->layout = cli_value(&a);
         } else if (!with_query && cli_is(opt, "--svg", NULL)) {
@@ -202,6 +209,8 @@ static void parse_learn(const char *cmd, const char *help, int argc, char **argv
         cli_usage_error(cmd, "need METRIC and DEMO");
     if (la->svg && !la->layout)
         cli_usage_error(cmd, "--svg needs --layout COLSxROWS");
+    if (la->json && la->layout)
+        cli_usage_error(cmd, "--json and --layout: give one");
     if (la->layout) {
         uint32_t c, r;
         layout_parse(cmd, la->layout, 0, &c, &r);
@@ -417,7 +426,24 @@ int cmd_classify(int argc, char **argv)
             fprintf(stderr, "mdpm classify: out of memory\n");
             status = EXIT_FAIL;
         } else {
-            if (!la.layout) {
+            if (la.json) {
+                printf("{\"metric\":");
+                cli_json_str(la.metric);
+                printf(",\"demo\":");
+                cli_json_str(la.demo);
+                printf(",\"learner\":{\"rule\":\"%s\",\"kernel\":\"%s\",\"sigma\":",
+                       la.from_file ? "file" : "paper", la.rl.member == MDPM_MEMBER_HOPS ? "hops" : "pairs");
+                cli_json_num((double)la.rl.sigma);
+                printf(",\"alpha\":");
+                cli_json_num((double)la.rl.alpha);
+                printf(",\"prior\":\"%s\"},\"actions\":[", la.rl.prior == MDPM_PRIOR_LABELS ? "labels" : "uniform");
+                for (uint32_t a = 0; a < v.n_actions; a++) {
+                    if (a)
+                        putchar(',');
+                    cli_json_str(mdpm_rt_action_name(&v, a));
+                }
+                printf("],\"states\":[");
+            } else if (!la.layout) {
                 printf("state\taction");
                 for (uint32_t a = 0; a < v.n_actions; a++) {
                     printf("\tp_");
@@ -443,6 +469,21 @@ int cmd_classify(int argc, char **argv)
                     top[x] = (double)pi[best];
                     continue;
                 }
+                if (la.json) {
+                    printf("%s{\"state\":%u,\"state_name\":", x ? "," : "", x);
+                    cli_json_str(mdpm_rt_state_name(&v, x));
+                    if (tie)
+                        printf(",\"action\":null,\"action_name\":null");
+                    else {
+                        printf(",\"action\":%d,\"action_name\":", best);
+                        cli_json_str(mdpm_rt_action_name(&v, (uint32_t)best));
+                    }
+                    printf(",\"p\":[");
+                    for (uint32_t a = 0; a < v.n_actions; a++)
+                        printf("%s%.12g", a ? "," : "", (double)pi[a]);
+                    printf("]}");
+                    continue;
+                }
                 put_state(&v, x, la.names);
                 putchar('\t');
                 if (tie)
@@ -453,6 +494,8 @@ int cmd_classify(int argc, char **argv)
                     printf("\t%.12g", (double)pi[a]);
                 putchar('\n');
             }
+            if (status == EXIT_OK && la.json)
+                printf("]}\n");
             if (status == EXIT_OK && uniform_rows * 2 > v.n_states)
                 fprintf(stderr, "mdpm classify: warning: %u of %u states have a near-uniform posterior "
                         "(top and bottom probability within 0.01): the demonstration reaches few states at "
@@ -512,6 +555,31 @@ int cmd_query(int argc, char **argv)
         if (got < 0) {
             fprintf(stderr, "mdpm query: %s\n", mdpm_strerror(got));
             status = EXIT_FAIL;
+        } else if (la.json) {
+            static const char *const sn[] = {"eer", "variance", "random", "biased", "permutation", "runtime"};
+            const char *strategy = NULL;
+            for (size_t k = 0; k < sizeof sn / sizeof sn[0]; k++)
+                if (mdpm_query_strategy_parse(sn[k]) == la.strategy)
+                    strategy = sn[k];
+            printf("{\"metric\":");
+            cli_json_str(la.metric);
+            printf(",\"demo\":");
+            cli_json_str(la.demo);
+            printf(",\"strategy\":");
+            cli_json_str(strategy);
+            printf(",\"states\":[");
+            for (int i = 0; i < got; i++) {
+                printf("%s{\"state\":%u,\"state_name\":", i ? "," : "", xs[i]);
+                cli_json_str(mdpm_rt_state_name(&v, xs[i]));
+                printf(",\"score\":");
+                cli_json_num(sc[i]);
+                putchar('}');
+            }
+            printf("]}\n");
+            if (fflush(stdout) || ferror(stdout)) {
+                fprintf(stderr, "mdpm query: error writing output\n");
+                status = EXIT_FAIL;
+            }
         } else {
             for (int i = 0; i < got; i++) {
                 put_state(&v, xs[i], la.names);

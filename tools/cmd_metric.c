@@ -20,11 +20,12 @@ static const char inspect_help[] =
     "Exit status: 0 ok, 1 unreadable or invalid file, 2 usage error.\n";
 
 static const char verify_help[] =
-    "usage: mdpm verify FILE\n"
+    "usage: mdpm verify FILE [--json]\n"
     "\n"
     "Check every count, offset, checksum, self-test field and value of a metric\n"
     "file (formats/mdpm-metric.md).  Prints 'FILE: ok' and exits 0 when valid;\n"
     "otherwise prints 'FILE: reason' on stderr and exits 1.\n"
+    "  --json     instead of 'FILE: ok', one JSON object on stdout (docs/cli.md)\n"
     "\n"
     "Example: mdpm verify grid.mdpm\n"
     "\n"
@@ -112,23 +113,7 @@ static store_info store_of(const mdpm_rt_metric *v)
     return si;
 }
 
-/* A JSON string of untrusted text: escaped for a terminal first (cli_esc),
- * then for JSON. */
-static void json_str(const char *s)
-{
-    s = cli_esc(s);
-    putchar('"');
-    for (; *s; s++) {
-        unsigned char c = (unsigned char)*s;
-        if (c == '"' || c == '\\')
-            printf("\\%c", c);
-        else if (c < 0x20)
-            printf("\\u%04x", c);
-        else
-            putchar(c);
-    }
-    putchar('"');
-}
+static void json_str(const char *s) { cli_json_str(s); }
 
 int cmd_inspect(int argc, char **argv)
 {
@@ -278,12 +263,25 @@ int cmd_inspect(int argc, char **argv)
 int cmd_verify(int argc, char **argv)
 {
     cli_args a;
+    static const char *const flags[] = {"--json", NULL};
+    int set[1] = {0};
     cli_init(&a, "verify", argc, argv);
-    const char *path = one_file(&a, verify_help, NULL, NULL);
+    const char *path = one_file(&a, verify_help, flags, set);
     cli_metric cm;
     if (!cli_metric_load(&cm, path))
         return EXIT_FAIL;
     const mdpm_rt_metric v = cm.v;
+    if (set[0]) {
+        printf("{\"file\":");
+        cli_json_str(path);
+        printf(",\"valid\":true,\"format_major\":%u,\"format_minor\":%u,\"states\":%u,\"actions\":%u,"
+               "\"precision\":\"%s\",\"store\":\"%s\"}\n",
+               (unsigned)(v.base[MDPM_OFF_MAJOR] | v.base[MDPM_OFF_MAJOR + 1] << 8),
+               (unsigned)(v.base[MDPM_OFF_MINOR] | v.base[MDPM_OFF_MINOR + 1] << 8), v.n_states, v.n_actions,
+               cli_precision_name(v.precision), v.states ? "states" : "pairs");
+        cli_metric_close(&cm);
+        return EXIT_OK;
+    }
     printf("%s: ok (format %u, %u state%s, %u action%s, %s, %s store)\n", cli_esc(path), MDPM_FORMAT_MAJOR,
            v.n_states, cli_s(v.n_states), v.n_actions, cli_s(v.n_actions), cli_precision_name(v.precision), v.states ? "states" : "pairs");
     cli_metric_close(&cm);

@@ -11,7 +11,7 @@
 
 static const char score_help[] =
     "usage: mdpm score MODEL POLICY [--demo DEMO] [--gamma G] [--ignore-observations]\n"
-    "                  [--layout COLSxROWS] [--svg FILE]\n"
+    "                  [--layout COLSxROWS] [--svg FILE] [--json]\n"
     "\n"
     "Score a policy against MODEL's optimal policy.  POLICY is the output of\n"
     "'mdpm classify' (TSV: a header line, then state, action, probabilities; a\n"
@@ -37,6 +37,7 @@ static const char score_help[] =
     "  --layout CxR  then print the policy and an optimal policy as grids of arrows\n"
     "                (see 'mdpm classify --help'); --svg FILE draws the policy\n"
     "  --ignore-observations  accept a POMDP file and score its underlying MDP\n"
+    "  --json        the four rates as one JSON object on stdout (docs/cli.md)\n"
     "\n"
     "Example: mdpm classify grid.mdpm examples/grid.demo | mdpm score examples/grid.mdp - --demo examples/grid.demo\n"
     "\n"
@@ -175,6 +176,7 @@ int cmd_score(int argc, char **argv)
     cli_args a;
     const char *opt, *pos, *model = NULL, *policy = NULL, *demo = NULL, *layout = NULL, *svg = NULL;
     double gamma = NAN;
+    int json = 0;
     mdpm_parse_opts po;
     mdpm_parse_opts_default(&po);
     cli_init(&a, "score", argc, argv);
@@ -201,6 +203,8 @@ int cmd_score(int argc, char **argv)
             layout = cli_value(&a);
         } else if (cli_is(opt, "--svg", NULL)) {
             svg = cli_value(&a);
+        } else if (cli_is(opt, "--json", NULL)) {
+            json = 1;
         } else {
             cli_unknown_option(&a);
         }
@@ -209,6 +213,8 @@ int cmd_score(int argc, char **argv)
         cli_usage_error("score", "need MODEL and POLICY");
     if (svg && !layout)
         cli_usage_error("score", "--svg needs --layout COLSxROWS");
+    if (json && layout)
+        cli_usage_error("score", "--json and --layout: give one");
     uint32_t cols = 0, rows = 0;
     if (layout)
         layout_parse("score", layout, 0, &cols, &rows);
@@ -321,12 +327,39 @@ int cmd_score(int argc, char **argv)
                 top_a = b;
         char num[16];
         snprintf(num, sizeof num, "%u", top_a);
-        printf("all\t%.9g\n", n ? (double)ok / n : 0);
-        if (demo)
-            printf("undemonstrated\t%.9g\n", un ? (double)ok_u / un : NAN);
-        printf("best-constant\t%.9g\t%s\n", un ? (double)hits[top_a] / un : NAN,
-               !un ? "-" : mdl->action_names ? cli_esc(mdl->action_names[top_a]) : num);
-        printf("uniform-random\t%.9g\n", un ? (double)n_opt / ((double)un * m) : NAN);
+        if (json) {
+            printf("{\"model\":");
+            cli_json_str(model);
+            printf(",\"policy\":");
+            cli_json_str(policy);
+            printf(",\"demo\":");
+            cli_json_str(demo);
+            printf(",\"gamma\":");
+            cli_json_num(gamma);
+            printf(",\"states\":%u,\"undemonstrated_states\":%u,\"all\":", n, un);
+            cli_json_num(n ? (double)ok / n : 0);
+            printf(",\"undemonstrated\":");
+            cli_json_num(demo && un ? (double)ok_u / un : NAN);
+            printf(",\"best_constant\":");
+            cli_json_num(un ? (double)hits[top_a] / un : NAN);
+            printf(",\"best_constant_action\":");
+            if (un)
+                printf("%u", top_a);
+            else
+                printf("null");
+            printf(",\"best_constant_action_name\":");
+            cli_json_str(un && mdl->action_names ? mdl->action_names[top_a] : NULL);
+            printf(",\"uniform_random\":");
+            cli_json_num(un ? (double)n_opt / ((double)un * m) : NAN);
+            printf("}\n");
+        } else {
+            printf("all\t%.9g\n", n ? (double)ok / n : 0);
+            if (demo)
+                printf("undemonstrated\t%.9g\n", un ? (double)ok_u / un : NAN);
+            printf("best-constant\t%.9g\t%s\n", un ? (double)hits[top_a] / un : NAN,
+                   !un ? "-" : mdl->action_names ? cli_esc(mdl->action_names[top_a]) : num);
+            printf("uniform-random\t%.9g\n", un ? (double)n_opt / ((double)un * m) : NAN);
+        }
         if (layout) {
             layout_policy lp = {n, m, (const char *const *)mdl->action_names, act, demo ? mark : NULL, top};
             printf("\npolicy (%u of %u state%s optimal)\n", ok, n, cli_s(n));

@@ -16,7 +16,7 @@
 
 static const char solve_help[] =
     "usage: mdpm solve MODEL [--gamma G] [--tol T] [--tie T] [--reward KIND] [--seed S]\n"
-    "                  [--layout COLSxROWS] [--ignore-observations]\n"
+    "                  [--layout COLSxROWS] [--ignore-observations] [--json]\n"
     "\n"
     "Value iteration on MODEL (formats/cassandra-mdp.md); prints TSV\n"
     "`state V Q_<action>... optimal`, where optimal lists the actions within --tie\n"
@@ -34,6 +34,7 @@ static const char solve_help[] =
     "  --seed S       seed of a drawn reward (default 1)\n"
     "  --ignore-observations  read a POMDP as its underlying MDP, observation-\n"
     "                 dependent rewards folded in as pomdp-solve does\n"
+    "  --json         one JSON object on stdout instead of the TSV (docs/cli.md)\n"
     "\n"
     "Example: mdpm solve examples/grid.mdp --layout 4x4\n"
     "\n"
@@ -42,7 +43,7 @@ static const char solve_help[] =
 
 static const char demo_help[] =
     "usage: mdpm demo MODEL (--fraction F | --count N) [--eta E] [--seed S] [--reward KIND]\n"
-    "                 [--ignore-observations]\n"
+    "                 [--ignore-observations] [--json]\n"
     "\n"
     "Print a demonstration (formats/demo.md) sampled from MODEL's optimal policy\n"
     "(value iteration at gamma 0.95): states uniformly without replacement,\n"
@@ -56,6 +57,7 @@ static const char demo_help[] =
     "  --seed S       seed of the states, labels and a drawn reward (default 1)\n"
     "  --reward KIND  uniform, goal or sparse: as for `mdpm solve`\n"
     "  --ignore-observations  read a POMDP as its underlying MDP\n"
+    "  --json         the samples as one JSON object on stdout instead (docs/cli.md)\n"
     "\n"
     "Example: mdpm demo examples/grid.mdp --count 5\n"
     "\n"
@@ -131,7 +133,7 @@ static int arg_reward(cli_args *a, const char *v)
 /* the model and the reward to solve it with (pairs) */
 static int load_truth(const char *cmd, mdpm_ctx *ctx, const char *path, const mdpm_parse_opts *po,
                       int reward, uint64_t seed, double gamma, int gamma_given, int use_discount,
-                      double tol, double tie, const char *layout,
+                      double tol, double tie, const char *layout, double *gamma_used,
                       mdpm_model **mdl, xp_mdp *x, double **Q, double **V, uint8_t **opt)
 {
     int rc = mdpm_model_load(ctx, path, po, mdl);
@@ -184,6 +186,7 @@ static int load_truth(const char *cmd, mdpm_ctx *ctx, const char *path, const md
         return EXIT_FAIL;
     }
     xp_optimal_set(n, m, *Q, tie, *opt);
+    *gamma_used = gamma;
     fprintf(stderr, "mdpm %s: solved %u state%s x %u action%s, gamma %g (%s), %u sweep%s, |V - V*| <= %g\n",
             cmd, n, cli_s(n), m, cli_s(m), gamma, why, it, cli_s(it), tol);
     return EXIT_OK;
@@ -234,7 +237,7 @@ static int cmd_solve_demo(int demo, int argc, char **argv)
     const char *path = NULL, *opt, *pos, *layout = NULL;
     double gamma = XP_SOLVE_GAMMA, tol = XP_SOLVE_TOL, tie = XP_TIE_TOL, frac = -1, eta = 0;
     uint64_t seed = 1, count = 0;
-    int reward = -1, gamma_given = 0;
+    int reward = -1, gamma_given = 0, json = 0;
     mdpm_parse_opts po;
     mdpm_parse_opts_default(&po);
     cli_args a;
@@ -268,6 +271,8 @@ static int cmd_solve_demo(int demo, int argc, char **argv)
             reward = arg_reward(&a, cli_value(&a));
         } else if (cli_is(opt, "--ignore-observations", NULL)) {
             po.ignore_observations = 1;
+        } else if (cli_is(opt, "--json", NULL)) {
+            json = 1;
         } else if (demo && cli_is(opt, "--fraction", NULL)) {
             frac = cli_double(&a, cli_value(&a));
             if (!(frac > 0) || frac > 1)
@@ -290,6 +295,8 @@ static int cmd_solve_demo(int demo, int argc, char **argv)
         uint32_t c, r;
         layout_parse(cmd, layout, 0, &c, &r);
     }
+    if (layout && json)
+        cli_usage_error(cmd, "--json and --layout: give one");
     mdpm_ctx *ctx = mdpm_ctx_new(NULL, NULL);
     if (!ctx) {
         cli_error(cmd, "out of memory");
@@ -302,7 +309,7 @@ static int cmd_solve_demo(int demo, int argc, char **argv)
     uint8_t *opt_set = NULL;
     /* demo labels with the harness's fixed gamma: its demonstrations are
      * those of docs/experiments.md, whatever the model's discount */
-    int rc = load_truth(cmd, ctx, path, &po, reward, seed, gamma, gamma_given, !demo, tol, tie, layout, &mdl, &x,
+    int rc = load_truth(cmd, ctx, path, &po, reward, seed, gamma, gamma_given, !demo, tol, tie, layout, &gamma, &mdl, &x,
                         &Q, &V, &opt_set);
     if (!rc) {
         uint32_t n = mdl->n_states, m = mdl->n_actions;
@@ -316,6 +323,35 @@ static int cmd_solve_demo(int demo, int argc, char **argv)
             if (!best || layout_text(stdout, &lp, cols, rows))
                 rc = EXIT_FAIL;
             free(best);
+        } else if (!demo && json) {
+            printf("{\"model\":");
+            cli_json_str(path);
+            printf(",\"gamma\":");
+            cli_json_num(gamma);
+            printf(",\"tol\":");
+            cli_json_num(tol);
+            printf(",\"actions\":[");
+            for (uint32_t b = 0; b < m; b++) {
+                if (b)
+                    putchar(',');
+                cli_json_str(mdl->action_names ? mdl->action_names[b] : NULL);
+            }
+            printf("],\"states\":[");
+            for (uint32_t s = 0; s < n; s++) {
+                printf("%s{\"state\":%u,\"state_name\":", s ? "," : "", s);
+                cli_json_str(mdl->state_names ? mdl->state_names[s] : NULL);
+                printf(",\"V\":%.12g,\"Q\":[", V[s]);
+                for (uint32_t b = 0; b < m; b++)
+                    printf("%s%.12g", b ? "," : "", Q[(size_t)s * m + b]);
+                printf("],\"optimal\":[");
+                for (uint32_t b = 0, first = 1; b < m; b++)
+                    if (opt_set[(size_t)s * m + b]) {
+                        printf("%s%u", first ? "" : ",", b);
+                        first = 0;
+                    }
+                printf("]}");
+            }
+            printf("]}\n");
         } else if (!demo) {
             print_solution(mdl, V, Q, opt_set);
         } else {
@@ -335,12 +371,28 @@ static int cmd_solve_demo(int demo, int argc, char **argv)
                 uint64_t s = seed ^ 0x5DEECE66Dull;
                 mdpm_rng_next(&s);
                 xp_demo_sample(n, m, k, Q, opt_set, eta, &s, st, ac);
-                printf("# mdpm demo %s: %u state%s, %s, seed %llu\n", cli_esc(path), k, cli_s(k),
-                       eta > 0 ? "Boltzmann labels" : "optimal labels", (unsigned long long)seed);
-                if (eta > 0)
-                    printf("# eta %g\n", eta);
-                for (uint32_t i = 0; i < k; i++)
-                    printf("%s %s\n", sname(mdl, st[i], b1), aname(mdl, ac[i], b2));
+                if (json) {
+                    printf("{\"model\":");
+                    cli_json_str(path);
+                    printf(",\"seed\":%llu,\"eta\":", (unsigned long long)seed);
+                    cli_json_num(eta);
+                    printf(",\"labels\":\"%s\",\"samples\":[", eta > 0 ? "boltzmann" : "optimal");
+                    for (uint32_t i = 0; i < k; i++) {
+                        printf("%s{\"state\":%u,\"state_name\":", i ? "," : "", st[i]);
+                        cli_json_str(mdl->state_names ? mdl->state_names[st[i]] : NULL);
+                        printf(",\"action\":%u,\"action_name\":", ac[i]);
+                        cli_json_str(mdl->action_names ? mdl->action_names[ac[i]] : NULL);
+                        putchar('}');
+                    }
+                    printf("]}\n");
+                } else {
+                    printf("# mdpm demo %s: %u state%s, %s, seed %llu\n", cli_esc(path), k, cli_s(k),
+                           eta > 0 ? "Boltzmann labels" : "optimal labels", (unsigned long long)seed);
+                    if (eta > 0)
+                        printf("# eta %g\n", eta);
+                    for (uint32_t i = 0; i < k; i++)
+                        printf("%s %s\n", sname(mdl, st[i], b1), aname(mdl, ac[i], b2));
+                }
             }
             free(st);
             free(ac);
