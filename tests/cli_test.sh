@@ -124,6 +124,11 @@ if [ -x "$MPI_BIN" ]; then
     [ $st -eq 0 ] && grep -q "pi does not run over ranks" "$T/out" && ! grep -q "or pi (policy iteration" "$T/out" \
         && grep -q "accepted and ignored" "$T/out" && ok "mdpm-mpi compile --help: no --solver pi offered" || bad "mdpm-mpi compile --help: no --solver pi offered"
     "$MDPM" compile --help | grep -q "or pi (policy iteration" && ok "mdpm compile --help still offers pi" || bad "mdpm compile --help still offers pi"
+    # its outputs are checked before MPI starts, as mdpm compile's
+    "$MPI_BIN" compile "$EX/grid8.mdp" -o "$T/no/x.mdpm" >"$T/out" 2>"$T/err"
+    st=$?
+    [ $st -eq 2 ] && [ "$(head -n 1 "$T/err")" = "mdpm-mpi compile: -o $T/no/x.mdpm: directory $T/no: does not exist" ] && [ ! -e "$T/no" ] \
+        && ok "mdpm-mpi compile -o into a missing directory: exit 2 before any work" || bad "mdpm-mpi compile -o into a missing directory: exit 2 before any work (exit $st)"
 else
     ok "(mdpm-mpi not built: its --help is not tested)"
 fi
