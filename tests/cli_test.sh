@@ -23,7 +23,7 @@ expect() {
 # --- help everywhere, usage errors exit 2 with a hint
 expect 0 "mdpm --help" "$MDPM" --help
 expect 0 "mdpm --version" "$MDPM" --version
-for c in compile inspect verify dump classify query score export-c gen solve demo experiment; do
+for c in compile inspect verify dump classify query score export-c convert gen solve demo experiment; do
     expect 0 "mdpm $c --help" "$MDPM" $c --help
     grep -q "^usage: mdpm $c" "$T/out" || bad "mdpm $c --help prints usage"
 done
@@ -48,6 +48,90 @@ expect 2 "weights above 1" "$MDPM" compile "$EX/fig1.mdp" -o "$T/x" --ground-wei
 expect 2 "bad precision" "$MDPM" compile "$EX/fig1.mdp" -o "$T/x" --precision f16
 expect 2 "dump needs a mode" "$MDPM" dump "$T/x"
 [ -e "$T/x" ] && bad "no output after usage errors" || ok "no output after usage errors"
+
+# --- every help page (every command 'mdpm --help' lists): exit 0, an
+# "Exit status:" section, one Example line that runs verbatim (in a folder
+# with the README's examples/, after compile's example made grid.mdpm), and
+# docs/cli.md names the command and every long option the page names
+DOCS=$EX/../docs/cli.md
+cmds=$("$MDPM" --help | awk '/^Commands:/ { on = 1; next } on && /^  [a-z]/ { print $1 } on && /^$/ { on = 0 }')
+[ "$(echo $cmds | wc -w)" -ge 13 ] && ok "mdpm --help lists the commands ($(echo $cmds))" || bad "mdpm --help lists the commands"
+"$MDPM" --help | grep -q "defaults" && "$MDPM" --help | grep -q "model (table1" && ok "mdpm --help names experiment defaults and model" || bad "mdpm --help names experiment defaults and model"
+mkdir "$T/hx"
+ln -s "$EX" "$T/hx/examples"
+for c in "" compile $(echo "$cmds" | grep -vx compile); do
+    name=${c:-"--help"}
+    if [ -n "$c" ]; then "$MDPM" "$c" --help >"$T/help" 2>"$T/err"; else "$MDPM" --help >"$T/help" 2>"$T/err"; fi
+    st=$?
+    [ $st -eq 0 ] && [ ! -s "$T/err" ] && ok "mdpm $name --help: exit 0" || bad "mdpm $name --help: exit 0 (got $st)"
+    grep -q "^Exit status: " "$T/help" && ok "mdpm $name --help: an Exit status section" || bad "mdpm $name --help: an Exit status section"
+    ex=$(sed -n 's/^Example: //p' "$T/help")
+    if [ "$(sed -n '/^Example: /p' "$T/help" | wc -l)" -eq 1 ]; then
+        line=$(printf '%s\n' "$ex" | sed 's/^mdpm /"$MDPM" /; s/| mdpm /| "$MDPM" /g')
+        (cd "$T/hx" && MDPM="$MDPM" sh -c "$line") >"$T/out" 2>"$T/err"
+        st=$?
+        [ $st -eq 0 ] && [ -s "$T/out" -o -n "$(ls -t "$T/hx" | head -n 1)" ] && ok "mdpm $name --help: its example runs ($ex)" || bad "mdpm $name --help: its example runs ($ex: exit $st)"
+    else
+        bad "mdpm $name --help: one Example line"
+    fi
+    [ -z "$c" ] && continue
+    grep -qF "mdpm $c " "$DOCS" && ok "docs/cli.md describes $c" || bad "docs/cli.md describes $c"
+    missing=
+    for f in $(grep -o -- '--[a-z][a-z0-9-]*' "$T/help" | sort -u); do
+        grep -qE -- "$f([^a-z0-9-]|\$)" "$DOCS" || missing="$missing $f"
+    done
+    [ -z "$missing" ] && ok "docs/cli.md has every option of $c" || bad "docs/cli.md has every option of $c (missing:$missing)"
+done
+
+# --- claims that must be true (issue 24)
+# --version: the formats it reads and writes (formats/mdpm-metric.md)
+"$MDPM" --version >"$T/out" 2>&1
+grep -qx "mdpm [0-9.]* (reads metric file formats 1.0-1.2; writes 1.2 with the default learner, compile's default; without one 1.1 for a states store or --solver pi, else 1.0)" "$T/out" \
+    && ok "--version names the formats read and written" || bad "--version names the formats read and written ($(cat "$T/out"))"
+expect 0 "mdpm help help" "$MDPM" help help
+grep -q "^usage: mdpm COMMAND" "$T/out" && [ ! -s "$T/err" ] && ok "help help prints the command list" || bad "help help prints the command list"
+# gen's limits are the real ones, with the hint
+expect 2 "gen grid 100000x100000" "$MDPM" gen grid --width 100000 --height 100000
+grep -q "^mdpm gen: grid: need width, height >= 1, slip in \[0,1\] and width x height <= 23170 cells (states^2 x 4 actions <= 2^31 transition entries); got 100000 x 100000, slip 0$" "$T/err" \
+    && grep -q "^Try 'mdpm gen --help'.$" "$T/err" && ok "gen grid: the real limit and the hint" || bad "gen grid: the real limit and the hint"
+expect 2 "gen grid 200x200" "$MDPM" gen grid --width 200 --height 200
+grep -q "40000 states x 4 actions (the limit: states^2 x actions <= 2^31 transition entries)" "$T/err" && grep -q "^Try " "$T/err" \
+    && ok "gen grid 200x200: the limit said" || bad "gen grid 200x200: the limit said"
+# one spelling of "unknown option", the same for every command
+for c in "compile $EX/fig1.mdp -o $T/x" "convert $T/x" "classify $T/x $T/y" "query $T/x $T/y" "score $T/x $T/y" "gen random" "export-c $T/x" "experiment table1"; do
+    expect 2 "${c%% *} --zap" "$MDPM" $c --zap
+    [ "$(head -n 1 "$T/err")" = "mdpm ${c%% *}: unknown option --zap" ] && ok "${c%% *}: unknown option --zap, unquoted" || bad "${c%% *}: unknown option --zap, unquoted ($(head -n 1 "$T/err"))"
+done
+# single-valued options given twice are refused, whatever the spelling
+for c in "classify:--sigma 1 --sigma 2" "classify:--alpha=1 --alpha 2" "query:--top 1 --top=2" "compile:-o $T/a --output $T/b" "solve:--gamma 0.5 --gamma 0.6" "gen:--seed 1 --seed 2"; do
+    cmd=${c%%:*} args=${c#*:}
+    case $cmd in
+        classify | query) set -- "$T/fig1.mdpm" "$T/fig1.demo" ;;
+        compile | solve) set -- "$EX/fig1.mdp" ;;
+        gen) set -- random ;;
+    esac
+    printf 's1 c\n' >"$T/fig1.demo"
+    expect 2 "$cmd $args" "$MDPM" $cmd "$@" $args
+    grep -q "^mdpm $cmd: .* given twice$" "$T/err" && [ ! -s "$T/out" ] && [ ! -e "$T/a" ] && [ ! -e "$T/b" ] \
+        && ok "$cmd: $args refused as given twice" || bad "$cmd: $args refused as given twice"
+done
+grep -q "^mdpm gen: --seed given twice$" "$T/err" && ok "the message names the option" || bad "the message names the option"
+# mdpm-mpi compile --help offers only what it runs (no --solver pi, no learner)
+MPI_BIN=$(dirname "$MDPM")/mpi/mdpm-mpi
+if [ -x "$MPI_BIN" ]; then
+    "$MPI_BIN" compile --help >"$T/out" 2>&1
+    st=$?
+    [ $st -eq 0 ] && grep -q "pi does not run over ranks" "$T/out" && ! grep -q "or pi (policy iteration" "$T/out" \
+        && grep -q "accepted and ignored" "$T/out" && ok "mdpm-mpi compile --help: no --solver pi offered" || bad "mdpm-mpi compile --help: no --solver pi offered"
+    "$MDPM" compile --help | grep -q "or pi (policy iteration" && ok "mdpm compile --help still offers pi" || bad "mdpm compile --help still offers pi"
+    # its outputs are checked before MPI starts, as mdpm compile's
+    "$MPI_BIN" compile "$EX/grid8.mdp" -o "$T/no/x.mdpm" >"$T/out" 2>"$T/err"
+    st=$?
+    [ $st -eq 2 ] && [ "$(head -n 1 "$T/err")" = "mdpm-mpi compile: -o $T/no/x.mdpm: directory $T/no: does not exist" ] && [ ! -e "$T/no" ] \
+        && ok "mdpm-mpi compile -o into a missing directory: exit 2 before any work" || bad "mdpm-mpi compile -o into a missing directory: exit 2 before any work (exit $st)"
+else
+    ok "(mdpm-mpi not built: its --help is not tested)"
+fi
 
 # --- fig1 by hand: d*(s1,s2) = 1 - gamma, the rest 1
 expect 0 "compile fig1" "$MDPM" compile "$EX/fig1.mdp" -o "$T/fig1.mdpm" --precision f32 --tol 1e-9 --quiet --gamma 0.9
@@ -208,7 +292,53 @@ expect 0 "compile --solver pi" "$MDPM" compile "$EX/fig1.mdp" -o "$T/pi.mdpm" --
 expect 1 "-o /dev/full" "$MDPM" compile "$EX/fig1.mdp" -o /dev/full --quiet
 grep -q "No space" "$T/err" && ok "/dev/full reason" || bad "/dev/full reason"
 [ -c /dev/full ] && ok "/dev/full still a device" || bad "/dev/full still a device"
-expect 1 "-o into a missing directory" "$MDPM" compile "$EX/fig1.mdp" -o "$T/no/such/dir.mdpm" --quiet
+# an output that cannot be written fails before any work (exit 2, the error
+# and the hint, nothing else: no discount note, no progress, no summary)
+outerr() { # outerr NAME PATTERN CMD...: exit 2, the two lines, PATTERN in the first
+    name=$1 pat=$2
+    shift 2
+    expect 2 "$name" "$@"
+    [ "$(wc -l <"$T/err")" -eq 2 ] && grep -q -- "$pat" "$T/err" && grep -q "^Try 'mdpm .* --help'.$" "$T/err" \
+        && ok "$name: said before any work" || bad "$name: said before any work"
+}
+outerr "-o into a missing directory" "-o $T/no/such/dir.mdpm: directory $T/no/such: does not exist" \
+    "$MDPM" compile "$EX/grid8.mdp" -o "$T/no/such/dir.mdpm" --solver reference
+outerr "-o /nonexist/x.mdpm" "directory /nonexist: does not exist" "$MDPM" compile "$EX/grid8.mdp" -o /nonexist/x.mdpm
+mkdir "$T/odir"
+outerr "-o DIR" "-o $T/odir: is a directory" "$MDPM" compile "$EX/grid8.mdp" -o "$T/odir"
+outerr "-o DIR/" "is a directory" "$MDPM" compile "$EX/grid8.mdp" -o "$T/odir/"
+outerr "-o under a file" "is not a directory" "$MDPM" compile "$EX/grid8.mdp" -o "$T/in.mdp/x.mdpm"
+outerr "--checkpoint into a missing directory" "--checkpoint $T/no/ck: directory $T/no: does not exist" \
+    "$MDPM" compile "$EX/grid8.mdp" -o "$T/ok.mdpm" --checkpoint "$T/no/ck"
+outerr "export-c -o DIR" "-o $T/odir: is a directory" "$MDPM" export-c "$T/fig1.mdpm" -o "$T/odir"
+outerr "convert -o missing dir" "does not exist" "$MDPM" convert "$T/fig1.mdpm" -o "$T/no/x" --store pairs
+outerr "gen -o missing dir" "does not exist" "$MDPM" gen grid --width 2 --height 2 -o "$T/no/x.mdp"
+outerr "classify --svg DIR" "--svg $T/odir: is a directory" "$MDPM" classify "$T/fig1.mdpm" /dev/null --layout 3x1 --svg "$T/odir"
+outerr "score --svg missing dir" "does not exist" "$MDPM" score "$EX/grid.mdp" /dev/null --layout 4x4 --svg "$T/no/p.svg"
+if [ "$(id -u)" -ne 0 ]; then
+    mkdir "$T/ro" && chmod 555 "$T/ro"
+    outerr "-o in an unwritable directory" "cannot write in directory" "$MDPM" compile "$EX/grid8.mdp" -o "$T/ro/x.mdpm"
+    chmod 755 "$T/ro"
+fi
+[ -e "$T/no" ] || [ -e "$T/ok.mdpm" ] || [ -n "$(ls -A "$T/odir")" ] && bad "no output when refused up front" || ok "no output when refused up front"
+# experiment --out: at most the last component is created, and an
+# experiment that is interrupted or writes nothing leaves no empty directory
+outerr "experiment --out missing parents" "directory $T/no/dir does not exist (only the last component is created)" \
+    "$MDPM" experiment table1 --quick --out "$T/no/dir/xp"
+[ -e "$T/no" ] && bad "experiment --out created no parents" || ok "experiment --out created no parents"
+outerr "experiment --out a file" "exists and is not a directory" "$MDPM" experiment table1 --quick --out "$T/in.mdp"
+expect 2 "experiment unknown NAME with a new --out" "$MDPM" experiment bogus --out "$T/xnew"
+[ -e "$T/xnew" ] && bad "no --out directory left by an unknown NAME" || ok "no --out directory left by an unknown NAME"
+for sig in INT TERM; do
+    "$MDPM" experiment fig4 --quick --jobs 1 --no-plot --quiet --out "$T/xint" 2>"$T/err" &
+    pid=$!
+    sleep 1
+    kill -$sig $pid
+    wait $pid
+    st=$?
+    [ $st -eq 130 ] || [ $st -eq 143 ] && ok "experiment SIG$sig exits $st" || bad "experiment SIG$sig exits $st"
+    [ -e "$T/xint" ] && bad "interrupted experiment leaves no empty --out (SIG$sig)" || ok "interrupted experiment leaves no empty --out (SIG$sig)"
+done
 
 # --- GLPK giving up (fault injection: a simplex iteration limit) is an error
 # naming the pair, exit 1, no output -- never an abort or GLPK's own output
@@ -289,6 +419,11 @@ expect 0 "query fig1 variance" "$MDPM" query "$T/fig1.mdpm" "$T/fig1.demo" --sig
 grep -qx "s2" "$T/out" && ok "variance skips the absorbing s3" || bad "variance skips the absorbing s3"
 expect 0 "query --top 3" "$MDPM" query "$T/fig1.mdpm" "$T/fig1.demo" --sigma 0.1 --top 3
 [ "$(cut -f1 "$T/out" | tr '\n' ' ')" = "1 " ] && ok "query --top lists only eligible states" || bad "query --top lists only eligible states"
+for k in 0 99999999999 -1 x; do
+    expect 2 "query --top $k" "$MDPM" query "$T/fig1.mdpm" "$T/fig1.demo" --sigma 0.1 --top "$k"
+    grep -q "^mdpm query: option '--top' needs a whole number from 1 to 4294967295, got '$k'$" "$T/err" && [ ! -s "$T/out" ] \
+        && ok "query --top $k: the bad-number message" || bad "query --top $k: the bad-number message"
+done
 expect 0 "query an empty demo without --sigma" "$MDPM" query "$T/fig1.mdpm" /dev/null
 grep -qx "[01]" "$T/out" && ok "query from nothing asks s1 or s2" || bad "query from nothing asks s1 or s2"
 # ties are ties: one sample at a tiny sigma reaches nothing; uniform rows print '?',
@@ -352,6 +487,19 @@ expect 0 "classify --layout" "$MDPM" classify "$T/grid.mdpm" "$T/grid.demo" --la
 [ "$(wc -l <"$T/out")" -eq 4 ] && [ "$(grep -o '\[' "$T/out" | wc -l)" -eq 3 ] && ok "layout: 4 rows, 3 demonstrated" || bad "layout: 4 rows, 3 demonstrated"
 head -c 5 "$T/p.svg" | grep -q "<?xml" && [ "$(grep -c '<rect' "$T/p.svg")" -eq 16 ] && ok "svg: 16 cells" || bad "svg: 16 cells"
 expect 2 "layout too small" "$MDPM" classify "$T/grid.mdpm" "$T/grid.demo" --layout 3x3
+grep -q "^mdpm classify: --layout 3x3 has 9 cells, but the metric has 16 states$" "$T/err" && ok "layout too small: the counts" || bad "layout too small: the counts"
+"$MDPM" gen grid --width 11 --height 2 -o "$T/g22.mdp"
+for c in solve "score:$T/pol"; do
+    expect 2 "$c --layout 5x5 on 22 states" "$MDPM" ${c%%:*} "$T/g22.mdp" $(case $c in score:*) echo "${c#*:}" ;; esac) --layout 5x5
+    grep -q "^mdpm ${c%%:*}: --layout 5x5 has 25 cells, but the model has 22 states$" "$T/err" && [ ! -s "$T/out" ] \
+        && ok "${c%%:*} --layout 5x5 on 22 states: the counts, nothing printed" || bad "${c%%:*} --layout 5x5 on 22 states: the counts, nothing printed"
+done
+expect 2 "classify --layout 8x3 on 16 states" "$MDPM" classify "$T/grid.mdpm" "$T/grid.demo" --layout 8x3
+# the layout is checked before the solve (no "solved" line)
+expect 2 "solve --layout 4x4x" "$MDPM" solve "$EX/grid.mdp" --layout 4x4x
+grep -q "solved" "$T/err" && bad "solve --layout checked before the solve" || ok "solve --layout checked before the solve"
+expect 2 "solve --layout 5x5 on 16 states" "$MDPM" solve "$EX/grid.mdp" --layout 5x5
+grep -q "solved" "$T/err" && bad "solve --layout counts checked before the solve" || ok "solve --layout counts checked before the solve"
 expect 0 "score --layout" "$MDPM" score "$EX/grid.mdp" "$T/pol" --layout 4x4
 expect 0 "solve --layout" "$MDPM" solve "$EX/grid.mdp" --layout 4x4
 [ "$(sed -n 4p "$T/out")" = " $(printf '\342\206\222')  $(printf '\342\206\222')  $(printf '\342\206\222')  $(printf '\342\206\221') " ] && ok "solve --layout: the last row goes right to the goal" || bad "solve --layout: the last row goes right to the goal"
@@ -371,6 +519,93 @@ expect 0 "export-c" "$MDPM" export-c "$T/fig1.mdpm"
 grep -q "FIG1_LEN $size" "$T/out" && ok "export-c length macro" || bad "export-c length macro"
 expect 1 "export-c refuses a corrupt file" "$MDPM" export-c "$T/flip.mdpm"
 expect 2 "export-c bad --name" "$MDPM" export-c "$T/fig1.mdpm" --name 9lives
+# keywords and reserved names would not compile: refused, nothing written
+for n in int _Bool while _Static_assert restrict _x __y _Z; do
+    expect 2 "export-c --name $n refused" "$MDPM" export-c "$T/fig1.mdpm" --name $n -o "$T/kw.h"
+    grep -q "^mdpm export-c: --name must be a C identifier that is not a keyword or reserved, got '$n'" "$T/err" && [ ! -e "$T/kw.h" ] \
+        && ok "export-c --name $n: said, nothing written" || bad "export-c --name $n: said, nothing written"
+done
+# a header: included from two translation units (and twice in one) it
+# compiles without a warning and links; the array opens with the runtime
+cp "$T/fig1.mdpm" "$T/int.mdpm"
+expect 0 "export-c of int.mdpm (default name)" "$MDPM" export-c "$T/int.mdpm" -o "$T/int_metric.h"
+grep -q "^} m_int MDPM_EXPORT_UNUSED = {{" "$T/int_metric.h" && ok "export-c: a keyword base name becomes m_int" || bad "export-c: a keyword base name becomes m_int"
+expect 0 "export-c --name fig1 -o" "$MDPM" export-c "$T/fig1.mdpm" --name fig1 -o "$T/fig1_metric.h"
+CC=${CC:-cc}
+rtlib=$(find "$(dirname "$MDPM")/../lib/rt" -name 'libmdpm_rt.a' 2>/dev/null | head -n 1)
+if command -v "$CC" >/dev/null 2>&1 && [ -n "$rtlib" ]; then
+    mkdir "$T/tu"
+    cat >"$T/tu/a.c" <<'C'
+#include "fig1_metric.h"
+#include "fig1_metric.h"
+#include "int_metric.h"
+int first_byte(void) { return fig1.bytes[0]; }
+C
+    cat >"$T/tu/b.c" <<'C'
+#include <stdint.h>
+#include "mdpm/mdpm_rt.h"
+#include "fig1_metric.h"
+int first_byte(void);
+int main(void)
+{
+    mdpm_rt_metric m;
+    if (first_byte() != fig1.bytes[0] || sizeof fig1.bytes != FIG1_LEN || (uintptr_t)fig1.bytes % 8)
+        return 1;
+    return mdpm_rt_open(&m, fig1.bytes, FIG1_LEN) == 0 && m.n_states == 3 ? 0 : 2;
+}
+C
+    # the runtime's real type (mdpm_rt.h: the open function's symbol names it)
+    rtdef=
+    nm "$rtlib" 2>/dev/null | grep -q "T mdpm_rt_open_f64" && rtdef=-DMDPM_RT_DOUBLE=1
+    if "$CC" -std=c99 -Wall -Wextra -pedantic -Werror $rtdef -I"$T" -I"$EX/../include" \
+            -o "$T/tu/two" "$T/tu/a.c" "$T/tu/b.c" "$rtlib" >"$T/err" 2>&1 && "$T/tu/two"; then
+        ok "export-c header: two translation units compile (-Wall -Werror), link and open"
+    else
+        bad "export-c header: two translation units compile (-Wall -Werror), link and open"
+    fi
+else
+    ok "(no C compiler or no libmdpm_rt.a: the two-translation-unit test is skipped)"
+fi
+
+# plurals: one state, one action, one iteration
+printf 'states: 1\nactions: go\nT: go : 0 : 0 1.0\nR: go : 0 : * : * 1\n' >"$T/one.mdp"
+expect 0 "compile a one-state model" "$MDPM" compile "$T/one.mdp" -o "$T/one.mdpm"
+grep -q "wrote .*: 1 state, 1 action, [0-9]* iteration" "$T/err" && ! grep -q "1 states\|1 actions\|1 iterations\|1 LPs" "$T/err" \
+    && ok "compile summary: singular for one" || bad "compile summary: singular for one ($(tail -n 1 "$T/err"))"
+"$MDPM" inspect "$T/one.mdpm" >"$T/out"
+grep -q "^model: *1 state, 1 action, 1 state-action pair " "$T/out" && ok "inspect: singular for one" || bad "inspect: singular for one"
+"$MDPM" verify "$T/one.mdpm" >"$T/out"
+grep -q "1 state, 1 action," "$T/out" && ok "verify: singular for one" || bad "verify: singular for one"
+"$MDPM" demo "$T/one.mdp" --count 1 >"$T/out" 2>"$T/err"
+grep -q "^# mdpm demo .*: 1 state, " "$T/out" && grep -q "solved 1 state x 1 action," "$T/err" && ok "demo and solve: singular for one" || bad "demo and solve: singular for one"
+# demo --count above the state count: every state once, with a warning
+"$MDPM" gen grid --width 3 --height 3 -o "$T/g9.mdp"
+expect 0 "demo --count 100 on 9 states" "$MDPM" demo "$T/g9.mdp" --count 100 --reward goal
+[ "$(grep -vc '^#' "$T/out")" -eq 9 ] && grep -q "^mdpm demo: warning: --count 100 is more than the model's 9 states: each is demonstrated once$" "$T/err" \
+    && ok "demo --count 100: 9 samples and a warning" || bad "demo --count 100: 9 samples and a warning"
+"$MDPM" demo "$T/g9.mdp" --count 9 --reward goal >/dev/null 2>"$T/err"
+grep -q warning "$T/err" && bad "demo --count 9: no warning" || ok "demo --count 9: no warning"
+# --layout: actions that would share a first letter get distinct glyphs and a legend
+sed -e 's/north/grab/g; s/south/give/g' "$EX/grid.mdp" >"$T/gg.mdp"
+expect 0 "solve --layout, grab and give" "$MDPM" solve "$T/gg.mdp" --layout 4x4
+[ "$(sed -n 5p "$T/out")" = "legend: g grab, i give, $(printf '\342\206\222') east, $(printf '\342\206\220') west" ] && grep -q " i " "$T/out" \
+    && ok "layout: grab g, give i, and a legend" || bad "layout: grab g, give i, and a legend ($(sed -n 5p "$T/out"))"
+"$MDPM" solve "$EX/grid.mdp" --layout 4x4 >"$T/out" 2>/dev/null
+grep -q legend "$T/out" && bad "layout: no legend when glyphs are distinct" || ok "layout: no legend when glyphs are distinct"
+# a byte-order mark and bidirectional controls in names are escaped like controls
+for cp in "\357\273\277:\\xef\\xbb\\xbf" "\342\200\256:\\xe2\\x80\\xae" "\342\201\246:\\xe2\\x81\\xa6" "\342\201\251:\\xe2\\x81\\xa9" \
+    "\342\200\216:\\xe2\\x80\\x8e" "\342\200\217:\\xe2\\x80\\x8f" "\330\234:\\xd8\\x9c" "\342\200\252:\\xe2\\x80\\xaa" "\342\200\255:\\xe2\\x80\\xad"; do
+    raw=$(printf "${cp%%:*}") esc=${cp#*:}
+    sed "s/r0c0/r0${raw}c0/g" "$EX/grid.mdp" >"$T/bidi.mdp"
+    "$MDPM" solve "$T/bidi.mdp" >"$T/out" 2>/dev/null
+    printf '%s east\n' "x${raw}y" >"$T/bidi.demo"
+    "$MDPM" classify "$T/grid.mdpm" "$T/bidi.demo" >/dev/null 2>"$T/err"
+    if grep -qF "r0${esc}c0" "$T/out" && ! grep -qF "$raw" "$T/out" && grep -qF "x${esc}y" "$T/err" && ! grep -qF "$raw" "$T/err"; then
+        ok "name with $esc escaped (solve's TSV, a demonstration's message)"
+    else
+        bad "name with $esc escaped (solve's TSV, a demonstration's message)"
+    fi
+done
 
 # --- an interrupted compile with a checkpoint says how to continue, and
 # the command it prints does (quoted for a shell: the path has a space)
@@ -519,6 +754,62 @@ printf 'r0c0 east\nr0c1 south\nr1c0 south\nr1c1 south\n' >"$T/out.demo"
 grep -q "outvoted" "$T/w2" && ok "warns about outvoted demonstrated states" || bad "warns about outvoted demonstrated states"
 "$MDPM" classify "$T/lrn.mdpm" "$EX/grid.demo" >/dev/null 2>"$T/w3"
 grep -q "warning" "$T/w3" && bad "no warning on the README's demonstration" || ok "no warning on the README's demonstration"
+
+# --- --json: one JSON document on stdout, the same numbers as the text
+PY=/usr/bin/python3
+[ -x "$PY" ] || PY=python3
+json_vs() { # json_vs NAME TEXTFILE JSONFILE PYTHON-CHECK (t: text lines, j: the document)
+    name=$1
+    if "$PY" -c 'import json, sys
+t = open(sys.argv[1]).read().splitlines()
+j = json.load(open(sys.argv[2]))
+exec(sys.argv[3])' "$2" "$3" "$4" 2>"$T/pyerr"; then ok "$name"; else bad "$name: $(tail -n 1 "$T/pyerr")"; fi
+}
+"$MDPM" classify "$T/lrn.mdpm" "$EX/grid.demo" --names >"$T/c.txt" 2>/dev/null
+expect 0 "classify --json" "$MDPM" classify "$T/lrn.mdpm" "$EX/grid.demo" --json
+json_vs "classify --json = the TSV" "$T/c.txt" "$T/out" '
+assert j["learner"]["kernel"] == "hops" and j["actions"] == ["north", "south", "east", "west"], j["learner"]
+assert len(j["states"]) == 16 == len(t) - 1
+for row, s in zip(t[1:], j["states"]):
+    f = row.split("	")
+    assert f[0] == s["state_name"] and (f[1] == "?" and s["action"] is None or f[1] == s["action_name"]), (f, s)
+    assert [float(x) for x in f[2:]] == s["p"], (f, s)'
+"$MDPM" query "$T/lrn.mdpm" "$EX/grid.demo" --top 3 --names >"$T/q.txt" 2>/dev/null
+expect 0 "query --json" "$MDPM" query "$T/lrn.mdpm" "$EX/grid.demo" --top 3 --json
+json_vs "query --json = the text" "$T/q.txt" "$T/out" '
+assert j["strategy"] == "eer" and len(j["states"]) == 3 == len(t)
+for row, s in zip(t, j["states"]):
+    f = row.split("	")
+    assert f[0] == s["state_name"] and float(f[1]) == float("%.9g" % s["score"]), (f, s)'
+"$MDPM" score "$EX/grid.mdp" "$T/lrn.pol" --demo "$EX/grid.demo" >"$T/s.txt" 2>/dev/null
+expect 0 "score --json" "$MDPM" score "$EX/grid.mdp" "$T/lrn.pol" --demo "$EX/grid.demo" --json
+json_vs "score --json = the text" "$T/s.txt" "$T/out" '
+f = dict((l.split("	")[0], l.split("	")[1:]) for l in t)
+for k, key in (("all", "all"), ("undemonstrated", "undemonstrated"), ("best-constant", "best_constant"), ("uniform-random", "uniform_random")):
+    assert float(f[k][0]) == float("%.9g" % j[key]), (k, f[k], j[key])
+assert f["best-constant"][1] == j["best_constant_action_name"] and j["states"] == 16 and j["undemonstrated_states"] == 9'
+"$MDPM" solve "$EX/grid.mdp" >"$T/v.txt" 2>/dev/null
+expect 0 "solve --json" "$MDPM" solve "$EX/grid.mdp" --json
+json_vs "solve --json = the TSV" "$T/v.txt" "$T/out" '
+assert j["gamma"] == 0.95 and ["Q_" + a for a in j["actions"]] == t[0].split("	")[2:-1]
+for row, s in zip(t[1:], j["states"]):
+    f = row.split("	")
+    assert f[0] == s["state_name"] and float(f[1]) == s["V"] and [float(x) for x in f[2:-1]] == s["Q"], (f, s)
+    assert f[-1] == ",".join(j["actions"][b] for b in s["optimal"]), (f, s)'
+"$MDPM" demo "$EX/grid.mdp" --count 6 --seed 4 >"$T/d.txt" 2>/dev/null
+expect 0 "demo --json" "$MDPM" demo "$EX/grid.mdp" --count 6 --seed 4 --json
+json_vs "demo --json = the text" "$T/d.txt" "$T/out" '
+rows = [l.split() for l in t if not l.startswith("#")]
+assert len(rows) == 6 and j["seed"] == 4 and j["labels"] == "optimal"
+assert rows == [[s["state_name"], s["action_name"]] for s in j["samples"]], (rows, j["samples"])'
+"$MDPM" inspect "$T/lrn.mdpm" >"$T/i.txt"
+expect 0 "verify --json" "$MDPM" verify "$T/lrn.mdpm" --json
+json_vs "verify --json" "$T/i.txt" "$T/out" '
+assert j["valid"] is True and j["states"] == 16 and j["actions"] == 4 and j["store"] == "pairs"
+assert ("format %d.%d)" % (j["format_major"], j["format_minor"])) in t[0], t[0]'
+expect 1 "verify --json of a corrupt file" "$MDPM" verify "$T/flip.mdpm" --json
+[ ! -s "$T/out" ] && grep -q checksum "$T/err" && ok "verify --json: invalid, nothing on stdout, the reason on stderr" || bad "verify --json: invalid, nothing on stdout, the reason on stderr"
+expect 2 "classify --json --layout refused" "$MDPM" classify "$T/lrn.mdpm" "$EX/grid.demo" --json --layout 4x4
 
 # --- no input is ever overwritten by --svg or convert's -o; stdin is read once
 cp "$EX/grid.mdp" "$T/g.mdp"

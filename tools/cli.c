@@ -6,10 +6,16 @@
 #include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
+#include <unistd.h>
 
 #include "cli.h"
 
 const char *cli_prog = "mdpm";
+
+/* The long name (else the short) of the option cli_is matched last, and the
+ * option text it matched: the parse loops test options one by one and take
+ * the value of the match.  cli_next clears it. */
+static const char *last_match, *last_opt;
 
 void cli_init(cli_args *a, const char *cmd, int argc, char **argv)
 {
@@ -25,6 +31,7 @@ int cli_next(cli_args *a, const char **opt, const char **pos)
     static char namebuf[64];
     *opt = *pos = NULL;
     a->inline_value = NULL;
+    last_opt = NULL;
     if (a->i >= a->argc)
         return 0;
     char *s = a->argv[a->i++];
@@ -51,8 +58,16 @@ int cli_next(cli_args *a, const char **opt, const char **pos)
     return 1;
 }
 
+
 const char *cli_value(cli_args *a)
 {
+    if (last_opt && last_opt == a->opt) {
+        for (int k = 0; k < a->n_seen; k++)
+            if (!strcmp(a->seen[k], last_match))
+                cli_usage_error(a->cmd, "%s given twice", a->opt);
+        if (a->n_seen < (int)(sizeof a->seen / sizeof a->seen[0]))
+            a->seen[a->n_seen++] = last_match;
+    }
     if (a->inline_value)
         return a->inline_value;
     if (a->i >= a->argc)
@@ -62,7 +77,12 @@ const char *cli_value(cli_args *a)
 
 int cli_is(const char *opt, const char *longname, const char *shortname)
 {
-    return (longname && strcmp(opt, longname) == 0) || (shortname && strcmp(opt, shortname) == 0);
+    int m = (longname && strcmp(opt, longname) == 0) || (shortname && strcmp(opt, shortname) == 0);
+    if (m) {
+        last_match = longname ? longname : shortname;
+        last_opt = opt;
+    }
+    return m;
 }
 
 static void vmessage(const char *cmd, const char *fmt, va_list ap)
@@ -91,6 +111,36 @@ void cli_error(const char *cmd, const char *fmt, ...)
     vmessage(cmd, fmt, ap);
     va_end(ap);
 }
+
+void cli_json_str(const char *s)
+{
+    if (!s) {
+        fputs("null", stdout);
+        return;
+    }
+    s = cli_esc(s);
+    putchar('"');
+    for (; *s; s++) {
+        unsigned char c = (unsigned char)*s;
+        if (c == '"' || c == '\\')
+            printf("\\%c", c);
+        else if (c < 0x20)
+            printf("\\u%04x", c);
+        else
+            putchar(c);
+    }
+    putchar('"');
+}
+
+void cli_json_num(double v)
+{
+    if (isfinite(v))
+        printf("%.17g", v);
+    else
+        fputs("null", stdout);
+}
+
+const char *cli_s(unsigned long long n) { return n == 1 ? "" : "s"; }
 
 const char *cli_esc(const char *s)
 {
@@ -155,6 +205,45 @@ void cli_refuse_same_file(const char *cmd, const char *out, int n, const char *c
     }
 }
 
+/* The directory part of `path` into dir ("." when it has none). */
+static void dir_of(const char *path, char *dir, size_t cap)
+{
+    const char *sl = strrchr(path, '/');
+    if (!sl)
+        snprintf(dir, cap, ".");
+    else if (sl == path)
+        snprintf(dir, cap, "/");
+    else
+        snprintf(dir, cap, "%.*s", (int)(sl - path), path);
+}
+
+void cli_check_output(const char *cmd, const char *what, const char *out)
+{
+    if (!out || !strcmp(out, "-"))
+        return;
+    struct stat st;
+    char dir[4096];
+    if (!*out)
+        cli_usage_error(cmd, "%s: an empty file name", what);
+    if (stat(out, &st) == 0 && S_ISDIR(st.st_mode))
+        cli_usage_error(cmd, "%s %s: is a directory", what, out);
+    if (out[strlen(out) - 1] == '/')
+        cli_usage_error(cmd, "%s %s: names a directory (ends in '/')", what, out);
+    if (stat(out, &st) == 0 && !S_ISREG(st.st_mode)) { /* a device such as /dev/full: written in place */
+        if (access(out, W_OK) != 0)
+            cli_usage_error(cmd, "%s %s: %s", what, out, strerror(errno));
+        return;
+    }
+    dir_of(out, dir, sizeof dir);
+    if (stat(dir, &st) != 0)
+        cli_usage_error(cmd, "%s %s: directory %s: %s", what, out, dir,
+                        errno == ENOENT ? "does not exist" : strerror(errno));
+    if (!S_ISDIR(st.st_mode))
+        cli_usage_error(cmd, "%s %s: %s is not a directory", what, out, dir);
+    if (access(dir, W_OK | X_OK) != 0)
+        cli_usage_error(cmd, "%s %s: cannot write in directory %s: %s", what, out, dir, strerror(errno));
+}
+
 const char *cli_shell_line(int argc, char **argv)
 {
     static char line[8192];
@@ -200,6 +289,17 @@ double cli_double(cli_args *a, const char *s)
     double v = strtod(s, &end);
     if (end == s || *end || !isfinite(v) || errno == ERANGE)
         cli_usage_error(a->cmd, "option '%s' needs a finite number, got '%s'", a->opt, s);
+    return v;
+}
+
+uint64_t cli_uint(cli_args *a, const char *s, uint64_t lo, uint64_t hi)
+{
+    char *end;
+    errno = 0;
+    unsigned long long v = strtoull(s, &end, 10);
+    if (end == s || *end || errno || v < lo || v > hi || s[0] == '-' || s[0] == '+')
+        cli_usage_error(a->cmd, "option '%s' needs a whole number from %llu to %llu, got '%s'", a->opt,
+                        (unsigned long long)lo, (unsigned long long)hi, s);
     return v;
 }
 

@@ -18,6 +18,8 @@ static const char compile_head[] =
     "formats/cassandra-mdp.md) and write it to OUT (formats/mdpm-metric.md).\n"
     "OUT is replaced atomically: on any error or interruption it is left as it was.\n"
     "OUT may not be the model or the ground file (refused, exit 2).\n"
+    "\n"
+    "Example: mdpm compile examples/grid.mdp -o grid.mdpm\n"
     "\n";
 
 /* The options, shared with mdpm-mpi compile (tools/mpi/). */
@@ -67,8 +69,38 @@ const char compile_options_help[] =
     "  d_{k+1}(x,y) = Hausdorff_{delta_{d_k}}({x}xA, {y}xA), d_0 = ground distance\n"
     "iterated until |d_{k+1}-d_k| <= T(1-G)/G; OUT holds d* and D = delta_{d*}.\n"
     "\n"
-    "Exit status: 0 written; 1 failure (I/O, LP); 2 usage error or malformed\n"
-    "model; 130/143 interrupted (SIGINT/SIGTERM).\n";
+    "Exit status: 0 written; 1 failure (I/O, LP); 2 usage error (an output that\n"
+    "cannot be written included: checked before any work) or malformed model;\n"
+    "130/143 interrupted (SIGINT/SIGTERM).\n";
+
+/* mdpm-mpi's differ in two: --solver (no pi) and --learner (no learner) */
+static const char mpi_solver_help[] =
+    "  --solver S             fast (default) or reference (a fresh GLPK simplex per\n"
+    "                         LP: the ground truth); pi does not run over ranks\n"
+    "                         (refused, exit 2: use mdpm compile)\n";
+static const char mpi_learner_help[] =
+    "  --learner L            accepted and ignored: mdpm-mpi writes the file of\n"
+    "                         mdpm compile --learner paper (no learner section)\n";
+
+static void put_between(FILE *f, const char *from, const char *to)
+{
+    fwrite(from, 1, (size_t)(to - from), f);
+}
+
+void compile_print_options(FILE *f, int mpi)
+{
+    const char *h = compile_options_help, *s = strstr(h, "  --solver S"), *t = strstr(h, "  --threads N"),
+               *l = strstr(h, "  --learner L"), *c = strstr(h, "  --checkpoint FILE");
+    if (!mpi || !s || !t || !l || !c || !(s < t && t < l && l < c)) {
+        fputs(h, f);
+        return;
+    }
+    put_between(f, h, s);
+    fputs(mpi_solver_help, f);
+    put_between(f, t, l);
+    fputs(mpi_learner_help, f);
+    fputs(c, f);
+}
 
 volatile sig_atomic_t got_signal;
 
@@ -191,7 +223,7 @@ void compile_parse(compile_args *ca, int argc, char **argv, const char *head)
             model_path = pos;
         } else if (cli_is(opt, "--help", "-h")) {
             fputs(head, stdout);
-            fputs(compile_options_help, stdout);
+            compile_print_options(stdout, strcmp(cli_prog, "mdpm") != 0);
             exit(EXIT_OK);
         } else if (cli_is(opt, "--output", "-o")) {
             out_path = cli_value(&a);
@@ -278,6 +310,9 @@ void compile_parse(compile_args *ca, int argc, char **argv, const char *head)
     const char *inputs[] = {model_path, file_ground ? ground : NULL, out_path};
     cli_refuse_same_file("compile", out_path, 2, inputs);
     cli_refuse_same_file("compile", o.checkpoint_path, 3, inputs);
+    /* before any work: a compile of hours must not fail at its end */
+    cli_check_output("compile", "-o", out_path);
+    cli_check_output("compile", "--checkpoint", o.checkpoint_path);
     ca->model_path = model_path, ca->out_path = out_path, ca->ground = ground;
     ca->quiet = quiet, ca->precision = precision, ca->names = names, ca->store = store;
     ca->gamma_given = gamma_given;
@@ -446,11 +481,12 @@ int cmd_compile(int argc, char **argv)
         remove(o.checkpoint_path); /* the state it holds is now in OUT */
     if (!quiet)
         fprintf(stderr,
-                "mdpm compile: wrote %s (%zu bytes): %u states, %u actions, %u iterations, "
-                "last change %.3g, %s%.3g; %llu LPs solved (%llu by a kept basis), %llu without an LP\n",
-                cli_esc(out_path), len, mt->n_states, mt->n_actions, mt->iterations, mt->last_change,
+                "mdpm compile: wrote %s (%zu byte%s): %u state%s, %u action%s, %u iteration%s, "
+                "last change %.3g, %s%.3g; %llu LP%s solved (%llu by a kept basis), %llu without an LP\n",
+                cli_esc(out_path), len, cli_s(len), mt->n_states, cli_s(mt->n_states), mt->n_actions,
+                cli_s(mt->n_actions), mt->iterations, cli_s(mt->iterations), mt->last_change,
                 mt->bound_valid ? "bound " : "no bound, change ", mt->bound_valid ? mt->bound : mt->last_change,
-                (unsigned long long)mt->lps_solved, (unsigned long long)mt->lps_warm,
+                (unsigned long long)mt->lps_solved, cli_s(mt->lps_solved), (unsigned long long)mt->lps_warm,
                 (unsigned long long)mt->lps_skipped);
 
 done:

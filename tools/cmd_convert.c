@@ -18,6 +18,9 @@ static const char convert_help[] =
     "  --precision P    f32, u16 or u8 (default: IN's).  Values are re-encoded from\n"
     "                   what IN stores, so a second quantization may add its error\n"
     "  -o, --output OUT the file to write, atomically ('-' for stdout)\n"
+    "\n"
+    "Example: mdpm convert grid.mdpm -o grid-s.mdpm --store states --model examples/grid.mdp\n"
+    "\n"
     "Exit status: 0 written; 1 unreadable or invalid IN, I/O; 2 usage error, a\n"
     "model that does not match IN.\n";
 
@@ -56,7 +59,7 @@ int cmd_convert(int argc, char **argv)
             if (!(precision = parse_prec(v)))
                 cli_usage_error("convert", "--precision must be f32, u16 or u8, got '%s'", v);
         } else {
-            cli_usage_error("convert", "unknown option '%s'", opt);
+            cli_unknown_option(&a);
         }
     }
     if (!in)
@@ -71,6 +74,7 @@ int cmd_convert(int argc, char **argv)
         /* nothing the user gave is overwritten: not IN, the model or the ground */
         const char *inputs[] = {in, model_path, ground};
         cli_refuse_same_file("convert", out, 3, inputs);
+        cli_check_output("convert", "-o", out);
     }
 
     cli_metric cm;

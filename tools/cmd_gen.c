@@ -19,7 +19,14 @@ static const char gen_help[] =
     "            moves perpendicular with probability P (P/2 each side)\n"
     "  clusters  eight 3x3 clusters (72 states) joined by doors crossed with\n"
     "            probability --link (default 0.3); actions up/down/left/right/noop\n"
-    "--seed S (default 1): the same seed gives the same file, byte for byte.\n";
+    "--seed S (default 1): the same seed gives the same file, byte for byte.\n"
+    "-o, --output OUT: the file (default: standard output).  A model holds\n"
+    "states^2 x actions <= 2^31 transition entries (a grid: at most 23170 cells).\n"
+    "\n"
+    "Example: mdpm gen random --states 50 --actions 10 --seed 3 -o r50.mdp\n"
+    "\n"
+    "Exit status: 0 written; 1 out of memory, I/O; 2 usage error, a model\n"
+    "beyond the limits.\n";
 
 /* "X" or "LO:HI": *lo_s and *hi_s get the two halves (the same for "X"). */
 static void split_range(cli_args *a, const char *s, char *lo_s, size_t cap, const char **hi_s)
@@ -99,8 +106,9 @@ int cmd_gen(int argc, char **argv)
         else if (!strcmp(kind, "clusters") && cli_is(opt, "--link", NULL))
             link = cli_double(&a, cli_value(&a));
         else
-            cli_usage_error("gen", "unknown option %s for 'gen %s'", opt, kind);
+            cli_unknown_option(&a);
     }
+    cli_check_output("gen", "-o", out);
     if (!strcmp(kind, "grid") && (w == 0 || h == 0))
         cli_usage_error("gen", "grid needs --width and --height (>= 1)");
     mdpm_ctx *ctx = mdpm_ctx_new(NULL, NULL);
@@ -120,9 +128,12 @@ int cmd_gen(int argc, char **argv)
         rc = mdpm_gen_clusters(ctx, link, &m);
     }
     if (rc) {
+        int usage = rc == MDPM_ERR_INVAL || rc == MDPM_ERR_LIMIT;
         fprintf(stderr, "mdpm gen: %s\n", mdpm_last_diag(ctx)->message);
+        if (usage)
+            fputs("Try 'mdpm gen --help'.\n", stderr);
         mdpm_ctx_free(ctx);
-        return rc == MDPM_ERR_INVAL || rc == MDPM_ERR_LIMIT ? EXIT_USAGE : EXIT_FAIL;
+        return usage ? EXIT_USAGE : EXIT_FAIL;
     }
     char *text = NULL;
     size_t len = 0;

@@ -9,7 +9,7 @@
 
 static const char classify_help[] =
     "usage: mdpm classify METRIC DEMO [--learner auto|paper|hops] [--sigma S|auto]\n"
-    "                     [--alpha A] [--names] [--layout COLSxROWS] [--svg FILE]\n"
+    "                     [--alpha A] [--names] [--layout COLSxROWS] [--svg FILE] [--json]\n"
     "\n"
     "Generalize a demonstration (formats/demo.md) to every state.  By default with\n"
     "the file's default learner (docs/runtime.md): the kernel mdpm compile chose by\n"
@@ -35,16 +35,23 @@ static const char classify_help[] =
     "  --alpha A       prior mass per action, 0 <= A <= 1e200 (default 1e-3, or the\n"
     "                  file learner's)\n"
     "  --names         print state/action names instead of 0-based indices\n"
+    "  --json          one JSON object on stdout instead of the TSV: the rule used\n"
+    "                  and every state's action and probabilities (docs/cli.md)\n"
     "  --layout CxR    print the policy as C columns x R rows of arrows instead\n"
-    "                  (state x at row x/C, column x%C; [ ] marks demonstrated\n"
-    "                  states, ? a tie)\n"
+    "                  (state x at row x/C, column x%C; C x R must be the number\n"
+    "                  of states; [ ] marks demonstrated states, ? a tie; a\n"
+    "                  legend line when two actions' first letters collide)\n"
     "  --svg FILE      also draw that grid as SVG, each cell shaded by its top\n"
     "                  probability (needs --layout; written atomically)\n"
+    "\n"
+    "Example: mdpm classify grid.mdpm examples/grid.demo --layout 4x4\n"
+    "\n"
     "Exit status: 0 ok, 1 invalid metric file, 2 usage error or malformed DEMO.\n";
 
 static const char query_help[] =
     "usage: mdpm query METRIC DEMO [--strategy eer|variance|random|biased|permutation|runtime]\n"
     "                  [--top K] [--seed N] [--learner L] [--sigma S|auto] [--alpha A] [--names]\n"
+    "                  [--json]\n"
     "\n"
     "Print the state whose demonstration would teach most next (Section 4.1).  No\n"
     "strategy but runtime asks about a demonstrated state while others remain, nor about a\n"
@@ -62,19 +69,57 @@ static const char query_help[] =
     "               state (demonstrated and absorbing ones too; one state)\n"
     "  --top K      print the K best states, one per line, with their scores\n"
     "               (state TAB score; random and biased draw K without replacement)\n"
+    "  --json       one JSON object on stdout: the strategy and the states with\n"
+    "               their scores (docs/cli.md)\n"
     "--seed (default 1) fixes the random strategies.  --learner, --sigma and --alpha\n"
     "as in 'mdpm classify'; with the default learner eer's error model adds 3\n"
-    "pseudo-counts per action (docs/runtime.md).  DEMO may be empty.  Exit status\n"
-    "as for classify.\n";
+    "pseudo-counts per action (docs/runtime.md).  DEMO may be empty.\n"
+    "\n"
+    "Example: mdpm query grid.mdpm examples/grid.demo --top 3\n"
+    "\n"
+    "Exit status: 0 ok, 1 invalid metric file, 2 usage error or malformed DEMO.\n";
 
 static const char export_help[] =
     "usage: mdpm export-c METRIC [--name IDENT] [-o OUT]\n"
     "\n"
-    "Print METRIC as a C source fragment: an 8-byte aligned const array holding\n"
-    "the file's bytes and its length, ready to compile into firmware and pass to\n"
-    "mdpm_rt_open(&m, IDENT.bytes, IDENT_LEN).  IDENT defaults to the file's base\n"
-    "name with non-identifier characters replaced by '_'.  The file is verified\n"
-    "first.  -o writes OUT atomically instead of standard output.\n";
+    "Print METRIC as a C header: an 8-byte aligned static const array IDENT\n"
+    "holding the file's bytes and its length IDENT_LEN (upper case), behind an\n"
+    "include guard, ready to include into firmware (from as many .c files as\n"
+    "need it) and pass to mdpm_rt_open(&m, IDENT.bytes, IDENT_LEN).  The file is\n"
+    "verified first.\n"
+    "  --name IDENT  the array's name: a C identifier that is not a C99/C11\n"
+    "                keyword and not reserved (no leading '_'); default:\n"
+    "                METRIC's base name with non-identifier characters replaced\n"
+    "                by '_' (and 'm_' in front when that is not usable)\n"
+    "  -o, --output OUT  write OUT atomically instead of standard output\n"
+    "\n"
+    "Example: mdpm export-c grid.mdpm --name grid_metric -o grid_metric.h\n"
+    "\n"
+    "Exit status: 0 written; 1 unreadable or invalid METRIC, I/O; 2 usage error.\n";
+
+/* Why IDENT cannot name the exported array (NULL: it can): not an
+ * identifier, a C99/C11 keyword, or reserved (C11 7.1.3). */
+static const char *bad_ident(const char *s)
+{
+    static const char *const kw[] = {
+        "auto", "break", "case", "char", "const", "continue", "default", "do", "double", "else", "enum",
+        "extern", "float", "for", "goto", "if", "inline", "int", "long", "register", "restrict",
+        "return", "short", "signed", "sizeof", "static", "struct", "switch", "typedef", "union",
+        "unsigned", "void", "volatile", "while", "_Alignas", "_Alignof", "_Atomic", "_Bool", "_Complex",
+        "_Generic", "_Imaginary", "_Noreturn", "_Static_assert", "_Thread_local"};
+    size_t k = strlen(s);
+    if (k == 0 || k >= 100 || isdigit((unsigned char)s[0]))
+        return "not a C identifier";
+    for (size_t i = 0; i < k; i++)
+        if (!(isalnum((unsigned char)s[i]) && (unsigned char)s[i] < 0x80) && s[i] != '_')
+            return "not a C identifier";
+    for (size_t i = 0; i < sizeof kw / sizeof kw[0]; i++)
+        if (!strcmp(s, kw[i]))
+            return "a C keyword";
+    if (s[0] == '_') /* '_' and a capital or '__': everywhere; any '_X' at file scope */
+        return "reserved: an identifier that begins with '_' is the implementation's at file scope";
+    return NULL;
+}
 
 /* alpha above this would overflow n_actions * alpha (and print rows of 0) */
 #define ALPHA_MAX 1e200
@@ -84,7 +129,7 @@ enum { LEARNER_AUTO, LEARNER_PAPER, LEARNER_HOPS };
 typedef struct learn_args {
     const char *metric, *demo, *layout, *svg;
     double sigma, alpha;
-    int sigma_auto, sigma_given, alpha_given, names, strategy, learner;
+    int sigma_auto, sigma_given, alpha_given, names, strategy, learner, json;
     mdpm_rt_learner rl; /* what classify and query use (load_learn) */
     mdpm_learner_why why; /* with the file's learner: why, and the tie-break */
     int from_file;
@@ -142,6 +187,8 @@ static void parse_learn(const char *cmd, const char *help, int argc, char **argv
                 cli_usage_error(cmd, "--alpha must be in [0, 1e200], got %g", la->alpha);
         } else if (cli_is(opt, "--names", NULL)) {
             la->names = 1;
+        } else if (cli_is(opt, "--json", NULL)) {
+            la->json = 1;
         } else if (!with_query && cli_is(opt, "--layout", NULL)) {
             la->layout = cli_value(&a);
         } else if (!with_query && cli_is(opt, "--svg", NULL)) {
@@ -153,23 +200,28 @@ static void parse_learn(const char *cmd, const char *help, int argc, char **argv
         } else if (with_query && cli_is(opt, "--seed", NULL)) {
             la->seed = cli_u32(&a, cli_value(&a));
         } else if (with_query && cli_is(opt, "--top", NULL)) {
-            la->top = cli_u32(&a, cli_value(&a));
-            if (la->top == 0)
-                cli_usage_error(cmd, "--top must be >= 1");
+            la->top = (uint32_t)cli_uint(&a, cli_value(&a), 1, 0xFFFFFFFFu);
         } else {
-            cli_usage_error(cmd, "unknown option '%s'", opt);
+            cli_unknown_option(&a);
         }
     }
     if (!la->metric || !la->demo)
         cli_usage_error(cmd, "need METRIC and DEMO");
     if (la->svg && !la->layout)
         cli_usage_error(cmd, "--svg needs --layout COLSxROWS");
+    if (la->json && la->layout)
+        cli_usage_error(cmd, "--json and --layout: give one");
+    if (la->layout) {
+        uint32_t c, r;
+        layout_parse(cmd, la->layout, 0, &c, &r);
+    }
     if (!strcmp(la->metric, "-") && !strcmp(la->demo, "-"))
         cli_usage_error(cmd, "standard input named twice (METRIC and DEMO)");
     {
         /* nothing the user gave is overwritten */
         const char *inputs[] = {la->metric, la->demo};
         cli_refuse_same_file(cmd, la->svg, 2, inputs);
+        cli_check_output(cmd, "--svg", la->svg);
     }
 }
 
@@ -179,6 +231,10 @@ static int load_learn(const char *cmd, mdpm_ctx *ctx, learn_args *la, uint8_t **
 {
     if (cli_open_metric(ctx, la->metric, buf, len, v))
         return EXIT_FAIL;
+    if (la->layout) {
+        uint32_t c, r;
+        layout_parse(cmd, la->layout, v->n_states, &c, &r);
+    }
     int rc = mdpm_demo_alloc(ctx, v, d);
     if (!rc)
         rc = mdpm_demo_load(ctx, la->demo, v, d);
@@ -236,8 +292,8 @@ static int load_learn(const char *cmd, mdpm_ctx *ctx, learn_args *la, uint8_t **
         else if (why.challenged)
             snprintf(because, sizeof because, "mdpm compile's simulation could not tell the kernels "
                      "apart (hops %.3f, pairs %.3f correct, standard error %.3f), so leave-one-out on "
-                     "the %u demonstrated states decided: label probability hops %.4g, pairs %.4g",
-                     sh, sp, se, why.states, why.loo_hops, why.loo_pairs);
+                     "the %u demonstrated state%s decided: label probability hops %.4g, pairs %.4g",
+                     sh, sp, se, why.states, cli_s(why.states), why.loo_hops, why.loo_pairs);
         else
             snprintf(because, sizeof because, "mdpm compile simulated goal tasks on the model: hops "
                      "kernel %.3f vs pairs kernel %.3f correct (standard error %.3f)%s; this sigma for "
@@ -281,9 +337,9 @@ static int load_learn(const char *cmd, mdpm_ctx *ctx, learn_args *la, uint8_t **
         }
         if (c.floored && c.halved)
             fprintf(stderr, "mdpm %s: sigma auto = %s (the larger of the spacing %.6g and the "
-                    "leave-one-out choice, halved %u times: half of the states or more are "
+                    "leave-one-out choice, halved %u time%s: half of the states or more are "
                     "demonstrated, and each keeps its label; leave-one-out alone chose %g, "
-                    "log-likelihood %.6g)\n", cmd, sg, c.floor, c.halved, c.loo_sigma, c.loo_ll);
+                    "log-likelihood %.6g)\n", cmd, sg, c.floor, c.halved, cli_s(c.halved), c.loo_sigma, c.loo_ll);
         else if (c.floored)
             fprintf(stderr, "mdpm %s: sigma auto = %s (the demonstration's spacing, twice the mean "
                     "nearest-neighbour d*; leave-one-out alone chose %g, log-likelihood %.6g)\n", cmd,
@@ -386,7 +442,24 @@ int cmd_classify(int argc, char **argv)
             fprintf(stderr, "mdpm classify: out of memory\n");
             status = EXIT_FAIL;
         } else {
-            if (!la.layout) {
+            if (la.json) {
+                printf("{\"metric\":");
+                cli_json_str(la.metric);
+                printf(",\"demo\":");
+                cli_json_str(la.demo);
+                printf(",\"learner\":{\"rule\":\"%s\",\"kernel\":\"%s\",\"sigma\":",
+                       la.from_file ? "file" : "paper", la.rl.member == MDPM_MEMBER_HOPS ? "hops" : "pairs");
+                cli_json_num((double)la.rl.sigma);
+                printf(",\"alpha\":");
+                cli_json_num((double)la.rl.alpha);
+                printf(",\"prior\":\"%s\"},\"actions\":[", la.rl.prior == MDPM_PRIOR_LABELS ? "labels" : "uniform");
+                for (uint32_t a = 0; a < v.n_actions; a++) {
+                    if (a)
+                        putchar(',');
+                    cli_json_str(mdpm_rt_action_name(&v, a));
+                }
+                printf("],\"states\":[");
+            } else if (!la.layout) {
                 printf("state\taction");
                 for (uint32_t a = 0; a < v.n_actions; a++) {
                     printf("\tp_");
@@ -413,6 +486,21 @@ int cmd_classify(int argc, char **argv)
                     top[x] = (double)pi[best];
                     continue;
                 }
+                if (la.json) {
+                    printf("%s{\"state\":%u,\"state_name\":", x ? "," : "", x);
+                    cli_json_str(mdpm_rt_state_name(&v, x));
+                    if (tie)
+                        printf(",\"action\":null,\"action_name\":null");
+                    else {
+                        printf(",\"action\":%d,\"action_name\":", best);
+                        cli_json_str(mdpm_rt_action_name(&v, (uint32_t)best));
+                    }
+                    printf(",\"p\":[");
+                    for (uint32_t a = 0; a < v.n_actions; a++)
+                        printf("%s%.12g", a ? "," : "", (double)pi[a]);
+                    printf("]}");
+                    continue;
+                }
                 put_state(&v, x, la.names);
                 putchar('\t');
                 if (tie)
@@ -423,6 +511,8 @@ int cmd_classify(int argc, char **argv)
                     printf("\t%.12g", (double)pi[a]);
                 putchar('\n');
             }
+            if (status == EXIT_OK && la.json)
+                printf("]}\n");
             if (status == EXIT_OK && uniform_rows * 2 > v.n_states)
                 fprintf(stderr, "mdpm classify: warning: %u of %u states have a near-uniform posterior "
                         "(top and bottom probability within 0.01): the demonstration reaches few states at "
@@ -484,6 +574,31 @@ int cmd_query(int argc, char **argv)
         if (got < 0) {
             fprintf(stderr, "mdpm query: %s\n", mdpm_strerror(got));
             status = EXIT_FAIL;
+        } else if (la.json) {
+            static const char *const sn[] = {"eer", "variance", "random", "biased", "permutation", "runtime"};
+            const char *strategy = NULL;
+            for (size_t k = 0; k < sizeof sn / sizeof sn[0]; k++)
+                if (mdpm_query_strategy_parse(sn[k]) == la.strategy)
+                    strategy = sn[k];
+            printf("{\"metric\":");
+            cli_json_str(la.metric);
+            printf(",\"demo\":");
+            cli_json_str(la.demo);
+            printf(",\"strategy\":");
+            cli_json_str(strategy);
+            printf(",\"states\":[");
+            for (int i = 0; i < got; i++) {
+                printf("%s{\"state\":%u,\"state_name\":", i ? "," : "", xs[i]);
+                cli_json_str(mdpm_rt_state_name(&v, xs[i]));
+                printf(",\"score\":");
+                cli_json_num(sc[i]);
+                putchar('}');
+            }
+            printf("]}\n");
+            if (fflush(stdout) || ferror(stdout)) {
+                fprintf(stderr, "mdpm query: error writing output\n");
+                status = EXIT_FAIL;
+            }
         } else {
             for (int i = 0; i < got; i++) {
                 put_state(&v, xs[i], la.names);
@@ -527,27 +642,25 @@ int cmd_export_c(int argc, char **argv)
     if (!path)
         cli_usage_error("export-c", "no METRIC given");
     cli_refuse_same_file("export-c", out, 1, &path);
+    cli_check_output("export-c", "-o", out);
     char ident[128];
     if (!name) {
         const char *b = strrchr(path, '/');
         b = b ? b + 1 : path;
         size_t k = 0;
-        for (; *b && *b != '.' && k + 1 < sizeof ident; b++)
-            ident[k++] = isalnum((unsigned char)*b) ? *b : '_';
+        for (; *b && *b != '.' && k + 1 < 96; b++)
+            ident[k++] = isalnum((unsigned char)*b) && (unsigned char)*b < 0x80 ? *b : '_';
         ident[k] = 0;
-        if (k == 0 || isdigit((unsigned char)ident[0])) {
-            memmove(ident + 2, ident, k + 1 < sizeof ident - 2 ? k + 1 : sizeof ident - 3);
+        if (bad_ident(ident)) { /* "9lives", "int", "_x": m_9lives, m_int, m__x */
+            memmove(ident + 2, ident, k + 1);
             ident[0] = 'm', ident[1] = '_';
-            ident[sizeof ident - 1] = 0;
         }
     } else {
-        size_t k = strlen(name);
-        if (k == 0 || k >= sizeof ident || isdigit((unsigned char)name[0]))
-            cli_usage_error("export-c", "--name must be a C identifier, got '%s'", name);
-        for (size_t i = 0; i < k; i++)
-            if (!isalnum((unsigned char)name[i]) && name[i] != '_')
-                cli_usage_error("export-c", "--name must be a C identifier, got '%s'", name);
-        memcpy(ident, name, k + 1);
+        const char *why = bad_ident(name);
+        if (why)
+            cli_usage_error("export-c", "--name must be a C identifier that is not a keyword or reserved, "
+                            "got '%s' (%s)", name, why);
+        memcpy(ident, name, strlen(name) + 1);
     }
     char upper[128];
     for (size_t i = 0; i <= strlen(ident); i++)
@@ -578,19 +691,28 @@ int cmd_export_c(int argc, char **argv)
         status = EXIT_FAIL;
     } else {
         n += (size_t)snprintf(text + n, cap - n,
-                              "/* Generated by mdpm export-c from %s: %u states, %u actions, %s,\n"
+                              "/* Generated by mdpm export-c from %s: %u state%s, %u action%s, %s,\n"
                               " * metric file format %u.  Open with\n"
                               " *     mdpm_rt_open(&metric, %s.bytes, %s_LEN);\n"
-                              " * The union keeps the bytes 8-byte aligned. */\n"
+                              " * The union keeps the bytes 8-byte aligned.  A header: the array is\n"
+                              " * static, so every .c file that includes it may use it (a file that\n"
+                              " * does not costs nothing; one that does, its own copy). */\n"
+                              "#ifndef MDPM_EXPORT_%s_H\n#define MDPM_EXPORT_%s_H\n\n"
                               "#include <stdint.h>\n\n"
+                              "#ifndef MDPM_EXPORT_UNUSED\n"
+                              "#if defined(__GNUC__) || defined(__clang__)\n"
+                              "#define MDPM_EXPORT_UNUSED __attribute__((unused))\n"
+                              "#else\n#define MDPM_EXPORT_UNUSED\n#endif\n#endif\n\n"
                               "#define %s_LEN %zuu\n\n%s"
-                              "const union {\n    uint8_t bytes[%zu];\n    uint64_t align_;\n} %s = {{",
-                              cli_c_comment(path), v.n_states, v.n_actions, cli_precision_name(v.precision),
-                              MDPM_FORMAT_MAJOR, ident, upper, upper, len, states_text, len, ident);
+                              "static const union {\n    uint8_t bytes[%zu];\n    uint64_t align_;\n} %s MDPM_EXPORT_UNUSED = {{",
+                              cli_c_comment(path), v.n_states, cli_s(v.n_states), v.n_actions, cli_s(v.n_actions),
+                              cli_precision_name(v.precision),
+                              MDPM_FORMAT_MAJOR, ident, upper, upper, upper, upper, len, states_text, len,
+                              ident);
         for (size_t i = 0; i < len; i++)
             n += (size_t)snprintf(text + n, cap - n, "%s0x%02x%s", i % 12 ? " " : "\n    ", buf[i],
                                   i + 1 < len ? "," : "");
-        n += (size_t)snprintf(text + n, cap - n, "\n}};\n");
+        n += (size_t)snprintf(text + n, cap - n, "\n}};\n\n#endif /* MDPM_EXPORT_%s_H */\n", upper);
         if (out) {
             if (mdpm_write_atomic(cm.ctx, out, text, n)) {
                 mdpm_diag_print(cm.ctx, stderr);

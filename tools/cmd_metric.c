@@ -14,14 +14,22 @@ static const char inspect_help[] =
     "for a states store (compile --store states) also the largest row support, the\n"
     "solver workspace and the bound on |D derived - D compiled| the file states.\n"
     "  --json     one JSON object on stdout instead of the human summary\n"
+    "\n"
+    "Example: mdpm inspect grid.mdpm --json\n"
+    "\n"
     "Exit status: 0 ok, 1 unreadable or invalid file, 2 usage error.\n";
 
 static const char verify_help[] =
-    "usage: mdpm verify FILE\n"
+    "usage: mdpm verify FILE [--json]\n"
     "\n"
     "Check every count, offset, checksum, self-test field and value of a metric\n"
     "file (formats/mdpm-metric.md).  Prints 'FILE: ok' and exits 0 when valid;\n"
-    "otherwise prints 'FILE: reason' on stderr and exits 1.  Usage errors exit 2.\n";
+    "otherwise prints 'FILE: reason' on stderr and exits 1.\n"
+    "  --json     instead of 'FILE: ok', one JSON object on stdout (docs/cli.md)\n"
+    "\n"
+    "Example: mdpm verify grid.mdpm\n"
+    "\n"
+    "Exit status: 0 valid, 1 unreadable or invalid file, 2 usage error.\n";
 
 static const char dump_help[] =
     "usage: mdpm dump FILE (--states | --pairs)\n"
@@ -32,6 +40,9 @@ static const char dump_help[] =
     "  --pairs    x<TAB>a<TAB>y<TAB>b<TAB>dist  D((x,a),(y,b)), (n*m)^2 lines in\n"
     "             lexicographic order of (x,a,y,b); from a states store D is\n"
     "             derived on the fly (docs/runtime.md)\n"
+    "\n"
+    "Example: mdpm dump grid.mdpm --states\n"
+    "\n"
     "Exit status: 0 ok, 1 unreadable or invalid file, 2 usage error.\n";
 
 /* Parse "CMD FILE [flags]" where the flags are simple switches. */
@@ -102,23 +113,7 @@ static store_info store_of(const mdpm_rt_metric *v)
     return si;
 }
 
-/* A JSON string of untrusted text: escaped for a terminal first (cli_esc),
- * then for JSON. */
-static void json_str(const char *s)
-{
-    s = cli_esc(s);
-    putchar('"');
-    for (; *s; s++) {
-        unsigned char c = (unsigned char)*s;
-        if (c == '"' || c == '\\')
-            printf("\\%c", c);
-        else if (c < 0x20)
-            printf("\\u%04x", c);
-        else
-            putchar(c);
-    }
-    putchar('"');
-}
+static void json_str(const char *s) { cli_json_str(s); }
 
 int cmd_inspect(int argc, char **argv)
 {
@@ -203,8 +198,8 @@ int cmd_inspect(int argc, char **argv)
         printf("}\n");
     } else {
         printf("file:           %s (%u bytes, format %u.%u)\n", cli_esc(path), v.size, major, minor);
-        printf("model:          %u states, %u actions, %u state-action pairs (hash %016" PRIx64 ")\n",
-               v.n_states, v.n_actions, v.n_pairs, hash);
+        printf("model:          %u state%s, %u action%s, %u state-action pair%s (hash %016" PRIx64 ")\n",
+               v.n_states, cli_s(v.n_states), v.n_actions, cli_s(v.n_actions), v.n_pairs, cli_s(v.n_pairs), hash);
         printf("precision:      %s", cli_precision_name(v.precision));
         if (v.precision == MDPM_PREC_F32)
             printf(" (relative error <= 2^-24)\n");
@@ -286,14 +281,27 @@ int cmd_inspect(int argc, char **argv)
 int cmd_verify(int argc, char **argv)
 {
     cli_args a;
+    static const char *const flags[] = {"--json", NULL};
+    int set[1] = {0};
     cli_init(&a, "verify", argc, argv);
-    const char *path = one_file(&a, verify_help, NULL, NULL);
+    const char *path = one_file(&a, verify_help, flags, set);
     cli_metric cm;
     if (!cli_metric_load(&cm, path))
         return EXIT_FAIL;
     const mdpm_rt_metric v = cm.v;
-    printf("%s: ok (format %u, %u states, %u actions, %s, %s store)\n", cli_esc(path), MDPM_FORMAT_MAJOR,
-           v.n_states, v.n_actions, cli_precision_name(v.precision), v.states ? "states" : "pairs");
+    if (set[0]) {
+        printf("{\"file\":");
+        cli_json_str(path);
+        printf(",\"valid\":true,\"format_major\":%u,\"format_minor\":%u,\"states\":%u,\"actions\":%u,"
+               "\"precision\":\"%s\",\"store\":\"%s\"}\n",
+               (unsigned)(v.base[MDPM_OFF_MAJOR] | v.base[MDPM_OFF_MAJOR + 1] << 8),
+               (unsigned)(v.base[MDPM_OFF_MINOR] | v.base[MDPM_OFF_MINOR + 1] << 8), v.n_states, v.n_actions,
+               cli_precision_name(v.precision), v.states ? "states" : "pairs");
+        cli_metric_close(&cm);
+        return EXIT_OK;
+    }
+    printf("%s: ok (format %u, %u state%s, %u action%s, %s, %s store)\n", cli_esc(path), MDPM_FORMAT_MAJOR,
+           v.n_states, cli_s(v.n_states), v.n_actions, cli_s(v.n_actions), cli_precision_name(v.precision), v.states ? "states" : "pairs");
     cli_metric_close(&cm);
     return EXIT_OK;
 }

@@ -2,6 +2,9 @@
  * harness of experiments/ (docs/experiments.md) behind the tool's options. */
 #define _POSIX_C_SOURCE 200809L
 #include <errno.h>
+#include <signal.h>
+#include <sys/stat.h>
+#include <unistd.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -13,7 +16,7 @@
 
 static const char solve_help[] =
     "usage: mdpm solve MODEL [--gamma G] [--tol T] [--tie T] [--reward KIND] [--seed S]\n"
-    "                  [--ignore-observations]\n"
+    "                  [--layout COLSxROWS] [--ignore-observations] [--json]\n"
     "\n"
     "Value iteration on MODEL (formats/cassandra-mdp.md); prints TSV\n"
     "`state V Q_<action>... optimal`, where optimal lists the actions within --tie\n"
@@ -23,20 +26,24 @@ static const char solve_help[] =
     "  --tol T        bound on |V - V*| (default 1e-10)\n"
     "  --tie T        actions within T of the best are optimal (default 1e-7)\n"
     "  --layout CxR   instead, the greedy policy as C columns x R rows of arrows\n"
-    "                 (as 'mdpm classify --layout')\n"
+    "                 (as 'mdpm classify --layout'; C x R = the number of states,\n"
+    "                 checked before the solve)\n"
     "  --reward KIND  ignore the model's rewards and draw one with --seed: uniform\n"
     "                 (r(x) ~ U[0,1)), goal (r = 1 at one state) or sparse (n/10\n"
     "                 states U[0,1)); the default when the model has no reward\n"
     "  --seed S       seed of a drawn reward (default 1)\n"
     "  --ignore-observations  read a POMDP as its underlying MDP, observation-\n"
     "                 dependent rewards folded in as pomdp-solve does\n"
+    "  --json         one JSON object on stdout instead of the TSV (docs/cli.md)\n"
+    "\n"
+    "Example: mdpm solve examples/grid.mdp --layout 4x4\n"
     "\n"
     "Exit status: 0 ok, 1 failure (did not converge, I/O), 2 usage error or\n"
     "malformed model.\n";
 
 static const char demo_help[] =
     "usage: mdpm demo MODEL (--fraction F | --count N) [--eta E] [--seed S] [--reward KIND]\n"
-    "                 [--ignore-observations]\n"
+    "                 [--ignore-observations] [--json]\n"
     "\n"
     "Print a demonstration (formats/demo.md) sampled from MODEL's optimal policy\n"
     "(value iteration at gamma 0.95): states uniformly without replacement,\n"
@@ -44,11 +51,15 @@ static const char demo_help[] =
     "the Boltzmann rule of Eq. (2), P(a|x) ~ exp(E (Q(x,a) - max_b Q(x,b))).\n"
     "\n"
     "  --fraction F   demonstrate round(F n) states, F in (0,1]\n"
-    "  --count N      demonstrate N states (at most n)\n"
+    "  --count N      demonstrate N states (at most n: a larger N gives every\n"
+    "                 state once, with a warning on stderr)\n"
     "  --eta E        Boltzmann labels with confidence E >= 0 (0: optimal labels)\n"
     "  --seed S       seed of the states, labels and a drawn reward (default 1)\n"
     "  --reward KIND  uniform, goal or sparse: as for `mdpm solve`\n"
     "  --ignore-observations  read a POMDP as its underlying MDP\n"
+    "  --json         the samples as one JSON object on stdout instead (docs/cli.md)\n"
+    "\n"
+    "Example: mdpm demo examples/grid.mdp --count 5\n"
     "\n"
     "Exit status: 0 ok, 1 failure, 2 usage error or malformed model.\n";
 
@@ -69,7 +80,9 @@ static const char experiment_help[] =
     "whatever --jobs.  Without gnuplot on PATH the plots are skipped (one line\n"
     "says so).\n"
     "\n"
-    "  --out DIR        output directory (default mdpm-experiments)\n"
+    "  --out DIR        output directory (default mdpm-experiments); only its last\n"
+    "                   component is created, and removed again when the run is\n"
+    "                   interrupted or writes nothing into it\n"
     "  --quick          fewer, smaller trials (a smoke run)\n"
     "  --trials N       trials (default: the experiment's)\n"
     "  --seed S         base seed (default 1)\n"
@@ -93,8 +106,11 @@ static const char experiment_help[] =
     "                   --gamma), 'mdpm classify', 'mdpm score --demo'.\n"
     "  --sigma S|auto   with --demo: kernel bandwidth (default auto, as classify)\n"
     "\n"
-    "Exit status: 0 ok, 1 failure, 2 usage error (unknown NAME) or malformed\n"
-    "model or demonstration.\n";
+    "Example: mdpm experiment table1 --quick --trials 2\n"
+    "\n"
+    "Exit status: 0 ok, 1 failure, 2 usage error (unknown NAME, an --out whose\n"
+    "parent does not exist) or malformed model or demonstration; 130/143\n"
+    "interrupted.\n";
 
 static uint64_t arg_u64(cli_args *a, const char *s)
 {
@@ -117,13 +133,17 @@ static int arg_reward(cli_args *a, const char *v)
 /* the model and the reward to solve it with (pairs) */
 static int load_truth(const char *cmd, mdpm_ctx *ctx, const char *path, const mdpm_parse_opts *po,
                       int reward, uint64_t seed, double gamma, int gamma_given, int use_discount,
-                      double tol, double tie,
+                      double tol, double tie, const char *layout, double *gamma_used,
                       mdpm_model **mdl, xp_mdp *x, double **Q, double **V, uint8_t **opt)
 {
     int rc = mdpm_model_load(ctx, path, po, mdl);
     if (rc) {
         mdpm_diag_print(ctx, stderr);
         return rc == MDPM_ERR_IO || rc == MDPM_ERR_NOMEM ? EXIT_FAIL : EXIT_USAGE;
+    }
+    if (layout) { /* the counts, before the solve */
+        uint32_t c, r;
+        layout_parse(cmd, layout, (*mdl)->n_states, &c, &r);
     }
     const char *why = gamma_given ? "--gamma" : "the default";
     if (use_discount && !gamma_given && (*mdl)->has_discount) {
@@ -166,8 +186,9 @@ static int load_truth(const char *cmd, mdpm_ctx *ctx, const char *path, const md
         return EXIT_FAIL;
     }
     xp_optimal_set(n, m, *Q, tie, *opt);
-    fprintf(stderr, "mdpm %s: solved %u states x %u actions, gamma %g (%s), %u sweeps, |V - V*| <= %g\n",
-            cmd, n, m, gamma, why, it, tol);
+    *gamma_used = gamma;
+    fprintf(stderr, "mdpm %s: solved %u state%s x %u action%s, gamma %g (%s), %u sweep%s, |V - V*| <= %g\n",
+            cmd, n, cli_s(n), m, cli_s(m), gamma, why, it, cli_s(it), tol);
     return EXIT_OK;
 }
 
@@ -216,7 +237,7 @@ static int cmd_solve_demo(int demo, int argc, char **argv)
     const char *path = NULL, *opt, *pos, *layout = NULL;
     double gamma = XP_SOLVE_GAMMA, tol = XP_SOLVE_TOL, tie = XP_TIE_TOL, frac = -1, eta = 0;
     uint64_t seed = 1, count = 0;
-    int reward = -1, gamma_given = 0;
+    int reward = -1, gamma_given = 0, json = 0;
     mdpm_parse_opts po;
     mdpm_parse_opts_default(&po);
     cli_args a;
@@ -250,14 +271,14 @@ static int cmd_solve_demo(int demo, int argc, char **argv)
             reward = arg_reward(&a, cli_value(&a));
         } else if (cli_is(opt, "--ignore-observations", NULL)) {
             po.ignore_observations = 1;
+        } else if (cli_is(opt, "--json", NULL)) {
+            json = 1;
         } else if (demo && cli_is(opt, "--fraction", NULL)) {
             frac = cli_double(&a, cli_value(&a));
             if (!(frac > 0) || frac > 1)
                 cli_usage_error(cmd, "--fraction must be in (0,1], got %g", frac);
         } else if (demo && cli_is(opt, "--count", NULL)) {
-            count = arg_u64(&a, cli_value(&a));
-            if (count == 0)
-                cli_usage_error(cmd, "--count must be >= 1");
+            count = cli_uint(&a, cli_value(&a), 1, UINT64_MAX);
         } else if (demo && cli_is(opt, "--eta", NULL)) {
             eta = cli_double(&a, cli_value(&a));
             if (eta < 0)
@@ -270,6 +291,12 @@ static int cmd_solve_demo(int demo, int argc, char **argv)
         cli_usage_error(cmd, "no MODEL given");
     if (demo && (frac > 0) == (count > 0))
         cli_usage_error(cmd, "give exactly one of --fraction and --count");
+    if (layout) {
+        uint32_t c, r;
+        layout_parse(cmd, layout, 0, &c, &r);
+    }
+    if (layout && json)
+        cli_usage_error(cmd, "--json and --layout: give one");
     mdpm_ctx *ctx = mdpm_ctx_new(NULL, NULL);
     if (!ctx) {
         cli_error(cmd, "out of memory");
@@ -282,7 +309,7 @@ static int cmd_solve_demo(int demo, int argc, char **argv)
     uint8_t *opt_set = NULL;
     /* demo labels with the harness's fixed gamma: its demonstrations are
      * those of docs/experiments.md, whatever the model's discount */
-    int rc = load_truth(cmd, ctx, path, &po, reward, seed, gamma, gamma_given, !demo, tol, tie, &mdl, &x,
+    int rc = load_truth(cmd, ctx, path, &po, reward, seed, gamma, gamma_given, !demo, tol, tie, layout, &gamma, &mdl, &x,
                         &Q, &V, &opt_set);
     if (!rc) {
         uint32_t n = mdl->n_states, m = mdl->n_actions;
@@ -296,6 +323,35 @@ static int cmd_solve_demo(int demo, int argc, char **argv)
             if (!best || layout_text(stdout, &lp, cols, rows))
                 rc = EXIT_FAIL;
             free(best);
+        } else if (!demo && json) {
+            printf("{\"model\":");
+            cli_json_str(path);
+            printf(",\"gamma\":");
+            cli_json_num(gamma);
+            printf(",\"tol\":");
+            cli_json_num(tol);
+            printf(",\"actions\":[");
+            for (uint32_t b = 0; b < m; b++) {
+                if (b)
+                    putchar(',');
+                cli_json_str(mdl->action_names ? mdl->action_names[b] : NULL);
+            }
+            printf("],\"states\":[");
+            for (uint32_t s = 0; s < n; s++) {
+                printf("%s{\"state\":%u,\"state_name\":", s ? "," : "", s);
+                cli_json_str(mdl->state_names ? mdl->state_names[s] : NULL);
+                printf(",\"V\":%.12g,\"Q\":[", V[s]);
+                for (uint32_t b = 0; b < m; b++)
+                    printf("%s%.12g", b ? "," : "", Q[(size_t)s * m + b]);
+                printf("],\"optimal\":[");
+                for (uint32_t b = 0, first = 1; b < m; b++)
+                    if (opt_set[(size_t)s * m + b]) {
+                        printf("%s%u", first ? "" : ",", b);
+                        first = 0;
+                    }
+                printf("]}");
+            }
+            printf("]}\n");
         } else if (!demo) {
             print_solution(mdl, V, Q, opt_set);
         } else {
@@ -303,6 +359,9 @@ static int cmd_solve_demo(int demo, int argc, char **argv)
             uint32_t k = count ? (count > n ? n : (uint32_t)count) : (uint32_t)lround(frac * n);
             if (k < 1)
                 k = 1;
+            if (count > n)
+                cli_error(cmd, "warning: --count %llu is more than the model's %u state%s: each is "
+                          "demonstrated once", (unsigned long long)count, n, cli_s(n));
             uint32_t *st = malloc(k * sizeof *st), *ac = malloc(k * sizeof *ac);
             if (!st || !ac) {
                 cli_error(cmd, "out of memory");
@@ -312,12 +371,28 @@ static int cmd_solve_demo(int demo, int argc, char **argv)
                 uint64_t s = seed ^ 0x5DEECE66Dull;
                 mdpm_rng_next(&s);
                 xp_demo_sample(n, m, k, Q, opt_set, eta, &s, st, ac);
-                printf("# mdpm demo %s: %u states, %s, seed %llu\n", cli_esc(path), k,
-                       eta > 0 ? "Boltzmann labels" : "optimal labels", (unsigned long long)seed);
-                if (eta > 0)
-                    printf("# eta %g\n", eta);
-                for (uint32_t i = 0; i < k; i++)
-                    printf("%s %s\n", sname(mdl, st[i], b1), aname(mdl, ac[i], b2));
+                if (json) {
+                    printf("{\"model\":");
+                    cli_json_str(path);
+                    printf(",\"seed\":%llu,\"eta\":", (unsigned long long)seed);
+                    cli_json_num(eta);
+                    printf(",\"labels\":\"%s\",\"samples\":[", eta > 0 ? "boltzmann" : "optimal");
+                    for (uint32_t i = 0; i < k; i++) {
+                        printf("%s{\"state\":%u,\"state_name\":", i ? "," : "", st[i]);
+                        cli_json_str(mdl->state_names ? mdl->state_names[st[i]] : NULL);
+                        printf(",\"action\":%u,\"action_name\":", ac[i]);
+                        cli_json_str(mdl->action_names ? mdl->action_names[ac[i]] : NULL);
+                        putchar('}');
+                    }
+                    printf("]}\n");
+                } else {
+                    printf("# mdpm demo %s: %u state%s, %s, seed %llu\n", cli_esc(path), k, cli_s(k),
+                           eta > 0 ? "Boltzmann labels" : "optimal labels", (unsigned long long)seed);
+                    if (eta > 0)
+                        printf("# eta %g\n", eta);
+                    for (uint32_t i = 0; i < k; i++)
+                        printf("%s %s\n", sname(mdl, st[i], b1), aname(mdl, ac[i], b2));
+                }
             }
             free(st);
             free(ac);
@@ -339,6 +414,66 @@ static int cmd_solve_demo(int demo, int argc, char **argv)
 
 int cmd_solve(int argc, char **argv) { return cmd_solve_demo(0, argc, argv); }
 int cmd_demo(int argc, char **argv) { return cmd_solve_demo(1, argc, argv); }
+
+/* --out DIR when this run created it: removed on an interruption, and at
+ * the end, when the run wrote nothing into it (rmdir removes only an empty
+ * directory; both calls are async-signal-safe). */
+static char xp_made[4096];
+
+static void xp_on_signal(int sig)
+{
+    if (xp_made[0])
+        rmdir(xp_made);
+    signal(sig, SIG_DFL);
+    raise(sig);
+}
+
+/* --out DIR before any work: an existing writable directory, or one whose
+ * parent exists (only the last component is created, as mkdir does). */
+static void xp_out_dir(const char *dir)
+{
+    struct stat st;
+    size_t n = strlen(dir);
+    while (n > 1 && dir[n - 1] == '/')
+        n--;
+    if (n == 0 || n >= sizeof xp_made)
+        cli_usage_error("experiment", "--out '%s': not a usable directory name", dir);
+    if (stat(dir, &st) == 0) {
+        if (!S_ISDIR(st.st_mode))
+            cli_usage_error("experiment", "--out %s: exists and is not a directory", dir);
+        if (access(dir, W_OK | X_OK) != 0)
+            cli_usage_error("experiment", "--out %s: cannot write in it: %s", dir, strerror(errno));
+        return;
+    }
+    char parent[4096];
+    const char *sl = NULL;
+    for (size_t i = 0; i < n; i++)
+        sl = dir[i] == '/' ? dir + i : sl;
+    if (!sl)
+        snprintf(parent, sizeof parent, ".");
+    else if (sl == dir)
+        snprintf(parent, sizeof parent, "/");
+    else
+        snprintf(parent, sizeof parent, "%.*s", (int)(sl - dir), dir);
+    if (stat(parent, &st) != 0 || !S_ISDIR(st.st_mode))
+        cli_usage_error("experiment", "--out %s: directory %s does not exist (only the last component "
+                        "is created)", dir, parent);
+    if (access(parent, W_OK | X_OK) != 0)
+        cli_usage_error("experiment", "--out %s: cannot create it in %s: %s", dir, parent, strerror(errno));
+    memcpy(xp_made, dir, n);
+    xp_made[n] = 0;
+    struct sigaction sa;
+    memset(&sa, 0, sizeof sa);
+    sa.sa_handler = xp_on_signal;
+    sigemptyset(&sa.sa_mask);
+    sigaction(SIGINT, &sa, NULL);
+    sigaction(SIGTERM, &sa, NULL);
+    sigaction(SIGHUP, &sa, NULL);
+    if (mkdir(xp_made, 0777) != 0) {
+        fprintf(stderr, "mdpm experiment: cannot create %s: %s\n", cli_esc(xp_made), strerror(errno));
+        exit(EXIT_FAIL);
+    }
+}
 
 int cmd_experiment(int argc, char **argv)
 {
@@ -438,7 +573,10 @@ int cmd_experiment(int argc, char **argv)
             cli_refuse_same_file("experiment", p, o.demo_path ? 2 : 1, in);
         }
     }
+    xp_out_dir(o.out_dir);
     int rc = xp_experiment(name, &o);
+    if (xp_made[0] && rmdir(xp_made) == 0 && !rc)
+        fprintf(stderr, "mdpm experiment: nothing written; %s removed\n", cli_esc(xp_made));
     if (rc == MDPM_ERR_INVAL) {
         fprintf(stderr, "Try 'mdpm experiment --help'.\n");
         return EXIT_USAGE;
