@@ -86,7 +86,7 @@ done
 # --- claims that must be true (issue 24)
 # --version: the formats it reads and writes (formats/mdpm-metric.md)
 "$MDPM" --version >"$T/out" 2>&1
-grep -qx "mdpm [0-9.]* (reads metric file formats 1.0-1.2; writes 1.2 with the default learner, compile's default; without one 1.1 for a states store or --solver pi, else 1.0)" "$T/out" \
+grep -qx "mdpm [0-9.]* (reads metric file formats 1.0-1.3; writes 1.3 with the default learner, compile's default (1.2 for models of more than 1024 states: no goal table); without one 1.1 for a states store or --solver pi, else 1.0)" "$T/out" \
     && ok "--version names the formats read and written" || bad "--version names the formats read and written ($(cat "$T/out"))"
 expect 0 "mdpm help help" "$MDPM" help help
 grep -q "^usage: mdpm COMMAND" "$T/out" && [ ! -s "$T/err" ] && ok "help help prints the command list" || bad "help help prints the command list"

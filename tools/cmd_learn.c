@@ -447,8 +447,9 @@ int cmd_classify(int argc, char **argv)
                 cli_json_str(la.metric);
                 printf(",\"demo\":");
                 cli_json_str(la.demo);
-                printf(",\"learner\":{\"rule\":\"%s\",\"kernel\":\"%s\",\"sigma\":",
-                       la.from_file ? "file" : "paper", la.rl.member == MDPM_MEMBER_HOPS ? "hops" : "pairs");
+                printf(",\"learner\":{\"rule\":\"%s\",\"goals\":%s,\"kernel\":\"%s\",\"sigma\":",
+                       la.from_file ? "file" : "paper", la.from_file && la.why.goals ? "true" : "false",
+                       la.rl.member == MDPM_MEMBER_HOPS ? "hops" : "pairs");
                 cli_json_num((double)la.rl.sigma);
                 printf(",\"alpha\":");
                 cli_json_num((double)la.rl.alpha);

@@ -62,10 +62,12 @@ int main(int argc, char **argv)
         /* formats/mdpm-metric.md: a writer puts the smallest minor that has
          * every feature the file uses */
         printf("mdpm %s (reads metric file formats %u.0-%u.%u; writes %u.%u with the default learner, "
-               "compile's default; without one %u.%u for a states store or --solver pi, else %u.%u)\n",
+               "compile's default (%u.%u for models of more than %u states: no goal table); without one "
+               "%u.%u for a states store or --solver pi, else %u.%u)\n",
                MDPM_VERSION_STRING, MDPM_FORMAT_MAJOR, MDPM_FORMAT_MAJOR, MDPM_FORMAT_MINOR,
-               MDPM_FORMAT_MAJOR, MDPM_FORMAT_MINOR_LEARNER, MDPM_FORMAT_MAJOR, MDPM_FORMAT_MINOR_STATES,
-               MDPM_FORMAT_MAJOR, MDPM_FORMAT_MINOR_PAIRS);
+               MDPM_FORMAT_MAJOR, MDPM_FORMAT_MINOR_GOALS, MDPM_FORMAT_MAJOR, MDPM_FORMAT_MINOR_LEARNER,
+               MDPM_GOALS_MAX_STATES, MDPM_FORMAT_MAJOR, MDPM_FORMAT_MINOR_STATES, MDPM_FORMAT_MAJOR,
+               MDPM_FORMAT_MINOR_PAIRS);
         return EXIT_OK;
     }
     for (size_t i = 0; i < sizeof commands / sizeof commands[0]; i++)
