@@ -19,10 +19,12 @@ frequent demonstrated action, the nearest demonstrated state in hops of the
 undirected support graph, and the best constant action (an oracle that sees
 the answers: context only, not a competitor).
 
-Worlds are TUNING (the ones the defaults were designed on) or HELD-OUT (not
-used for design; but obst10 and lake8, where the first version of the
-learner lost, prompted two of its later changes: docs/results.md, "The
-default learner against simple baselines").  Output: markdown on stdout (progress on stderr).
+Worlds are TUNING (the ones the kernels were designed on), HELD-OUT (not
+used for the kernels' design; but obst10 and lake8, where the first version
+of the learner lost, prompted two of its later changes: docs/results.md,
+"The default learner against simple baselines"; the goal member's design
+saw both groups) or FRESH (added with the goal member and never used to
+change anything).  Output: markdown on stdout (progress on stderr).
 
   /usr/bin/python3 experiments/learn_study.py [--trials T] [--quick]
       [--mdpm PATH] [--old PATH|none] [--worlds a,b,...] [--keep DIR]
@@ -336,13 +338,27 @@ WORLDS = [
     ('rand25', 'held-out', lambda: random_mdp(25, 4, 11), 'random, goal reward'),
     ('rand50u', 'held-out', lambda: random_mdp(50, 8, 12, reward='uniform'), 'random, uniform rewards'),
     ('rand35', 'held-out', lambda: random_mdp(35, 5, 13), 'random, goal reward'),
-    # held out, added with the goal member: tasks that are not "reward in
-    # one state" (two exits of different worth, terrain costs, rewards per
-    # state-action pair), where that member must stand down
-    ('exits7', 'held-out', lambda: two_goals(7, 7, (0, 6), (6, 0), 0.6), 'two exits, worth 1 and 0.6'),
-    ('mud8', 'held-out', lambda: terrain(8, 8, 3), 'goal and random mud cells (-5 to enter)'),
-    ('randsa30', 'held-out', lambda: random_sa(30, 5, 21), 'random, reward per state-action'),
-    ('randsa45', 'held-out', lambda: random_sa(45, 8, 22), 'random, reward per state-action'),
+    # fresh: added with the goal member, after it was designed on the 21
+    # worlds above (all of which its design saw), never used to change it.
+    # Four whose task is not "reward in one state" (two exits of different
+    # worth, terrain costs, rewards per state-action pair), where that
+    # member must stand down, then more of every kind
+    ('exits7', 'fresh', lambda: two_goals(7, 7, (0, 6), (6, 0), 0.6), 'two exits, worth 1 and 0.6'),
+    ('mud8', 'fresh', lambda: terrain(8, 8, 3), 'goal and random mud cells (-5 to enter)'),
+    ('randsa30', 'fresh', lambda: random_sa(30, 5, 21), 'random, reward per state-action'),
+    ('randsa45', 'fresh', lambda: random_sa(45, 8, 22), 'random, reward per state-action'),
+    ('rooms13', 'fresh', lambda: rooms(13, goal=(11, 2)), 'four rooms 13, goal in the SW room'),
+    ('obst12', 'fresh', lambda: obstacles(12, 12, 0.2, 9), 'random walls 20 %, 12x12'),
+    ('slip7', 'fresh', lambda: grid(7, 7, goals=[(3, 3)], slip=0.2), 'slippery grid 0.2, goal centre'),
+    ('cliff10x5', 'fresh', lambda: cliff(10, 5), 'cliff walking 10x5'),
+    ('taxi4w', 'fresh', lambda: taxi(4, [(0, 0), (0, 3), (3, 0), (3, 3)], walls_v=[((0, 1), (0, 2)), ((3, 1), (3, 2))]),
+     'taxi 4x4 with two walls'),
+    ('exits9s', 'fresh', lambda: grid(9, 9, goals=[(0, 8)], holes=[(8, 0)], hole_r=0.5, slip=0.1),
+     'two exits (1 and 0.5), slip 0.1'),
+    ('mud10', 'fresh', lambda: terrain(10, 10, 7, mud=0.25, cost=2.0), 'goal and mud cells (-3 to enter)'),
+    ('rand40g', 'fresh', lambda: random_mdp(40, 6, 31), 'random, goal reward'),
+    ('rand60g', 'fresh', lambda: random_mdp(60, 10, 32), 'random, goal reward'),
+    ('rand55u', 'fresh', lambda: random_mdp(55, 7, 33, reward='uniform'), 'random, uniform rewards'),
 ]
 QUICK = ['grid6', 'lake4', 'rand30', 'grid9x6cost', 'cliff12x4', 'lake8', 'rand25']
 FRACS = (0.1, 0.2, 0.4)
@@ -493,7 +509,7 @@ def study_world(name, kind, build, a, tmp):
                 pol, err = classify(b, metrics[meth], demo_path, n, m)
                 res[meth][frac].append(accuracy(pol, opt, us))
                 if meth == 'default':
-                    s = sigma_of(err)
+                    s = 'goals' if 'learner = goals' in err else sigma_of(err)
                     sig[frac][s] = sig[frac].get(s, 0) + 1
             res['majority'][frac].append(accuracy(np.full(n, majority(demo, m)), opt, us))
             res['nearest'][frac].append(accuracy(nearest(H, demo, n, m), opt, us))
@@ -576,20 +592,25 @@ def main():
       '(`?` = wrong); %.0f s in all.' % (ident['mdpm'], ident.get('old', 'not run'), a.trials,
                                           '/'.join('%d %%' % round(100 * f) for f in FRACS), elapsed))
     p('')
-    p('default = `mdpm compile M` + `mdpm classify` (the stored kernel); paper = `mdpm compile '
+    p('default = `mdpm compile M` + `mdpm classify` (the stored kernel or the goal member); paper = `mdpm compile '
       '--learner paper` + `mdpm classify` (Eqs. 5-6, --sigma auto); old = both from 9e38884; '
       'majority = most frequent demonstrated action; nearest = label of the nearest demonstrated state '
       'in hops (majority among equidistant); const* = best constant action chosen with the answers '
       '(an oracle, context only). kernel = what `mdpm compile` chose (its simulated accuracy hops/pairs).')
     p('')
-    p('| world | kind | n×m | kernel (sim. hops / pairs) | ' + ' | '.join(meths) + ' |')
-    p('|---|---|---|---|' + '---:|' * len(meths))
+    p('goals = the share of demonstrations on which `mdpm classify` chose the goal member (format 1.3, '
+      'docs/runtime.md) over that kernel.')
+    p('')
+    p('| world | kind | n×m | kernel (sim. hops / pairs) | goals | ' + ' | '.join(meths) + ' |')
+    p('|---|---|---|---|---:|' + '---:|' * len(meths))
     for info, res in rows:
         head = '| %s | %s | %d×%d | ' % (info['name'], info['kind'], info['n'], info['m'])
         if res is None:
-            p(head + 'skipped: %s |' % info['skip'] + ' |' * len(meths))
+            p(head + 'skipped: %s |' % info['skip'] + ' |' * (len(meths) + 1))
             continue
-        p(head + '%s (%s) | ' % (info['kernel'], info['ksc']) +
+        ng = sum(info['sigma'][f].get('goals', 0) for f in FRACS)
+        nt = sum(sum(info['sigma'][f].values()) for f in FRACS)
+        p(head + '%s (%s) | %.0f %% | ' % (info['kernel'], info['ksc'], 100.0 * ng / max(1, nt)) +
           ' | '.join('%.1f' % mean(sum(res[k].values(), [])) for k in meths) + ' |')
     p('')
     p('## Per fraction')
@@ -607,7 +628,7 @@ def main():
     p('')
     p('## Summary')
     p('')
-    for kind in ('tuning', 'held-out'):
+    for kind in ('tuning', 'held-out', 'fresh'):
         gaps, losses = [], []
         for info, res in rows:
             if res is None or info['kind'] != kind:

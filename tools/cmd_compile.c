@@ -463,10 +463,13 @@ int cmd_compile(int argc, char **argv)
         }
         if (!quiet)
             fprintf(stderr, "mdpm compile: default learner: the %s kernel (simulated accuracy over "
-                    "%u goal tasks: hops %.3f, pairs %.3f, standard error %.3f%s; %.2f s)\n",
+                    "%u goal tasks: hops %.3f, pairs %.3f, standard error %.3f%s)%s; %.2f s\n",
                     l.row[0].member == MDPM_MEMBER_HOPS ? "hops" : "pairs", l.tasks, l.score_hops,
                     l.score_pairs, l.score_se,
                     l.row[0].undecided ? ": undecided, classify asks the demonstration" : "",
+                    l.has_goals ? " and a goal table (every state's \"reward 1 there\" task)"
+                    : l.n_states > MDPM_GOALS_MAX_STATES ? " (no goal table: more than 1024 states)"
+                                                         : " (no goal table: fewer than two live states)",
                     cli_now() - t0);
         if (got_signal)
             goto done;

@@ -490,6 +490,7 @@ int mdpm_learner_choose(mdpm_ctx *ctx, const mdpm_model *md, const mdpm_metric *
                 }
         }
         out->goals = gt;
+        out->has_goals = 1;
         out->goal_bytes = gb;
         out->goal_eps = GOAL_EPS;
     }

@@ -540,7 +540,11 @@ class Metric:
     def learner(self):
         """The file's default learner for a demonstration of each size, as
         ``mdpm inspect`` shows it, or None (a file compiled with
-        ``learner="paper"`` or by a format 1.0/1.1 writer)."""
+        ``learner="paper"`` or by a format 1.0/1.1 writer).  ``"goals"`` is
+        True when the file has a goal table (format 1.3, models of up to
+        1024 states): ``classify`` and ``policy`` then let the
+        demonstration's leave-one-out choose between the goal member and the
+        kernel (docs/runtime.md, "The goal member")."""
         return self._f.learner()
 
     def classify(self, demo, sigma=None, alpha=None):

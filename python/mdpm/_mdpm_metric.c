@@ -528,10 +528,17 @@ static PyObject *Metric_learner(MetricObject *self, PyObject *Py_UNUSED(args))
     }
     if (!list)
         return NULL;
-    return Py_BuildValue("{s:s,s:s,s:d,s:I,s:d,s:d,s:d,s:I,s:N}", "member", f.row[0].member ? "hops" : "pairs",
+    mdpm_rt_goals g;
+    int grc = mdpm_rt_goals_open(&self->v, &g);
+    if (grc && grc != MDPM_ERR_NO_LEARNER) {
+        Py_DECREF(list);
+        PyErr_Format(pyext_Error, "learner: malformed goal table: %s", mdpm_strerror(grc));
+        return NULL;
+    }
+    return Py_BuildValue("{s:s,s:s,s:d,s:I,s:d,s:d,s:d,s:I,s:N,s:O}", "member", f.row[0].member ? "hops" : "pairs",
                          "prior", f.prior ? "labels" : "uniform", "alpha", f.alpha, "tasks", (unsigned)f.tasks,
                          "score_hops", f.score_hops, "score_pairs", f.score_pairs, "score_se", f.score_se,
-                         "hop_max", (unsigned)f.hop_max, "rows", list);
+                         "hop_max", (unsigned)f.hop_max, "rows", list, "goals", grc ? Py_False : Py_True);
 }
 
 static PyObject *Metric_bytes(MetricObject *self, void *Py_UNUSED(closure))

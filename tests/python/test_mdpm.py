@@ -813,3 +813,24 @@ def test_core_objects_cannot_crash():
         _mdpm.Model()
     with pytest.raises(ValueError, match="buffer sizes"):
         _mdpm.model_new(2, 1, b"\0" * 8, None, None, None)
+
+
+def test_goal_member_as_cli(tmp_path):
+    """The goal member (format 1.3): Python's classify and policy are the
+    CLI's when the demonstration's leave-one-out picks it, and the file
+    says it has a table."""
+    met = mdpm.compile(GRID)
+    assert met.learner["goals"] is True
+    assert mdpm.compile(GRID, learner="paper").learner is None
+    f, d = tmp_path / "g.mdpm", tmp_path / "g.demo"
+    met.save(f)
+    used = 0
+    for demo in (DEMO, [(0, 1), (5, 1)], [(0, 2), (3, 1), (9, 1)]):
+        write_demo(d, demo)
+        r = cli("classify", f, d)
+        used += "learner = goals" in r.stderr
+        rows = [ln.split("\t") for ln in r.stdout.splitlines()[1:]]
+        want = np.array([[float(v) for v in row[2:]] for row in rows])
+        assert np.allclose(met.classify(demo), want, rtol=1e-9, atol=0)
+        assert np.array_equal(met.policy(demo), cli_policy(f, d))
+    assert used >= 1  # at least one of these demonstrations is served by the goal member
