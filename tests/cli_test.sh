@@ -691,6 +691,13 @@ grep -q "format 1.0" "$T/out" && grep -q "^learner: *none" "$T/out" && ok "--lea
 cmp -s "$T/lrn.pairs" "$T/pap.pairs" && ok "the learner section leaves D as it was" || bad "the learner section leaves D as it was"
 expect 0 "classify with the file's learner" "$MDPM" classify "$T/lrn.mdpm" "$EX/grid.demo"
 grep -q "learner = \(hops kernel\|goals\)" "$T/err" && grep -q "because\|leave-one-out" "$T/err" && ok "classify says which learner and why" || bad "classify says which learner and why"
+# the goal member: a demonstration no single goal explains is still served
+# by it here (leave-one-out), and the warning says so in its own terms
+printf '0 1\n1 0\n2 1\n5 3\n6 2\n9 0\n10 1\n11 3\n' >"$T/mixed.demo"
+expect 0 "classify a demonstration no goal explains" "$MDPM" classify "$T/lrn.mdpm" "$T/mixed.demo"
+grep -q "learner = goals" "$T/err" && grep -q "not given their own label by the goal member" "$T/err" \
+    && ! grep -q "smaller --sigma" "$T/err" && ok "goal member: its own outvoted warning" \
+    || bad "goal member: its own outvoted warning ($(cat "$T/err"))"
 # the goal member stands down for a kernel asked for by flag
 expect 0 "classify --learner hops" "$MDPM" classify "$T/lrn.mdpm" "$EX/grid.demo" --learner hops
 grep -q "learner = hops kernel" "$T/err" && ok "--learner hops: the hops kernel, not the goals" || bad "--learner hops: the hops kernel, not the goals"

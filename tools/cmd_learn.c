@@ -514,12 +514,21 @@ int cmd_classify(int argc, char **argv)
             }
             if (status == EXIT_OK && la.json)
                 printf("]}\n");
-            if (status == EXIT_OK && uniform_rows * 2 > v.n_states)
+            if (status == EXIT_OK && uniform_rows * 2 > v.n_states && la.from_file && la.why.goals)
+                fprintf(stderr, "mdpm classify: warning: %u of %u states have a near-uniform posterior (top "
+                        "and bottom probability within 0.01): the demonstration does not single out a goal "
+                        "there; more samples help (mdpm query picks where)\n", uniform_rows, v.n_states);
+            else if (status == EXIT_OK && uniform_rows * 2 > v.n_states)
                 fprintf(stderr, "mdpm classify: warning: %u of %u states have a near-uniform posterior "
                         "(top and bottom probability within 0.01): the demonstration reaches few states at "
                         "this sigma; try a larger --sigma or more samples (docs/runtime.md)\n",
                         uniform_rows, v.n_states);
-            if (status == EXIT_OK && outvoted)
+            if (status == EXIT_OK && outvoted && la.from_file && la.why.goals)
+                fprintf(stderr, "mdpm classify: warning: %u demonstrated state%s not given %s own label by the "
+                        "goal member: no one goal explains the whole demonstration; if the task is not \"get to "
+                        "one place\", compare with --learner hops (docs/runtime.md)\n", outvoted,
+                        outvoted == 1 ? " is" : "s are", outvoted == 1 ? "its" : "their");
+            else if (status == EXIT_OK && outvoted)
                 fprintf(stderr, "mdpm classify: warning: %u demonstrated state%s outvoted by %s "
                         "neighbours (its own majority label is not its top action); a smaller --sigma keeps "
                         "labels\n", outvoted, outvoted == 1 ? " is" : "s are", outvoted == 1 ? "its" : "their");
