@@ -15,6 +15,7 @@ unit_tests = {
   'pi' : files('test_pi.c'),
   'runtime' : files('test_runtime.c'),
   'learner' : files('test_learner.c'),
+  'goals' : files('test_goals.c'),
   'learn' : files('test_learn.c'),
   'part' : files('test_part.c'),
 }
