@@ -551,7 +551,9 @@ typedef struct mdpm_learner {
     uint32_t n_states, hop_max;
     uint32_t *hops;                 /* hop counts, strict upper triangle (owned) */
     /* The goal table (format 1.3; NULL for models of more than
-     * MDPM_GOALS_MAX_STATES states): bit (g*n + x)*m + a set when a is
+     * MDPM_GOALS_MAX_STATES states, and for models with fewer than two
+     * states that can leave themselves, where the simulation has nothing
+     * to learn from either: rows = 1, the pairs kernel): bit (g*n + x)*m + a set when a is
      * optimal at x for "reward 1 in state g" (owned), and the goal
      * member's error rate.  mdpm_learner_read sets has_goals only. */
     uint8_t *goals;
