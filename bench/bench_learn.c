@@ -158,6 +158,22 @@ static double accuracy_with(const world *w, const mdpm_rt_demo *d, const mdpm_rt
     return (double)ok / n;
 }
 
+/* With the learner mdpm classify uses (the goal member when it serves):
+ * its decision, ties broken as classify breaks them. */
+static double accuracy_why(const world *w, const mdpm_rt_demo *d, const mdpm_learner_why *why, const uint8_t *opt)
+{
+    uint32_t n = w->v.n_states, m = w->v.n_actions, ok = 0;
+    mdpm_real nhat[16], pi[16], scratch[32];
+    for (uint32_t x = 0; x < n; x++) {
+        int b = mdpm_learner_classify(&w->v, d, why, x, nhat, pi);
+        if (b >= 0)
+            b = mdpm_learner_decision(&w->v, d, why, x, pi, scratch);
+        if (b >= 0 && opt[(size_t)x * m + (uint32_t)b])
+            ok++;
+    }
+    return (double)ok / n;
+}
+
 static double accuracy(const world *w, const mdpm_rt_demo *d, double sigma, const uint8_t *opt)
 {
     mdpm_rt_learner l = {MDPM_MEMBER_PAIRS, MDPM_PRIOR_UNIFORM, (mdpm_real)sigma, (mdpm_real)XP_ALPHA};
@@ -319,17 +335,31 @@ static uint32_t walk(mdpm_ctx *ctx, world *w, mdpm_rt_demo *d, int s, uint32_t s
         double sg = 1;
         mdpm_rt_learner l = {MDPM_MEMBER_PAIRS, MDPM_PRIOR_UNIFORM, 1, (mdpm_real)XP_ALPHA};
         mdpm_learner_why why;
+        int picked = 0;
         if (use_learner && !mdpm_learner_pick(ctx, &w->v, d, &why)) {
             l = why.l; /* the kernel: the query strategies score kernels */
-            mdpm_learner_why_free(ctx, &why);
+            picked = 1;
         } else if (need || want[k - 1])
             mdpm_sigma_auto(ctx, &w->v, d, XP_ALPHA, &sg, NULL), l.sigma = (mdpm_real)sg;
-        if (want[k - 1])
-            acc[k - 1] = accuracy_with(w, d, &l, opt);
-        if (k == last)
+        if (want[k - 1]) /* what classify would answer: the goal member where it serves */
+            acc[k - 1] = picked ? accuracy_why(w, d, &why, opt) : accuracy_with(w, d, &l, opt);
+        if (k == last) {
+            if (picked)
+                mdpm_learner_why_free(ctx, &why);
             break;
+        }
         uint32_t got;
-        int rc = mdpm_query_top_with(ctx, &w->v, d, strategies[s], &l, xp_trial_seed(qseed, k, 0), 1, &x, NULL);
+        int rc;
+        if (picked && why.goals && strategies[s] == MDPM_QUERY_EER)
+            /* the default strategy with the goal member: mdpm query's */
+        {
+            double e;
+            rc = mdpm_query_top_goals(&w->v, d, &why, 1, &x, &e);
+        }
+        else
+            rc = mdpm_query_top_with(ctx, &w->v, d, strategies[s], &l, xp_trial_seed(qseed, k, 0), 1, &x, NULL);
+        if (picked)
+            mdpm_learner_why_free(ctx, &why);
         got = rc == 1;
         rc = rc < 0 ? rc : got ? MDPM_OK : MDPM_ERR_INVAL;
         if (rc) {

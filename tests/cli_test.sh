@@ -698,6 +698,13 @@ expect 0 "classify a demonstration no goal explains" "$MDPM" classify "$T/lrn.md
 grep -q "learner = goals" "$T/err" && grep -q "not given their own label by the goal member" "$T/err" \
     && ! grep -q "smaller --sigma" "$T/err" && ok "goal member: its own outvoted warning" \
     || bad "goal member: its own outvoted warning ($(cat "$T/err"))"
+# the default query with the goal member: least certain states, scores in [0,1], largest first
+expect 0 "query with the goal member" "$MDPM" query "$T/lrn.mdpm" "$EX/grid.demo" --top 4 --names
+grep -q "goal member's least certain states" "$T/err" \
+    && awk -F'\t' 'NR > 1 && $2 > prev + 1e-12 { bad = 1 } $2 < 0 || $2 > 1 { bad = 1 } { prev = $2 } END { exit bad || NR != 4 }' "$T/out" \
+    && ! awk 'NR == FNR { sub(/#.*/, ""); if (NF) shown[$1] = 1; next } ($1 in shown) { found = 1 } END { exit !found }' "$EX/grid.demo" "$T/out" \
+    && ok "goal member's query: 4 undemonstrated states, scores in [0,1] falling" \
+    || bad "goal member's query ($(cat "$T/out" "$T/err"))"
 # the goal member stands down for a kernel asked for by flag
 expect 0 "classify --learner hops" "$MDPM" classify "$T/lrn.mdpm" "$EX/grid.demo" --learner hops
 grep -q "learner = hops kernel" "$T/err" && ok "--learner hops: the hops kernel, not the goals" || bad "--learner hops: the hops kernel, not the goals"
@@ -751,7 +758,9 @@ expect 2 "classify --learner bogus" "$MDPM" classify "$T/lrn.mdpm" "$EX/grid.dem
 expect 2 "compile --learner bogus" "$MDPM" compile "$EX/grid.mdp" -o "$T/x.mdpm" --learner bogus
 [ -e "$T/x.mdpm" ] && bad "no output after a usage error" || ok "no output after a usage error"
 expect 0 "query with the file's learner" "$MDPM" query "$T/lrn.mdpm" "$EX/grid.demo"
-grep -q "learner = hops kernel" "$T/err" && ok "query says which learner" || bad "query says which learner"
+grep -q "learner = goals" "$T/err" && grep -q "least certain state (score" "$T/err" && ok "query says which learner" || bad "query says which learner"
+expect 0 "query --strategy eer with the kernel asked for" "$MDPM" query "$T/lrn.mdpm" "$EX/grid.demo" --learner hops
+grep -q "learner = hops kernel" "$T/err" && ! grep -q "least certain" "$T/err" && ok "query --learner hops: the kernel's eer" || bad "query --learner hops: the kernel's eer"
 # the warnings: a tiny sigma reaches nothing (near-uniform rows); a huge one outvotes
 printf 'r0c0 east\n' >"$T/one.demo"
 "$MDPM" classify "$T/pap.mdpm" "$T/one.demo" --sigma 0.001 >/dev/null 2>"$T/w1"

@@ -274,9 +274,9 @@ static int load_learn(const char *cmd, mdpm_ctx *ctx, learn_args *la, uint8_t **
         if (la->alpha_given)
             la->rl.alpha = (mdpm_real)la->alpha;
         if (why.goals && (la->learner == LEARNER_HOPS || la->sigma_given || la->alpha_given ||
-                          strcmp(cmd, "classify"))) {
-            /* a kernel asked for by flag, or a query (the strategies score
-             * kernels): the goal member stands down */
+                          (strcmp(cmd, "classify") && la->strategy != MDPM_QUERY_EER))) {
+            /* a kernel asked for by flag, or a query strategy other than the
+             * default (they score kernels): the goal member stands down */
             mdpm_learner_why_free(ctx, &why);
         }
         la->why = why;
@@ -579,8 +579,13 @@ int cmd_query(int argc, char **argv)
         uint32_t k = la.top ? (la.top < v.n_states ? la.top : v.n_states) : 1;
         uint32_t *xs = malloc(k * sizeof *xs);
         double *sc = malloc(k * sizeof *sc);
-        int got = xs && sc ? mdpm_query_top_with(ctx, &v, &d, la.strategy, &la.rl, la.seed, k, xs, sc)
-                           : MDPM_ERR_NOMEM;
+        int goals = la.from_file && la.why.goals; /* the default strategy with the goal member */
+        int got = !xs || !sc ? MDPM_ERR_NOMEM
+                  : goals    ? mdpm_query_top_goals(&v, &d, &la.why, k, xs, sc)
+                             : mdpm_query_top_with(ctx, &v, &d, la.strategy, &la.rl, la.seed, k, xs, sc);
+        if (goals && got >= 0)
+            fprintf(stderr, "mdpm query: the goal member's least certain state%s (score: its expected error "
+                    "there, 1 - max_a pi, from 0 to 1)\n", k == 1 ? "" : "s");
         if (got < 0) {
             fprintf(stderr, "mdpm query: %s\n", mdpm_strerror(got));
             status = EXIT_FAIL;
@@ -623,6 +628,8 @@ int cmd_query(int argc, char **argv)
         }
         free(xs);
         free(sc);
+        if (la.from_file)
+            mdpm_learner_why_free(ctx, &la.why);
     }
     learn_close(ctx, &d, buf, len);
     return status;

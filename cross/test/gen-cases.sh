@@ -59,7 +59,13 @@ awk '!/^#/ && NF' "$cases" | while read -r name model prec demo sigma alpha stor
         # the file's learner: its sigma and alpha from classify's stderr line
         learner=1
         "$mdpm" classify "$f" "$src/$demo" >"$out/$name.classify" 2>"$out/$name.why"
-        "$mdpm" query "$f" "$src/$demo" --strategy runtime >"$out/$name.query" 2>/dev/null
+        if grep -q 'learner = goals' "$out/$name.why"; then
+            # the goal member serves: the image queries with it (mdpm_rt_goals_query),
+            # as mdpm query's default strategy does
+            "$mdpm" query "$f" "$src/$demo" >"$out/$name.query" 2>/dev/null
+        else
+            "$mdpm" query "$f" "$src/$demo" --strategy runtime >"$out/$name.query" 2>/dev/null
+        fi
         sigma=$(sed -n 's/.*learner = .*, sigma \([^ ,]*\).*/\1/p' "$out/$name.why" | head -n 1)
         alpha=$(sed -n 's/.*(alpha \([^)]*\)).*/\1/p' "$out/$name.why" | head -n 1)
     else

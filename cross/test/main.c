@@ -216,6 +216,8 @@ static int call_classify(void *a)
 static int call_query(void *a)
 {
     struct call *c = a;
+    if (c->goals)
+        return mdpm_rt_goals_query(c->m, &c->g, goal_w, c->d, c->pi);
     if (c->tc->learner)
         return mdpm_rt_query_with(c->m, c->d, &c->l, c->nhat);
     return mdpm_rt_query(c->m, c->d, c->tc->sigma, c->tc->alpha, c->nhat);
@@ -308,7 +310,7 @@ static void run_case(const struct test_case *tc)
         }
     }
 
-    mdpm_real best_v = -1;
+    mdpm_real best_v = -2;
     uint32_t best_x = 0;
     for (uint32_t x = 0; x < m.n_states; x++) {
         uint32_t used;
@@ -343,6 +345,14 @@ static void run_case(const struct test_case *tc)
             fail(tc->name, "pi does not sum to 1", 0);
         if (!(v >= 0 && v < 1))
             fail(tc->name, "variance outside [0, 1)", 0);
+        if (c.goals) {
+            /* the goal member's query: the largest expected error among
+             * the undemonstrated states */
+            uint32_t shown = 0;
+            for (uint32_t i = 0; i < d.len && !shown; i++)
+                shown = d.samples[i].pair / m.n_actions == x;
+            v = shown ? -1 : mdpm_rt_goals_error(&m, &c.g, goal_w, x, goal_work);
+        }
         if (v > best_v) {
             best_v = v;
             best_x = x;
@@ -359,7 +369,8 @@ static void run_case(const struct test_case *tc)
     if (rc < 0)
         fail(tc->name, "mdpm_rt_query", rc);
     else if ((uint32_t)rc != best_x)
-        fail(tc->name, "mdpm_rt_query disagrees with the largest mdpm_rt_variance", 0);
+        fail(tc->name, c.goals ? "mdpm_rt_goals_query disagrees with the largest mdpm_rt_goals_error"
+                               : "mdpm_rt_query disagrees with the largest mdpm_rt_variance", 0);
 
     put("stack ");
     put(tc->name);

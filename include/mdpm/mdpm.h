@@ -498,6 +498,21 @@ int mdpm_learner_classify(const mdpm_rt_metric *m, const mdpm_rt_demo *d, const 
 int mdpm_learner_decision(const mdpm_rt_metric *m, const mdpm_rt_demo *d, const mdpm_learner_why *why,
                           uint32_t x, const mdpm_real *pi, mdpm_real *scratch);
 
+/*
+ * The default query strategy when the goal member serves (why->goals):
+ * the k states whose current answer is least certain, by the expected
+ * error 1 - max_a sum_{b: D((x,a),(x,b)) = 0} pi(x, b) of the goal
+ * member's posterior mixture (actions one in effect count as one answer,
+ * so an absorbing state scores 0; >= 0;
+ * scores, which must not be NULL, receive it), largest first, ties to the
+ * lower index, undemonstrated states before demonstrated ones.  Returns
+ * how many; MDPM_ERR_INVAL without the goal member, MDPM_ERR_LIMIT for
+ * more than MDPM_GOALS_QUERY_ACTIONS actions.  O(n^2 m^2).
+ */
+#define MDPM_GOALS_QUERY_ACTIONS 256u
+int mdpm_query_top_goals(const mdpm_rt_metric *m, const mdpm_rt_demo *d, const mdpm_learner_why *why, uint32_t k,
+                         uint32_t *states, double *scores);
+
 /* The first state of mdpm_query_top(). */
 int mdpm_query(mdpm_ctx *ctx, const mdpm_rt_metric *m, const mdpm_rt_demo *d, int strategy,
                double sigma, double alpha, uint64_t seed, uint32_t *state);

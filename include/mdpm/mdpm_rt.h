@@ -392,6 +392,19 @@ int mdpm_rt_goals_classify(const mdpm_rt_goals *g, const mdpm_real *w, uint32_t 
 int mdpm_rt_goals_prefer(const mdpm_rt_metric *m, const mdpm_rt_goals *g, mdpm_rt_demo *d,
                          const mdpm_rt_learner *l, const mdpm_real *w, mdpm_real *work);
 
+/* The goal member's expected error at `state`: 1 - max_a sum over the
+ * actions b one in effect with a (D((x,a),(x,b)) = 0) of pi[b], in [0,1]
+ * (0 at an absorbing state); pi (n_actions reals) receives the posterior
+ * mixture.  -1 for a bad state. */
+mdpm_real mdpm_rt_goals_error(const mdpm_rt_metric *m, const mdpm_rt_goals *g, const mdpm_real *w, uint32_t state,
+                              mdpm_real *pi);
+
+/* The default query with the goal member: the undemonstrated state of the
+ * largest expected error (the lower index on ties; a demonstrated one only
+ * when every state is).  pi: n_actions reals of work.  O(n^2 m^2). */
+int mdpm_rt_goals_query(const mdpm_rt_metric *m, const mdpm_rt_goals *g, const mdpm_real *w, const mdpm_rt_demo *d,
+                        mdpm_real *pi);
+
 /*
  * exp(-x) for x >= 0 without libm.  Relative error at most 2^-51 with
  * double and 2^-22 with float over the whole range (tests/test_runtime.c

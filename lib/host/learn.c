@@ -910,3 +910,41 @@ int mdpm_learner_decision(const mdpm_rt_metric *m, const mdpm_rt_demo *d, const 
     }
     return tie ? -1 : pick;
 }
+
+int mdpm_query_top_goals(const mdpm_rt_metric *m, const mdpm_rt_demo *d, const mdpm_learner_why *why, uint32_t k,
+                         uint32_t *states, double *scores)
+{
+    if (!why->goals || k == 0 || !scores)
+        return MDPM_ERR_INVAL;
+    uint32_t n = m->n_states, na = m->n_actions, got = 0;
+    mdpm_real pi[MDPM_GOALS_QUERY_ACTIONS];
+    if (na > MDPM_GOALS_QUERY_ACTIONS)
+        return MDPM_ERR_LIMIT;
+    /* every state's expected error 1 - max_a pi, the largest first (the
+     * lower index on ties); demonstrated states only after all others, as
+     * every strategy */
+    for (uint32_t pass = 0; pass < 2; pass++) {
+        uint32_t base = got;
+        for (uint32_t x = 0; x < n; x++) {
+            uint32_t shown = 0;
+            for (uint32_t i = 0; i < d->len && !shown; i++)
+                shown = d->samples[i].pair / na == x;
+            if (shown != pass)
+                continue;
+            double e = (double)mdpm_rt_goals_error(m, &why->g, why->goal_w, x, pi);
+            if (e < 0)
+                return MDPM_ERR_RANGE;
+            if (got == k && (k - 1 < base || !(e > scores[k - 1])))
+                continue;
+            uint32_t at = got < k ? got : k - 1;
+            for (; at > base && scores[at - 1] < e; at--) {
+                states[at] = states[at - 1];
+                scores[at] = scores[at - 1];
+            }
+            states[at] = x;
+            scores[at] = e;
+            got += got < k;
+        }
+    }
+    return (int)got;
+}

@@ -189,3 +189,39 @@ int mdpm_rt_goals_prefer(const mdpm_rt_metric *m, const mdpm_rt_goals *g, mdpm_r
      * strictly larger */
     return eg != ek ? eg > ek : rg > rk;
 }
+
+mdpm_real mdpm_rt_goals_error(const mdpm_rt_metric *m, const mdpm_rt_goals *g, const mdpm_real *w, uint32_t state,
+                              mdpm_real *pi)
+{
+    uint32_t na = g->n_actions;
+    if (mdpm_rt_goals_classify(g, w, state, pi) < 0)
+        return -1;
+    /* actions that are one in effect (D = 0: an absorbing state, a wall)
+     * are one answer */
+    mdpm_real best = 0;
+    for (uint32_t a = 0; a < na; a++) {
+        mdpm_real c = 0;
+        for (uint32_t b = 0; b < na; b++)
+            if (b == a || mdpm_rt_pair_dist(m, state * na + a, state * na + b) == 0)
+                c += pi[b];
+        best = c > best ? c : best;
+    }
+    return best < 1 ? 1 - best : 0;
+}
+
+int mdpm_rt_goals_query(const mdpm_rt_metric *m, const mdpm_rt_goals *g, const mdpm_real *w, const mdpm_rt_demo *d,
+                        mdpm_real *pi)
+{
+    uint32_t na = g->n_actions, best = 0, best_shown = 1;
+    mdpm_real top = -1;
+    for (uint32_t x = 0; x < g->n_states; x++) {
+        uint32_t shown = 0;
+        for (uint32_t i = 0; i < d->len && !shown; i++)
+            shown = d->samples[i].pair / na == x;
+        mdpm_real e = mdpm_rt_goals_error(m, g, w, x, pi);
+        /* undemonstrated states first, then the larger error, then the lower index */
+        if (shown < best_shown || (shown == best_shown && e > top))
+            best = x, best_shown = shown, top = e;
+    }
+    return (int)best;
+}

@@ -610,6 +610,11 @@ class Metric:
         ``--top``: eer the expected reduction of misclassified states,
         variance (and runtime) the summed posterior variance, random and
         biased the sampling weight, permutation n minus the position.
+        With the file's learner (``sigma=None``, ``alpha=None``) and the
+        goal member serving, the default strategy ranks states by the goal
+        member's expected error there instead, 1 - max_a pi(x, a) with
+        actions of equal effect counted as one (``mdpm query`` does too;
+        docs/runtime.md, "The goal member").
         """
         if strategy is None:
             code = _mdpm.QUERY_DEFAULT

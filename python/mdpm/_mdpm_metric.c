@@ -480,7 +480,10 @@ static PyObject *Metric_query(MetricObject *self, PyObject *args)
         if (xs && sc) {
             Py_BEGIN_ALLOW_THREADS
             view_acquire(self);
-            got = mdpm_query_top_with(l.ctx, &self->v, &l.d, strategy, &l.rl, seed, k, xs, sc);
+            /* the default strategy with the goal member, as `mdpm query` */
+            got = l.from_file && l.why.goals && strategy == MDPM_QUERY_EER
+                      ? (k ? mdpm_query_top_goals(&self->v, &l.d, &l.why, k, xs, sc) : 0)
+                      : mdpm_query_top_with(l.ctx, &self->v, &l.d, strategy, &l.rl, seed, k, xs, sc);
             view_release(self);
             Py_END_ALLOW_THREADS
         }

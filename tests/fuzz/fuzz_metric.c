@@ -165,6 +165,12 @@ static void check_goals(const mdpm_rt_metric *m, const mdpm_rt_demo *d, const md
         CHECK(fabs(sum - 1) <= 1e-4, "goals: pi sums to %g", sum);
     }
     CHECK(mdpm_rt_goals_classify(&g, w, n, pi) == MDPM_ERR_RANGE, "goals_classify past the states");
+    for (uint32_t x = 0; x < lim; x++) {
+        mdpm_real e = mdpm_rt_goals_error(m, &g, w, x, pi);
+        CHECK(e >= 0 && e <= 1, "goals_error(%u) = %g", x, (double)e);
+    }
+    int q = mdpm_rt_goals_query(m, &g, w, d, pi);
+    CHECK(q >= 0 && (uint32_t)q < n, "goals_query = %d", q);
     mdpm_rt_demo dd = *d; /* prefer restores the samples; work on a copy of the array */
     mdpm_rt_sample *sm = malloc((d->capacity ? d->capacity : 1) * sizeof *sm);
     CHECK(sm != NULL, "no memory");

@@ -834,3 +834,37 @@ def test_goal_member_as_cli(tmp_path):
         assert np.allclose(met.classify(demo), want, rtol=1e-9, atol=0)
         assert np.array_equal(met.policy(demo), cli_policy(f, d))
     assert used >= 1  # at least one of these demonstrations is served by the goal member
+
+
+def test_goal_member_query(tmp_path):
+    """The default query with the goal member: the states whose answer is
+    least certain, recomputed here from classify's posterior and D."""
+    met = mdpm.compile(GRID)
+    f, d = tmp_path / "g.mdpm", tmp_path / "g.demo"
+    met.save(f)
+    write_demo(d, DEMO)
+    assert "learner = goals" in cli("classify", f, d).stderr
+    pi, D = met.classify(DEMO), met.pairs
+    n, m = pi.shape
+    err = np.empty(n)
+    for x in range(n):
+        err[x] = 1 - max(sum(pi[x, b] for b in range(m) if b == a or D[x, a, x, b] == 0) for a in range(m))
+    err = np.maximum(err, 0)
+    shown = {s for s, _ in DEMO}
+    order = sorted(range(n), key=lambda x: (x in shown, -err[x], x))
+    got = met.query(DEMO, top=6, scores=True)
+    # the six returned are the six least certain undemonstrated states (in
+    # that order, up to rounding between near-equal scores)
+    rest = [err[x] for x in range(n) if x not in shown and x not in {y for y, _ in got}]
+    assert min(e for _, e in got) >= max(rest, default=0) - 1e-12
+    assert all(got[i][1] >= got[i + 1][1] - 1e-12 for i in range(len(got) - 1))
+    assert len(got) == 6 and order[0] == got[0][0] or abs(err[order[0]] - got[0][1]) < 1e-12
+    assert np.allclose([e for _, e in got], [err[x] for x, _ in got], atol=1e-12)
+    assert all(e >= 0 for _, e in got) and got[0][0] not in shown
+    r = cli("query", f, d, "--top", 6)
+    assert "goal member's least certain states" in r.stderr
+    rows = [ln.split("\t") for ln in r.stdout.splitlines()]
+    assert [int(a) for a, _ in rows] == [x for x, _ in got]
+    assert np.allclose([float(b) for _, b in rows], [e for _, e in got], rtol=1e-8)
+    # a strategy asked for by name scores the kernel
+    assert "learner = goals" not in cli("query", f, d, "--strategy", "variance").stderr
