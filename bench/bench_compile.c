@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * bench_compile.c -- the metric compiler's benchmark suite
  * (docs/performance.md).  For each fixed, seeded model:

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * bench_learn.c -- learning quality of the runtime's classifier and of the
  * query strategies, measured against optimal policies (value iteration) on

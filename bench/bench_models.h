@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * bench_models.h -- the compiler benchmark's fixed, seeded models
  * (docs/performance.md, docs/generators.md), shared by bench/bench_compile.c

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * bench_runtime.c -- metric file sizes of both stores at every precision
  * for the benchmark models (bench/bench_models.h) and a 200x8 model at 5 %

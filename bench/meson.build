@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 bench_runtime = executable('bench_runtime', files('bench_runtime.c'),
   include_directories : inc,
   dependencies : [glpk_dep, m_dep, thread_dep],

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 # cross/meson.build -- the runtime's on-target test image, in cross builds.
 #
 # Hook it into the top-level meson.build right after subdir('lib/rt') (before

@@ -1,4 +1,5 @@
 #!/bin/sh
+# SPDX-License-Identifier: MIT
 # qemu-run.sh BOARD IMAGE.elf -- run a bare-metal test image under QEMU.
 #
 # Semihosting output goes to stdout; the guest's exit status (SYS_EXIT_EXTENDED)

@@ -1,4 +1,5 @@
 #!/bin/sh
+# SPDX-License-Identifier: MIT
 # check_table1.sh MDPM -- the quick Table 1 reproduction (8 random MDPs of
 # 20-30 states, 4-6 actions, half the states demonstrated, seed 1) must show
 # the paper's qualitative claim: the MDP metric beats the transition distance

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * libxp.c -- solving, demonstrations, metrics, the kernel classifier,
  * baselines and GIRL for the experiment harness (xp.h).

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 # experiment harness (docs/experiments.md, docs/results.md)
 xp_lib = static_library('mdpm_xp', files('libxp.c', 'xprun.c', 'xpout.c', 'xptable1.c', 'xpsweep.c', 'xpfig4.c', 'xpdefaults.c'),
   include_directories : inc,

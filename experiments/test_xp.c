@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * test_xp.c -- unit tests of the experiment library: value iteration on a
  * hand-worked MDP, the transition distance on a chain, the GIRL gradient

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * xp.h -- the experiment library of mdpm (docs/experiments.md): solving an
  * MDP, sampling demonstrations, the metrics the paper compares (zero-one,

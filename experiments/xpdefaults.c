@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * xpdefaults.c -- defaults: the compiler's gamma, ground weight and ground
  * on table1's random MDPs (how the defaults were chosen).

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * xpfig4.c -- fig4: active learning on the clusters world, four query
  * strategies, optimal and noisy demonstrators.

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * xpout.c -- the experiments' result files (docs/experiments.md, "Outputs"):
  * summary CSV, per-trial CSV, gnuplot scripts, and running gnuplot.

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * xprun.c -- the experiments of Melo & Lopes Section 5 on top of xp.h: the
  * trial runner, what every trial draws (ground truth, demonstration), the

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * xprun_int.h -- the plumbing shared by the experiments (not installed).
  *

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * xpsweep.c -- fig2, fig3a, fig3b: one model (grid or clusters), its metric
  * compiled once, the reward and demonstration drawn per trial, a swept

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * xptable1.c -- table1 (Table 1 of Melo & Lopes: zero-one, transition and
  * MDP-metric classifiers on random MDPs) and model (the same comparison on

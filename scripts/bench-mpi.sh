@@ -1,4 +1,5 @@
 #!/bin/sh
+# SPDX-License-Identifier: MIT
 # bench-mpi.sh -- mdpm-mpi against mdpm compile on slippery grids
 # (docs/distributed.md): wall time of RANKS ranks x 1 thread against one
 # process x RANKS threads, in pairs (the order alternating), their median

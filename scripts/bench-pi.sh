@@ -1,4 +1,5 @@
 #!/bin/sh
+# SPDX-License-Identifier: MIT
 # bench-pi.sh -- policy iteration against the default solver (scripts/bench.sh
 # --pi; docs/performance.md, "Policy iteration").  Usage: [--long] [--pairs K]
 set -eu

@@ -1,4 +1,5 @@
 #!/bin/sh
+# SPDX-License-Identifier: MIT
 # bench.sh -- run the compiler benchmark suite and plot it (docs/performance.md).
 # Usage: scripts/bench.sh [--quick] [--budget SECONDS] [--verify]
 #        scripts/bench.sh --pi [--long] [--pairs K]

@@ -1,4 +1,5 @@
 #!/bin/sh
+# SPDX-License-Identifier: MIT
 # compare-builds.sh -- do two builds of mdpm compile the same metric files?
 #
 # Usage: scripts/compare-builds.sh OLD_BUILD NEW_BUILD [MODEL.mdp ...]

@@ -1,4 +1,5 @@
 #!/bin/sh
+# SPDX-License-Identifier: MIT
 # cross-test.sh -- build the runtime for microcontrollers, run it under QEMU and
 # compare every answer with the host's.
 #

@@ -1,4 +1,5 @@
 #!/bin/sh
+# SPDX-License-Identifier: MIT
 # deps.sh -- install the Debian packages mdpm needs, if any are missing.
 # Usage: scripts/deps.sh [build|test]   (test adds what the test suite needs)
 # Runs apt-get as root (directly, or through sudo when not root).

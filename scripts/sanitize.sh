@@ -1,4 +1,5 @@
 #!/bin/sh
+# SPDX-License-Identifier: MIT
 # sanitize.sh -- the hostile-input checks that need instrumented builds
 # (docs/security.md):
 #   1. build-asan: the whole `meson test` suite (unit, CLI, reference, fuzz

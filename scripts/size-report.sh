@@ -1,4 +1,5 @@
 #!/bin/sh
+# SPDX-License-Identifier: MIT
 # size-report.sh -- footprint of the runtime (lib/rt) on microcontrollers.
 #
 # Usage: scripts/size-report.sh [--require]

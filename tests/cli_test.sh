@@ -1,4 +1,5 @@
 #!/bin/sh
+# SPDX-License-Identifier: MIT
 # cli_test.sh -- the `mdpm` command-line contract: help, exit codes, error
 # messages, atomic output, signals, and hand-checked numbers on fig1.
 # Needs MDPM (the binary) and MDPM_EXAMPLES (the examples folder).

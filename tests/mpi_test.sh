@@ -1,4 +1,5 @@
 #!/bin/sh
+# SPDX-License-Identifier: MIT
 # mpi_test.sh -- mdpm-mpi against mdpm compile (docs/distributed.md).
 #
 # 1. N = 1, 2, 3 ranks on the examples, the test models and the benchmark

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * rt_testutil.h -- shared by test_runtime.c and test_learn.c: hand-built
  * metrics (full symmetric matrices in doubles, encoded with

@@ -1,4 +1,5 @@
 #!/bin/sh
+# SPDX-License-Identifier: MIT
 # score_test.sh -- `mdpm score` on a hand-worked model: the rates all,
 # undemonstrated, best-constant and uniform-random, and the rule that every
 # answer ('?' included) is correct where every action is optimal.

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * test_export.c -- `mdpm export-c` output compiles into a program and opens
  * with the runtime in place.  fig1_metric.h is generated at build time from

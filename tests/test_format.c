@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * test_format.c -- the metric file writer against the reader, and the reader
  * against every way a file can be wrong (formats/mdpm-metric.md).  The

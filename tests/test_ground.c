@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * test_ground.c -- ground distances: hops on hand-drawn graphs, zero-one,
  * and the user file (formats/ground-distance.md).

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * test_kantorovich.c -- the GLPK transport LP against closed forms that do
  * not use an LP at all:

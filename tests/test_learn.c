@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * test_learn.c -- the host learning helpers (include/mdpm/mdpm.h):
  * leave-one-out likelihood, the bandwidth of --sigma auto (the grid choice

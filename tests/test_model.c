@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * test_model.c -- the Cassandra MDP reader and writer (formats/cassandra-mdp.md).
  * Expected values are worked out by hand in the comments next to them.

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * test_part.c -- a compile split into parts (mdpm_part.h) against the whole
  * compile, without MPI: each part runs in a thread of its own, and the

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 #define _POSIX_C_SOURCE 200809L
 /*
  * test_pi.c -- the policy-iteration solver (--solver pi) against a second

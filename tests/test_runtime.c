@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * test_runtime.c -- the classification runtime (include/mdpm/mdpm_rt.h)
  * against an independent re-derivation of Melo & Lopes, Eqs. (5)-(6):

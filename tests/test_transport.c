@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * test_transport.c -- the transportation simplex of lib/host/transport.c on
  * its own, against answers that do not use it:

@@ -1,4 +1,5 @@
 #!/usr/bin/env python3
+# SPDX-License-Identifier: MIT
 """text_test.py -- no raw control byte from any input reaches the terminal.
 
 Every byte 0x00-0x1f, 0x7f and 0x80-0xff is put into every place a user's

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* cli.c -- option scanning, strict numbers, metric-file opening. */
 #define _POSIX_C_SOURCE 200809L
 #include <errno.h>

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* cli.h -- shared helpers of the mdpm command-line tool. */
 #ifndef MDPM_CLI_H
 #define MDPM_CLI_H

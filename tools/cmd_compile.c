@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* cmd_compile.c -- `mdpm compile`: model file in, metric file out. */
 #define _POSIX_C_SOURCE 200809L
 #include <math.h>

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* cmd_convert.c -- `mdpm convert`: rewrite a metric file in the other store. */
 #include <stdio.h>
 #include <stdlib.h>

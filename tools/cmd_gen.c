@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* cmd_gen.c -- `mdpm gen`: seeded models in Cassandra format. */
 #define _POSIX_C_SOURCE 200809L
 #include <stdio.h>

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* cmd_learn.c -- `mdpm classify`, `mdpm query`, `mdpm export-c`: using a metric file. */
 #include <ctype.h>
 #include <stdio.h>

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* cmd_metric.c -- `mdpm inspect`, `mdpm verify`, `mdpm dump`: reading metric files. */
 #include <inttypes.h>
 #include <stdio.h>

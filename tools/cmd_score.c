@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* cmd_score.c -- `mdpm score`: a policy from `mdpm classify` against the
  * optimal policy of a model with rewards. */
 #include <math.h>

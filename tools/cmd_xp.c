@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* cmd_xp.c -- `mdpm solve`, `mdpm demo`, `mdpm experiment`: the experiment
  * harness of experiments/ (docs/experiments.md) behind the tool's options. */
 #define _POSIX_C_SOURCE 200809L

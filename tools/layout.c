@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* layout.c -- a policy drawn as a grid of arrows, as text or SVG. */
 #include <stdarg.h>
 #include <stdio.h>

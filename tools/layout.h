@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* layout.h -- a policy drawn as a grid: text arrows and SVG (mdpm classify,
  * score and solve --layout / --svg). */
 #ifndef MDPM_LAYOUT_H

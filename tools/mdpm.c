@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* mdpm.c -- the `mdpm` command: dispatch to subcommands. */
 #include <stdio.h>
 #include <string.h>

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 mdpm_exe = executable('mdpm', files('mdpm.c', 'cli.c', 'cmd_compile.c', 'cmd_metric.c', 'cmd_learn.c',
     'cmd_gen.c', 'cmd_convert.c', 'cmd_xp.c', 'cmd_score.c', 'layout.c'),
   include_directories : [inc, include_directories('../experiments')],

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * board.h -- the two services a bare-metal test image needs from its board:
  * text output and an exit status.  The emulated boards (QEMU mps2-an385,

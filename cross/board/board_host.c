@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* board_host.c -- board_puts/board_exit on a hosted system, so the test image
  * can also run natively (scripts/cross-test.sh's host-float target). */
 #include <stdio.h>

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* cortexm.ld -- sections of the Cortex-M test images; a board script
  * (mps2.ld, microbit.ld) defines MEMORY { FLASH, RAM } and INCLUDEs this. */
 ENTRY(Reset_Handler)

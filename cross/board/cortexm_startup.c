@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * cortexm_startup.c -- vector table and reset for the Cortex-M test images
  * (ARMv6-M and ARMv7-M; QEMU mps2-an385, mps2-an386, microbit), no libc.

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* microbit.ld -- QEMU microbit (nRF51822, Cortex-M0): 256 KB flash, 16 KB RAM. */
 MEMORY
 {

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* rv32-virt.ld -- QEMU riscv32 `-M virt -bios none`: the image is loaded into
  * DRAM at 0x80000000 and entered there; everything lives in the first 1 MB. */
 MEMORY

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * rv32_start.S -- entry, trap handler and semihosting call for the RV32 test
  * image on QEMU `-M virt -bios none` (machine mode; QEMU jumps to 0x80000000).

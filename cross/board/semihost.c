@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * semihost.c -- board_puts/board_exit over Arm and RISC-V semihosting, no libc.
  *

@@ -1,4 +1,5 @@
 #!/bin/sh
+# SPDX-License-Identifier: MIT
 # check.sh -- compare a test image's output with the host's answers.
 #
 #   check.sh TARGET DATADIR LOG STATUS        compare an existing run

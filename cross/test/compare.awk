@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 # compare.awk -- check one case of a target's test-image output against the
 # host's answer.  POSIX awk (mawk is enough).
 #

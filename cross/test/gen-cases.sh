@@ -1,4 +1,5 @@
 #!/bin/sh
+# SPDX-License-Identifier: MIT
 # gen-cases.sh MDPM SRCROOT OUTDIR -- generate the test image's data with the
 # host tool.  For each line of cross/test/cases.txt: compile the metric (kept
 # while newer than the model and the tool; copied from $MDPM_CROSS_DATA when

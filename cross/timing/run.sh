@@ -1,4 +1,5 @@
 #!/bin/sh
+# SPDX-License-Identifier: MIT
 # run.sh METRIC [MORE...] -- instructions to open each metric and classify
 # every state from a 20-sample demonstration on Cortex-M4F (QEMU mps2-an386,
 # -icount shift=0), with cross/timing/time_classify.c.  Uses the runtime of

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * time_classify.c -- instructions to classify every state of a metric from a
  * 20-sample demonstration on Cortex-M4F (docs/targets.md), measured under

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 # Makefile -- the firmware example for a Cortex-M4F (QEMU mps2-an386).
 #
 #   make            build $(BUILD)/firmware.elf (runs mdpm for grid_metric.h if missing)

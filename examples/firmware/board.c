@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * board.c -- startup and I/O for a Cortex-M4F on QEMU mps2-an386.
  *

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * board.h -- what the example needs from the board: print a string, stop.
  * board.c implements both for QEMU mps2-an386 with semihosting; on real

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * main.c -- a minimal firmware app on the mdpm runtime: copy this folder to
  * start your own (README.md has the build steps).

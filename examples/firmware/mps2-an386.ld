@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* mps2-an386.ld -- QEMU mps2-an386 (Cortex-M4F): flash at 0, RAM at 0x20000000.
  * Change MEMORY for your part; the sections work on any Cortex-M. */
 MEMORY

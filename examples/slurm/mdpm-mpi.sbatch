@@ -1,4 +1,5 @@
 #!/bin/sh
+# SPDX-License-Identifier: MIT
 # mdpm-mpi.sbatch -- one metric compile over a Slurm allocation
 # (docs/distributed.md).  Submit with:
 #

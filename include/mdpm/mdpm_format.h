@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * mdpm_format.h -- byte layout of the mdpm metric file, format v1.1 (pairs-store files are still written as 1.0).
  *

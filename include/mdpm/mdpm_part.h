@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * mdpm_part.h -- one compile spread over several processes (host library).
  *

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * anchor.c -- one iteration's rows of state pairs on the fast path, from
  * bounds and per-state-pair anchors: anc_*.

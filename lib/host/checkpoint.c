@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * checkpoint.c -- saving and restoring the compiler's state: ckpt_*.
  *

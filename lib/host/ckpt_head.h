@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * ckpt_head.h -- the head of a compile checkpoint (formats/checkpoint.md)
  * and the file around it, shared by the fixed-point compiler's checkpoint.c

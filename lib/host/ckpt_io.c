@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * ckpt_io.c -- a checkpoint file around its body (ckpt_head.h): the head,
  * the fields in order, the CRC-32, written atomically; the checks every

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * compile.c -- the metric compiler: the fixed point of F (docs/metric.md).
  *

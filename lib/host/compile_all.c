@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * compile_all.c -- the metric compiler as one translation unit (as Lua's
  * onelua.c builds Lua): the files compile_int.h lists, in the order a

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * compile_int.h -- the metric compiler's rooms and what they share (not
  * installed).

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* ctx.c -- contexts, the allocator hook, arenas, diagnostics and the default thread count. */
 #define _POSIX_C_SOURCE 200809L
 #include <stdio.h>

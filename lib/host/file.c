@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * file.c -- encoding a compiled metric as a file image
  * (formats/mdpm-metric.md), the atomic write that puts it on disk, a

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * gen.c -- seeded model generators (docs/generators.md): random MDPs as in
  * the paper's Section 5, grid worlds, and the eight-cluster world.

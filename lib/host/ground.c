@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * ground.c -- ground distances d0 between states: computed from the support
  * graph (hops, zero-one) or read from a user file (formats/ground-distance.md).

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* internal.h -- shared plumbing of the host library (not installed). */
 #ifndef MDPM_INTERNAL_H
 #define MDPM_INTERNAL_H

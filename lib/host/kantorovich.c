@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * kantorovich.c -- the Kantorovich (earth mover's) distance as a transport LP
  * solved by GLPK's primal simplex.

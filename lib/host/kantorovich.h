@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* kantorovich.h -- transport LPs with GLPK (internal). */
 #ifndef MDPM_KANTOROVICH_H
 #define MDPM_KANTOROVICH_H

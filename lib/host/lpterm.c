@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * lpterm.c -- the Kantorovich terms K_d(P(x,a), P(y,b)) of delta
  * (docs/metric.md) and their set-up: term_*.

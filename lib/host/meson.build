@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 # The build's settings as a generated header (mdpm_config.h.in), not -D
 # flags, so that a build of these files outside Meson fails at the missing
 # header instead of reading MDPM_HAVE_THREADS as 0.

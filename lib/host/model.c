@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * model.c -- Cassandra's POMDP file format in MDP mode: the grammar and the
  * parse entry points.  formats/cassandra-mdp.md is the contract; every rule

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * model_build.c -- a model's tables and names: sized and named by a file's
  * declarations (`states:`, `actions:`, `observations:`; called from the

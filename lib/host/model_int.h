@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * model_int.h -- what the Cassandra reader's files share (not installed):
  * model.c (the MDP grammar and the parse entry points), pomdp.c (the

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * part.c -- splitting one compile's state rows into parts of about equal
  * work (mdpm_part.h, docs/distributed.md).

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * pi.c -- the fixed point of F (docs/metric.md) by policy iteration: the
  * driver (its rooms: pi_int.h).

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* pi.h -- the policy-iteration solver (pi.c and the files of pi_int.h; internal). */
 #ifndef MDPM_PI_H
 #define MDPM_PI_H

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * pi_all.c -- the policy-iteration solver as one translation unit (as
  * compile_all.c builds the compiler): the files pi_int.h lists, in the

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * pi_ckpt.c -- the policy-iteration solver's checkpoints: pick_*.
  *

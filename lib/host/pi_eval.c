@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * pi_eval.c -- the evaluation of a policy: eval_*.
  *

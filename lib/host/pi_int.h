@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * pi_int.h -- the policy-iteration solver's files and what they share (not
  * installed; the solver's entry point is pi.h).

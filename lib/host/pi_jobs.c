@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * pi_jobs.c -- a job over its rows on every thread: jobs_*.
  *

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * pi_prepass.c -- the solver's checks before its first pass: prepass_*.
  */

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * pi_rows.c -- one row of each of the solver's jobs: rows_*.
  *

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * pomdp.c -- the observation part of Cassandra's format, read when the
  * caller asks for a POMDP's underlying MDP (mdpm_parse_opts.

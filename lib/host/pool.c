@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * pool.c -- passes over the work units, on the caller's thread and the
  * worker threads: pool_*.

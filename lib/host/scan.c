@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * scan.c -- the text scanner of the model, ground-distance and
  * demonstration readers (scan.h): tokens, numbers, name checks and tables,

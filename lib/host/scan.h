@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * scan.h -- the text scanner shared by the three text readers (the model,
  * ground-distance and demonstration files): tokens with positions,

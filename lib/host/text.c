@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* text.c -- which bytes may reach a terminal.  Names and diagnostics are
  * untrusted text; a byte that a terminal interprets (C0, DEL, C1 controls,
  * or anything that is not well-formed UTF-8 and might be read as C1 by an

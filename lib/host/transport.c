@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * transport.c -- an exact transportation simplex (the "MODI" method) for the
  * small Kantorovich LPs of the fast solver.

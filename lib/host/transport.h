@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* transport.h -- exact transportation simplex with warm starts (internal). */
 #ifndef MDPM_TRANSPORT_H
 #define MDPM_TRANSPORT_H

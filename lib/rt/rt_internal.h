@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* rt_internal.h -- what the runtime's objects share and users do not see. */
 #ifndef MDPM_RT_INTERNAL_H
 #define MDPM_RT_INTERNAL_H

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 """mdpm from Python: lax-bisimulation metrics of MDPs, numpy in, numpy out.
 
 The package is a thin layer over the mdpm C library (docs/python.md): the

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * _mdpm.c -- the CPython extension under the `mdpm` package (docs/python.md):
  * the module, its exceptions and the helpers its files share (_mdpm_int.h).

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * _mdpm_int.h -- what the files of the CPython extension share (not
  * installed):

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * _mdpm_metric.c -- the extension's MetricFile type: a validated metric
  * file, its header, names and distances, and learning from demonstrations

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * _mdpm_model.c -- the extension's Model type and what makes or uses one:
  * reading, parsing and building models, compile(), ground(), solve()

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 # The Python package (docs/python.md): the C core _mdpm plus the pure-Python
 # layer, laid out as build/python/mdpm/ so that PYTHONPATH=build/python works.
 # The extension's files share _mdpm_int.h (one concern each: module, Model, MetricFile).

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* consumer.c -- links only the runtime: open an in-memory file, check it is
  * refused when empty, and print the library's sizes of mdpm_real. */
 #include <stdio.h>

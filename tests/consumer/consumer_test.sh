@@ -1,4 +1,5 @@
 #!/bin/sh
+# SPDX-License-Identifier: MIT
 # consumer_test.sh SRCROOT -- mdpm as a Meson subproject, and installed with
 # pkg-config.  Prints "N passed, M failed".
 set -u

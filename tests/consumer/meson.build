@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 # A project that uses mdpm the two ways the README promises: as a Meson
 # subproject (runtime only, float, as firmware would) and, in
 # consumer_test.sh, through the installed pkg-config files.

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * demo_lookup_time.c -- time bound of the demonstration reader's name lookup
  * (docs/security.md, I3): a regression test for a finding of the fuzzing

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * fuzz_demo.c -- the demonstration reader, mdpm_demo_parse()
  * (formats/demo.md), against arbitrary bytes, with three fixed metrics: one

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * fuzz_ground.c -- the ground-distance reader, mdpm_ground_parse()
  * (formats/ground-distance.md), against arbitrary bytes, with three fixed

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * fuzz_metric.c -- the runtime's metric-file loaders, mdpm_rt_open() and,
  * for states-store files (which mdpm_rt_open refuses with MDPM_ERR_STORE),

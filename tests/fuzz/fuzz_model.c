@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * fuzz_model.c -- the Cassandra MDP reader, mdpm_model_parse()
  * (formats/cassandra-mdp.md), against arbitrary bytes.

@@ -1,4 +1,5 @@
 #!/usr/bin/env python3
+# SPDX-License-Identifier: MIT
 """make_metric_corpus.py -- regenerate tests/fuzz/corpus/metric/ (the seed corpus
 of the metric-file loader) with the mdpm tool.
 

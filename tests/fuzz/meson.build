@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 # fuzz harnesses and corpus replay (tests/fuzz/README.md)
 #
 # Each harness builds here as a plain corpus-replay program (no libFuzzer) and

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 """Timings quoted in docs/python.md (not part of `meson test`).
 
     PYTHONPATH=build/python /usr/bin/python3 tests/python/bench_python.py cli [--runs 5] [--threads N]

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 # The Python package's tests (pytest; docs/python.md).  Without the package
 # (no Python headers or numpy) or without pytest the test is reported as
 # skipped (exit 77) and says why, rather than passing.

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 """Run the Python package's tests under pytest; exit 77 (Meson's "skipped")
 with the reason when pytest is not installed."""
 import sys

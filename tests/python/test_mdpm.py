@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 """Tests of the Python package (docs/python.md), run by `meson test python`.
 
 The answers come from elsewhere: the `mdpm` command on the same model and

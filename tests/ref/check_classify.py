@@ -1,4 +1,5 @@
 #!/usr/bin/python3
+# SPDX-License-Identifier: MIT
 """End-to-end check of ``mdpm classify`` and ``mdpm query`` against an
 independent numpy implementation of Melo & Lopes, Eqs. (5)-(6).
 

@@ -1,4 +1,5 @@
 #!/usr/bin/python3
+# SPDX-License-Identifier: MIT
 """End-to-end comparison of ``mdpm compile`` / ``mdpm dump`` with mdpm_ref.py.
 
 For every case a seeded random MDP is written in one of Cassandra's forms,

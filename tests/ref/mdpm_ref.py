@@ -1,4 +1,5 @@
 #!/usr/bin/python3
+# SPDX-License-Identifier: MIT
 """Independent reference implementation of the mdpm state / state-action metric.
 
 Written from the specification in the project issue only (no C source was

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * mdpm_mpi.c -- `mdpm-mpi compile`: one metric compile over MPI ranks
  * (docs/distributed.md).

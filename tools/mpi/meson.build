@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 # mdpm-mpi: the metric compile over MPI ranks (docs/distributed.md).  Only
 # this tool links MPI; the library's side (mdpm_part.h) is MPI-free.
 # Meson's 'mpi' finds Open MPI and an mpicc it can query; Debian's MPICH it
