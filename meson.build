@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 project('mdpm', 'c',
   version : '0.1.0',
   license : 'MIT',
@@ -15,6 +16,7 @@ rt_args = cc.get_supported_arguments('-ffreestanding')
 # API, so it travels with the dependency and the pkg-config file.
 rt_defs = get_option('rt_real') == 'double' ? ['-DMDPM_RT_DOUBLE=1'] : []
 add_project_arguments(rt_defs, language : 'c')
+subdir('include/mdpm')
 subdir('lib/rt')
 
 mdpm_rt_dep = declare_dependency(link_with : mdpm_rt_lib, include_directories : inc,

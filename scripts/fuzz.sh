@@ -1,4 +1,5 @@
 #!/bin/bash
+# SPDX-License-Identifier: MIT
 # fuzz.sh -- build the libFuzzer targets of tests/fuzz/ with clang
 # (-fsanitize=fuzzer,address,undefined) in build-fuzz/ and run each for a
 # bounded time, starting from the seed corpora in tests/fuzz/corpus/.
@@ -63,6 +64,14 @@ B=$FUZZ_BUILD
 mkdir -p "$B/obj/host" "$B/obj/rt" "$B/obj/rt-float" "$B/config"
 # The build configuration Meson generates (lib/host/mdpm_config.h.in).
 sed 's/@MDPM_HAVE_THREADS@/1/' lib/host/mdpm_config.h.in >"$B/config/mdpm_config.h"
+# ... and the version header (include/mdpm/meson.build), from project()'s version.
+mkdir -p "$B/config/mdpm"
+ver=$(sed -n "s/^ *version : '\([0-9]*\.[0-9]*\.[0-9]*\)',$/\1/p" meson.build | head -n 1)
+[ -n "$ver" ] || { echo "fuzz.sh: no project version in meson.build" >&2; exit 1; }
+sed -e "s/@MDPM_VERSION_STRING@/$ver/" \
+    -e "s/@MDPM_VERSION_MAJOR@/${ver%%.*}/" \
+    -e "s/@MDPM_VERSION_MINOR@/$(echo "$ver" | cut -d. -f2)/" \
+    -e "s/@MDPM_VERSION_PATCH@/${ver##*.}/" include/mdpm/mdpm_version.h.in >"$B/config/mdpm/mdpm_version.h"
 SAN="-fsanitize=address,undefined -fno-sanitize-recover=all"
 CFLAGS="-std=c99 -g -O1 -fno-omit-frame-pointer -Iinclude -Ilib/host -I$B/config $SAN"
 DEFS="-DMDPM_RT_DOUBLE=1 -DMDPM_HAVE_THREADS=1"

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 # cmocka_dep: the top-level meson.build (the 'tests' feature).
 
 test_env = environment()
@@ -78,6 +79,13 @@ else
   message('tests "classify" and "reference" SKIPPED: SciPy not found ' +
           '(apt-get install python3-scipy, or scripts/deps.sh test)')
 endif
+
+# One version everywhere: the macros, mdpm --version, the .pc files, Python.
+version_print = executable('version_print', files('version_print.c'), include_directories : inc)
+test('version', sh, args : [files('version_test.sh'), meson.project_version(), mdpm_exe,
+    version_print, meson.project_build_root(), meson.project_source_root(),
+    py_ok ? py_inst.full_path() : ''],
+  depends : py_ok ? [py_ext] : [], timeout : 60)
 
 # mdpm as a subproject and as an installed library (pkg-config).
 test('consumer', sh, args : [files('consumer/consumer_test.sh'), meson.project_source_root()],

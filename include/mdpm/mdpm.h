@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * mdpm.h -- the mdpm host library: read MDP models, compile the
  * lax-bisimulation metric of Melo & Lopes (docs/metric.md), encode it as a
@@ -22,6 +23,7 @@
 
 #include "mdpm_format.h"
 #include "mdpm_rt.h"
+#include "mdpm/mdpm_version.h" /* generated: the library version (MDPM_VERSION_*) */
 
 #ifdef __cplusplus
 extern "C" {

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * mdpm_rt.h -- the mdpm runtime: read a compiled metric file in place.
  *
@@ -24,8 +25,6 @@
 #ifdef __cplusplus
 extern "C" {
 #endif
-
-#define MDPM_VERSION_STRING "0.1.0" /* library version, not format version */
 
 /*
  * mdpm_real: the runtime's arithmetic type.  double when the runtime is
