@@ -658,16 +658,16 @@ MDPM_CF int anc_plan(compiler *c, mdpm_arena *arena)
     size_t ns = anc_pairs(c);
     if (ns == 0)
         return MDPM_OK;
-    c->anc.cum = mdpm_arena_array(arena, ns, sizeof(double));
-    c->anc.h = mdpm_arena_array(arena, ns, sizeof(double));
-    c->anc.n = mdpm_arena_array(arena, ns, 1);
-    c->anc.nl = mdpm_arena_array(arena, ns, 1);
-    c->anc.e = mdpm_arena_array(arena, ns * c->anc.cap, sizeof(uint16_t));
-    c->anc.l = mdpm_arena_array(arena, ns * c->anc.lines, sizeof(uint32_t));
-    c->anc.arg = mdpm_arena_array(arena, ns * c->anc.cap, sizeof(uint32_t));
-    c->anc.k = mdpm_arena_array(arena, ns * c->anc.cap, 1);
-    c->anc.cf = mdpm_arena_array(arena, ns, 1);
-    c->anc.ks = mdpm_arena_array(arena, ns * 8, 1);
+    c->anc.cum = mdpm__arena_array(arena, ns, sizeof(double));
+    c->anc.h = mdpm__arena_array(arena, ns, sizeof(double));
+    c->anc.n = mdpm__arena_array(arena, ns, 1);
+    c->anc.nl = mdpm__arena_array(arena, ns, 1);
+    c->anc.e = mdpm__arena_array(arena, ns * c->anc.cap, sizeof(uint16_t));
+    c->anc.l = mdpm__arena_array(arena, ns * c->anc.lines, sizeof(uint32_t));
+    c->anc.arg = mdpm__arena_array(arena, ns * c->anc.cap, sizeof(uint32_t));
+    c->anc.k = mdpm__arena_array(arena, ns * c->anc.cap, 1);
+    c->anc.cf = mdpm__arena_array(arena, ns, 1);
+    c->anc.ks = mdpm__arena_array(arena, ns * 8, 1);
     if (!c->anc.cum || !c->anc.h || !c->anc.n || !c->anc.nl || !c->anc.e || !c->anc.l || !c->anc.arg ||
         !c->anc.k || !c->anc.cf || !c->anc.ks)
         return MDPM_ERR_NOMEM;

@@ -86,7 +86,7 @@ static void metric_release(mdpm_ctx *ctx, mdpm_metric *mt)
 {
     mdpm_arena *a = mt->priv_;
     mdpm_arena copy = *a;
-    mdpm_arena_release(&copy); /* the metric and its arena live in the arena */
+    mdpm__arena_release(&copy); /* the metric and its arena live in the arena */
     (void)ctx;
 }
 
@@ -183,19 +183,19 @@ static int compile_rows(mdpm_ctx *ctx, const mdpm_model *m, const mdpm_compile_o
     /* Everything, the result included, lives in one arena; the result's
      * arena header is copied into itself at the end. */
     mdpm_arena arena;
-    mdpm_arena_init(&arena, ctx);
+    mdpm__arena_init(&arena, ctx);
     size_t nn = (size_t)c.n * c.n;
     size_t ntri_s = (size_t)c.n * (c.n - 1) / 2;
-    mdpm_metric *mt = mdpm_arena_alloc(&arena, sizeof *mt);
-    mdpm_arena *self = mdpm_arena_alloc(&arena, sizeof *self);
-    double *d = mdpm_arena_array(&arena, nn, sizeof(double));
-    double *dn = mdpm_arena_array(&arena, nn, sizeof(double));
-    c.d0 = mdpm_arena_array(&arena, nn, sizeof(double));
-    c.dist = mdpm_arena_array(&arena, c.N, sizeof(mdpm_dist));
-    c.w = mdpm_arena_array(&arena, c.threads, sizeof(worker));
+    mdpm_metric *mt = mdpm__arena_alloc(&arena, sizeof *mt);
+    mdpm_arena *self = mdpm__arena_alloc(&arena, sizeof *self);
+    double *d = mdpm__arena_array(&arena, nn, sizeof(double));
+    double *dn = mdpm__arena_array(&arena, nn, sizeof(double));
+    c.d0 = mdpm__arena_array(&arena, nn, sizeof(double));
+    c.dist = mdpm__arena_array(&arena, c.N, sizeof(mdpm_dist));
+    c.w = mdpm__arena_array(&arena, c.threads, sizeof(worker));
     if (mt) {
-        mt->d = mdpm_arena_array(&arena, ntri_s ? ntri_s : 1, sizeof(double));
-        mt->D = mdpm_arena_array(&arena, c.nlp ? c.nlp : 1, sizeof(double)); /* the part's */
+        mt->d = mdpm__arena_array(&arena, ntri_s ? ntri_s : 1, sizeof(double));
+        mt->D = mdpm__arena_array(&arena, c.nlp ? c.nlp : 1, sizeof(double)); /* the part's */
     }
     if (!mt || !self || !d || !dn || !c.d0 || !c.dist || !c.w || !mt->d || !mt->D)
         goto nomem;
@@ -203,7 +203,7 @@ static int compile_rows(mdpm_ctx *ctx, const mdpm_model *m, const mdpm_compile_o
     if ((rc = mdpm__dists_build(ctx, &arena, m->P, c.N, c.n, c.dist, &maxlen))) {
         if (rc == MDPM_ERR_NOMEM)
             goto nomem;
-        mdpm_arena_release(&arena);
+        mdpm__arena_release(&arena);
         return rc;
     }
     c.maxlen = maxlen;
@@ -211,15 +211,15 @@ static int compile_rows(mdpm_ctx *ctx, const mdpm_model *m, const mdpm_compile_o
         worker *w = &c.w[t];
         w->c = &c;
         mdpm__lp_init(&w->lp, ctx);
-        w->dbuf = mdpm_arena_array(&arena, (size_t)c.na * c.na, sizeof(double));
-        w->wa = mdpm_arena_array(&arena, 2 * (size_t)maxlen, sizeof(double));
-        w->ia = mdpm_arena_array(&arena, 2 * (size_t)maxlen, sizeof(uint32_t));
-        w->cells = mdpm_arena_array(&arena, 2 * (size_t)maxlen, sizeof(mdpm_tp_cell));
-        w->lo = mdpm_arena_array(&arena, 2 * (size_t)c.na * c.na, sizeof(double));
-        w->exact = mdpm_arena_array(&arena, (size_t)c.na * c.na, 1);
-        w->mark = mdpm_arena_array(&arena, (size_t)c.na * c.na, 1);
-        w->line = mdpm_arena_array(&arena, c.na, sizeof(uint32_t));
-        w->code = mdpm_arena_array(&arena, (size_t)c.na * c.na, sizeof(uint32_t));
+        w->dbuf = mdpm__arena_array(&arena, (size_t)c.na * c.na, sizeof(double));
+        w->wa = mdpm__arena_array(&arena, 2 * (size_t)maxlen, sizeof(double));
+        w->ia = mdpm__arena_array(&arena, 2 * (size_t)maxlen, sizeof(uint32_t));
+        w->cells = mdpm__arena_array(&arena, 2 * (size_t)maxlen, sizeof(mdpm_tp_cell));
+        w->lo = mdpm__arena_array(&arena, 2 * (size_t)c.na * c.na, sizeof(double));
+        w->exact = mdpm__arena_array(&arena, (size_t)c.na * c.na, 1);
+        w->mark = mdpm__arena_array(&arena, (size_t)c.na * c.na, 1);
+        w->line = mdpm__arena_array(&arena, c.na, sizeof(uint32_t));
+        w->code = mdpm__arena_array(&arena, (size_t)c.na * c.na, sizeof(uint32_t));
         if (!w->dbuf || !w->wa || !w->ia || !w->cells || !w->lo || !w->exact || !w->mark || !w->line ||
             !w->code)
             goto nomem;
@@ -240,7 +240,7 @@ static int compile_rows(mdpm_ctx *ctx, const mdpm_model *m, const mdpm_compile_o
     if (c.fast) {
         /* the cumulative changes, for the bounds (anchor.c) */
         c.cum_cap = o->max_iter < (1u << 20) ? o->max_iter + 1 : (1u << 20);
-        c.cum = mdpm_arena_array(&arena, (size_t)c.cum_cap + 1, sizeof(double));
+        c.cum = mdpm__arena_array(&arena, (size_t)c.cum_cap + 1, sizeof(double));
         if (!c.cum || (rc = term_plan(&c, &arena)) || (rc = anc_plan(&c, &arena)) ||
             (rc = store_plan(&c, &arena)))
             goto nomem;
@@ -385,7 +385,7 @@ done:
         }
     mdpm__free(ctx, c.store.buf, c.store.cap);
     if (rc) {
-        mdpm_arena_release(&arena);
+        mdpm__arena_release(&arena);
         return rc;
     }
     *self = arena;

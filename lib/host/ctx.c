@@ -86,14 +86,14 @@ struct mdpm_arena_chunk {
 
 #define CHUNK_HDR ((sizeof(mdpm_arena_chunk) + 15u) & ~(size_t)15u)
 
-void mdpm_arena_init(mdpm_arena *a, mdpm_ctx *ctx)
+void mdpm__arena_init(mdpm_arena *a, mdpm_ctx *ctx)
 {
     a->ctx = ctx;
     a->head = NULL;
     a->chunk_size = 64u * 1024u;
 }
 
-void *mdpm_arena_alloc(mdpm_arena *a, size_t size)
+void *mdpm__arena_alloc(mdpm_arena *a, size_t size)
 {
     size = (size + 15u) & ~(size_t)15u;
     if (size == 0)
@@ -127,17 +127,17 @@ void *mdpm_arena_alloc(mdpm_arena *a, size_t size)
     return p;
 }
 
-void *mdpm_arena_array(mdpm_arena *a, size_t n, size_t size)
+void *mdpm__arena_array(mdpm_arena *a, size_t n, size_t size)
 {
     size_t bytes = mdpm__mul(n, size);
     if (!bytes && n && size)
         return NULL;
-    return mdpm_arena_alloc(a, bytes);
+    return mdpm__arena_alloc(a, bytes);
 }
 
-char *mdpm_arena_strndup(mdpm_arena *a, const char *s, size_t len)
+char *mdpm__arena_strndup(mdpm_arena *a, const char *s, size_t len)
 {
-    char *p = mdpm_arena_alloc(a, len + 1);
+    char *p = mdpm__arena_alloc(a, len + 1);
     if (p) {
         memcpy(p, s, len);
         p[len] = 0;
@@ -145,7 +145,7 @@ char *mdpm_arena_strndup(mdpm_arena *a, const char *s, size_t len)
     return p;
 }
 
-void mdpm_arena_release(mdpm_arena *a)
+void mdpm__arena_release(mdpm_arena *a)
 {
     mdpm_arena_chunk *c = a->head;
     while (c) {

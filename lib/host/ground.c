@@ -20,10 +20,10 @@ static int hops(mdpm_ctx *ctx, const mdpm_model *m, double *d0)
 {
     uint32_t n = m->n_states, na = m->n_actions;
     mdpm_arena a;
-    mdpm_arena_init(&a, ctx);
-    size_t *off = mdpm_arena_array(&a, (size_t)n + 1, sizeof *off);
-    uint32_t *mark = mdpm_arena_array(&a, n, sizeof *mark);
-    uint32_t *queue = mdpm_arena_array(&a, n, sizeof *queue);
+    mdpm__arena_init(&a, ctx);
+    size_t *off = mdpm__arena_array(&a, (size_t)n + 1, sizeof *off);
+    uint32_t *mark = mdpm__arena_array(&a, n, sizeof *mark);
+    uint32_t *queue = mdpm__arena_array(&a, n, sizeof *queue);
     uint32_t *adj = NULL;
     int rc = 0;
     if (!off || !mark || !queue)
@@ -53,7 +53,7 @@ static int hops(mdpm_ctx *ctx, const mdpm_model *m, double *d0)
         if (pass == 0) {
             for (uint32_t x = 0; x < n; x++)
                 off[x + 1] += off[x];
-            adj = mdpm_arena_array(&a, off[n] ? off[n] : 1, sizeof *adj);
+            adj = mdpm__arena_array(&a, off[n] ? off[n] : 1, sizeof *adj);
             if (!adj)
                 goto nomem;
             /* Turn off[] into start cursors: off[x] is the start of x's list. */
@@ -97,7 +97,7 @@ nomem:
                (unsigned)n);
     rc = MDPM_ERR_NOMEM;
 done:
-    mdpm_arena_release(&a);
+    mdpm__arena_release(&a);
     return rc;
 }
 

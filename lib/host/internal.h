@@ -36,11 +36,11 @@ typedef struct mdpm_arena {
     size_t chunk_size;
 } mdpm_arena;
 
-void mdpm_arena_init(mdpm_arena *a, mdpm_ctx *ctx);
-void *mdpm_arena_alloc(mdpm_arena *a, size_t size);
-void *mdpm_arena_array(mdpm_arena *a, size_t n, size_t size); /* overflow-checked */
-char *mdpm_arena_strndup(mdpm_arena *a, const char *s, size_t len);
-void mdpm_arena_release(mdpm_arena *a);
+void mdpm__arena_init(mdpm_arena *a, mdpm_ctx *ctx);
+void *mdpm__arena_alloc(mdpm_arena *a, size_t size);
+void *mdpm__arena_array(mdpm_arena *a, size_t n, size_t size); /* overflow-checked */
+char *mdpm__arena_strndup(mdpm_arena *a, const char *s, size_t len);
+void mdpm__arena_release(mdpm_arena *a);
 
 /* Diagnostics. */
 void mdpm__diag_clear(mdpm_ctx *ctx);

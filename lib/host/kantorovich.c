@@ -258,8 +258,8 @@ int mdpm__dists_build(mdpm_ctx *ctx, mdpm_arena *a, const double *P, uint32_t N,
             mdpm__diag(ctx, "", 0, 0, "transition row of pair %u is empty", p);
             return MDPM_ERR_INVAL;
         }
-        dist[p].idx = mdpm_arena_array(a, len, sizeof(uint32_t));
-        dist[p].w = mdpm_arena_array(a, len, sizeof(double));
+        dist[p].idx = mdpm__arena_array(a, len, sizeof(uint32_t));
+        dist[p].w = mdpm__arena_array(a, len, sizeof(double));
         if (!dist[p].idx || !dist[p].w)
             return MDPM_ERR_NOMEM;
         dist[p].len = 0;

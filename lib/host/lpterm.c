@@ -195,8 +195,8 @@ MDPM_CF int term_plan(compiler *c, mdpm_arena *arena)
 {
     uint32_t N = c->N, maxs = 0, na = c->na;
     size_t ntri = c->nlp; /* this part's LPs */
-    c->term.nu = mdpm_arena_array(arena, c->n ? c->n : 1, sizeof(uint32_t));
-    c->term.ua = mdpm_arena_array(arena, N ? N : 1, sizeof(uint32_t));
+    c->term.nu = mdpm__arena_array(arena, c->n ? c->n : 1, sizeof(uint32_t));
+    c->term.ua = mdpm__arena_array(arena, N ? N : 1, sizeof(uint32_t));
     if (!c->term.nu || !c->term.ua)
         return MDPM_ERR_NOMEM;
     for (uint32_t x = 0; x < c->n; x++) {
@@ -211,13 +211,13 @@ MDPM_CF int term_plan(compiler *c, mdpm_arena *arena)
         }
         c->term.nu[x] = k;
     }
-    c->term.basis_off = mdpm_arena_array(arena, ntri + 1, sizeof(uint64_t));
-    c->term.basis_ok = mdpm_arena_array(arena, ntri ? ntri : 1, 1);
+    c->term.basis_off = mdpm__arena_array(arena, ntri + 1, sizeof(uint64_t));
+    c->term.basis_ok = mdpm__arena_array(arena, ntri ? ntri : 1, 1);
     if (!c->term.basis_off || !c->term.basis_ok)
         return MDPM_ERR_NOMEM;
-    c->term.lpclass = mdpm_arena_array(arena, ntri ? ntri : 1, 1);
-    c->term.klast = mdpm_arena_array(arena, ntri ? ntri : 1, sizeof(double));
-    c->term.kiter = mdpm_arena_array(arena, ntri ? ntri : 1, sizeof(uint32_t));
+    c->term.lpclass = mdpm__arena_array(arena, ntri ? ntri : 1, 1);
+    c->term.klast = mdpm__arena_array(arena, ntri ? ntri : 1, sizeof(double));
+    c->term.kiter = mdpm__arena_array(arena, ntri ? ntri : 1, sizeof(uint32_t));
     if (!c->term.lpclass || !c->term.klast || !c->term.kiter)
         return MDPM_ERR_NOMEM;
     worker *w = &c->w[0];
@@ -255,15 +255,15 @@ MDPM_CF int term_plan(compiler *c, mdpm_arena *arena)
      * pool_pass() */
     c->term.pass_work = TERM_TP_SECONDS * (double)ntp + TERM_CF_SECONDS * (double)(ntri - ntp);
     c->term.cell_bytes = maxs <= 256 ? 2 : 4;
-    c->term.basis = mdpm_arena_array(arena, cells ? cells : 1, c->term.cell_bytes);
+    c->term.basis = mdpm__arena_array(arena, cells ? cells : 1, c->term.cell_bytes);
     if (!c->term.basis)
         return MDPM_ERR_NOMEM;
     /* closed forms: cost indices and weights, written in a second sweep */
     if (ncf == 0)
         return MDPM_OK; /* none (only point masses): no LP_CLOSED to look up */
-    c->term.cf_off = mdpm_arena_array(arena, ntri + 1, sizeof(uint64_t));
-    c->term.cf_idx = mdpm_arena_array(arena, ncf, sizeof(uint32_t));
-    c->term.cf_w = mdpm_arena_array(arena, ncf, sizeof(double));
+    c->term.cf_off = mdpm__arena_array(arena, ntri + 1, sizeof(uint64_t));
+    c->term.cf_idx = mdpm__arena_array(arena, ncf, sizeof(uint32_t));
+    c->term.cf_w = mdpm__arena_array(arena, ncf, sizeof(double));
     if (!c->term.cf_off || !c->term.cf_idx || !c->term.cf_w)
         return MDPM_ERR_NOMEM;
     uint64_t at = 0;

@@ -447,13 +447,13 @@ static int parse_start(parser *ps)
         return rc;
     if (!ps->n)
         return PERR(ps, &kw, "'start' before the 'states:' line");
-    m->start = mdpm_arena_array(ps->ma, ps->n, sizeof(double));
+    m->start = mdpm__arena_array(ps->ma, ps->n, sizeof(double));
     if (!m->start)
         return mdpm__fail(ps, MDPM_ERR_NOMEM, &kw, "out of memory storing the start distribution");
 
     if (mode) {
         /* Mark the listed states (each marked once), then spread the mass. */
-        unsigned char *in = mdpm_arena_alloc(&ps->tmp, ps->n);
+        unsigned char *in = mdpm__arena_alloc(&ps->tmp, ps->n);
         if (!in)
             return mdpm__fail(ps, MDPM_ERR_NOMEM, &kw, "out of memory");
         size_t listed = 0, k = 0;
@@ -702,7 +702,7 @@ int mdpm_model_parse(mdpm_ctx *ctx, const char *text, size_t len, const char *fi
     }
     ps.ma = &ma;
     ps.pv = ps.m->priv_;
-    mdpm_arena_init(&ps.tmp, ctx);
+    mdpm__arena_init(&ps.tmp, ctx);
     mdpm__lex_init(&ps.lx, text, len);
 
     /* A NUL outside a comment would cut names short: refuse it up front. */
@@ -723,11 +723,11 @@ int mdpm_model_parse(mdpm_ctx *ctx, const char *text, size_t len, const char *fi
         if (!rc)
             rc = finish(&ps, text, len);
     }
-    mdpm_arena_release(&ps.tmp);
+    mdpm__arena_release(&ps.tmp);
     if (rc || o.drop_reward_table)
         mdpm__model_drop_R(ctx, ps.m);
     if (rc) {
-        mdpm_arena_release(&ma);
+        mdpm__arena_release(&ma);
         return rc;
     }
     mdpm__model_end(&ma, ps.m);

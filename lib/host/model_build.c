@@ -68,11 +68,11 @@ void mdpm__renormalize(double *row, uint32_t n, double sum)
 
 int mdpm__model_begin(mdpm_ctx *ctx, mdpm_arena *a, mdpm_model **m)
 {
-    mdpm_arena_init(a, ctx);
-    *m = mdpm_arena_alloc(a, sizeof **m);
-    model_priv *pv = *m ? mdpm_arena_alloc(a, sizeof *pv) : NULL;
+    mdpm__arena_init(a, ctx);
+    *m = mdpm__arena_alloc(a, sizeof **m);
+    model_priv *pv = *m ? mdpm__arena_alloc(a, sizeof *pv) : NULL;
     if (!pv) {
-        mdpm_arena_release(a);
+        mdpm__arena_release(a);
         return MDPM_ERR_NOMEM;
     }
     (*m)->priv_ = pv;
@@ -120,17 +120,17 @@ static int alloc_tables(parser *ps, const tok *at)
     m->n_states = ps->n;
     m->n_actions = ps->na;
     /* R apart from the arena: drop_reward_table releases it once r is known */
-    m->P = mdpm_arena_array(ps->ma, cells, sizeof(double));
+    m->P = mdpm__arena_array(ps->ma, cells, sizeof(double));
     size_t rb = mdpm__mul(cells, sizeof(double));
     m->R = rb ? mdpm__alloc(ps->ctx, rb) : NULL;
     if (m->R) {
         memset(m->R, 0, rb);
         ps->pv->R_own = m->R, ps->pv->R_bytes = rb;
     }
-    m->r = mdpm_arena_array(ps->ma, pairs, sizeof(double));
-    ps->touched = mdpm_arena_alloc(&ps->tmp, pairs);
-    ps->last_line = mdpm_arena_array(&ps->tmp, pairs, sizeof(unsigned));
-    ps->last_col = mdpm_arena_array(&ps->tmp, pairs, sizeof(unsigned));
+    m->r = mdpm__arena_array(ps->ma, pairs, sizeof(double));
+    ps->touched = mdpm__arena_alloc(&ps->tmp, pairs);
+    ps->last_line = mdpm__arena_array(&ps->tmp, pairs, sizeof(unsigned));
+    ps->last_col = mdpm__arena_array(&ps->tmp, pairs, sizeof(unsigned));
     if (!m->P || !m->R || !m->r || !ps->touched || !ps->last_line || !ps->last_col)
         return mdpm__fail(ps, MDPM_ERR_NOMEM, at,
                           "out of memory allocating the transition and reward tables (%.3g MiB)",
@@ -205,7 +205,7 @@ int mdpm__parse_decl(parser *ps, int kind, const tok *kw)
             const char *why = mdpm__name_problem(u->s, u->len);
             if (why)
                 return PERR(ps, u, "%s name %s %s", what, found(u, fb), why);
-            nt->names[i] = mdpm_arena_strndup(ar, u->s, u->len);
+            nt->names[i] = mdpm__arena_strndup(ar, u->s, u->len);
             if (!nt->names[i])
                 return mdpm__fail(ps, MDPM_ERR_NOMEM, u, "out of memory storing %s names", what);
             long prev = mdpm__nametab_insert(nt, i);
@@ -233,7 +233,7 @@ void mdpm_model_free(mdpm_ctx *ctx, mdpm_model *m)
     /* The arena struct lives inside its own chunks: release from a copy. */
     mdpm_arena a = ((model_priv *)m->priv_)->arena;
     mdpm__model_drop_R(a.ctx, m);
-    mdpm_arena_release(&a);
+    mdpm__arena_release(&a);
 }
 
 void mdpm__model_drop_R(mdpm_ctx *ctx, mdpm_model *m)
@@ -358,7 +358,7 @@ static int copy_names(mdpm_ctx *ctx, mdpm_arena *a, mdpm__nametab *nt, const cha
             mdpm__diag(ctx, "", 0, 0, "%s name '%.*s' %s", what, SHOW, src[i], why);
             return MDPM_ERR_INVAL;
         }
-        if (!(nt->names[i] = mdpm_arena_strndup(a, src[i], len)))
+        if (!(nt->names[i] = mdpm__arena_strndup(a, src[i], len)))
             goto nomem;
         long prev = mdpm__nametab_insert(nt, i);
         if (prev >= 0) {
@@ -381,8 +381,8 @@ static int build_model(mdpm_ctx *ctx, mdpm_arena *ar, mdpm_model *m, const doubl
     size_t pairs = (size_t)n * na, cells = pairs * n;
     double tol = 1e-5;
     model_priv *pv = m->priv_;
-    m->P = mdpm_arena_array(ar, 2 * cells, sizeof(double));
-    m->r = mdpm_arena_array(ar, pairs, sizeof(double));
+    m->P = mdpm__arena_array(ar, 2 * cells, sizeof(double));
+    m->r = mdpm__arena_array(ar, pairs, sizeof(double));
     if (!m->P || !m->r) {
         mdpm__diag(ctx, "", 0, 0, "out of memory allocating the model tables (%.3g MiB)",
                    mdpm__table_bytes(n, na) / 1048576.0);
@@ -462,7 +462,7 @@ int mdpm_model_new(mdpm_ctx *ctx, uint32_t n_states, uint32_t n_actions, const d
     m->n_actions = n_actions;
     int rc = build_model(ctx, &ar, m, P, R, state_names, action_names);
     if (rc) {
-        mdpm_arena_release(&ar);
+        mdpm__arena_release(&ar);
         return rc;
     }
     mdpm__model_end(&ar, m);

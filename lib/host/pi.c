@@ -79,17 +79,17 @@ int mdpm__compile_pi(mdpm_ctx *ctx, const mdpm_model *m, const mdpm_compile_opts
     int rc = MDPM_OK;
     size_t cp_len = 0;
     mdpm_arena res, wk; /* the result; the working state */
-    mdpm_arena_init(&res, ctx);
-    mdpm_arena_init(&wk, ctx);
-    mdpm_metric *mt = mdpm_arena_alloc(&res, sizeof *mt);
-    mdpm_arena *self = mdpm_arena_alloc(&res, sizeof *self);
+    mdpm__arena_init(&res, ctx);
+    mdpm__arena_init(&wk, ctx);
+    mdpm_metric *mt = mdpm__arena_alloc(&res, sizeof *mt);
+    mdpm_arena *self = mdpm__arena_alloc(&res, sizeof *self);
     if (mt) {
-        mt->d = mdpm_arena_array(&res, ntri_s ? ntri_s : 1, sizeof(double));
-        mt->D = mdpm_arena_array(&res, ntri_p ? ntri_p : 1, sizeof(double));
+        mt->d = mdpm__arena_array(&res, ntri_s ? ntri_s : 1, sizeof(double));
+        mt->D = mdpm__arena_array(&res, ntri_p ? ntri_p : 1, sizeof(double));
     }
-    c.dist = mdpm_arena_array(&wk, c.N ? c.N : 1, sizeof(mdpm_dist));
-    c.w = mdpm_arena_array(&wk, c.threads, sizeof(pw));
-    c.d0 = mdpm_arena_array(&wk, ntri_s ? ntri_s : 1, sizeof(double));
+    c.dist = mdpm__arena_array(&wk, c.N ? c.N : 1, sizeof(mdpm_dist));
+    c.w = mdpm__arena_array(&wk, c.threads, sizeof(pw));
+    c.d0 = mdpm__arena_array(&wk, ntri_s ? ntri_s : 1, sizeof(double));
     if (!mt || !self || !mt->d || !mt->D || !c.dist || !c.w || !c.d0)
         goto nomem;
     uint32_t maxlen;
@@ -125,28 +125,28 @@ int mdpm__compile_pi(mdpm_ctx *ctx, const mdpm_model *m, const mdpm_compile_opts
         goto fail;
     c.slot = 2 * maxlen - 1;
     c.cell_bytes = maxlen <= 16 ? 1 : maxlen <= 256 ? 2 : 4;
-    c.bas = mdpm_arena_array(&wk, mdpm__mul(ntri_p ? ntri_p : 1, (size_t)c.slot * c.cell_bytes), 1);
-    c.bok = mdpm_arena_array(&wk, ntri_p ? ntri_p : 1, 1);
-    c.F = mdpm_arena_array(&wk, mdpm__mul(c.n, c.n) ? (size_t)c.n * c.n : 1, sizeof(double));
+    c.bas = mdpm__arena_array(&wk, mdpm__mul(ntri_p ? ntri_p : 1, (size_t)c.slot * c.cell_bytes), 1);
+    c.bok = mdpm__arena_array(&wk, ntri_p ? ntri_p : 1, 1);
+    c.F = mdpm__arena_array(&wk, mdpm__mul(c.n, c.n) ? (size_t)c.n * c.n : 1, sizeof(double));
     if (c.na > 1) {
         size_t k = ntri_s ? ntri_s : 1;
-        c.pick = mdpm_arena_array(&wk, k, sizeof(uint16_t));
-        c.sig = mdpm_arena_array(&wk, k, sizeof(uint16_t));
-        c.pickf = mdpm_arena_array(&wk, k, sizeof(uint16_t));
-        c.linef = mdpm_arena_array(&wk, k, sizeof(uint16_t));
-        c.es = mdpm_arena_array(&wk, k, sizeof(double));
+        c.pick = mdpm__arena_array(&wk, k, sizeof(uint16_t));
+        c.sig = mdpm__arena_array(&wk, k, sizeof(uint16_t));
+        c.pickf = mdpm__arena_array(&wk, k, sizeof(uint16_t));
+        c.linef = mdpm__arena_array(&wk, k, sizeof(uint16_t));
+        c.es = mdpm__arena_array(&wk, k, sizeof(double));
     }
     if (!c.bas || !c.bok || !c.F || (c.na > 1 && (!c.pick || !c.sig || !c.pickf || !c.linef || !c.es)))
         goto nomem;
     for (unsigned t = 0; t < c.threads; t++) {
         pw *w = &c.w[t];
         w->c = &c;
-        w->wa = mdpm_arena_array(&wk, 2 * (size_t)maxlen, sizeof(double));
-        w->ia = mdpm_arena_array(&wk, 2 * (size_t)maxlen, sizeof(uint32_t));
-        w->rem = mdpm_arena_array(&wk, 2 * (size_t)maxlen, sizeof(double));
-        w->seen = mdpm_arena_array(&wk, 2 * (size_t)maxlen, 1);
-        w->cells = mdpm_arena_array(&wk, 2 * (size_t)maxlen, sizeof(mdpm_tp_cell));
-        w->dbuf = mdpm_arena_array(&wk, (size_t)c.na * c.na, sizeof(double));
+        w->wa = mdpm__arena_array(&wk, 2 * (size_t)maxlen, sizeof(double));
+        w->ia = mdpm__arena_array(&wk, 2 * (size_t)maxlen, sizeof(uint32_t));
+        w->rem = mdpm__arena_array(&wk, 2 * (size_t)maxlen, sizeof(double));
+        w->seen = mdpm__arena_array(&wk, 2 * (size_t)maxlen, 1);
+        w->cells = mdpm__arena_array(&wk, 2 * (size_t)maxlen, sizeof(mdpm_tp_cell));
+        w->dbuf = mdpm__arena_array(&wk, (size_t)c.na * c.na, sizeof(double));
         if (!w->wa || !w->ia || !w->rem || !w->seen || !w->cells || !w->dbuf)
             goto nomem;
         w->wb = w->wa + maxlen;
@@ -161,18 +161,18 @@ int mdpm__compile_pi(mdpm_ctx *ctx, const mdpm_model *m, const mdpm_compile_opts
     }
     /* the iterate and the evaluation's vectors, all state-pair triangles */
     size_t len = ntri_s;
-    double *x = mdpm_arena_array(&wk, len ? len : 1, sizeof(double));
+    double *x = mdpm__arena_array(&wk, len ? len : 1, sizeof(double));
     double *e = mt->d; /* the pass's output: what is stored as d* */
-    double *vr = mdpm_arena_array(&wk, len ? len : 1, sizeof(double));
-    double *vh = mdpm_arena_array(&wk, len ? len : 1, sizeof(double));
-    double *vp = mdpm_arena_array(&wk, len ? len : 1, sizeof(double));
-    double *vv = mdpm_arena_array(&wk, len ? len : 1, sizeof(double));
-    double *vt = mdpm_arena_array(&wk, len ? len : 1, sizeof(double));
+    double *vr = mdpm__arena_array(&wk, len ? len : 1, sizeof(double));
+    double *vh = mdpm__arena_array(&wk, len ? len : 1, sizeof(double));
+    double *vp = mdpm__arena_array(&wk, len ? len : 1, sizeof(double));
+    double *vv = mdpm__arena_array(&wk, len ? len : 1, sizeof(double));
+    double *vt = mdpm__arena_array(&wk, len ? len : 1, sizeof(double));
     double *obs = NULL, *obs2 = NULL;
     if (o->on_iterate) {
         size_t nn = c.n ? (size_t)c.n * c.n : 1;
-        obs = mdpm_arena_array(&wk, nn, sizeof(double));
-        obs2 = mdpm_arena_array(&wk, nn, sizeof(double));
+        obs = mdpm__arena_array(&wk, nn, sizeof(double));
+        obs2 = mdpm__arena_array(&wk, nn, sizeof(double));
     }
     if (!x || !vr || !vh || !vp || !vv || !vt || (o->on_iterate && (!obs || !obs2)))
         goto nomem;
@@ -370,9 +370,9 @@ done:
         mdpm__free(ctx, c.cp_idx, cp_len * c.slot * sizeof(uint32_t));
         mdpm__free(ctx, c.cp_w, cp_len * c.slot * sizeof(double));
     }
-    mdpm_arena_release(&wk);
+    mdpm__arena_release(&wk);
     if (rc) {
-        mdpm_arena_release(&res);
+        mdpm__arena_release(&res);
         return rc;
     }
     *self = res;

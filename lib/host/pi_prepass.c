@@ -63,17 +63,17 @@ static int prepass_undiscounted_ok(pi_c *c)
     }
     size_t npairs = (size_t)n * (n - 1) / 2;
     mdpm_arena a;
-    mdpm_arena_init(&a, ctx);
-    uint32_t *off = mdpm_arena_array(&a, (size_t)n + 1, sizeof(uint32_t)), *pred = NULL;
-    uint8_t *good = mdpm_arena_array(&a, npairs ? npairs : 1, 1);
-    uint32_t *queue = mdpm_arena_array(&a, npairs ? 2 * npairs : 2, sizeof(uint32_t));
+    mdpm__arena_init(&a, ctx);
+    uint32_t *off = mdpm__arena_array(&a, (size_t)n + 1, sizeof(uint32_t)), *pred = NULL;
+    uint8_t *good = mdpm__arena_array(&a, npairs ? npairs : 1, 1);
+    uint32_t *queue = mdpm__arena_array(&a, npairs ? 2 * npairs : 2, sizeof(uint32_t));
     size_t edges = 0;
     for (uint32_t x = 0; x < n; x++)
         edges += c->dist[x].len;
     if (off)
-        pred = mdpm_arena_array(&a, edges ? edges : 1, sizeof(uint32_t));
+        pred = mdpm__arena_array(&a, edges ? edges : 1, sizeof(uint32_t));
     if (!off || !good || !queue || !pred) {
-        mdpm_arena_release(&a);
+        mdpm__arena_release(&a);
         mdpm__diag(ctx, "", 0, 0, "out of memory for the gamma = 1 pre-pass");
         return MDPM_ERR_NOMEM;
     }
@@ -130,6 +130,6 @@ static int prepass_undiscounted_ok(pi_c *c)
                    "(no coupling of their walks ever meets); use gamma < 1",
                    npairs - tail, nx, ny);
     }
-    mdpm_arena_release(&a);
+    mdpm__arena_release(&a);
     return rc;
 }

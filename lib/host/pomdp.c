@@ -40,11 +40,11 @@ int mdpm__obs_alloc(parser *ps, const tok *at)
                           "%u observations with %u states and %u actions need %.3g GiB for the "
                           "observation tables; the limit is 4 GiB",
                           (unsigned)no, (unsigned)n, (unsigned)na, need / 1073741824.0);
-    ps->O = mdpm_arena_array(&ps->tmp, rows * no, sizeof(double));
-    ps->r_seq = mdpm_arena_array(&ps->tmp, rows * n, sizeof(uint32_t));
-    ps->o_touched = mdpm_arena_alloc(&ps->tmp, rows);
-    ps->o_line = mdpm_arena_array(&ps->tmp, rows, sizeof(unsigned));
-    ps->o_col = mdpm_arena_array(&ps->tmp, rows, sizeof(unsigned));
+    ps->O = mdpm__arena_array(&ps->tmp, rows * no, sizeof(double));
+    ps->r_seq = mdpm__arena_array(&ps->tmp, rows * n, sizeof(uint32_t));
+    ps->o_touched = mdpm__arena_alloc(&ps->tmp, rows);
+    ps->o_line = mdpm__arena_array(&ps->tmp, rows, sizeof(unsigned));
+    ps->o_col = mdpm__arena_array(&ps->tmp, rows, sizeof(unsigned));
     if (!ps->O || !ps->r_seq || !ps->o_touched || !ps->o_line || !ps->o_col)
         return mdpm__fail(ps, MDPM_ERR_NOMEM, at,
                           "out of memory allocating the observation tables (%.3g MiB)",
@@ -152,7 +152,7 @@ static int add_record(parser *ps, long a, long s, long t, long o, double v, cons
 {
     if (ps->n_rec == ps->cap_rec) {
         size_t cap = ps->cap_rec ? 2 * ps->cap_rec : 256;
-        mdpm__obs_reward *r = mdpm_arena_array(&ps->tmp, cap, sizeof *r);
+        mdpm__obs_reward *r = mdpm__arena_array(&ps->tmp, cap, sizeof *r);
         if (!r)
             return mdpm__fail(ps, MDPM_ERR_NOMEM, kw,
                               "out of memory storing observation-dependent rewards");
@@ -219,7 +219,7 @@ int mdpm__obs_finish(parser *ps)
                             mdpm__label(ps, 1, a, b1), mdpm__label(ps, 0, t, b2));
     /* Row sums are checked, not renormalized: pomdp-solve weighs rewards
      * with the probabilities as written. */
-    double *osum = mdpm_arena_array(&ps->tmp, (size_t)na * n, sizeof(double));
+    double *osum = mdpm__arena_array(&ps->tmp, (size_t)na * n, sizeof(double));
     if (!osum)
         return mdpm__fail(ps, MDPM_ERR_NOMEM, eof, "out of memory");
     for (uint32_t a = 0; a < na; a++)
@@ -243,8 +243,8 @@ int mdpm__obs_finish(parser *ps)
         /* delta[c] = sum over the observations o that a record sets last of
          * O(a, t, o) (R(a, s, t, o) - base); R[c] still holds the base. */
         size_t bits = cells <= SIZE_MAX / no ? cells * no : 0;
-        unsigned char *done = bits ? mdpm_arena_alloc(&ps->tmp, bits / 8 + 1) : NULL;
-        delta = mdpm_arena_array(&ps->tmp, cells, sizeof(double));
+        unsigned char *done = bits ? mdpm__arena_alloc(&ps->tmp, bits / 8 + 1) : NULL;
+        delta = mdpm__arena_array(&ps->tmp, cells, sizeof(double));
         if (!done || !delta)
             return mdpm__fail(ps, MDPM_ERR_NOMEM, eof,
                               "out of memory folding observation-dependent rewards");

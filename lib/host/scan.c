@@ -204,8 +204,8 @@ int mdpm__nametab_alloc(mdpm_arena *a, mdpm__nametab *nt, uint32_t count)
     size_t cap = 8;
     while (cap < 2 * (size_t)count)
         cap <<= 1;
-    nt->names = mdpm_arena_array(a, count, sizeof *nt->names);
-    nt->slot = mdpm_arena_array(a, cap, sizeof *nt->slot);
+    nt->names = mdpm__arena_array(a, count, sizeof *nt->names);
+    nt->slot = mdpm__arena_array(a, cap, sizeof *nt->slot);
     nt->mask = cap - 1;
     nt->count = count;
     return nt->names && nt->slot ? 0 : MDPM_ERR_NOMEM;

@@ -504,9 +504,9 @@ MDPM_CF int store_plan(compiler *c, mdpm_arena *arena)
     uint32_t n = c->n, na = c->na;
     if (ns == 0 || c->cr != 0 || c->gamma == 0)
         return MDPM_OK;
-    c->store.dense = mdpm_arena_array(arena, ns, 1);
-    c->store.done = mdpm_arena_array(arena, ns, sizeof(uint32_t));
-    c->store.count = mdpm_arena_array(arena, PROG_KEYS, sizeof(uint32_t));
+    c->store.dense = mdpm__arena_array(arena, ns, 1);
+    c->store.done = mdpm__arena_array(arena, ns, sizeof(uint32_t));
+    c->store.count = mdpm__arena_array(arena, PROG_KEYS, sizeof(uint32_t));
     if (!c->store.dense || !c->store.done || !c->store.count)
         return MDPM_ERR_NOMEM;
     for (uint32_t x = c->x0; x < c->x1; x++)
