@@ -3,7 +3,8 @@ project('mdpm', 'c',
   version : '0.1.0',
   license : 'MIT',
   meson_version : '>=0.60',
-  default_options : ['c_std=c99', 'warning_level=2', 'buildtype=debugoptimized'])
+  default_options : ['c_std=c99', 'warning_level=2', 'buildtype=debugoptimized',
+                     'default_library=static'])
 
 cc = meson.get_compiler('c')
 inc = include_directories('include')
@@ -17,6 +18,20 @@ rt_args = cc.get_supported_arguments('-ffreestanding')
 rt_defs = get_option('rt_real') == 'double' ? ['-DMDPM_RT_DOUBLE=1'] : []
 add_project_arguments(rt_defs, language : 'c')
 subdir('include/mdpm')
+# Shared libraries (default_library=shared or both) export the API only,
+# through a linker version script; the soname's number is the major
+# version (0: before 1.0, any release may change the ABI; NEWS.md says so).
+mdpm_soversion = meson.project_version().split('.')[0]
+mdpm_map = files('lib/libmdpm.map')
+mdpm_map_args = []
+if get_option('default_library') != 'static'
+  mdpm_map_arg = '-Wl,--version-script=' + (meson.project_source_root() / 'lib' / 'libmdpm.map')
+  if cc.has_link_argument(mdpm_map_arg)
+    mdpm_map_args = [mdpm_map_arg]
+  else
+    warning('the linker takes no --version-script: the shared libraries export their internal symbols too')
+  endif
+endif
 subdir('lib/rt')
 
 mdpm_rt_dep = declare_dependency(link_with : mdpm_rt_lib, include_directories : inc,

@@ -52,7 +52,7 @@ mdpm_test_image = executable('mdpm-test-image',
   'test/main.c', 'board/semihost.c', mdpm_startup, mdpm_cross_cases,
   include_directories : [inc, include_directories('board')],
   c_args : ['-ffreestanding', '-fno-tree-loop-distribute-patterns'],
-  link_with : mdpm_rt_lib,
+  link_with : mdpm_rt_int_lib,
   # -lgcc after the runtime: its float helpers on FPU-less cores.
   dependencies : declare_dependency(link_args : ['-lgcc']),
   link_args : ['-nostdlib', '-nostartfiles', '-L' + meson.current_source_dir() / 'board',

@@ -31,14 +31,14 @@ fig1_h = custom_target('fig1_metric.h',
   output : 'fig1_metric.h',
   command : [mdpm_exe, 'export-c', '@INPUT@', '--name', 'fig1', '-o', '@OUTPUT@'])
 test('export', executable('test_export', files('test_export.c'), fig1_h,
-    include_directories : inc, dependencies : cmocka_dep, link_with : mdpm_rt_lib),
+    include_directories : inc, dependencies : cmocka_dep, link_with : mdpm_rt_int_lib),
   timeout : 60)
 
 foreach name, src : unit_tests
   exe = executable('test_' + name, src,
     include_directories : [inc, include_directories('../lib/host')],
     dependencies : [cmocka_dep, glpk_dep, m_dep, thread_dep],
-    link_with : [mdpm_lib, mdpm_rt_lib])
+    link_with : [mdpm_int_lib, mdpm_rt_int_lib])
   test(name, exe, env : test_env, timeout : 300)
 endforeach
 
@@ -48,7 +48,7 @@ endforeach
 test('bench-models', executable('test_bench_models', files('test_bench_models.c'),
     include_directories : [inc, include_directories('../bench')],
     dependencies : [cmocka_dep, glpk_dep, m_dep, thread_dep],
-    link_with : [mdpm_lib, mdpm_rt_lib]),
+    link_with : [mdpm_int_lib, mdpm_rt_int_lib]),
   env : test_env, timeout : 900, suite : 'slow')
 
 sh = find_program('sh')
@@ -86,6 +86,16 @@ test('version', sh, args : [files('version_test.sh'), meson.project_version(), m
     version_print, meson.project_build_root(), meson.project_source_root(),
     py_ok ? py_inst.full_path() : ''],
   depends : py_ok ? [py_ext] : [], timeout : 60)
+
+# A shared build's libraries export the API only (lib/libmdpm.map); the
+# consumer test checks the installed ones of a default_library=both build.
+if get_option('default_library') != 'static'
+  dl_both = get_option('default_library') == 'both'
+  test('symbols', sh, args : [files('symbols_test.sh'), meson.project_source_root() / 'include',
+      dl_both ? mdpm_rt_lib.get_shared_lib() : mdpm_rt_lib,
+      dl_both ? mdpm_lib.get_shared_lib() : mdpm_lib],
+    timeout : 60)
+endif
 
 # mdpm as a subproject and as an installed library (pkg-config).
 test('consumer', sh, args : [files('consumer/consumer_test.sh'), meson.project_source_root()],

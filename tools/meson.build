@@ -3,7 +3,7 @@ mdpm_exe = executable('mdpm', files('mdpm.c', 'cli.c', 'cmd_compile.c', 'cmd_met
     'cmd_gen.c', 'cmd_convert.c', 'cmd_xp.c', 'cmd_score.c', 'layout.c'),
   include_directories : [inc, include_directories('../experiments')],
   dependencies : [glpk_dep, m_dep, thread_dep],
-  link_with : [xp_lib, mdpm_lib, mdpm_rt_lib],
+  link_with : [xp_lib, mdpm_int_lib, mdpm_rt_int_lib],
   install : true)
 
 # the quick Table 1 reproduction through the tool (experiments/check_table1.sh)

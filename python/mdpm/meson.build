@@ -5,7 +5,7 @@
 py_ext = py_inst.extension_module('_mdpm', files('_mdpm.c', '_mdpm_model.c', '_mdpm_metric.c'),
   include_directories : [inc, include_directories('../../experiments')],
   dependencies : [py_dep, glpk_dep, m_dep, thread_dep],
-  link_with : [xp_lib, mdpm_lib, mdpm_rt_lib],
+  link_with : [xp_lib, mdpm_int_lib, mdpm_rt_int_lib],
   install : true,
   subdir : 'mdpm')
 configure_file(input : '__init__.py', output : '__init__.py', copy : true)

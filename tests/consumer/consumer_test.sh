@@ -25,7 +25,8 @@ fi
 grep -q "glpk" "$T/sub/b/build.ninja" && bad "runtime-only subproject pulls in GLPK" || ok "runtime-only subproject needs no GLPK"
 
 # 2. installed: headers, libraries, tool and pkg-config files
-if meson setup "$T/inst-b" "$src" -Dtests=disabled --prefix=/usr >"$T/inst.log" 2>&1 &&
+# default_library=both: the static and the shared libraries, as a distribution builds them
+if meson setup "$T/inst-b" "$src" -Dtests=disabled -Ddefault_library=both --prefix=/usr >"$T/inst.log" 2>&1 &&
     meson compile -C "$T/inst-b" >>"$T/inst.log" 2>&1 &&
     DESTDIR="$T/root" meson install -C "$T/inst-b" >>"$T/inst.log" 2>&1; then
     ok "meson install"
@@ -38,13 +39,45 @@ pc=$(find "$T/root" -name mdpm_rt.pc | head -n 1)
 pcdir=$(dirname "$pc")
 for lib in mdpm_rt mdpm; do
     cflags=$(PKG_CONFIG_SYSROOT_DIR="$T/root" PKG_CONFIG_LIBDIR="$pcdir" pkg-config --cflags $lib)
-    libs=$(PKG_CONFIG_SYSROOT_DIR="$T/root" PKG_CONFIG_LIBDIR="$pcdir" pkg-config --libs --static $lib)
+    # the static archives, where the shared libraries are installed beside them
+    libs=$(PKG_CONFIG_SYSROOT_DIR="$T/root" PKG_CONFIG_LIBDIR="$pcdir" pkg-config --libs --static $lib |
+        sed 's/-lmdpm_rt\b/-l:libmdpm_rt.a/; s/-lmdpm\b/-l:libmdpm.a/')
     # shellcheck disable=SC2086
-    if cc -std=c99 $cflags "$src/tests/consumer/consumer.c" -o "$T/c_$lib" $libs && "$T/c_$lib" >/dev/null; then
-        ok "pkg-config $lib: compiles, links, runs"
+    if cc -std=c99 $cflags "$src/tests/consumer/consumer.c" -o "$T/c_$lib" $libs && "$T/c_$lib" >/dev/null &&
+        ! readelf -d "$T/c_$lib" | grep -q "NEEDED.*libmdpm"; then
+        ok "pkg-config $lib, static: compiles, links, runs"
     else
-        bad "pkg-config $lib"
+        bad "pkg-config $lib, static"
     fi
 done
+# ... and against the shared libraries (pkg-config without --static)
+libdir=$(dirname "$pcdir")
+for lib in mdpm_rt mdpm; do
+    cflags=$(PKG_CONFIG_SYSROOT_DIR="$T/root" PKG_CONFIG_LIBDIR="$pcdir" pkg-config --cflags $lib)
+    libs=$(PKG_CONFIG_SYSROOT_DIR="$T/root" PKG_CONFIG_LIBDIR="$pcdir" pkg-config --libs $lib)
+    # shellcheck disable=SC2086
+    if cc -std=c99 $cflags "$src/tests/consumer/consumer.c" -o "$T/s_$lib" $libs &&
+        readelf -d "$T/s_$lib" | grep -q "NEEDED.*\[libmdpm_rt\.so\.[0-9]" &&
+        LD_LIBRARY_PATH="$libdir" "$T/s_$lib" >/dev/null; then
+        ok "pkg-config $lib, shared: compiles, links libmdpm_rt.so, runs"
+    else
+        bad "pkg-config $lib, shared"
+    fi
+done
+# the host API's header (with the generated mdpm_version.h) from the installed tree
+cflags=$(PKG_CONFIG_SYSROOT_DIR="$T/root" PKG_CONFIG_LIBDIR="$pcdir" pkg-config --cflags mdpm)
+# shellcheck disable=SC2086
+if cc -std=c99 $cflags "$src/tests/version_print.c" -o "$T/version" && [ -n "$("$T/version")" ]; then
+    ok "installed mdpm/mdpm.h and mdpm/mdpm_version.h compile: $("$T/version")"
+else
+    bad "installed mdpm/mdpm.h and mdpm/mdpm_version.h"
+fi
+# the installed shared libraries export the API and nothing else
+if sh "$src/tests/symbols_test.sh" "$T/root/usr/include" "$libdir"/libmdpm_rt.so.*.*.* "$libdir"/libmdpm.so.*.*.* \
+        >"$T/symbols.log" 2>&1; then
+    ok "installed shared libraries export the API only"
+else
+    bad "installed shared libraries' symbols"; grep FAIL "$T/symbols.log"
+fi
 echo "$pass passed, $fail failed"
 [ "$fail" -eq 0 ]

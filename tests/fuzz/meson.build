@@ -16,7 +16,7 @@ foreach name, src : fuzz_harnesses
   exe = executable('fuzz_' + name, src,
     include_directories : inc,
     dependencies : [glpk_dep, m_dep, thread_dep],
-    link_with : [mdpm_lib, mdpm_rt_lib])
+    link_with : [mdpm_int_lib, mdpm_rt_int_lib])
   test('fuzz-replay-' + name, exe, args : [fuzz_corpus / name], suite : 'fuzz', timeout : 60)
 endforeach
 
@@ -41,5 +41,5 @@ test('fuzz-demo-lookup-time',
   executable('demo_lookup_time', files('demo_lookup_time.c'),
     include_directories : inc,
     dependencies : [glpk_dep, m_dep, thread_dep],
-    link_with : [mdpm_lib, mdpm_rt_lib]),
+    link_with : [mdpm_int_lib, mdpm_rt_int_lib]),
   args : ['2000', '200'], suite : 'fuzz', timeout : 60)

@@ -15,7 +15,7 @@ if mpi_dep.found()
   mdpm_mpi_exe = executable('mdpm-mpi', files('mdpm_mpi.c', '../cli.c', '../cmd_compile.c'),
     include_directories : [inc, include_directories('..')],
     dependencies : [mpi_dep, glpk_dep, m_dep, thread_dep],
-    link_with : [mdpm_lib, mdpm_rt_lib],
+    link_with : [mdpm_int_lib, mdpm_rt_int_lib],
     install : true)
 elif get_option('mpi').disabled()
   message('mdpm-mpi is not built (-Dmpi=disabled)')
