@@ -113,8 +113,7 @@ unsigned xpr_job_count(const xp_run_opts *o)
 {
     if (o->jobs)
         return o->jobs;
-    long c = sysconf(_SC_NPROCESSORS_ONLN);
-    return c > 0 ? (unsigned)c : 1;
+    return mdpm__cpu_count(); /* the CPUs this process may use: affinity, cgroup quota */
 }
 
 int xpr_run_trials(const xp_run_opts *o, const char *name, xpr_trial_fn fn, void *cfg, xpr_table *t)

@@ -25,6 +25,7 @@
 
 /* The library's monotonic clock (lib/host/ctx.c), seconds. */
 double mdpm__now(void);
+unsigned mdpm__cpu_count(void); /* lib/host/internal.h */
 
 /* Streams of one trial (xp_trial_seed's tag). */
 enum { TAG_MODEL = 1, TAG_REWARD, TAG_DEMO, TAG_BASE, TAG_GIRL, TAG_QUERY };

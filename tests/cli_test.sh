@@ -550,5 +550,70 @@ if command -v script >/dev/null 2>&1; then
     [ -s "$T/tty.mdpm" ] && ok "compile under a terminal writes" || bad "compile under a terminal writes"
 fi
 
+# --- the default thread count: MDPM_THREADS, else the CPUs this process may
+# use (affinity mask, cgroup v2 quota), reported in the summary; the file is
+# the same byte for byte at every count.  A 6x6 grid has pairs enough to
+# share out (smaller models run on one thread whatever the default).
+"$MDPM" gen grid --width 6 --height 6 -o "$T/th.mdp"
+threads_of() { sed -n 's/^mdpm compile: wrote .*; \([0-9]*\) threads*$/\1/p' "$T/err"; }
+# cgroup v2 quota of this process, as ceil(quota/period) ("" when none)
+cg_quota() {
+    p=$(sed -n 's/^0:://p' /proc/self/cgroup 2>/dev/null)
+    q=""
+    while :; do
+        f=/sys/fs/cgroup${p%/}/cpu.max
+        if [ -r "$f" ]; then
+            c=$(awk '$1 != "max" && $2 > 0 { print int(($1 + $2 - 1) / $2) }' "$f")
+            [ -n "$c" ] && { [ -z "$q" ] || [ "$c" -lt "$q" ]; } && q=$c
+        fi
+        [ -z "$p" ] || [ "$p" = / ] && break
+        p=${p%/*}
+    done
+    echo "$q"
+}
+"$MDPM" compile "$T/th.mdp" -o "$T/th1.mdpm" --threads 1 2>"$T/err" && [ "$(threads_of)" = 1 ] &&
+    ok "--threads 1: the summary says 1 thread" || bad "--threads 1 in the summary: '$(threads_of)'"
+MDPM_THREADS=1 "$MDPM" compile "$T/th.mdp" -o "$T/th_env1.mdpm" 2>"$T/err" && [ "$(threads_of)" = 1 ] &&
+    ok "MDPM_THREADS=1: 1 thread" || bad "MDPM_THREADS=1: '$(threads_of)' threads"
+MDPM_THREADS=3 "$MDPM" compile "$T/th.mdp" -o "$T/th_env3.mdpm" 2>"$T/err" && [ "$(threads_of)" = 3 ] &&
+    ok "MDPM_THREADS=3: 3 threads" || bad "MDPM_THREADS=3: '$(threads_of)' threads"
+MDPM_THREADS=3 "$MDPM" compile "$T/th.mdp" -o "$T/th_opt2.mdpm" --threads 2 2>"$T/err" && [ "$(threads_of)" = 2 ] &&
+    ok "--threads 2 over MDPM_THREADS=3" || bad "--threads 2 over MDPM_THREADS=3: '$(threads_of)'"
+for f in th_env1 th_env3 th_opt2; do
+    cmp -s "$T/th1.mdpm" "$T/$f.mdpm" && ok "$f.mdpm identical to --threads 1" || bad "$f.mdpm differs"
+done
+for v in 0 257 two -1 " 2" 2x; do
+    MDPM_THREADS=$v "$MDPM" compile "$T/th.mdp" -o "$T/th_bad.mdpm" >"$T/out" 2>"$T/err"
+    rc=$?
+    [ "$rc" -eq 2 ] && grep -q "^mdpm compile: MDPM_THREADS='$v' is not a thread count: give 1 to 256" "$T/err" &&
+        [ ! -e "$T/th_bad.mdpm" ] && ok "MDPM_THREADS='$v' refused (exit 2)" ||
+        bad "MDPM_THREADS='$v': exit $rc, $(head -n 1 "$T/err")"
+done
+MDPM_THREADS=two "$MDPM" compile "$T/th.mdp" -o "$T/th_bad.mdpm" --threads 1 2>"$T/err" &&
+    ok "--threads N: MDPM_THREADS not read" || bad "--threads 1 with MDPM_THREADS=two"
+if command -v taskset >/dev/null 2>&1; then
+    taskset -c 0 "$MDPM" compile "$T/th.mdp" -o "$T/th_aff.mdpm" 2>"$T/err" && [ "$(threads_of)" = 1 ] &&
+        ok "taskset -c 0: 1 thread" || bad "taskset -c 0: '$(threads_of)' threads"
+    cmp -s "$T/th1.mdpm" "$T/th_aff.mdpm" && ok "taskset -c 0: the same file" || bad "taskset -c 0: another file"
+    MDPM_THREADS=2 taskset -c 0 "$MDPM" compile "$T/th.mdp" -o "$T/th_aff2.mdpm" 2>"$T/err" &&
+        [ "$(threads_of)" = 2 ] && ok "MDPM_THREADS=2 over taskset -c 0" || bad "MDPM_THREADS=2 under taskset: '$(threads_of)'"
+    # the default where this process has 2 CPUs or more (else taskset -c 0
+    # above proves nothing): nproc counts the affinity mask, not the quota
+    cpus=$(nproc 2>/dev/null || echo 1)
+    q=$(cg_quota)
+    if [ "$cpus" -ge 2 ] && { [ -z "$q" ] || [ "$q" -ge 2 ]; }; then
+        want=$cpus
+        [ -n "$q" ] && [ "$q" -lt "$want" ] && want=$q
+        [ "$want" -gt 64 ] && want=64
+        "$MDPM" compile "$T/th.mdp" -o "$T/th_all.mdpm" 2>"$T/err" && [ "$(threads_of)" = "$want" ] &&
+            ok "default: $want threads (nproc $cpus, cgroup quota ${q:-none})" ||
+            bad "default: '$(threads_of)' threads, want $want (nproc $cpus, cgroup quota ${q:-none})"
+    else
+        echo "skip the default's count with 2 CPUs or more (nproc $cpus, cgroup quota ${q:-none})"
+    fi
+else
+    echo "skip taskset (util-linux not installed)"
+fi
+
 echo "$pass passed, $fail failed"
 [ "$fail" -eq 0 ]

@@ -18,6 +18,7 @@ unit_tests = {
   'learner' : files('test_learner.c'),
   'learn' : files('test_learn.c'),
   'part' : files('test_part.c'),
+  'threads' : files('test_threads.c'),
 }
 
 # `mdpm export-c` output, generated at build time, must compile and open.

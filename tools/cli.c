@@ -61,6 +61,14 @@ const char *cli_value(cli_args *a)
     return a->argv[a->i++];
 }
 
+void cli_check_threads_env(const char *cmd)
+{
+    unsigned n;
+    if (mdpm__threads_env(&n) < 0)
+        cli_usage_error(cmd, "MDPM_THREADS='%s' is not a thread count: give 1 to 256, or unset it "
+                        "for one thread per CPU", getenv("MDPM_THREADS"));
+}
+
 int cli_is(const char *opt, const char *longname, const char *shortname)
 {
     return (longname && strcmp(opt, longname) == 0) || (shortname && strcmp(opt, shortname) == 0);

@@ -109,6 +109,15 @@ double cli_param(const mdpm_rt_metric *v, uint32_t off);
 const char *cli_ground_name(uint32_t kind);
 const char *cli_precision_name(uint32_t prec);
 
+/* The default thread count's inputs (lib/host/internal.h; the tools link
+ * the library's internal copy): MDPM_THREADS (0 unset, 1 valid, -1
+ * invalid) and the CPUs this process may use (affinity, cgroup quota). */
+int mdpm__threads_env(unsigned *n);
+unsigned mdpm__cpu_count(void);
+/* Exit 2 with a clear message when MDPM_THREADS is set to anything but a
+ * count in 1..256; cmd names the command in the message. */
+void cli_check_threads_env(const char *cmd);
+
 /* The program's name in messages ("mdpm"; "mdpm-mpi"). */
 extern const char *cli_prog;
 

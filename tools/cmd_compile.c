@@ -45,8 +45,10 @@ const char compile_options_help[] =
     "                         LP: the ground truth) or pi (policy iteration: few\n"
     "                         passes, for 1-action chains and gamma near 1;\n"
     "                         docs/performance.md)\n"
-    "  --threads N            worker threads (default: one per CPU); the output is\n"
-    "                         bit-identical for every N\n"
+    "  --threads N            worker threads (default: MDPM_THREADS, else one per\n"
+    "                         CPU this process may use: affinity, cgroup quota,\n"
+    "                         at most 64); the output is bit-identical for\n"
+    "                         every N\n"
     "  --no-names             do not store state/action names in OUT\n"
     "  --learner L            auto (default): simulate goal tasks on the model and\n"
     "                         store the kernel and bandwidths that generalize best\n"
@@ -274,6 +276,8 @@ void compile_parse(compile_args *ca, int argc, char **argv, const char *head)
         o.checkpoint_every = 1; /* a pass and its evaluation: about ten iterations' work */
     if (o.resume && !o.checkpoint_path)
         cli_usage_error("compile", "--resume needs --checkpoint FILE");
+    if (!o.threads)
+        cli_check_threads_env("compile"); /* the default count reads it */
     /* nothing the user gave is overwritten: not by OUT, not by the checkpoint */
     int file_ground = strcmp(ground, "hops") && strcmp(ground, "zero-one");
     const char *inputs[] = {model_path, file_ground ? ground : NULL, out_path};
@@ -448,11 +452,12 @@ int cmd_compile(int argc, char **argv)
     if (!quiet)
         fprintf(stderr,
                 "mdpm compile: wrote %s (%zu bytes): %u states, %u actions, %u iterations, "
-                "last change %.3g, %s%.3g; %llu LPs solved (%llu by a kept basis), %llu without an LP\n",
+                "last change %.3g, %s%.3g; %llu LPs solved (%llu by a kept basis), %llu without an LP; "
+                "%u thread%s\n",
                 cli_esc(out_path), len, mt->n_states, mt->n_actions, mt->iterations, mt->last_change,
                 mt->bound_valid ? "bound " : "no bound, change ", mt->bound_valid ? mt->bound : mt->last_change,
                 (unsigned long long)mt->lps_solved, (unsigned long long)mt->lps_warm,
-                (unsigned long long)mt->lps_skipped);
+                (unsigned long long)mt->lps_skipped, mt->threads, mt->threads == 1 ? "" : "s");
 
 done:
     if (got_signal) {

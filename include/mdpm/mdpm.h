@@ -252,8 +252,11 @@ typedef struct mdpm_compile_opts {
     int ground;               /* enum mdpm_ground_kind, default HOPS */
     const double *ground_matrix; /* n*n, required when ground == FILE */
     int solver;               /* enum mdpm_solver, default FAST */
-    unsigned threads;         /* worker threads; 0 = one per online CPU.  The
-                                 result is bit-identical for every count. */
+    unsigned threads;         /* worker threads; 0 = the default: MDPM_THREADS
+                                 if set to 1..256, else one per CPU this process
+                                 may use (affinity mask, cgroup CPU quota), at
+                                 most 64.  The result is bit-identical for
+                                 every count. */
     const char *checkpoint_path; /* save the state here every checkpoint_every
                                     iterations (atomically); NULL = never */
     uint32_t checkpoint_every;   /* default 10 */
@@ -296,6 +299,10 @@ typedef struct mdpm_metric {
                                  at an anchor's candidates (docs/performance.md) */
     int policy_iteration;     /* 1: computed by MDPM_SOLVER_PI */
     uint64_t matvecs;         /* pi: products with a policy's matrix, in all */
+    unsigned threads;         /* the threads the compile ran on: opts.threads, or
+                                 the default (MDPM_THREADS, else the CPUs this
+                                 process may use, at most 64); 1 for models too
+                                 small to share out.  0 when not compiled here. */
     void *priv_;
 } mdpm_metric;
 

@@ -360,6 +360,7 @@ static int compile_rows(mdpm_ctx *ctx, const mdpm_model *m, const mdpm_compile_o
     mt->bound = mt->bound_valid ? c.gamma / (1.0 - c.gamma) * change : 0.0;
     mt->converged = converged;
     mt->model_hash = m->source_hash;
+    mt->threads = c.threads;
     for (unsigned t = 0; t < c.threads; t++) {
         mt->lps_solved += c.w[t].solved;
         mt->lps_skipped += c.w[t].skipped;

@@ -1,11 +1,18 @@
 /* SPDX-License-Identifier: MIT */
 /* ctx.c -- contexts, the allocator hook, arenas, diagnostics and the default thread count. */
+#if defined(__linux__) && !defined(_GNU_SOURCE)
+#define _GNU_SOURCE /* sched_getaffinity, CPU_COUNT */
+#endif
 #define _POSIX_C_SOURCE 200809L
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <time.h>
 #include <unistd.h>
+
+#if defined(__linux__)
+#include <sched.h>
+#endif
 
 #include "internal.h"
 #include "mdpm_config.h" /* MDPM_HAVE_THREADS */
@@ -208,11 +215,114 @@ uint64_t mdpm_fnv1a64(const void *data, size_t len)
     return h;
 }
 
+int mdpm__threads_env(unsigned *n)
+{
+    const char *v = getenv("MDPM_THREADS");
+    if (!v || !*v)
+        return 0;
+    unsigned long k = 0;
+    for (const char *p = v; *p; p++) {
+        if (*p < '0' || *p > '9' || k > MDPM__THREADS_MAX)
+            return -1;
+        k = 10 * k + (unsigned long)(*p - '0');
+    }
+    if (k < 1 || k > MDPM__THREADS_MAX)
+        return -1;
+    *n = (unsigned)k;
+    return 1;
+}
+
+#if defined(__linux__)
+/* ceil(quota / period) of one cgroup v2 cpu.max ("max 100000" = no limit);
+ * 0 when the file is absent, unreadable or unlimited. */
+static unsigned cgroup_quota_cpus(const char *path)
+{
+    FILE *f = fopen(path, "r");
+    if (!f)
+        return 0;
+    char quota[32];
+    unsigned long long period = 0;
+    unsigned cpus = 0;
+    if (fscanf(f, "%31s %llu", quota, &period) == 2 && period > 0 && strcmp(quota, "max") != 0) {
+        char *end;
+        unsigned long long q = strtoull(quota, &end, 10);
+        if (*end == '\0' && q > 0) {
+            unsigned long long c = (q + period - 1) / period;
+            cpus = c > 4096 ? 4096 : (unsigned)c;
+        }
+    }
+    fclose(f);
+    return cpus;
+}
+
+unsigned mdpm__cgroup_cpus(const char *self_cgroup, const char *root)
+{
+    char path[4096] = "", file[8300];
+    FILE *f = fopen(self_cgroup, "r");
+    if (f) {
+        char line[4096];
+        while (fgets(line, sizeof line, f)) {
+            if (strncmp(line, "0::", 3) == 0) {
+                size_t len = strcspn(line + 3, "\n");
+                if (len < sizeof path) {
+                    memcpy(path, line + 3, len);
+                    path[len] = '\0';
+                }
+                break;
+            }
+        }
+        fclose(f);
+    }
+    unsigned best = 0;
+    for (;;) {
+        size_t len = strlen(path);
+        while (len > 0 && path[len - 1] == '/')
+            path[--len] = '\0';
+        snprintf(file, sizeof file, "%s%s/cpu.max", root, path);
+        unsigned c = cgroup_quota_cpus(file);
+        if (c && (!best || c < best))
+            best = c;
+        char *slash = strrchr(path, '/');
+        if (len == 0 || !slash)
+            break;
+        *slash = '\0';
+    }
+    return best;
+}
+#endif
+
+unsigned mdpm__cpu_count(void)
+{
+    long k = -1;
+#if defined(_SC_NPROCESSORS_ONLN)
+    k = sysconf(_SC_NPROCESSORS_ONLN);
+#endif
+    unsigned n = k > 0 ? (unsigned)(k > 4096 ? 4096 : k) : 1;
+#if defined(__linux__) && defined(CPU_COUNT)
+    cpu_set_t set;
+    CPU_ZERO(&set);
+    if (sched_getaffinity(0, sizeof set, &set) == 0) {
+        int a = CPU_COUNT(&set);
+        if (a > 0 && (unsigned)a < n)
+            n = (unsigned)a;
+    }
+#endif
+#if defined(__linux__)
+    unsigned q = mdpm__cgroup_cpus("/proc/self/cgroup", "/sys/fs/cgroup");
+    if (q && q < n)
+        n = q;
+#endif
+    return n;
+}
+
 unsigned mdpm__default_threads(void)
 {
-#if MDPM_HAVE_THREADS && defined(_SC_NPROCESSORS_ONLN)
-    long k = sysconf(_SC_NPROCESSORS_ONLN);
-    return k > 0 ? (unsigned)(k > 64 ? 64 : k) : 1;
+#if MDPM_HAVE_THREADS
+    unsigned n;
+    if (mdpm__threads_env(&n) == 1)
+        return n;
+    n = mdpm__cpu_count();
+    return n > 64 ? 64 : n;
 #else
     return 1;
 #endif

@@ -19,8 +19,27 @@ struct mdpm_ctx {
 /* Raw allocation through the context hook; counts bytes, honours the limit. */
 void *mdpm__alloc(mdpm_ctx *ctx, size_t size);
 void mdpm__free(mdpm_ctx *ctx, void *p, size_t size);
-/* Worker threads by default: the online CPUs (at most 64), 1 without threads. */
+/*
+ * Worker threads by default (docs/performance.md, "Threads"): MDPM_THREADS
+ * when it holds a valid count (mdpm__threads_env), else the CPUs this
+ * process may run on (mdpm__cpu_count) at most 64; 1 without threads.
+ */
 unsigned mdpm__default_threads(void);
+/* The CPUs this process may use: the online CPUs, fewer when its affinity
+ * mask (sched_getaffinity, Linux) or its cgroup v2 CPU quota (cpu.max of its
+ * cgroup and every parent: ceil(quota / period)) allows fewer; at least 1. */
+unsigned mdpm__cpu_count(void);
+/* The smallest CPU quota, ceil(quota / period), in the cgroup v2 cpu.max
+ * files of the cgroup that self_cgroup's "0::PATH" line names (under root)
+ * and of its parents; 0 when none sets one ("max", absent, unreadable).
+ * mdpm__cpu_count asks for "/proc/self/cgroup" under "/sys/fs/cgroup";
+ * Linux only (tests/test_threads.c gives a tree of its own). */
+unsigned mdpm__cgroup_cpus(const char *self_cgroup, const char *root);
+/* MDPM_THREADS: 0 when unset or empty, 1 with *n set when it is a count in
+ * 1..MDPM__THREADS_MAX (decimal digits only), -1 when it is anything else
+ * (the library then ignores it; the mdpm command and Python refuse it). */
+#define MDPM__THREADS_MAX 256
+int mdpm__threads_env(unsigned *n);
 
 /* n * size with overflow check; 0 on overflow (callers treat as NOMEM). */
 size_t mdpm__mul(size_t n, size_t size);

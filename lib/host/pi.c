@@ -347,6 +347,7 @@ int mdpm__compile_pi(mdpm_ctx *ctx, const mdpm_model *m, const mdpm_compile_opts
     mt->model_hash = m->source_hash;
     mt->policy_iteration = 1;
     mt->matvecs = c.matvecs;
+    mt->threads = c.threads;
     for (unsigned t = 0; t < c.threads; t++) {
         mt->lps_solved += c.w[t].solved;
         mt->lps_skipped += c.w[t].closed;

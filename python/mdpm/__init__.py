@@ -277,8 +277,9 @@ def compile(model, gamma=None, ground_weight=None, reward_weight=0.0, ground="ho
       at most (0: D from the ground distance, no iteration); a
       :class:`ConvergenceWarning` when it stops there.
     * ``precision``: storage of the metric file, ``"f32"``, ``"u16"`` or ``"u8"``.
-    * ``threads``: worker threads, None for one per CPU; the result is
-      bit-identical for every count.  ``solver``: ``"fast"`` or ``"reference"``.
+    * ``threads``: worker threads; None for ``MDPM_THREADS`` when set (1..256,
+      else ValueError) or one per CPU the process may use (affinity, cgroup
+      quota); the result is bit-identical for every count.  ``solver``: ``"fast"`` or ``"reference"``.
     * ``progress``: None or ``f(iteration, change, bound)`` called after each
       iteration (bound None when gamma = 1); an exception it raises stops
       the compile and propagates.

@@ -25,6 +25,11 @@
 #include "mdpm/mdpm.h"
 #include "xp.h"
 
+/* MDPM_THREADS as the library's default thread count reads it
+ * (lib/host/internal.h; the extension links the library's internal copy):
+ * 0 unset, 1 a valid count in *n, -1 anything else. */
+int mdpm__threads_env(unsigned *n);
+
 /* _mdpm.c: mdpm.Error (a ValueError), mdpm.ParseError (an Error),
  * mdpm.ConvergenceWarning (a UserWarning) */
 extern PyObject *pyext_Error, *pyext_ParseError, *pyext_ConvergenceWarning;

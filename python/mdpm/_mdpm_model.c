@@ -363,6 +363,12 @@ PyObject *pymodel_compile(PyObject *Py_UNUSED(mod), PyObject *args)
         return NULL;
     o.max_iter = max_iter;
     o.threads = threads;
+    unsigned env_threads;
+    if (!threads && mdpm__threads_env(&env_threads) < 0)
+        return PyErr_Format(PyExc_ValueError,
+                            "MDPM_THREADS='%s' is not a thread count: give 1 to 256, or unset it "
+                            "for one thread per CPU (or pass threads=)",
+                            getenv("MDPM_THREADS"));
     const mdpm_model *m = mo->m;
     size_t nn = (size_t)m->n_states * m->n_states;
     Py_buffer gm = {0};

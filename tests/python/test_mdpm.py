@@ -147,6 +147,19 @@ def test_threads_bit_identical(rand8):
     assert np.max(np.abs(a.pairs - c.pairs)) < 1e-6
 
 
+def test_threads_env(rand8, monkeypatch):
+    """MDPM_THREADS is the default count (threads=None); anything but 1..256 is refused."""
+    monkeypatch.setenv("MDPM_THREADS", "1")
+    a = mdpm.compile(rand8)
+    monkeypatch.setenv("MDPM_THREADS", "3")
+    assert mdpm.compile(rand8).data == a.data
+    for bad in ("0", "257", "two", "-1", " 2"):
+        monkeypatch.setenv("MDPM_THREADS", bad)
+        with pytest.raises(ValueError, match="MDPM_THREADS='%s' is not a thread count" % re.escape(bad)):
+            mdpm.compile(rand8)
+        assert mdpm.compile(rand8, threads=2).data == a.data  # threads= does not read it
+
+
 # ----------------------------------------------- an independent metric
 
 @pytest.mark.parametrize("seed,n,m,kw", [

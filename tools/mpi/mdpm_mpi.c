@@ -470,8 +470,13 @@ int main(int argc, char **argv)
             MPI_Comm_size(node, &local);
             MPI_Comm_free(&node);
         }
-        long cpus = sysconf(_SC_NPROCESSORS_ONLN);
-        ca.o.threads = cpus > local ? (unsigned)(cpus / local) : 1;
+        /* MDPM_THREADS per rank when set (compile_parse checked it), else
+         * the CPUs this process may use (affinity, cgroup quota) shared */
+        unsigned env, cpus = mdpm__cpu_count();
+        if (mdpm__threads_env(&env) == 1)
+            ca.o.threads = env;
+        else
+            ca.o.threads = cpus > (unsigned)local ? cpus / (unsigned)local : 1;
     }
     compile_signals();
     R.ps.show = !ca.quiet && R.rank == 0 && isatty(2);
