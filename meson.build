@@ -39,12 +39,14 @@ mdpm_rt_dep = declare_dependency(link_with : mdpm_rt_lib, include_directories : 
 meson.override_dependency('mdpm_rt', mdpm_rt_dep)
 
 pkg = import('pkgconfig')
-pkg.generate(mdpm_rt_lib,
-  name : 'mdpm_rt',
-  description : 'mdpm runtime: malloc-free MDP-metric classification from a metric file',
-  extra_cflags : rt_defs,
-  subdirs : [])
-install_headers('include/mdpm/mdpm_rt.h', 'include/mdpm/mdpm_format.h', subdir : 'mdpm')
+if get_option('install_c')
+  pkg.generate(mdpm_rt_lib,
+    name : 'mdpm_rt',
+    description : 'mdpm runtime: malloc-free MDP-metric classification from a metric file',
+    extra_cflags : rt_defs,
+    subdirs : [])
+  install_headers('include/mdpm/mdpm_rt.h', 'include/mdpm/mdpm_format.h', subdir : 'mdpm')
+endif
 
 # The on-target test image (cross builds only; docs/targets.md).
 subdir('cross')
@@ -73,10 +75,16 @@ mdpm_dep = declare_dependency(link_with : [mdpm_lib, mdpm_rt_lib], include_direc
   compile_args : rt_defs)
 meson.override_dependency('mdpm', mdpm_dep)
 
+# The experiment harness's library (the Python package links it too); the
+# programs only with -Dtools=true (the default; the wheel says false).
 subdir('experiments')
-subdir('tools')
-subdir('tools/mpi')
-subdir('bench')
+if get_option('tools')
+  subdir('tools')
+  subdir('tools/mpi')
+  subdir('bench')
+elif not get_option('tests').disabled()
+  error('the test suite runs the mdpm command: -Dtools=false needs -Dtests=disabled')
+endif
 
 # ----------------------------------------------------------------- python
 # The Python package (docs/python.md).  Prefer the Python Meson runs under
@@ -139,10 +147,12 @@ else
   subdir('tests/python')
 endif
 
-install_headers('include/mdpm/mdpm.h', 'include/mdpm/mdpm_part.h', subdir : 'mdpm')
-pkg.generate(mdpm_lib,
-  name : 'mdpm',
-  description : 'mdpm metric compiler: lax-bisimulation metrics of MDPs (needs GLPK)',
-  libraries : [mdpm_rt_lib],
-  libraries_private : ['-lglpk', '-lm'],
-  extra_cflags : rt_defs)
+if get_option('install_c')
+  install_headers('include/mdpm/mdpm.h', 'include/mdpm/mdpm_part.h', subdir : 'mdpm')
+  pkg.generate(mdpm_lib,
+    name : 'mdpm',
+    description : 'mdpm metric compiler: lax-bisimulation metrics of MDPs (needs GLPK)',
+    libraries : [mdpm_rt_lib],
+    libraries_private : ['-lglpk', '-lm'],
+    extra_cflags : rt_defs)
+endif

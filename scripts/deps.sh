@@ -7,6 +7,9 @@ set -eu
 want="gcc libc6-dev meson ninja-build pkg-config libglpk-dev"
 if [ "${1:-build}" = test ]; then
     want="$want libcmocka-dev python3 python3-dev python3-numpy python3-scipy python3-pytest"
+    # the Python package as pip and build make it (tests/pip_test.sh; patchelf
+    # is what meson-python asks python3 -m build for)
+    want="$want python3-venv python3-pip python3-mesonpy python3-build patchelf"
     # mdpm-mpi and its test (docs/distributed.md); MPICH runs as root
     # without flags, which CI needs
     want="$want mpich libmpich-dev"

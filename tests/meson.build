@@ -98,6 +98,14 @@ if get_option('default_library') != 'static'
     timeout : 60)
 endif
 
+# The Python package as pip installs it (pyproject.toml, meson-python) into a
+# venv, and python3 -m build's sdist and wheel (tests/pip_test.sh; exit 77,
+# skipped, without venv/pip/meson-python/build).
+pip_env = environment()
+pip_env.set('MDPM', mdpm_exe.full_path())
+test('pip', sh, args : [files('pip_test.sh'), meson.project_source_root(), meson.project_version(), '--build'],
+  env : pip_env, suite : 'install', timeout : 300, is_parallel : false)
+
 # mdpm as a subproject and as an installed library (pkg-config).
 test('consumer', sh, args : [files('consumer/consumer_test.sh'), meson.project_source_root()],
   timeout : 300, is_parallel : false)

@@ -12,4 +12,4 @@ mdpm_version_conf.set('MDPM_VERSION_PATCH', mdpm_version_parts[2].to_int())
 mdpm_version_conf.set('MDPM_VERSION_STRING', meson.project_version())
 mdpm_version_h = configure_file(input : 'mdpm_version.h.in', output : 'mdpm_version.h',
   configuration : mdpm_version_conf,
-  install : true, install_dir : get_option('includedir') / 'mdpm')
+  install : get_option('install_c'), install_dir : get_option('includedir') / 'mdpm')

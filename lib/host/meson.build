@@ -25,7 +25,7 @@ if get_option('default_library') == 'static'
     dependencies : [glpk_dep, m_dep, thread_dep],
     extra_files : [mdpm_compiler_parts, mdpm_pi_parts],
     link_with : mdpm_rt_lib,
-    install : true)
+    install : get_option('install_c'))
   mdpm_int_lib = mdpm_lib
 else
   mdpm_int_lib = static_library('mdpm_internal', mdpm_src, mdpm_config_h,
@@ -43,5 +43,5 @@ else
     link_depends : mdpm_map,
     version : meson.project_version(),
     soversion : mdpm_soversion,
-    install : true)
+    install : get_option('install_c'))
 endif

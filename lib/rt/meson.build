@@ -9,7 +9,7 @@ if get_option('default_library') == 'static'
   mdpm_rt_lib = static_library('mdpm_rt', mdpm_rt_src,
     include_directories : inc,
     c_args : rt_args,
-    install : true)
+    install : get_option('install_c'))
   mdpm_rt_int_lib = mdpm_rt_lib
 else
   mdpm_rt_int_lib = static_library('mdpm_rt_internal', mdpm_rt_src,
@@ -23,5 +23,5 @@ else
     link_depends : mdpm_map,
     version : meson.project_version(),
     soversion : mdpm_soversion,
-    install : true)
+    install : get_option('install_c'))
 endif
