@@ -40,5 +40,25 @@ fi
 # The number is written once: no source file but meson.build carries it.
 copies=$(cd "$src" && git grep -l -F "\"$want\"" -- '*.c' '*.h' '*.py' '*.in' 2>/dev/null)
 [ -z "$copies" ] && ok "no source file spells \"$want\"" || bad "the version is also written in: $copies"
+# Every source, header, build file and script says its licence in its first
+# two lines (after a shebang).  Not yet: the files other work owned while the
+# identifiers were added (NEWS.md, 0.1.0); remove them here once they have it.
+not_yet="lib/rt/classify.c lib/rt/crc32.c lib/rt/learner.c lib/rt/metric.c lib/rt/states.c lib/rt/strerror.c
+lib/host/learner.c lib/host/learn.c tests/test_learner.c experiments/learn_study.py"
+if git -C "$src" rev-parse --git-dir >/dev/null 2>&1; then
+    missing=""
+    for f in $(cd "$src" && git ls-files -- '*.c' '*.h' '*.in' '*.S' '*.ld' '*.sh' '*.py' '*.ini' '*.awk' \
+            'meson.build' '*/meson.build' meson_options.txt pyproject.toml scripts/test scripts/demo .ci/run); do
+        case " $(echo $not_yet) " in *" $f "*) continue ;; esac
+        case $f in formats/* | docs/*) continue ;; esac
+        head -n 2 "$src/$f" | grep -q 'SPDX-License-Identifier: MIT' || missing="$missing $f"
+    done
+    [ -z "$missing" ] && ok "every source file carries SPDX-License-Identifier: MIT" ||
+        bad "no SPDX-License-Identifier in:$missing"
+    [ -f "$src/LICENSE" ] && grep -q '^Copyright (c) 2026 The mdpm authors$' "$src/LICENSE" &&
+        ok "LICENSE" || bad "LICENSE missing or without its copyright line"
+else
+    echo "skip the SPDX check (not a git checkout)"
+fi
 echo "$pass passed, $fail failed"
 [ "$fail" -eq 0 ]
