@@ -589,6 +589,10 @@ for v in 0 257 two -1 " 2" 2x; do
         [ ! -e "$T/th_bad.mdpm" ] && ok "MDPM_THREADS='$v' refused (exit 2)" ||
         bad "MDPM_THREADS='$v': exit $rc, $(head -n 1 "$T/err")"
 done
+MDPM_THREADS=two "$MDPM" experiment table1 --quick --out "$T/xp_bad" >"$T/out" 2>"$T/err"
+rc=$?
+[ "$rc" -eq 2 ] && grep -q "^mdpm experiment: MDPM_THREADS='two' is not a thread count" "$T/err" && [ ! -e "$T/xp_bad" ] &&
+    ok "experiment refuses MDPM_THREADS='two' (exit 2)" || bad "experiment with MDPM_THREADS='two': exit $rc"
 MDPM_THREADS=two "$MDPM" compile "$T/th.mdp" -o "$T/th_bad.mdpm" --threads 1 2>"$T/err" &&
     ok "--threads N: MDPM_THREADS not read" || bad "--threads 1 with MDPM_THREADS=two"
 if command -v taskset >/dev/null 2>&1; then

@@ -421,6 +421,7 @@ int cmd_experiment(int argc, char **argv)
             cli_unknown_option(&a);
         }
     }
+    cli_check_threads_env("experiment"); /* its compiles take the default count */
     if (!name)
         cli_usage_error("experiment", "no experiment NAME given");
     if ((o.demo_path || sigma_given) && strcmp(name, "model"))
