@@ -82,8 +82,8 @@ if get_option('tools')
   subdir('tools')
   subdir('tools/mpi')
   subdir('bench')
-elif not get_option('tests').disabled()
-  error('the test suite runs the mdpm command: -Dtools=false needs -Dtests=disabled')
+elif get_option('tests').enabled()
+  error('the test suite runs the mdpm command: -Dtools=false needs -Dtests=disabled (or auto)')
 endif
 
 # ----------------------------------------------------------------- python
@@ -135,6 +135,8 @@ if not cmocka_dep.found() and not tests_opt.disabled()
 endif
 if tests_opt.disabled()
   message('tests: not built (-Dtests=disabled)')
+elif not get_option('tools')
+  message('tests: not built (-Dtools=false: they run the mdpm command)')
 elif not cmocka_dep.found()
   if tests_opt.enabled()
     error('CMocka not found: install it with `apt-get install libcmocka-dev` (or scripts/deps.sh test)')
