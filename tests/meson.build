@@ -81,12 +81,15 @@ else
           '(apt-get install python3-scipy, or scripts/deps.sh test)')
 endif
 
-# One version everywhere: the macros, mdpm --version, the .pc files, Python.
+# One version everywhere: the macros, mdpm --version, the .pc files, Python
+# (not under a sanitizer: python3 cannot load the instrumented extension
+# without the ASan runtime preloaded, which the 'python' test arranges).
 version_print = executable('version_print', files('version_print.c'), include_directories : inc)
+version_py = py_ok and get_option('b_sanitize') == 'none'
 test('version', sh, args : [files('version_test.sh'), meson.project_version(), mdpm_exe,
     version_print, meson.project_build_root(), meson.project_source_root(),
-    py_ok ? py_inst.full_path() : ''],
-  depends : py_ok ? [py_ext] : [], timeout : 60)
+    version_py ? py_inst.full_path() : ''],
+  depends : version_py ? [py_ext] : [], timeout : 60)
 
 # A shared build's libraries export the API only (lib/libmdpm.map); the
 # consumer test checks the installed ones of a default_library=both build.

@@ -35,7 +35,7 @@ check "NEWS.md's newest entry" "$(sed -n 's/^## \([0-9][^ ]*\).*/\1/p' "$src/NEW
 if [ -n "$py" ]; then
     check "mdpm.__version__" "$(PYTHONPATH="$build/python" "$py" -c 'import mdpm; print(mdpm.__version__)')"
 else
-    echo "skip mdpm.__version__ (the Python package is not built)"
+    echo "skip mdpm.__version__ (the Python package is not built, or the build is sanitized)"
 fi
 # The number is written once: no source file but meson.build carries it.
 copies=$(cd "$src" && git grep -l -F "\"$want\"" -- '*.c' '*.h' '*.py' '*.in' 2>/dev/null)
