@@ -1,8 +1,10 @@
+# SPDX-License-Identifier: MIT
 project('mdpm', 'c',
   version : '0.1.0',
   license : 'MIT',
   meson_version : '>=0.60',
-  default_options : ['c_std=c99', 'warning_level=2', 'buildtype=debugoptimized'])
+  default_options : ['c_std=c99', 'warning_level=2', 'buildtype=debugoptimized',
+                     'default_library=static'])
 
 cc = meson.get_compiler('c')
 inc = include_directories('include')
@@ -15,6 +17,21 @@ rt_args = cc.get_supported_arguments('-ffreestanding')
 # API, so it travels with the dependency and the pkg-config file.
 rt_defs = get_option('rt_real') == 'double' ? ['-DMDPM_RT_DOUBLE=1'] : []
 add_project_arguments(rt_defs, language : 'c')
+subdir('include/mdpm')
+# Shared libraries (default_library=shared or both) export the API only,
+# through a linker version script; the soname's number is the major
+# version (0: before 1.0, any release may change the ABI; NEWS.md says so).
+mdpm_soversion = meson.project_version().split('.')[0]
+mdpm_map = files('lib/libmdpm.map')
+mdpm_map_args = []
+if get_option('default_library') != 'static'
+  mdpm_map_arg = '-Wl,--version-script=' + (meson.project_source_root() / 'lib' / 'libmdpm.map')
+  if cc.has_link_argument(mdpm_map_arg)
+    mdpm_map_args = [mdpm_map_arg]
+  else
+    warning('the linker takes no --version-script: the shared libraries export their internal symbols too')
+  endif
+endif
 subdir('lib/rt')
 
 mdpm_rt_dep = declare_dependency(link_with : mdpm_rt_lib, include_directories : inc,
@@ -22,12 +39,14 @@ mdpm_rt_dep = declare_dependency(link_with : mdpm_rt_lib, include_directories : 
 meson.override_dependency('mdpm_rt', mdpm_rt_dep)
 
 pkg = import('pkgconfig')
-pkg.generate(mdpm_rt_lib,
-  name : 'mdpm_rt',
-  description : 'mdpm runtime: malloc-free MDP-metric classification from a metric file',
-  extra_cflags : rt_defs,
-  subdirs : [])
-install_headers('include/mdpm/mdpm_rt.h', 'include/mdpm/mdpm_format.h', subdir : 'mdpm')
+if get_option('install_c')
+  pkg.generate(mdpm_rt_lib,
+    name : 'mdpm_rt',
+    description : 'mdpm runtime: malloc-free MDP-metric classification from a metric file',
+    extra_cflags : rt_defs,
+    subdirs : [])
+  install_headers('include/mdpm/mdpm_rt.h', 'include/mdpm/mdpm_format.h', subdir : 'mdpm')
+endif
 
 # The on-target test image (cross builds only; docs/targets.md).
 subdir('cross')
@@ -56,10 +75,16 @@ mdpm_dep = declare_dependency(link_with : [mdpm_lib, mdpm_rt_lib], include_direc
   compile_args : rt_defs)
 meson.override_dependency('mdpm', mdpm_dep)
 
+# The experiment harness's library (the Python package links it too); the
+# programs only with -Dtools=true (the default; the wheel says false).
 subdir('experiments')
-subdir('tools')
-subdir('tools/mpi')
-subdir('bench')
+if get_option('tools')
+  subdir('tools')
+  subdir('tools/mpi')
+  subdir('bench')
+elif get_option('tests').enabled()
+  error('the test suite runs the mdpm command: -Dtools=false needs -Dtests=disabled (or auto)')
+endif
 
 # ----------------------------------------------------------------- python
 # The Python package (docs/python.md).  Prefer the Python Meson runs under
@@ -110,6 +135,8 @@ if not cmocka_dep.found() and not tests_opt.disabled()
 endif
 if tests_opt.disabled()
   message('tests: not built (-Dtests=disabled)')
+elif not get_option('tools')
+  message('tests: not built (-Dtools=false: they run the mdpm command)')
 elif not cmocka_dep.found()
   if tests_opt.enabled()
     error('CMocka not found: install it with `apt-get install libcmocka-dev` (or scripts/deps.sh test)')
@@ -122,10 +149,12 @@ else
   subdir('tests/python')
 endif
 
-install_headers('include/mdpm/mdpm.h', 'include/mdpm/mdpm_part.h', subdir : 'mdpm')
-pkg.generate(mdpm_lib,
-  name : 'mdpm',
-  description : 'mdpm metric compiler: lax-bisimulation metrics of MDPs (needs GLPK)',
-  libraries : [mdpm_rt_lib],
-  libraries_private : ['-lglpk', '-lm'],
-  extra_cflags : rt_defs)
+if get_option('install_c')
+  install_headers('include/mdpm/mdpm.h', 'include/mdpm/mdpm_part.h', subdir : 'mdpm')
+  pkg.generate(mdpm_lib,
+    name : 'mdpm',
+    description : 'mdpm metric compiler: lax-bisimulation metrics of MDPs (needs GLPK)',
+    libraries : [mdpm_rt_lib],
+    libraries_private : ['-lglpk', '-lm'],
+    extra_cflags : rt_defs)
+endif

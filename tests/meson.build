@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 # cmocka_dep: the top-level meson.build (the 'tests' feature).
 
 test_env = environment()
@@ -18,6 +19,7 @@ unit_tests = {
   'goals' : files('test_goals.c'),
   'learn' : files('test_learn.c'),
   'part' : files('test_part.c'),
+  'threads' : files('test_threads.c'),
 }
 
 # `mdpm export-c` output, generated at build time, must compile and open.
@@ -31,14 +33,14 @@ fig1_h = custom_target('fig1_metric.h',
   output : 'fig1_metric.h',
   command : [mdpm_exe, 'export-c', '@INPUT@', '--name', 'fig1', '-o', '@OUTPUT@'])
 test('export', executable('test_export', files('test_export.c'), fig1_h,
-    include_directories : inc, dependencies : cmocka_dep, link_with : mdpm_rt_lib),
+    include_directories : inc, dependencies : cmocka_dep, link_with : mdpm_rt_int_lib),
   timeout : 60)
 
 foreach name, src : unit_tests
   exe = executable('test_' + name, src,
     include_directories : [inc, include_directories('../lib/host')],
     dependencies : [cmocka_dep, glpk_dep, m_dep, thread_dep],
-    link_with : [mdpm_lib, mdpm_rt_lib])
+    link_with : [mdpm_int_lib, mdpm_rt_int_lib])
   test(name, exe, env : test_env, timeout : 300)
 endforeach
 
@@ -48,7 +50,7 @@ endforeach
 test('bench-models', executable('test_bench_models', files('test_bench_models.c'),
     include_directories : [inc, include_directories('../bench')],
     dependencies : [cmocka_dep, glpk_dep, m_dep, thread_dep],
-    link_with : [mdpm_lib, mdpm_rt_lib]),
+    link_with : [mdpm_int_lib, mdpm_rt_int_lib]),
   env : test_env, timeout : 900, suite : 'slow')
 
 sh = find_program('sh')
@@ -79,6 +81,34 @@ else
   message('tests "classify" and "reference" SKIPPED: SciPy not found ' +
           '(apt-get install python3-scipy, or scripts/deps.sh test)')
 endif
+
+# One version everywhere: the macros, mdpm --version, the .pc files, Python
+# (not under a sanitizer: python3 cannot load the instrumented extension
+# without the ASan runtime preloaded, which the 'python' test arranges).
+version_print = executable('version_print', files('version_print.c'), include_directories : inc)
+version_py = py_ok and get_option('b_sanitize') == 'none'
+test('version', sh, args : [files('version_test.sh'), meson.project_version(), mdpm_exe,
+    version_print, meson.project_build_root(), meson.project_source_root(),
+    version_py ? py_inst.full_path() : ''],
+  depends : version_py ? [py_ext] : [], timeout : 60)
+
+# A shared build's libraries export the API only (lib/libmdpm.map); the
+# consumer test checks the installed ones of a default_library=both build.
+if get_option('default_library') != 'static'
+  dl_both = get_option('default_library') == 'both'
+  test('symbols', sh, args : [files('symbols_test.sh'), meson.project_source_root() / 'include',
+      dl_both ? mdpm_rt_lib.get_shared_lib() : mdpm_rt_lib,
+      dl_both ? mdpm_lib.get_shared_lib() : mdpm_lib],
+    timeout : 60)
+endif
+
+# The Python package as pip installs it (pyproject.toml, meson-python) into a
+# venv, and python3 -m build's sdist and wheel (tests/pip_test.sh; exit 77,
+# skipped, without venv/pip/meson-python/build).
+pip_env = environment()
+pip_env.set('MDPM', mdpm_exe.full_path())
+test('pip', sh, args : [files('pip_test.sh'), meson.project_source_root(), meson.project_version(), '--build'],
+  env : pip_env, suite : 'install', timeout : 300, is_parallel : false)
 
 # mdpm as a subproject and as an installed library (pkg-config).
 test('consumer', sh, args : [files('consumer/consumer_test.sh'), meson.project_source_root()],

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* cli.c -- option scanning, strict numbers, metric-file opening. */
 #define _POSIX_C_SOURCE 200809L
 #include <errno.h>
@@ -73,6 +74,14 @@ const char *cli_value(cli_args *a)
     if (a->i >= a->argc)
         cli_usage_error(a->cmd, "option '%s' needs a value", a->opt);
     return a->argv[a->i++];
+}
+
+void cli_check_threads_env(const char *cmd)
+{
+    unsigned n;
+    if (mdpm__threads_env(&n) < 0)
+        cli_usage_error(cmd, "MDPM_THREADS='%s' is not a thread count: give 1 to 256, or unset it "
+                        "for one thread per CPU", getenv("MDPM_THREADS"));
 }
 
 int cli_is(const char *opt, const char *longname, const char *shortname)

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* cli.h -- shared helpers of the mdpm command-line tool. */
 #ifndef MDPM_CLI_H
 #define MDPM_CLI_H
@@ -133,6 +134,15 @@ void cli_json_num(double v);
 
 /* "s" unless n is 1: "%u state%s", n, cli_s(n). */
 const char *cli_s(unsigned long long n);
+
+/* The default thread count's inputs (lib/host/internal.h; the tools link
+ * the library's internal copy): MDPM_THREADS (0 unset, 1 valid, -1
+ * invalid) and the CPUs this process may use (affinity, cgroup quota). */
+int mdpm__threads_env(unsigned *n);
+unsigned mdpm__cpu_count(void);
+/* Exit 2 with a clear message when MDPM_THREADS is set to anything but a
+ * count in 1..256; cmd names the command in the message. */
+void cli_check_threads_env(const char *cmd);
 
 /* The program's name in messages ("mdpm"; "mdpm-mpi"). */
 extern const char *cli_prog;

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* cmd_xp.c -- `mdpm solve`, `mdpm demo`, `mdpm experiment`: the experiment
  * harness of experiments/ (docs/experiments.md) behind the tool's options. */
 #define _POSIX_C_SOURCE 200809L
@@ -555,6 +556,7 @@ int cmd_experiment(int argc, char **argv)
             cli_unknown_option(&a);
         }
     }
+    cli_check_threads_env("experiment"); /* its compiles take the default count */
     if (!name)
         cli_usage_error("experiment", "no experiment NAME given");
     if ((o.demo_path || sigma_given) && strcmp(name, "model"))

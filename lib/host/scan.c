@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * scan.c -- the text scanner of the model, ground-distance and
  * demonstration readers (scan.h): tokens, numbers, name checks and tables,
@@ -203,8 +204,8 @@ int mdpm__nametab_alloc(mdpm_arena *a, mdpm__nametab *nt, uint32_t count)
     size_t cap = 8;
     while (cap < 2 * (size_t)count)
         cap <<= 1;
-    nt->names = mdpm_arena_array(a, count, sizeof *nt->names);
-    nt->slot = mdpm_arena_array(a, cap, sizeof *nt->slot);
+    nt->names = mdpm__arena_array(a, count, sizeof *nt->names);
+    nt->slot = mdpm__arena_array(a, cap, sizeof *nt->slot);
     nt->mask = cap - 1;
     nt->count = count;
     return nt->names && nt->slot ? 0 : MDPM_ERR_NOMEM;

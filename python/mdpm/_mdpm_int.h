@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * _mdpm_int.h -- what the files of the CPython extension share (not
  * installed):
@@ -23,6 +24,11 @@
 
 #include "mdpm/mdpm.h"
 #include "xp.h"
+
+/* MDPM_THREADS as the library's default thread count reads it
+ * (lib/host/internal.h; the extension links the library's internal copy):
+ * 0 unset, 1 a valid count in *n, -1 anything else. */
+int mdpm__threads_env(unsigned *n);
 
 /* _mdpm.c: mdpm.Error (a ValueError), mdpm.ParseError (an Error),
  * mdpm.ConvergenceWarning (a UserWarning) */

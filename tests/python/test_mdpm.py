@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 """Tests of the Python package (docs/python.md), run by `meson test python`.
 
 The answers come from elsewhere: the `mdpm` command on the same model and
@@ -144,6 +145,19 @@ def test_threads_bit_identical(rand8):
     c = mdpm.compile(rand8, solver="reference")
     assert a.data == b.data
     assert np.max(np.abs(a.pairs - c.pairs)) < 1e-6
+
+
+def test_threads_env(rand8, monkeypatch):
+    """MDPM_THREADS is the default count (threads=None); anything but 1..256 is refused."""
+    monkeypatch.setenv("MDPM_THREADS", "1")
+    a = mdpm.compile(rand8)
+    monkeypatch.setenv("MDPM_THREADS", "3")
+    assert mdpm.compile(rand8).data == a.data
+    for bad in ("0", "257", "two", "-1", " 2"):
+        monkeypatch.setenv("MDPM_THREADS", bad)
+        with pytest.raises(ValueError, match="MDPM_THREADS='%s' is not a thread count" % re.escape(bad)):
+            mdpm.compile(rand8)
+        assert mdpm.compile(rand8, threads=2).data == a.data  # threads= does not read it
 
 
 # ----------------------------------------------- an independent metric

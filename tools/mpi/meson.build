@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 # mdpm-mpi: the metric compile over MPI ranks (docs/distributed.md).  Only
 # this tool links MPI; the library's side (mdpm_part.h) is MPI-free.
 # Meson's 'mpi' finds Open MPI and an mpicc it can query; Debian's MPICH it
@@ -14,7 +15,7 @@ if mpi_dep.found()
   mdpm_mpi_exe = executable('mdpm-mpi', files('mdpm_mpi.c', '../cli.c', '../cmd_compile.c'),
     include_directories : [inc, include_directories('..')],
     dependencies : [mpi_dep, glpk_dep, m_dep, thread_dep],
-    link_with : [mdpm_lib, mdpm_rt_lib],
+    link_with : [mdpm_int_lib, mdpm_rt_int_lib],
     install : true)
 elif get_option('mpi').disabled()
   message('mdpm-mpi is not built (-Dmpi=disabled)')
