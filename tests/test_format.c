@@ -14,6 +14,8 @@
 #include <string.h>
 
 #include "mdpm/mdpm.h"
+#include "mdpm/mdpm_format.h"
+#include "transport.h" /* lib/host: the compiler's own exact transportation simplex */
 
 static uint64_t rng = 12345;
 static double urand(void)
@@ -649,6 +651,145 @@ static void test_states_vs_compiler(void **state)
     }
 }
 
+/* Little-endian unsigned of w bytes. */
+static uint32_t rdw(const uint8_t *p, uint32_t w)
+{
+    uint32_t v = 0;
+    while (w--)
+        v = v << 8 | p[w];
+    return v;
+}
+
+static float rdf32(const uint8_t *p)
+{
+    uint32_t u = rd32(p);
+    float f;
+    memcpy(&f, &u, 4);
+    return f;
+}
+
+/* The runtime's solver (lib/rt/states.c) against an independent exact
+ * solver: every derived D entry of a states file, decoded here from the
+ * file's own sections (rows, masses, d* codes, ground and reward codes),
+ * with the transport term from the host's transportation simplex
+ * (lib/host/transport.c, doubles, its own start and pivoting rules).  The
+ * file's integer problem has one optimal value, so the two agree to the
+ * double's rounding; one unit of the integer sum is far above that at
+ * u16/u8, so a solver that stops early or pivots wrongly fails here. */
+static void test_states_solver_exact(void **state)
+{
+    (void)state;
+    static const states_case cases[] = {
+        {"random 30x4, 30 % branching", 0, 30, 4, 0.3, 0.3, 0.9, 0, 0},
+        {"random 12x3 dense, rewards", 0, 12, 3, 1.0, 1.0, 0.8, 0.1, 0},
+        {"random 60x5 sparse", 0, 60, 5, 0.05, 0.15, 0.9, 0, 0},
+        {"grid 4x4 slip", 2, 4, 4, 0, 0, 0.9, 0, 0},
+        {"clusters, user ground", 1, 0, 0, 0, 0, 0.7, 0.05, 1},
+    };
+    for (size_t c = 0; c < sizeof cases / sizeof cases[0]; c++) {
+        mdpm_ctx *ctx = mdpm_ctx_new(NULL, NULL);
+        mdpm_model *md = states_model(ctx, &cases[c]);
+        uint32_t n = md->n_states, na = md->n_actions, N = n * na;
+        double *g = cases[c].user_ground ? user_ground(n) : NULL;
+        mdpm_compile_opts o;
+        mdpm_compile_opts_default(&o);
+        o.gamma = cases[c].gamma;
+        o.reward_weight = cases[c].cr;
+        o.ground_weight = (1 - o.gamma) * (1 - cases[c].cr);
+        o.threads = 1;
+        if (g) {
+            o.ground = MDPM_GROUND_FILE;
+            o.ground_matrix = g;
+        }
+        mdpm_metric *mt = NULL;
+        assert_int_equal(mdpm_compile(ctx, md, &o, &mt), 0);
+        mdpm_tp tp;
+        assert_int_equal(mdpm__tp_init(&tp, ctx, n, n), 0);
+        for (int prec = MDPM_PREC_F32; prec <= MDPM_PREC_U8; prec++) {
+            mdpm_encode_opts eo;
+            mdpm_encode_opts_default(&eo);
+            eo.precision = prec;
+            eo.store = MDPM_STORE_STATES;
+            eo.model = md;
+            eo.ground_matrix = g;
+            uint8_t *buf;
+            size_t len;
+            assert_int_equal(mdpm_metric_encode_opts(ctx, mt, &eo, &buf, &len), 0);
+            mdpm_rt_metric v;
+            size_t wl = MDPM_RT_STATES_WORKSPACE(n);
+            void *work = malloc(wl);
+            assert_int_equal(mdpm_rt_open_states(&v, buf, len, work, wl), 0);
+            const uint8_t *q = states_params(buf);
+            const uint8_t *gr = buf + rd32(buf + 128 + 16 * 5 + 8), *rw = buf + rd32(buf + 128 + 16 * 6 + 8);
+            const uint8_t *rows = buf + rd32(buf + 128 + 16 * 7 + 8), *succ = buf + rd32(buf + 128 + 16 * 8 + 8);
+            const uint8_t *mass = buf + rd32(buf + 128 + 16 * 9 + 8);
+            uint32_t wo = q[MDPM_PAR_W_ROWS], wi = q[MDPM_PAR_W_INDEX], wm = q[MDPM_PAR_W_MASS];
+            uint32_t wr = q[MDPM_PAR_W_REWARD], gb = q[MDPM_PAR_GROUND_BITS], pivots = 0;
+            double kc = rdf32(q + MDPM_PAR_K_COEF), cmul = rdf32(q + MDPM_PAR_CODE_MUL);
+            double gc = rdf32(q + MDPM_PAR_G_COEF), rc = rdf32(q + MDPM_PAR_R_COEF);
+            for (uint32_t i = 0; i < N; i++)
+                for (uint32_t j = 0; j < N; j++) {
+                    if (i == j)
+                        continue;
+                    uint32_t x = i / na, y = j / na;
+                    double want = 0;
+                    if (x != y) {
+                        uint32_t k = x < y ? mdpm_tri_index(n, x, y) : mdpm_tri_index(n, y, x), code = 1;
+                        if (gb >= 8)
+                            code = rdw(gr + k * (gb / 8), gb / 8);
+                        else if (gb)
+                            code = (gr[k * gb / 8] >> (k * gb % 8)) & ((1u << gb) - 1);
+                        want = gc * code;
+                    }
+                    if (wr) {
+                        uint32_t ri = rdw(rw + i * wr, wr), rj = rdw(rw + j * wr, wr);
+                        want += rc * (ri > rj ? ri - rj : rj - ri);
+                    }
+                    uint32_t a0 = rdw(rows + i * wo, wo), k1 = rdw(rows + (i + 1) * wo, wo) - a0;
+                    uint32_t b0 = rdw(rows + j * wo, wo), k2 = rdw(rows + (j + 1) * wo, wo) - b0;
+                    double ma[64], mb[64], t = 0;
+                    mdpm_tp_cell bas[128];
+                    assert_true(k1 <= 64 && k2 <= 64);
+                    for (uint32_t s = 0; s < k1; s++)
+                        ma[s] = rdw(mass + (a0 + s) * wm, wm);
+                    for (uint32_t s = 0; s < k2; s++)
+                        mb[s] = rdw(mass + (b0 + s) * wm, wm);
+                    for (uint32_t s = 0; s < k1; s++)
+                        for (uint32_t u = 0; u < k2; u++) {
+                            uint32_t sx = rdw(succ + (a0 + s) * wi, wi), sy = rdw(succ + (b0 + u) * wi, wi);
+                            double cost = 0;
+                            if (sx != sy) {
+                                uint32_t k = sx < sy ? mdpm_tri_index(n, sx, sy) : mdpm_tri_index(n, sy, sx);
+                                const uint8_t *sv = v.state_values;
+                                cost = prec == MDPM_PREC_U8    ? sv[k]
+                                       : prec == MDPM_PREC_U16 ? rdw(sv + 2 * k, 2)
+                                                               : (double)(int32_t)((double)rdf32(sv + 4 * k) * cmul + 0.5);
+                            }
+                            tp.cost[s * k2 + u] = cost;
+                        }
+                    uint32_t piv = 0;
+                    assert_int_equal(mdpm__tp_solve(&tp, k1, k2, ma, mb, bas, 0, &t, &piv), MDPM_OK);
+                    pivots += piv;
+                    want += kc * t;
+                    double got = mdpm_rt_pair_dist(&v, i, j);
+                    if (!(fabs(got - want) <= 1e-12 * want + 1e-300))
+                        fail_msg("%s prec %d: D(%u,%u) = %.17g, exact %.17g (k_coef %g)", cases[c].what, prec, i,
+                                 j, got, want, kc);
+                }
+            /* the host solver had work to do: not every problem trivial */
+            if (cases[c].kind == 0)
+                assert_true(pivots > 0);
+            free(work);
+            mdpm_buffer_free(ctx, buf, len);
+        }
+        mdpm__tp_fini(&tp);
+        mdpm_metric_free(ctx, mt);
+        mdpm_model_free(ctx, md);
+        free(g);
+        mdpm_ctx_free(ctx);
+    }
+}
+
 /* Section of directory entry i (kinds 1..10). */
 static uint8_t *sec(uint8_t *p, int i) { return p + rd32(p + 128 + 16 * i + 8); }
 static void s_params_len(uint8_t *p, size_t l) { (void)l; wr32(p + 128 + 16 * 4 + 12, 48); }
@@ -766,7 +907,8 @@ int main(void)
         cmocka_unit_test(test_no_names_and_tiny), cmocka_unit_test(test_every_byte_corruption),
         cmocka_unit_test(test_evil_files),        cmocka_unit_test(test_strerror),
         cmocka_unit_test(test_text_readers_hostile_bytes),
-        cmocka_unit_test(test_states_vs_compiler), cmocka_unit_test(test_states_evil),
+        cmocka_unit_test(test_states_vs_compiler), cmocka_unit_test(test_states_solver_exact),
+        cmocka_unit_test(test_states_evil),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -75,152 +75,216 @@ static NOINLINE uint32_t ground_code(const uint8_t *g, uint32_t b, uint32_t lb, 
     return (uint32_t)(g[k >> (3u - lb)] >> ((k << lb) & 7u)) & mask;
 }
 
-/* The solver's integer cost between states x and y: the d* code. */
-static int32_t cost_code(const mdpm_rt_metric *m, const st_desc *s, uint32_t x, uint32_t y)
+/* The solver's integer cost for d* code number k: the stored code itself
+ * (u16/u8 files), round(d* x code_mul) (f32 files). */
+static int32_t code_at(const mdpm_rt_metric *m, const st_desc *s, uint32_t k)
 {
-    if (x == y)
-        return 0;
-    if (x > y) {
-        uint32_t t = x;
-        x = y;
-        y = t;
-    }
-    uint32_t k = mdpm_tri_index(m->n_states, x, y);
     const uint8_t *b = m->state_values;
     if (m->precision == MDPM_PREC_F32)
         return (int32_t)((mdpm_real)bits_to_float(ld32(b + 4u * k)) * s->code_mul + (mdpm_real)0.5);
     return (int32_t)(m->precision == MDPM_PREC_U16 ? ldw(b + 2u * k, 2) : b[k]);
 }
 
+/* d*(u, v) for u < v is code number tri_off(u) + v (mod 2^32). */
+static uint32_t tri_off(uint32_t n, uint32_t u) { return mdpm_tri_index(n, u, u + 1u) - u - 1u; }
+
+/* The entering cell of a pivot, as i * k2 + j, or UNSET when the basis is
+ * optimal: the most negative reduced cost cm - u_i - v_j (tested as
+ * cm - v_j < best + u_i), the first in row-major order on a tie; under
+ * Bland's rule the first negative one. */
+__attribute__((optimize("O2"))) static NOINLINE uint32_t price(const int32_t *cm, const int32_t *pot, uint32_t k1, uint32_t k2, uint32_t bland)
+{
+    const int32_t *v = pot + k1;
+    uint32_t cell = UNSET;
+    int32_t best = 0;
+    for (uint32_t i = 0; i < k1; i++, cm += k2) {
+        int32_t ui = pot[i], lim = best + ui;
+        for (uint32_t j = 0; j < k2; j++) {
+            int32_t t = cm[j] - v[j];
+            if (t < lim) {
+                lim = t;
+                best = t - ui;
+                cell = i * k2 + j;
+                if (bland)
+                    return cell;
+            }
+        }
+    }
+    return cell;
+}
+
+/* Potentials u_i + v_j = cost on every tree edge, 0 at the root, and every
+ * node's depth: walk up to a node already done, then fill the path down;
+ * each node once. */
+static NOINLINE void potentials(const uint32_t *par, const int32_t *ec, int32_t *pot, uint32_t *dep,
+                                uint32_t *stk, uint32_t nn, uint32_t root)
+{
+    uint32_t x, y, h;
+    for (x = 0; x < nn; x++)
+        dep[x] = UNSET;
+    dep[root] = 0;
+    pot[root] = 0;
+    for (x = 0; x < nn; x++) {
+        for (y = x, h = 0; dep[y] == UNSET; y = par[y])
+            stk[h++] = y;
+        while (h) {
+            y = stk[--h];
+            pot[y] = ec[y] - pot[par[y]];
+            dep[y] = dep[par[y]] + 1;
+        }
+    }
+}
+
 /*
  * The optimal transport between rows p and q as sum(flow x cost code): the
- * transportation simplex from the north-west corner.  The entering cell is
- * the one with the most negative reduced cost (Dantzig: few pivots); after
- * k1 + k2 degenerate pivots in a row, Bland's rule until flow moves again
- * (the first such cell in row-major order enters; among the cells that
- * could leave, the first in that order leaves), which cannot cycle.  The basis is a spanning tree of k1 + k2 nodes (rows 0..k1-1,
- * columns k1..k1+k2-1) kept as a list of k1 + k2 - 1 cells; potentials and
- * the tree (parent cell and depth of every node) are rebuilt from the list
- * at each pivot, and the cycle the entering cell closes is the tree path
- * between its row and its column, found by walking both ends up to their
- * common ancestor.  One side a single point (point masses included): the
- * corner plan is the only plan, no pivot.
+ * transportation simplex.  Nodes are the k1 rows (0..k1-1) and the k2
+ * columns (k1..k1+k2-1); a basis is a spanning tree, kept as every node's
+ * parent and the flow and cost of its edge to the parent (the root has
+ * none).
+ *
+ * Start, the least-cost rule: the cheapest cell of the lines still open
+ * takes as much as it can and exactly one of its lines closes (the row
+ * when it is exhausted and another row is open, else the column); the line
+ * that closes becomes a child of the other, the last line open the root.
+ * Pivots: the entering cell is the one with the most negative reduced cost
+ * (Dantzig); after k1 + k2 degenerate pivots in a row, Bland's rule until
+ * flow moves again (the first such cell in row-major order enters; among
+ * the cells that could leave, the first in that order leaves), which
+ * cannot cycle.  The cycle is the tree path between the entering cell's
+ * row and column, both ends walked up to their common ancestor by depth;
+ * the path from the end below the leaving edge up to it is re-hung below
+ * the other end, and potentials and depths are recomputed from the parents,
+ * each node once.  One side a single point (point masses included): the
+ * start is the only plan, no pivot.
  */
 static uint64_t transport(const mdpm_rt_metric *m, const st_desc *s, uint32_t p, uint32_t q)
 {
-    uint32_t K = s->k_max, *ws = (uint32_t *)((uint8_t *)m->states + FIXED_BYTES);
-    uint32_t *cr = ws, *cc = ws + 2 * K, *cf = ws + 4 * K;
-    int32_t *cost = (int32_t *)(ws + 6 * K), *pot = (int32_t *)(ws + 8 * K);
-    uint32_t *par = ws + 10 * K, *dep = ws + 12 * K, *v = ws + 14 * K;
-    int32_t *cm = (int32_t *)(ws + 16 * K); /* k1 x k2 cost codes */
-    uint32_t wo = s->w_o, wi = s->w_i, wm = s->w_m;
+    uint32_t K2 = 2u * s->k_max, *ws = (uint32_t *)((uint8_t *)m->states + FIXED_BYTES);
+    uint32_t *par = ws, *fl = ws + K2, *dep = ws + 2 * K2, *stk = ws + 3 * K2, *rem = ws + 4 * K2;
+    int32_t *ec = (int32_t *)(ws + 5 * K2), *pot = (int32_t *)(ws + 6 * K2);
+    int32_t *cm = (int32_t *)(ws + 7 * K2); /* k1 x k2 cost codes */
+    uint32_t wo = s->w_o, wi = s->w_i, wm = s->w_m, n = m->n_states, i, j, x;
     uint32_t a0 = ldw(s->rows + p * wo, wo), k1 = ldw(s->rows + (p + 1) * wo, wo) - a0;
-    uint32_t b0 = ldw(s->rows + q * wo, wo), k2 = ldw(s->rows + (q + 1) * wo, wo) - b0;
-    for (uint32_t j = 0; j < k2; j++)
-        v[j] = ldw(s->succ + (b0 + j) * wi, wi);
-    for (uint32_t i = 0; i < k1; i++) {
-        uint32_t u = ldw(s->succ + (a0 + i) * wi, wi);
-        for (uint32_t j = 0; j < k2; j++)
-            cm[i * k2 + j] = cost_code(m, s, u, v[j]);
+    uint32_t b0 = ldw(s->rows + q * wo, wo), k2 = ldw(s->rows + (q + 1) * wo, wo) - b0, nn = k1 + k2;
+    /* Cost codes: the columns' states in stk, their code offsets in dep. */
+    for (j = 0; j < k2; j++) {
+        uint32_t v = ldw(s->succ + (b0 + j) * wi, wi);
+        stk[j] = v;
+        dep[j] = tri_off(n, v);
+        rem[k1 + j] = ldw(s->mass + (b0 + j) * wm, wm);
+    }
+    for (i = 0; i < k1; i++) {
+        uint32_t u = ldw(s->succ + (a0 + i) * wi, wi), uo = tri_off(n, u);
+        rem[i] = ldw(s->mass + (a0 + i) * wm, wm);
+        for (j = 0; j < k2; j++) {
+            uint32_t v = stk[j];
+            cm[i * k2 + j] = u == v ? 0 : code_at(m, s, u < v ? uo + v : dep[j] + u);
+        }
     }
 
-    /* North-west corner: exactly k1 + k2 - 1 cells, since the sums agree. */
-    uint32_t nb = 0, i = 0, j = 0, ra = ldw(s->mass + a0 * wm, wm), rb = ldw(s->mass + b0 * wm, wm);
-    for (;;) {
-        uint32_t f = ra < rb ? ra : rb;
-        cr[nb] = i;
-        cc[nb] = k1 + j;
-        cf[nb] = f;
-        cost[nb] = cm[i * k2 + j];
-        nb++;
-        ra -= f;
-        rb -= f;
-        if (i + 1 == k1 && j + 1 == k2)
-            break;
-        if (ra == 0 && i + 1 < k1)
-            ra = ldw(s->mass + (a0 + ++i) * wm, wm);
-        else
-            rb = ldw(s->mass + (b0 + ++j) * wm, wm);
+    /* Row-minimum start; dep[x] != 0 while line x is open, rows close in
+     * order. */
+    uint32_t rows = k1, cols = k2, root = 0, r = 0;
+    for (x = 0; x < nn; x++)
+        dep[x] = 1;
+    for (uint32_t step = 1; step < nn; step++) {
+        uint32_t c = 0;
+        int32_t best = 0x7FFFFFFF;
+        while (!dep[r])
+            r++;
+        for (j = 0; j < k2; j++)
+            if (dep[k1 + j] && cm[r * k2 + j] < best) {
+                best = cm[r * k2 + j];
+                c = k1 + j;
+            }
+        uint32_t f = rem[r] < rem[c] ? rem[r] : rem[c], out = c, keep = r;
+        rem[r] -= f;
+        rem[c] -= f;
+        if ((rem[r] == 0 && rows > 1) || cols == 1) {
+            out = r;
+            keep = c;
+            rows--;
+        } else {
+            cols--;
+        }
+        dep[out] = 0;
+        par[out] = keep;
+        fl[out] = f;
+        ec[out] = best;
+        root = keep;
     }
+    par[root] = UNSET;
 
     /* Terminates: a pivot that moves flow lowers the (integer) cost, so
      * there are finitely many; a run of degenerate ones turns into Bland's
      * rule, under which no basis repeats, so every run ends. */
-    for (uint32_t degenerate = 0; k1 > 1 && k2 > 1;) {
-        /* Potentials u_i + v_j = cost on every basic cell, root row 0. */
-        for (uint32_t x = 0; x < k1 + k2; x++)
-            dep[x] = UNSET;
-        dep[0] = 0;
-        pot[0] = 0;
-        for (int changed = 1; changed;) {
-            changed = 0;
-            for (uint32_t e = 0; e < nb; e++) {
-                uint32_t a = cr[e], b = cc[e];
-                if ((dep[a] == UNSET) == (dep[b] == UNSET))
-                    continue;
-                if (dep[a] == UNSET) {
-                    a = b;
-                    b = cr[e];
-                }
-                pot[b] = cost[e] - pot[a];
-                dep[b] = dep[a] + 1;
-                par[b] = e;
-                changed = 1;
-            }
-        }
+    for (uint32_t degenerate = 0;;) {
+        /* Potentials u_i + v_j = cost on every tree edge, 0 at the root:
+         * walk up to a node already done, then fill the path down. */
+        potentials(par, ec, pot, dep, stk, nn, root);
         /* Entering cell: the most negative reduced cost, or under Bland's
-         * rule the first negative one. */
-        uint32_t r = UNSET, c = 0, bland = degenerate > k1 + k2;
-        int32_t best = 0;
-        for (i = 0; i < k1; i++)
-            for (j = 0; j < k2; j++) {
-                int32_t rc = cm[i * k2 + j] - pot[i] - pot[k1 + j];
-                if (rc < best && !(bland && r != UNSET)) {
-                    best = rc;
-                    r = i;
-                    c = k1 + j;
-                }
-            }
+         * rule the first negative one (cost - v_j < best + u_i, in
+         * row-major order). */
+        uint32_t c;
+        r = price(cm, pot, k1, k2, degenerate > nn);
         if (r == UNSET)
             break;
-        /* The cycle: the first cell from either end gives up flow, then
-         * they alternate.  Pass 0 finds the step and the leaving cell,
-         * pass 1 moves the flow. */
-        uint32_t theta = UNSET, leave = 0, lidx = UNSET;
+        c = k1 + r % k2;
+        r /= k2;
+        /* The cycle: the first edge from either end gives up flow, then
+         * they alternate.  Pass 0 finds the step and the leaving edge
+         * (below node w, on the side of r or of c), pass 1 moves the flow. */
+        uint32_t theta = UNSET, w = 0, lidx = UNSET, side = 0;
         for (int pass = 0; pass < 2; pass++) {
-            uint32_t x = r, y = c, tx = 0, ty = 0;
-            while (x != y) {
-                uint32_t e, minus;
-                if (dep[x] >= dep[y]) {
-                    e = par[x];
-                    minus = !(tx++ & 1u);
-                    x = cr[e] == x ? cc[e] : cr[e];
-                } else {
-                    e = par[y];
+            uint32_t y = r, z = c, ty = 0, tz = 0;
+            while (y != z) {
+                uint32_t e, minus, sd = dep[y] < dep[z];
+                if (!sd) {
+                    e = y;
                     minus = !(ty++ & 1u);
-                    y = cr[e] == y ? cc[e] : cr[e];
+                    y = par[y];
+                } else {
+                    e = z;
+                    minus = !(tz++ & 1u);
+                    z = par[z];
                 }
                 if (pass) {
-                    cf[e] = minus ? cf[e] - theta : cf[e] + theta;
+                    fl[e] = minus ? fl[e] - theta : fl[e] + theta;
                 } else if (minus) {
-                    uint32_t idx = cr[e] * k2 + (cc[e] - k1);
-                    if (cf[e] < theta || (cf[e] == theta && idx < lidx)) {
-                        theta = cf[e];
-                        leave = e;
+                    uint32_t pe = par[e], idx = e < k1 ? e * k2 + pe - k1 : pe * k2 + e - k1;
+                    if (fl[e] < theta || (fl[e] == theta && idx < lidx)) {
+                        theta = fl[e];
+                        w = e;
                         lidx = idx;
+                        side = sd;
                     }
                 }
             }
         }
         degenerate = theta ? 0 : degenerate + 1;
-        cr[leave] = r;
-        cc[leave] = c;
-        cf[leave] = theta;
-        cost[leave] = cm[r * k2 + (c - k1)];
+        /* Re-hang: from the entering end on w's side up to w, each node
+         * becomes the child of the one before it (the first of the other
+         * end), taking that edge's flow and cost. */
+        uint32_t y = side ? c : r, z = side ? r : c, f = theta;
+        int32_t cost = cm[r * k2 + (c - k1)];
+        for (;;) {
+            uint32_t py = par[y], fy = fl[y];
+            int32_t cy = ec[y];
+            par[y] = z;
+            fl[y] = f;
+            ec[y] = cost;
+            if (y == w)
+                break;
+            z = y;
+            y = py;
+            f = fy;
+            cost = cy;
+        }
     }
     uint64_t total = 0;
-    for (uint32_t e = 0; e < nb; e++)
-        total += (uint64_t)cf[e] * (uint32_t)cost[e];
+    for (x = 0; x < nn; x++)
+        if (x != root)
+            total += (uint64_t)fl[x] * (uint32_t)ec[x];
     return total;
 }
 
