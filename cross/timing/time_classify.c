@@ -88,6 +88,20 @@ int main(void)
             worst = t;
         sum += (uint32_t)a;
     }
+    /* The active query over every state (mdpm_rt_query: one classification
+     * and one variance per state).
+     * It can take longer than the 24-bit counter holds at 25 MHz, so it is
+     * timed on SysTick's reference clock (CLKSOURCE 0: 1 MHz on this
+     * board), calibrated by the same loop, 10^7 instructions. */
+    SYST_CSR = 1u;
+    SYST_CVR = 0;
+    t0 = ticks();
+    n = 5000000u;
+    __asm__ volatile("1: subs %0, %0, #1\n bne 1b" : "+r"(n));
+    uint32_t qcal = since(t0);
+    t0 = ticks();
+    int qx = mdpm_rt_query(&m, &d, (mdpm_real)0.1, (mdpm_real)1e-3, nhat);
+    uint32_t tquery = since(t0);
     put("calibration ticks for 2000000 instructions: ");
     put_u(cal);
     flush();
@@ -103,6 +117,13 @@ int main(void)
     put(m.states ? "states" : "pairs");
     put(" checksum ");
     put_u(sum);
+    flush();
+    put("reference-clock ticks for 10000000 instructions: ");
+    put_u(qcal);
+    put(" query ticks ");
+    put_u(tquery);
+    put(" asks ");
+    put_u((uint64_t)(uint32_t)qx);
     flush();
     return 0;
 }

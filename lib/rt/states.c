@@ -15,7 +15,7 @@
  * (u8/u16 files: the stored code itself; f32 files: round(d* x code_mul)).
  * Flows, potentials and reduced costs are then exact, so Bland's rule
  * cannot cycle and every target, float or double, takes the same pivots.
- * (2 x 2 problems need no closed form of their own: the corner plan and
+ * (2 x 2 problems need no closed form of their own: the start plan and
  * at most one pivot.)
  * Only the final scaling (k_coef * sum of flow x cost) is floating point.
  */
@@ -29,6 +29,13 @@
 #define NOINLINE __attribute__((noinline))
 #else
 #define NOINLINE
+#endif
+/* The pricing loop is most of the solver's time: GCC's -O2 code for it is
+ * 10 % fewer instructions in all for 24 bytes (docs/targets.md). */
+#if defined(__GNUC__) && !defined(__clang__)
+#define HOT __attribute__((optimize("O2")))
+#else
+#define HOT
 #endif
 #define FIXED_BYTES 128u /* the descriptor's share of MDPM_RT_STATES_WORKSPACE */
 
@@ -92,7 +99,7 @@ static uint32_t tri_off(uint32_t n, uint32_t u) { return mdpm_tri_index(n, u, u 
  * optimal: the most negative reduced cost cm - u_i - v_j (tested as
  * cm - v_j < best + u_i), the first in row-major order on a tie; under
  * Bland's rule the first negative one. */
-__attribute__((optimize("O2"))) static NOINLINE uint32_t price(const int32_t *cm, const int32_t *pot, uint32_t k1, uint32_t k2, uint32_t bland)
+HOT static NOINLINE uint32_t price(const int32_t *cm, const int32_t *pot, uint32_t k1, uint32_t k2, uint32_t bland)
 {
     const int32_t *v = pot + k1;
     uint32_t cell = UNSET;
@@ -142,10 +149,13 @@ static NOINLINE void potentials(const uint32_t *par, const int32_t *ec, int32_t 
  * parent and the flow and cost of its edge to the parent (the root has
  * none).
  *
- * Start, the least-cost rule: the cheapest cell of the lines still open
+ * Start, the row-minimum rule: the cheapest open cell of the first open row
  * takes as much as it can and exactly one of its lines closes (the row
  * when it is exhausted and another row is open, else the column); the line
  * that closes becomes a child of the other, the last line open the root.
+ * (On the 200 x 8 model of docs/targets.md: 9.2 pivots a problem, against
+ * 20.8 from the north-west corner; the least-cost and Vogel starts save
+ * pivots but cost more than they save.)
  * Pivots: the entering cell is the one with the most negative reduced cost
  * (Dantzig); after k1 + k2 degenerate pivots in a row, Bland's rule until
  * flow moves again (the first such cell in row-major order enters; among
@@ -155,7 +165,7 @@ static NOINLINE void potentials(const uint32_t *par, const int32_t *ec, int32_t 
  * the path from the end below the leaving edge up to it is re-hung below
  * the other end, and potentials and depths are recomputed from the parents,
  * each node once.  One side a single point (point masses included): the
- * start is the only plan, no pivot.
+ * start is the only plan, and pricing finds nothing to improve.
  */
 static uint64_t transport(const mdpm_rt_metric *m, const st_desc *s, uint32_t p, uint32_t q)
 {
