@@ -1,4 +1,5 @@
 #!/usr/bin/python3
+# SPDX-License-Identifier: MIT
 """learn_study.py -- the default learner measured end to end through the CLI.
 
 For each world below (built here, fixed seeds) the script writes the MDP as a

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * test_goals.c -- the goal member of the default learner (format 1.3):
  * the goal table that mdpm_learner_choose() computes and

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * test_learner.c -- the default learner (format 1.2): the learner section
  * (formats/mdpm-metric.md, "Learner section (format 1.2)" and check 11 of

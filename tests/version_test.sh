@@ -22,7 +22,7 @@ out=$("$vprint")
 check "MDPM_VERSION_MAJOR.MINOR.PATCH" "${out%% *}"
 check "MDPM_VERSION_STRING" "${out#* }"
 line=$("$mdpm" --version)
-check "mdpm --version" "$(echo "$line" | sed -n 's/^mdpm \([^ ]*\) (metric file format [0-9]*\.[0-9]*)$/\1/p')"
+check "mdpm --version" "$(echo "$line" | sed -n 's/^mdpm \([^ ]*\) (reads metric file formats .*)$/\1/p')"
 for pc in mdpm mdpm_rt; do
     f=$build/meson-private/$pc.pc
     if [ -f "$f" ]; then
@@ -43,13 +43,10 @@ copies=$(cd "$src" && git grep -l -F "\"$want\"" -- '*.c' '*.h' '*.py' '*.in' 2>
 # Every source, header, build file and script says its licence in its first
 # two lines (after a shebang).  Not yet: the files other work owned while the
 # identifiers were added (NEWS.md, 0.1.0); remove them here once they have it.
-not_yet="lib/rt/classify.c lib/rt/crc32.c lib/rt/learner.c lib/rt/metric.c lib/rt/states.c lib/rt/strerror.c
-lib/host/learner.c lib/host/learn.c tests/test_learner.c experiments/learn_study.py"
 if git -C "$src" rev-parse --git-dir >/dev/null 2>&1; then
     missing=""
     for f in $(cd "$src" && git ls-files -- '*.c' '*.h' '*.in' '*.S' '*.ld' '*.sh' '*.py' '*.ini' '*.awk' \
             'meson.build' '*/meson.build' meson_options.txt pyproject.toml scripts/test scripts/demo .ci/run); do
-        case " $(echo $not_yet) " in *" $f "*) continue ;; esac
         case $f in formats/* | docs/*) continue ;; esac
         head -n 2 "$src/$f" | grep -q 'SPDX-License-Identifier: MIT' || missing="$missing $f"
     done

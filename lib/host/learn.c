@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * learn.c -- host-side learning helpers around the runtime: reading
  * demonstration files (formats/demo.md), choosing the kernel bandwidth by

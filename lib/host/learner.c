@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * learner.c -- the compiler's choice of the default learner (docs/runtime.md,
  * "The default learner") and the learner section it appends to a metric

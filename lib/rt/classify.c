@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * classify.c -- demonstrations, kernel classification (Eqs. 5-6), the
  * Dirichlet posterior variance and the active query, in mdpm_real

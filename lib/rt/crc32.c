@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* crc32.c -- CRC-32 (IEEE 802.3), nibble-table variant: 64 bytes of
  * read-only table keep flash use tiny while staying ~4x faster than the
  * bitwise loop. */

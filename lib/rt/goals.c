@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * goals.c -- the goal member of the default learner (format 1.3): a
  * posterior over "reward 1 in state g" tasks from the file's goal table,

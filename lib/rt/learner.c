@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * learner.c -- the default learner of a metric file (format 1.2): the
  * learner section's table, hop distances and the two members' kernel

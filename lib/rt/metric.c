@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * metric.c -- the one reader of the metric file format (formats/mdpm-metric.md).
  *

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * states.c -- the states store (formats/mdpm-metric.md, "States store"):
  * validate its sections once, then derive any D entry on demand,

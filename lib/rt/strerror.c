@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* strerror.c -- error texts: one array of NUL-separated sentences, walked by
  * index, keeps them in .rodata without a table of pointers. */
 #include "mdpm/mdpm_rt.h"
