@@ -161,6 +161,16 @@ static uint32_t *ref_hops(const mdpm_model *md, uint32_t *H_out)
 }
 
 /* A learner built by hand: rows given, hop codes from a full n x n matrix. */
+/* mdpm_learner_pick for the kernels' tests: the goal member, which a
+ * file with a goal table may also choose (test_goals.c tests it), is
+ * released again, so that why describes the kernel and owns nothing. */
+static int pick_kernel(mdpm_ctx *ctx, const mdpm_rt_metric *m, mdpm_rt_demo *d, mdpm_learner_why *why)
+{
+    int rc = mdpm_learner_pick(ctx, m, d, why);
+    mdpm_learner_why_free(ctx, why);
+    return rc;
+}
+
 static void hand_learner(mdpm_learner *l, uint32_t n, const uint32_t *full, uint32_t H, uint32_t rows,
                          const mdpm_learner_row *rw, uint32_t prior, double alpha)
 {
@@ -1985,7 +1995,7 @@ static void test_pick_decided(void **state)
         uint32_t len = d.len, total = d.total;
         mdpm_learner_why why;
         memset(&why, 0xA5, sizeof why);
-        assert_int_equal(mdpm_learner_pick(f.t.ctx, &v, &d, &why), 0);
+        assert_int_equal(pick_kernel(f.t.ctx, &v, &d, &why), 0);
         if (why.l.member != cases[c].member || why.l.sigma != (mdpm_real)cases[c].sigma)
             fail_msg("%s: member %u sigma %g, want %u sigma %g", cases[c].what, why.l.member, (double)why.l.sigma,
                      cases[c].member, cases[c].sigma);
@@ -2011,7 +2021,7 @@ static void test_pick_decided(void **state)
         mdpm_rt_demo d;
         pk_demo(&f.tv.v, &d, st, 16, pkA_x, pkA_a, 6);
         mdpm_learner_why why;
-        assert_int_equal(mdpm_learner_pick(f.t.ctx, &f.tv.v, &d, &why), MDPM_ERR_NO_LEARNER);
+        assert_int_equal(pick_kernel(f.t.ctx, &f.tv.v, &d, &why), MDPM_ERR_NO_LEARNER);
     }
     pk_free(&f);
 }
@@ -2035,7 +2045,7 @@ static void pk_challenge(pkfile *f, const mdpm_rt_metric *v, const char *what, c
     CHECK_CLOSE(via_p, ref_p, 1e-12, 0);
     mdpm_learner_why why;
     memset(&why, 0xA5, sizeof why);
-    assert_int_equal(mdpm_learner_pick(f->t.ctx, v, &d, &why), 0);
+    assert_int_equal(pick_kernel(f->t.ctx, v, &d, &why), 0);
     if (why.l.member != want_member || why.l.sigma != (mdpm_real)want_sigma)
         fail_msg("%s: member %u sigma %g, want %u sigma %g (loo hops %.17g pairs %.17g, ours %.17g %.17g)", what,
                  why.l.member, (double)why.l.sigma, want_member, want_sigma, why.loo_hops, why.loo_pairs, ref_h,
@@ -2090,7 +2100,7 @@ static void test_pick_undecided(void **state)
         mdpm_rt_demo d;
         pk_demo(&v, &d, st, 16, pkB_x, pkB_a, 8);
         mdpm_learner_why why;
-        assert_int_equal(mdpm_learner_pick(f.t.ctx, &v, &d, &why), 0);
+        assert_int_equal(pick_kernel(f.t.ctx, &v, &d, &why), 0);
         assert_int_equal(why.undecided, 0);
         assert_int_equal(why.challenged, 0);
         assert_int_equal(why.l.member, MDPM_MEMBER_HOPS); /* the file's, though pairs would win */
@@ -2104,7 +2114,7 @@ static void test_pick_undecided(void **state)
         mdpm_rt_demo d;
         pk_demo(&v, &d, st, 16, pkA_x, pkA_a, 6);
         mdpm_learner_why why;
-        assert_int_equal(mdpm_learner_pick(f.t.ctx, &v, &d, &why), 0);
+        assert_int_equal(pick_kernel(f.t.ctx, &v, &d, &why), 0);
         assert_int_equal(why.undecided, 0);
         assert_int_equal(why.challenged, 0);
         assert_int_equal(why.l.member, MDPM_MEMBER_PAIRS);
@@ -2141,7 +2151,7 @@ static void test_pick_tie(void **state)
             mdpm_rt_demo d;
             pk_demo(&v, &d, st, 8, k ? x3 : x2, k ? a3 : a2, k ? 3 : 2);
             mdpm_learner_why why;
-            assert_int_equal(mdpm_learner_pick(f.t.ctx, &v, &d, &why), 0);
+            assert_int_equal(pick_kernel(f.t.ctx, &v, &d, &why), 0);
             assert_int_equal(why.challenged, 1);
             assert_int_equal(why.states, k ? 3 : 2);
             double want = k ? 7.0 / 6 : 0.5;
@@ -2178,7 +2188,7 @@ static void test_pick_one_state(void **state)
         uint32_t len = d.len, total = d.total;
         mdpm_learner_why why;
         memset(&why, 0xA5, sizeof why);
-        assert_int_equal(mdpm_learner_pick(f.t.ctx, &v, &d, &why), 0);
+        assert_int_equal(pick_kernel(f.t.ctx, &v, &d, &why), 0);
         assert_int_equal(why.states, n ? 1 : 0);
         assert_int_equal(why.undecided, 1);
         assert_int_equal(why.challenged, 0);
@@ -2248,7 +2258,7 @@ static void test_choose_undecided(void **state)
         loo_ours(NULL, NULL, &v, snap, dl, MDPM_MEMBER_HOPS, sh, al, &vh);
         loo_ours(NULL, NULL, &v, snap, dl, MDPM_MEMBER_PAIRS, sp, al, &vp);
         mdpm_learner_why why;
-        assert_int_equal(mdpm_learner_pick(ctx, &v, &d, &why), 0);
+        assert_int_equal(pick_kernel(ctx, &v, &d, &why), 0);
         assert_int_equal(why.states, want_states[c % 4]);
         assert_int_equal(why.undecided, 1);
         assert_int_equal(why.challenged, 1);
@@ -2415,7 +2425,7 @@ static void ld_demo(const mdpm_rt_metric *v, mdpm_rt_demo *d, mdpm_rt_sample *st
 /* The file's default learner for d, as `mdpm classify` gets it. */
 static void ld_why(ldfile *f, mdpm_rt_demo *d, mdpm_learner_why *why)
 {
-    assert_int_equal(mdpm_learner_pick(f->t.ctx, &f->v, d, why), 0);
+    assert_int_equal(pick_kernel(f->t.ctx, &f->v, d, why), 0);
     assert_int_equal(why->l.member, MDPM_MEMBER_HOPS);
     assert_int_equal(why->l.prior, MDPM_PRIOR_LABELS);
     assert_true(why->l.sigma == LD_SH);

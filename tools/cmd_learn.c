@@ -633,9 +633,9 @@ int cmd_query(int argc, char **argv)
         }
         free(xs);
         free(sc);
-        if (la.from_file)
-            mdpm_learner_why_free(ctx, &la.why);
     }
+    if (la.from_file)
+        mdpm_learner_why_free(ctx, &la.why);
     learn_close(ctx, &d, buf, len);
     return status;
 }
