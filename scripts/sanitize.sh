@@ -46,15 +46,16 @@ if [ -z "${SANITIZE_SKIP_ASAN:-}" ]; then
     # ASan), 'python' (the interpreter would need the ASan runtime preloaded)
     # and 'mpi' (mpiexec launches; the library's partitioned compile runs
     # here as 'part'), unless tests are named on the command line.  A failure here does not stop the
-    # valgrind half; both are reported.  'bench-models' runs on three
-    # smaller models here: instrumented, 100x10 and 200x10 would take most
-    # of CI's time, and they run uninstrumented in the suite itself.
+    # valgrind half; both are reported.  'bench-models' runs on two
+    # small models here: instrumented, 100x10, 200x10 and the 400-state
+    # grid would take most of CI's time, and they run uninstrumented in the
+    # suite itself.
     if [ $# -eq 0 ]; then
         # shellcheck disable=SC2046 # test names are single words
         set -- $(meson test -C build-asan --list 2>/dev/null | sed -n 's|^.* / ||p' |
             grep -vxE 'consumer|pip|cross|size|text|python|mpi')
     fi
-    MDPM_TEST_MODELS=random-30x5,clusters-72x5,grid-400x4 \
+    MDPM_TEST_MODELS=random-30x5,clusters-72x5 \
         meson test -C build-asan --print-errorlogs --timeout-multiplier 3 "$@" || asan_failed=1
     unset ASAN_OPTIONS UBSAN_OPTIONS
 fi
