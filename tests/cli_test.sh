@@ -85,6 +85,15 @@ for c in "" compile $(echo "$cmds" | grep -vx compile); do
 done
 
 # --- claims that must be true (issue 24)
+# one rule for gamma: demo, like solve, labels at the model's discount; a
+# model without rewards is solved for a drawn reward, and stderr says so
+printf 'states: 3\nactions: 2\ndiscount: 0.5\nT: * uniform\n' >"$T/norew.mdp"
+for c in demo solve; do
+    if [ $c = demo ]; then expect 0 "$c of a model without rewards" "$MDPM" demo "$T/norew.mdp" --count 2
+    else expect 0 "$c of a model without rewards" "$MDPM" solve "$T/norew.mdp"; fi
+    grep -q "gamma 0.5 (the model's discount)" "$T/err" && grep -q "has no rewards (every R is 0): solving for a drawn reward" "$T/err" \
+        && ok "$c: the model's discount, the drawn reward said" || bad "$c: the model's discount, the drawn reward said ($(cat "$T/err"))"
+done
 # --version: the formats it reads and writes (formats/mdpm-metric.md)
 "$MDPM" --version >"$T/out" 2>&1
 grep -qx "mdpm [0-9.]* (reads metric file formats 1.0-1.3; writes 1.3 with the default learner, compile's default (1.2 for models of more than 1024 states: no goal table); without one 1.1 for a states store or --solver pi, else 1.0)" "$T/out" \

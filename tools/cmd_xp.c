@@ -47,7 +47,9 @@ static const char demo_help[] =
     "                 [--ignore-observations] [--json]\n"
     "\n"
     "Print a demonstration (formats/demo.md) sampled from MODEL's optimal policy\n"
-    "(value iteration at gamma 0.95): states uniformly without replacement,\n"
+    "(value iteration at gamma = the model's discount: line, else 0.95, as solve\n"
+    "and score; a model without rewards is solved for a drawn reward, and stderr\n"
+    "says so): states uniformly without replacement,\n"
     "labelled with an optimal action (uniform among ties) or, with --eta E > 0, by\n"
     "the Boltzmann rule of Eq. (2), P(a|x) ~ exp(E (Q(x,a) - max_b Q(x,b))).\n"
     "\n"
@@ -175,6 +177,10 @@ static int load_truth(const char *cmd, mdpm_ctx *ctx, const char *path, const md
         memcpy(rp, (*mdl)->r, N * sizeof *rp);
     } else {
         uint64_t s = seed;
+        if (!has && reward < 0) /* say so: the answers are of an invented task */
+            fprintf(stderr, "mdpm %s: %s has no rewards (every R is 0): solving for a drawn reward "
+                    "(--reward uniform, seed %llu); give --reward to choose the kind\n", cmd, cli_esc(path),
+                    (unsigned long long)seed);
         xp_reward_draw(reward < 0 ? XP_REWARD_UNIFORM : reward, n, &s, r);
         xp_reward_pairs(n, m, r, rp);
     }
@@ -308,9 +314,9 @@ static int cmd_solve_demo(int demo, int argc, char **argv)
     memset(&x, 0, sizeof x);
     double *Q = NULL, *V = NULL;
     uint8_t *opt_set = NULL;
-    /* demo labels with the harness's fixed gamma: its demonstrations are
-     * those of docs/experiments.md, whatever the model's discount */
-    int rc = load_truth(cmd, ctx, path, &po, reward, seed, gamma, gamma_given, !demo, tol, tie, layout, &gamma, &mdl, &x,
+    /* one rule for gamma in solve, demo, score and compile: --gamma, else
+     * the model's discount: line, else 0.95 (issue 24) */
+    int rc = load_truth(cmd, ctx, path, &po, reward, seed, gamma, gamma_given, 1, tol, tie, layout, &gamma, &mdl, &x,
                         &Q, &V, &opt_set);
     if (!rc) {
         uint32_t n = mdl->n_states, m = mdl->n_actions;
