@@ -85,6 +85,10 @@ for c in "" compile $(echo "$cmds" | grep -vx compile); do
 done
 
 # --- claims that must be true (issue 24)
+# solve --layout: '*' at the absorbing goal (every action optimal), an arrow elsewhere
+expect 0 "solve --layout" "$MDPM" solve "$EX/grid.mdp" --layout 4x4
+[ "$(tail -n 1 "$T/out" | awk '{ print $4 }')" = "*" ] && [ "$(grep -o '\*' "$T/out" | wc -l)" -eq 1 ] \
+    && ok "solve --layout: '*' only at the goal" || bad "solve --layout: '*' only at the goal ($(cat "$T/out"))"
 # one rule for gamma: demo, like solve, labels at the model's discount; a
 # model without rewards is solved for a drawn reward, and stderr says so
 printf 'states: 3\nactions: 2\ndiscount: 0.5\nT: * uniform\n' >"$T/norew.mdp"
@@ -512,7 +516,7 @@ expect 2 "solve --layout 5x5 on 16 states" "$MDPM" solve "$EX/grid.mdp" --layout
 grep -q "solved" "$T/err" && bad "solve --layout counts checked before the solve" || ok "solve --layout counts checked before the solve"
 expect 0 "score --layout" "$MDPM" score "$EX/grid.mdp" "$T/pol" --layout 4x4
 expect 0 "solve --layout" "$MDPM" solve "$EX/grid.mdp" --layout 4x4
-[ "$(sed -n 4p "$T/out")" = " $(printf '\342\206\222')  $(printf '\342\206\222')  $(printf '\342\206\222')  $(printf '\342\206\221') " ] && ok "solve --layout: the last row goes right to the goal" || bad "solve --layout: the last row goes right to the goal"
+[ "$(sed -n 4p "$T/out")" = " $(printf '\342\206\222')  $(printf '\342\206\222')  $(printf '\342\206\222')  * " ] && ok "solve --layout: the last row goes right to the goal" || bad "solve --layout: the last row goes right to the goal"
 expect 2 "classify --sigma 0" "$MDPM" classify "$T/fig1.mdpm" "$T/fig1.demo" --sigma 0
 expect 2 "classify without DEMO" "$MDPM" classify "$T/fig1.mdpm"
 expect 1 "classify a corrupt metric" "$MDPM" classify "$T/flip.mdpm" "$T/fig1.demo"

@@ -321,7 +321,7 @@ int cmd_score(int argc, char **argv)
                 for (uint32_t b = 0; b < m; b++)
                     hits[b] += o[b];
             }
-            best[s] = (int32_t)xp_greedy(m, Q + (size_t)s * m);
+            best[s] = k == m && m > 1 ? LAYOUT_ALL : (int32_t)xp_greedy(m, Q + (size_t)s * m);
         }
         for (uint32_t b = 1; b < m; b++)
             if (hits[b] > hits[top_a])
@@ -366,7 +366,7 @@ int cmd_score(int argc, char **argv)
             printf("\npolicy (%u of %u state%s optimal)\n", ok, n, cli_s(n));
             layout_text(stdout, &lp, cols, rows);
             layout_policy lo = {n, m, (const char *const *)mdl->action_names, best, NULL, NULL};
-            printf("\noptimal (one optimal action per state)\n");
+            printf("\noptimal (one optimal action per state; * where every action is)\n");
             layout_text(stdout, &lo, cols, rows);
             if (svg && layout_svg(ctx, "score", svg, &lp, cols, rows))
                 status = EXIT_FAIL;

@@ -28,7 +28,7 @@ static const char solve_help[] =
     "  --tie T        actions within T of the best are optimal (default 1e-7)\n"
     "  --layout CxR   instead, the greedy policy as C columns x R rows of arrows\n"
     "                 (as 'mdpm classify --layout'; C x R = the number of states,\n"
-    "                 checked before the solve)\n"
+    "                 checked before the solve; '*' where every action is optimal)\n"
     "  --reward KIND  ignore the model's rewards and draw one with --seed: uniform\n"
     "                 (r(x) ~ U[0,1)), goal (r = 1 at one state) or sparse (n/10\n"
     "                 states U[0,1)); the default when the model has no reward\n"
@@ -324,8 +324,12 @@ static int cmd_solve_demo(int demo, int argc, char **argv)
             uint32_t cols, rows;
             layout_parse(cmd, layout, n, &cols, &rows);
             int32_t *best = malloc((n ? n : 1) * sizeof *best);
-            for (uint32_t st = 0; best && st < n; st++)
-                best[st] = (int32_t)xp_greedy(m, Q + (size_t)st * m);
+            for (uint32_t st = 0; best && st < n; st++) {
+                uint32_t all = 1;
+                for (uint32_t b = 0; b < m; b++)
+                    all &= opt_set[(size_t)st * m + b] != 0;
+                best[st] = all && m > 1 ? LAYOUT_ALL : (int32_t)xp_greedy(m, Q + (size_t)st * m);
+            }
             layout_policy lp = {n, m, (const char *const *)mdl->action_names, best, NULL, NULL};
             if (!best || layout_text(stdout, &lp, cols, rows))
                 rc = EXIT_FAIL;

@@ -100,7 +100,12 @@ int layout_glyphs(const layout_policy *p, char (*g)[8])
     return shared;
 }
 
-static const char *glyph(char (*g)[8], int32_t action) { return action < 0 ? "?" : g[action]; }
+/* -1: a tie ('?'); LAYOUT_ALL: every action is right there ('*', e.g. an
+ * absorbing goal in solve's optimal policy) */
+static const char *glyph(char (*g)[8], int32_t action)
+{
+    return action == LAYOUT_ALL ? "*" : action < 0 ? "?" : g[action];
+}
 
 int layout_text(FILE *f, const layout_policy *p, uint32_t cols, uint32_t rows)
 {

@@ -14,6 +14,10 @@
  * tie ('?'); marked[x] (may be NULL) flags a demonstrated state; top[x]
  * (may be NULL: 1) the top posterior probability, which shades SVG cells.
  * action_names[a] may be NULL: the action's index is drawn. */
+/* layout_policy.action: an action, -1 for a tie ('?'), LAYOUT_ALL where
+ * every action is optimal ('*') */
+#define LAYOUT_ALL (-2)
+
 typedef struct layout_policy {
     uint32_t n_states, n_actions;
     const char *const *action_names;
