@@ -10,6 +10,8 @@ if [ "${1:-build}" = test ]; then
     # the Python package as pip and build make it (tests/pip_test.sh; patchelf
     # is what meson-python asks python3 -m build for)
     want="$want python3-venv python3-pip python3-mesonpy python3-build patchelf"
+    # the manual pages' test renders them (tests/man_test.sh)
+    want="$want groff-base bsdextrautils"
     # mdpm-mpi and its test (docs/distributed.md); MPICH runs as root
     # without flags, which CI needs
     want="$want mpich libmpich-dev"

@@ -56,6 +56,11 @@ test('bench-models', executable('test_bench_models', files('test_bench_models.c'
 sh = find_program('sh')
 test('cli', sh, args : [files('cli_test.sh')], env : test_env, timeout : 300, is_parallel : false)
 test('score', sh, args : [files('score_test.sh')], env : test_env, timeout : 300, is_parallel : false)
+# the manual pages and the bash completion generated from the help texts
+if is_variable('mdpm_man')
+  test('man', sh, args : [files('man_test.sh'), mdpm_exe, meson.project_build_root() / 'tools' / 'man'],
+    depends : mdpm_man, timeout : 120)
+endif
 # every hostile byte in every input of every command: nothing raw on a terminal
 test('text', find_program('python3'), args : [files('text_test.py')], env : test_env, timeout : 900)
 

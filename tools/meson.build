@@ -10,3 +10,7 @@ mdpm_exe = executable('mdpm', files('mdpm.c', 'cli.c', 'cmd_compile.c', 'cmd_met
 test('xp-table1-quick', find_program('sh'),
   args : [files('../experiments/check_table1.sh'), mdpm_exe],
   suite : 'experiments', timeout : 120, is_parallel : false)
+
+
+# The manual pages and the bash completion (tools/man/).
+subdir('man')
