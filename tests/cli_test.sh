@@ -144,7 +144,7 @@ if [ -x "$MPI_BIN" ]; then
     [ $st -eq 2 ] && [ "$(head -n 1 "$T/err")" = "mdpm-mpi compile: -o $T/no/x.mdpm: directory $T/no: does not exist" ] && [ ! -e "$T/no" ] \
         && ok "mdpm-mpi compile -o into a missing directory: exit 2 before any work" || bad "mdpm-mpi compile -o into a missing directory: exit 2 before any work (exit $st)"
 else
-    ok "(mdpm-mpi not built: its --help is not tested)"
+    echo "skip (mdpm-mpi not built: its --help is not tested)"
 fi
 
 # --- fig1 by hand: d*(s1,s2) = 1 - gamma, the rest 1
@@ -571,6 +571,8 @@ C
     # the runtime's real type (mdpm_rt.h: the open function's symbol names it)
     rtdef=
     nm "$rtlib" 2>/dev/null | grep -q "T mdpm_rt_open_f64" && rtdef=-DMDPM_RT_DOUBLE=1
+    # an instrumented runtime (scripts/sanitize.sh) links only with its sanitizers
+    nm "$rtlib" 2>/dev/null | grep -q "__asan_" && rtdef="$rtdef -fsanitize=address,undefined"
     if "$CC" -std=c99 -Wall -Wextra -pedantic -Werror $rtdef -I"$T" -I"$EX/../include" \
             -o "$T/tu/two" "$T/tu/a.c" "$T/tu/b.c" "$rtlib" >"$T/err" 2>&1 && "$T/tu/two"; then
         ok "export-c header: two translation units compile (-Wall -Werror), link and open"
@@ -578,7 +580,7 @@ C
         bad "export-c header: two translation units compile (-Wall -Werror), link and open"
     fi
 else
-    ok "(no C compiler or no libmdpm_rt.a: the two-translation-unit test is skipped)"
+    echo "skip (no C compiler or no libmdpm_rt.a: the two-translation-unit test did not run)"
 fi
 
 # plurals: one state, one action, one iteration
@@ -642,7 +644,7 @@ if [ $st -eq 130 ]; then
     eval "\"\$MDPM\" $line" >/dev/null 2>"$T/err"
     cmp -s "$T/ci_whole.mdpm" "$T/ci.mdpm" && ok "the printed command continues it bit-identically" || bad "the printed command continues it bit-identically"
 else
-    ok "(compile finished before the interrupt: hint not tested)"
+    echo "skip (compile finished before the interrupt: hint not tested)"
 fi
 
 # --- checkpoints: kill -9 mid-compile, resume, get the very same bytes
@@ -658,7 +660,7 @@ done
 sleep 0.3
 kill -9 $pid 2>/dev/null
 wait $pid 2>/dev/null
-[ -e "$T/ck_res.mdpm" ] && ok "(compile finished before the kill: resume test is weaker)"
+[ -e "$T/ck_res.mdpm" ] && echo "note (compile finished before the kill: the resume test is weaker)"
 [ -s "$T/ck.state" ] && ok "checkpoint written before the kill" || bad "checkpoint written before the kill"
 expect 0 "compile --resume" "$MDPM" compile "$T/ck.mdp" -o "$T/ck_res.mdpm" --quiet --checkpoint "$T/ck.state" --resume
 cmp -s "$T/ck_whole.mdpm" "$T/ck_res.mdpm" && ok "resumed file is bit-identical" || bad "resumed file is bit-identical"
@@ -677,7 +679,7 @@ while [ $i -lt 300 ] && [ ! -s "$T/chain.state" ]; do
 done
 kill -9 $pid 2>/dev/null
 wait $pid 2>/dev/null
-[ -e "$T/chain_res.mdpm" ] && ok "(pi compile finished before the kill: resume test is weaker)"
+[ -e "$T/chain_res.mdpm" ] && echo "note (pi compile finished before the kill: the resume test is weaker)"
 [ -s "$T/chain.state" ] && ok "pi: checkpoint written before the kill" || bad "pi: checkpoint written before the kill"
 expect 0 "compile --solver pi --resume" "$MDPM" compile "$T/chain.mdp" -o "$T/chain_res.mdpm" --solver pi \
     --gamma 0.9 --checkpoint "$T/chain.state" --resume
