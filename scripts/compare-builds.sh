@@ -13,6 +13,8 @@
 # old build's --threads 1 file, and so is `mdpm dump --pairs` of it.  The
 # metric file holds f32 values: a change below that resolution shows only
 # in the counts `mdpm inspect` prints, which are compared too.
+# MDPM_COMPARE_ARGS: more options for every compile, say "--solver pi" or
+# "--store states" (word-split).
 # Exit 0 when everything is identical, 1 otherwise.
 set -eu
 [ $# -ge 2 ] || {
@@ -31,6 +33,7 @@ for b in "$old" "$new"; do
     }
 done
 O=$old/tools/mdpm
+X=${MDPM_COMPARE_ARGS:-}
 if [ $# -eq 0 ]; then
     "$O" gen random --states 30 --actions 5 --branch 0.2:0.4 --seed 1 -o "$T/random-30x5.mdp"
     "$O" gen random --states 50 --actions 10 --branch 0.2:0.4 --seed 2 -o "$T/random-50x10.mdp"
@@ -52,13 +55,15 @@ same() { # what, file1, file2
 for m in "$@"; do
     name=$(basename "$m" .mdp)
     echo "$name:"
-    "$O" compile "$m" -o "$T/ref.mdpm" --quiet --threads 1
+    # shellcheck disable=SC2086 # X: options, word-split on purpose
+    "$O" compile "$m" -o "$T/ref.mdpm" --quiet --threads 1 $X
     "$O" dump "$T/ref.mdpm" --pairs >"$T/ref.pairs"
     "$O" inspect "$T/ref.mdpm" | grep -v '^file' >"$T/ref.info" || true
     for b in old new; do
         eval "M=\$$b/tools/mdpm"
         for t in 1 2; do
-            "$M" compile "$m" -o "$T/$b$t.mdpm" --quiet --threads $t
+            # shellcheck disable=SC2086
+            "$M" compile "$m" -o "$T/$b$t.mdpm" --quiet --threads $t $X
             same "$b build, --threads $t, metric file" "$T/ref.mdpm" "$T/$b$t.mdpm"
         done
         "$M" dump "$T/${b}1.mdpm" --pairs >"$T/$b.pairs"
@@ -67,7 +72,8 @@ for m in "$@"; do
         same "$b build, inspect" "$T/ref.info" "$T/$b.info"
         # killed after its first checkpoint, then resumed
         rm -f "$T/ck" "$T/res.mdpm"
-        "$M" compile "$m" -o "$T/res.mdpm" --quiet --checkpoint "$T/ck" --checkpoint-every 2 &
+        # shellcheck disable=SC2086
+        "$M" compile "$m" -o "$T/res.mdpm" --quiet --checkpoint "$T/ck" --checkpoint-every 2 $X &
         pid=$!
         i=0
         while [ $i -lt 600 ] && [ ! -s "$T/ck" ] && kill -0 $pid 2>/dev/null; do
@@ -78,7 +84,8 @@ for m in "$@"; do
         wait $pid 2>/dev/null || true
         how="resumed"
         [ -e "$T/res.mdpm" ] && how="finished before the kill"
-        "$M" compile "$m" -o "$T/res.mdpm" --quiet --checkpoint "$T/ck" --checkpoint-every 2 --resume
+        # shellcheck disable=SC2086
+        "$M" compile "$m" -o "$T/res.mdpm" --quiet --checkpoint "$T/ck" --checkpoint-every 2 --resume $X
         same "$b build, killed and resumed ($how)" "$T/ref.mdpm" "$T/res.mdpm"
     done
 done

@@ -1,25 +1,40 @@
 /* SPDX-License-Identifier: MIT */
 /*
- * compile.c -- the metric compiler: the fixed point of F (docs/metric.md).
+ * compile.c -- the compiler's front door: mdpm_compile(), mdpm_compile_part()
+ * (docs/metric.md: the fixed point of F).
  *
- * Two solvers for the Kantorovich terms, selected by opts.solver:
- * - reference: a fresh GLPK simplex solve for every LP in every iteration,
- *   except the cases whose answer is known without an LP (identical
- *   distributions: 0; two point masses: d(u,v)) and gamma = 0, where the
- *   term is multiplied by zero.  The ground truth.
- * - fast (default): transport only p - q (exact when d0 is a metric), closed
- *   forms prepared once (two point masses, one side a single point, two
- *   points each side), and otherwise the exact transportation simplex of
- *   transport.c warm-started from the LP's basis of the previous iteration;
- *   GLPK as the fallback.  In iterations, bounds and per-state-pair anchors
- *   skip what cannot decide a Hausdorff max-min.  Threads split the work.
- * docs/performance.md measures both.
- *
- * This file holds the options, the set-up, the iteration driver and the
- * result; the rest of the compiler is in the files compile_int.h lists.
+ * The options are resolved here once (the ground weight, the threshold, the
+ * thread count, the limits, a part's rows), the problem is set up once (the
+ * distributions, whether d0 is a metric, the pool and the reporter), the
+ * result is made and its common fields filled here; the fixed point itself
+ * is computed by the solver's wing, found in the table below (solver.h):
+ * value iteration (vi.c, compile_int.h) for reference and fast, policy
+ * iteration (pi.c, pi_int.h) for pi.
  */
-#include "compile_int.h"
-#include "pi.h" /* --solver pi: a strategy of its own (pi.c) */
+#include <math.h>
+#include <string.h>
+
+#include "solver.h"
+
+/* The solvers (solver.h: a wing's run and what the front door must know of
+ * it).  A new solver is a wing and a row here. */
+static const mdpm_solver_row solvers[] = {
+    /* id, name, title, run, parts, reduce, max_actions, max_support, par_lps, par_min */
+    {MDPM_SOLVER_REFERENCE, "reference", "reference", mdpm__vi_run, 1, 0, 0, 0, 1, POOL_TINY},
+    {MDPM_SOLVER_FAST, "fast", "fast", mdpm__vi_run, 1, 1, 0, 0, 1, POOL_TINY},
+    /* policy iteration solves whole-model systems: no rows of its own; a
+     * pick (an entry a*na + b) is 16 bits, a coupling's cells fit arrays of
+     * 2 * 256 on the stack (pi_rows.c) */
+    {MDPM_SOLVER_PI, "pi", "policy-iteration", mdpm__pi_run, 0, 1, 255, 256, 0, PI_PAR_MIN},
+};
+
+static const mdpm_solver_row *solver_of(int id)
+{
+    for (size_t k = 0; k < sizeof solvers / sizeof solvers[0]; k++)
+        if (solvers[k].id == id)
+            return &solvers[k];
+    return NULL;
+}
 
 void mdpm_compile_opts_default(mdpm_compile_opts *o)
 {
@@ -74,8 +89,7 @@ int mdpm_compile_opts_check(mdpm_ctx *ctx, const mdpm_compile_opts *o)
         mdpm__diag(ctx, "", 0, 0, "ground kind 'file' needs a ground matrix");
         return MDPM_ERR_INVAL;
     }
-    if (o->solver != MDPM_SOLVER_REFERENCE && o->solver != MDPM_SOLVER_FAST &&
-        o->solver != MDPM_SOLVER_PI) {
+    if (!solver_of(o->solver)) {
         mdpm__diag(ctx, "", 0, 0, "unknown solver %d", o->solver);
         return MDPM_ERR_INVAL;
     }
@@ -96,27 +110,37 @@ void mdpm_metric_free(mdpm_ctx *ctx, mdpm_metric *mt)
         metric_release(ctx, mt);
 }
 
-/* A part's rows of dn (upper triangle) into the state triangle t, the
- * driver's sync, and every row back into dn (both triangles); change and
- * the sample counts become the maxima and sums over all parts. */
-static int part_sync(compiler *c, double *t, double *dn, uint32_t it, double *change, uint64_t *kept,
-                     uint64_t *seen)
+/*
+ * Is d0 a metric (the triangle inequality, to 1e-12)?  Then the
+ * Kantorovich LPs need transport only p - q (Kantorovich-Rubinstein), as
+ * the fast and the pi solvers do.  The computed grounds are metrics by
+ * construction: 0/1, and hop counts in the undirected support graph over
+ * the largest of them, with 1 (at least every finite one) between states
+ * that no path joins; their test never failed, and is not run.  A matrix
+ * given (a ground file, or opts.ground_matrix through the API) is tested
+ * over every ordered triple of its n*n entries.
+ */
+static int ground_is_metric(const mdpm_compile_opts *o, uint32_t n)
 {
-    uint32_t n = c->n;
-    mdpm_part_sync s = {it, t, c->sp0, c->nsp, *change, {*kept, *seen}};
-    size_t k = c->sp0;
-    for (uint32_t x = c->x0; x < c->x1; x++)
-        for (uint32_t y = x + 1; y < n; y++)
-            t[k++] = dn[(size_t)x * n + y];
-    if (c->part->sync(c->part->ud, &s))
-        return MDPM_ERR_INTERRUPTED;
-    k = 0;
+    if (o->ground != MDPM_GROUND_FILE)
+        return 1;
+    const double *d0 = o->ground_matrix;
     for (uint32_t x = 0; x < n; x++)
-        for (uint32_t y = x + 1; y < n; y++, k++)
-            dn[(size_t)x * n + y] = dn[(size_t)y * n + x] = t[k];
-    *change = s.change;
-    *kept = s.sums[0], *seen = s.sums[1];
-    return MDPM_OK;
+        for (uint32_t y = 0; y < n; y++)
+            for (uint32_t z = 0; z < n; z++)
+                if (d0[(size_t)x * n + y] > d0[(size_t)x * n + z] + d0[(size_t)z * n + y] + 1e-12)
+                    return 0;
+    return 1;
+}
+
+int mdpm__problem_ground(const mdpm_problem *pb, double *d0)
+{
+    const mdpm_compile_opts *o = pb->o;
+    if (o->ground == MDPM_GROUND_FILE) {
+        memcpy(d0, o->ground_matrix, (size_t)pb->n * pb->n * sizeof(double));
+        return MDPM_OK;
+    }
+    return mdpm_ground_compute(pb->ctx, pb->m, o->ground, d0);
 }
 
 /* The compile of state rows [part->x0, part->x1), or of all of them
@@ -133,263 +157,115 @@ static int compile_rows(mdpm_ctx *ctx, const mdpm_model *m, const mdpm_compile_o
     int rc = mdpm_compile_opts_check(ctx, o);
     if (rc)
         return rc;
-    if (o->solver == MDPM_SOLVER_PI && part) {
-        /* policy iteration solves whole-model systems: no rows of its own */
-        mdpm__diag(ctx, "", 0, 0, "the policy-iteration solver compiles whole models only, not parts");
+    const mdpm_solver_row *sv = solver_of(o->solver);
+    if (part && !sv->parts) {
+        mdpm__diag(ctx, "", 0, 0, "the %s solver compiles whole models only, not parts", sv->title);
         return MDPM_ERR_INVAL;
     }
-    if (o->solver == MDPM_SOLVER_PI)
-        return mdpm__compile_pi(ctx, m, o, out); /* pi.c */
 
-    compiler c;
-    memset(&c, 0, sizeof c);
-    c.ctx = ctx;
-    c.m = m;
-    c.o = o;
-    c.n = m->n_states;
-    c.na = m->n_actions;
-    c.gamma = o->gamma;
-    c.cg = ground_weight_of(o);
-    c.cr = o->reward_weight;
-    c.fast = o->solver == MDPM_SOLVER_FAST;
-    c.threads = o->threads ? o->threads : mdpm__default_threads();
-#if !MDPM_HAVE_THREADS
-    c.threads = 1;
-#endif
-    uint64_t N = (uint64_t)c.n * c.na;
-    /* With the default count, tiny models start no workers (a compile of a
-     * few milliseconds); results never depend on the count. */
-    if (!o->threads && N * (N - 1) / 2 < POOL_TINY)
-        c.threads = 1;
-    if (N > 0xFFFFFFFFu || N * (N - 1) / 2 > 0xFFFFFFFFu / 4u) {
-        mdpm__diag(ctx, "", 0, 0, "model too large: %u states x %u actions", c.n, c.na);
+    /* the options, resolved */
+    mdpm_problem pb;
+    memset(&pb, 0, sizeof pb);
+    pb.ctx = ctx;
+    pb.m = m;
+    pb.o = o;
+    pb.n = m->n_states;
+    pb.na = m->n_actions;
+    pb.gamma = o->gamma;
+    pb.cg = ground_weight_of(o);
+    pb.cr = o->reward_weight;
+    pb.threshold = pb.gamma < 1.0 ? (pb.gamma > 0 ? o->tol * (1.0 - pb.gamma) / pb.gamma : INFINITY)
+                                  : o->tol;
+    uint64_t N = (uint64_t)pb.n * pb.na;
+    if (N > 0xFFFFFFFFu || N * (N - 1) / 2 > 0xFFFFFFFFu / 4u ||
+        (sv->max_actions && pb.na > sv->max_actions)) {
+        mdpm__diag(ctx, "", 0, 0, "model too large: %u states x %u actions", pb.n, pb.na);
         return MDPM_ERR_LIMIT;
     }
-    c.N = (uint32_t)N;
-    c.part = part;
-    c.x0 = part ? part->x0 : 0;
-    c.x1 = part ? part->x1 : c.n;
-    if (c.x0 > c.x1 || c.x1 > c.n) {
-        mdpm__diag(ctx, "", 0, 0, "part rows %u..%u out of range (%u states)", c.x0, c.x1, c.n);
+    pb.N = (uint32_t)N;
+    /* With the default count, small models start no workers (a compile of a
+     * few milliseconds); results never depend on the count. */
+    pb.threads = o->threads ? o->threads : mdpm__default_threads();
+    uint64_t units = sv->par_lps ? N * (N - 1) / 2 : (uint64_t)pb.n * (pb.n - 1) / 2;
+    if (!o->threads && units < sv->par_min)
+        pb.threads = 1;
+#if !MDPM_HAVE_THREADS
+    pb.threads = 1;
+#endif
+    pb.part = part;
+    pb.x0 = part ? part->x0 : 0;
+    pb.x1 = part ? part->x1 : pb.n;
+    if (pb.x0 > pb.x1 || pb.x1 > pb.n) {
+        mdpm__diag(ctx, "", 0, 0, "part rows %u..%u out of range (%u states)", pb.x0, pb.x1, pb.n);
         return MDPM_ERR_INVAL;
     }
-    c.k0 = mdpm_tri_row(c.N, (uint64_t)c.x0 * c.na);
-    c.nlp = mdpm_tri_row(c.N, (uint64_t)c.x1 * c.na) - c.k0;
-    c.sp0 = mdpm_tri_row(c.n, c.x0);
-    c.nsp = mdpm_tri_row(c.n, c.x1) - c.sp0;
+    pb.k0 = mdpm_tri_row(pb.N, (uint64_t)pb.x0 * pb.na);
+    pb.nlp = mdpm_tri_row(pb.N, (uint64_t)pb.x1 * pb.na) - pb.k0;
+    pb.sp0 = mdpm_tri_row(pb.n, pb.x0);
+    pb.nsp = mdpm_tri_row(pb.n, pb.x1) - pb.sp0;
     if (part)
-        part->pairs_first = c.k0, part->pairs_count = c.nlp;
+        part->pairs_first = pb.k0, part->pairs_count = pb.nlp;
 
-    /* Everything, the result included, lives in one arena; the result's
-     * arena header is copied into itself at the end. */
-    mdpm_arena arena;
-    mdpm__arena_init(&arena, ctx);
-    size_t nn = (size_t)c.n * c.n;
-    size_t ntri_s = (size_t)c.n * (c.n - 1) / 2;
-    mdpm_metric *mt = mdpm__arena_alloc(&arena, sizeof *mt);
-    mdpm_arena *self = mdpm__arena_alloc(&arena, sizeof *self);
-    double *d = mdpm__arena_array(&arena, nn, sizeof(double));
-    double *dn = mdpm__arena_array(&arena, nn, sizeof(double));
-    c.d0 = mdpm__arena_array(&arena, nn, sizeof(double));
-    c.dist = mdpm__arena_array(&arena, c.N, sizeof(mdpm_dist));
-    c.w = mdpm__arena_array(&arena, c.threads, sizeof(worker));
+    /* The result in an arena of its own, whose header is copied into
+     * itself at the end; the working state in pb.wk, released after. */
+    mdpm_arena res;
+    mdpm__arena_init(&res, ctx);
+    mdpm__arena_init(&pb.wk, ctx);
+    size_t ntri_s = (size_t)pb.n * (pb.n - 1) / 2;
+    mdpm_metric *mt = mdpm__arena_alloc(&res, sizeof *mt);
+    mdpm_arena *self = mdpm__arena_alloc(&res, sizeof *self);
     if (mt) {
-        mt->d = mdpm__arena_array(&arena, ntri_s ? ntri_s : 1, sizeof(double));
-        mt->D = mdpm__arena_array(&arena, c.nlp ? c.nlp : 1, sizeof(double)); /* the part's */
+        mt->d = mdpm__arena_array(&res, ntri_s ? ntri_s : 1, sizeof(double));
+        mt->D = mdpm__arena_array(&res, pb.nlp ? pb.nlp : 1, sizeof(double)); /* the part's */
     }
-    if (!mt || !self || !d || !dn || !c.d0 || !c.dist || !c.w || !mt->d || !mt->D)
+    pb.dist = mdpm__arena_array(&pb.wk, pb.N ? pb.N : 1, sizeof(mdpm_dist));
+    mdpm_pool_slot *slot = mdpm__arena_array(&pb.wk, pb.threads, sizeof *slot);
+    if (!mt || !self || !mt->d || !mt->D || !pb.dist || !slot)
         goto nomem;
-    uint32_t maxlen;
-    if ((rc = mdpm__dists_build(ctx, &arena, m->P, c.N, c.n, c.dist, &maxlen))) {
+    if ((rc = mdpm__dists_build(ctx, &pb.wk, m->P, pb.N, pb.n, pb.dist, &pb.maxlen))) {
         if (rc == MDPM_ERR_NOMEM)
             goto nomem;
-        mdpm__arena_release(&arena);
-        return rc;
-    }
-    c.maxlen = maxlen;
-    for (unsigned t = 0; t < c.threads; t++) {
-        worker *w = &c.w[t];
-        w->c = &c;
-        mdpm__lp_init(&w->lp, ctx);
-        w->dbuf = mdpm__arena_array(&arena, (size_t)c.na * c.na, sizeof(double));
-        w->wa = mdpm__arena_array(&arena, 2 * (size_t)maxlen, sizeof(double));
-        w->ia = mdpm__arena_array(&arena, 2 * (size_t)maxlen, sizeof(uint32_t));
-        w->cells = mdpm__arena_array(&arena, 2 * (size_t)maxlen, sizeof(mdpm_tp_cell));
-        w->lo = mdpm__arena_array(&arena, 2 * (size_t)c.na * c.na, sizeof(double));
-        w->exact = mdpm__arena_array(&arena, (size_t)c.na * c.na, 1);
-        w->mark = mdpm__arena_array(&arena, (size_t)c.na * c.na, 1);
-        w->line = mdpm__arena_array(&arena, c.na, sizeof(uint32_t));
-        w->code = mdpm__arena_array(&arena, (size_t)c.na * c.na, sizeof(uint32_t));
-        if (!w->dbuf || !w->wa || !w->ia || !w->cells || !w->lo || !w->exact || !w->mark || !w->line ||
-            !w->code)
-            goto nomem;
-        w->hi = w->lo + (size_t)c.na * c.na;
-        w->wb = w->wa + maxlen;
-        w->ib = w->ia + maxlen;
-        if (c.fast && mdpm__tp_init(&w->tp, ctx, maxlen, maxlen))
-            goto nomem;
-        if (mdpm__lp_reserve(&w->lp, maxlen))
-            goto nomem;
-    }
-    if (o->ground == MDPM_GROUND_FILE) {
-        memcpy(c.d0, o->ground_matrix, nn * sizeof(double));
-    } else if ((rc = mdpm_ground_compute(ctx, m, o->ground, c.d0))) {
         goto fail;
     }
-    c.reduce = c.fast && term_is_metric(c.d0, c.n);
-    if (c.fast) {
-        /* the cumulative changes, for the bounds (anchor.c) */
-        c.cum_cap = o->max_iter < (1u << 20) ? o->max_iter + 1 : (1u << 20);
-        c.cum = mdpm__arena_array(&arena, (size_t)c.cum_cap + 1, sizeof(double));
-        if (!c.cum || (rc = term_plan(&c, &arena)) || (rc = anc_plan(&c, &arena)) ||
-            (rc = store_plan(&c, &arena)))
-            goto nomem;
-    }
-    memcpy(d, c.d0, nn * sizeof(double));
-    pool_start(&c);
-
-    c.prog.threshold = c.gamma < 1.0 ? (c.gamma > 0 ? o->tol * (1.0 - c.gamma) / c.gamma : INFINITY)
-                                     : o->tol;
-    c.prog.change = -1;
-    c.prog.bound = -1;
-    c.t0 = c.pool.last_report = mdpm__now();
-
-    double change = 0.0, prev_change = -1;
-    double slack_factor = c.gamma < 1 ? dmin(ANC_SLACK, ANC_MARGIN * c.gamma / (1 - c.gamma)) : ANC_SLACK;
-    int converged = 0;
-    uint32_t it, first = 1;
-    if (o->checkpoint_path && o->resume && !(part && part->resume_iter == 0)) {
-        uint32_t done_it;
-        const char *from = part ? ckpt_find(&c) : o->checkpoint_path;
-        rc = from ? ckpt_load(&c, from, d, &done_it, &change) : MDPM_ERR_INVAL;
-        if (rc == MDPM_OK) {
-            first = done_it + 1; /* checkpoints are only taken before convergence */
-            prev_change = change;
-            c.prog.change = change;
-        } else if (rc != CKPT_MISSING) {
-            goto fail; /* exists but unusable: say so rather than start over */
-        }
-        rc = MDPM_OK;
-    }
-    for (it = first; it <= o->max_iter && !converged; it++) {
-        double ts = mdpm__now();
-        c.prog.iteration = it;
-        c.iter = it;
-        c.anc_slack = it > 1 && prev_change > 0 ? slack_factor * c.gamma * prev_change : 0;
-        c.prog.pairs_total = c.nsp;
-        c.d = d;
-        c.dn = dn;
-        for (uint32_t x = 0; x < c.n; x++)
-            dn[(size_t)x * c.n + x] = 0.0;
-        if ((rc = pool_pass(&c)))
-            goto fail;
-        uint64_t kept, seen;
-        store_collect(&c, &kept, &seen);
-        change = 0;
-        for (unsigned t = 0; t < c.threads; t++)
-            change = dmax(change, c.w[t].change);
-        if (part) { /* mt->d: the exchange's buffer until the end */
-            if ((rc = part_sync(&c, mt->d, dn, it, &change, &kept, &seen)))
-                goto fail;
-        } else {
-            for (uint32_t x = 0; x < c.n; x++)
-                for (uint32_t y = x + 1; y < c.n; y++)
-                    dn[(size_t)y * c.n + x] = dn[(size_t)x * c.n + y];
-        }
-        store_fold(&c, kept, seen);
-        if (c.cum && it <= c.cum_cap)
-            c.cum[it] = c.cum[it - 1] + change;
-        double *t = d;
-        d = dn;
-        dn = t;
-        c.iter_time += mdpm__now() - ts;
-        c.iter_count++;
-        if (prev_change > 0 && change > 0)
-            c.rate = change / prev_change;
-        prev_change = change;
-        c.prog.change = change;
-        c.prog.bound = c.gamma < 1.0 ? c.gamma / (1.0 - c.gamma) * change : -1;
-        if ((rc = pool_report(&c, 1)))
-            goto fail;
-        if (o->on_iterate && o->on_iterate(o->on_iterate_ud, it, dn, d)) {
-            rc = MDPM_ERR_INTERRUPTED;
-            goto fail;
-        }
-        if (change <= c.prog.threshold) {
-            converged = 1;
-            break;
-        }
-        if (o->checkpoint_path && o->checkpoint_every && it % o->checkpoint_every == 0) {
-            /* a part alternates between its two files (mdpm_part.h) */
-            int alt = part && part->checkpoint_alt && (it / o->checkpoint_every) % 2;
-            if ((rc = ckpt_save(&c, alt ? part->checkpoint_alt : o->checkpoint_path, d, it, change)))
-                goto fail;
-        }
-    }
-    if (it > o->max_iter)
-        it = o->max_iter; /* 0 when asked for no iteration: D = delta_{d0} */
-
-    /* Final pass: D = delta_{d_N} over every pair of state-action pairs. */
-    c.final_pass = c.prog.final_pass = 1;
-    c.iter = it + 1;
-    c.prog.iteration = it + 1;
-    c.prog.pairs_total = c.nlp;
-    c.d = d;
-    c.D = mt->D;
-    if ((rc = pool_pass(&c)))
+    if (sv->max_support && pb.maxlen > sv->max_support) {
+        mdpm__diag(ctx, "", 0, 0, "the %s solver supports supports of at most %u states", sv->name,
+                   sv->max_support);
+        rc = MDPM_ERR_LIMIT;
         goto fail;
-    {
-        size_t k = 0;
-        for (uint32_t x = 0; x < c.n; x++)
-            for (uint32_t y = x + 1; y < c.n; y++)
-                mt->d[k++] = d[(size_t)x * c.n + y];
     }
-    if ((rc = pool_report(&c, 1)))
+    pb.reduce = sv->reduce && ground_is_metric(o, pb.n);
+    mdpm__pool_init(&pb.pool, pb.threads, slot);
+    pb.rep.o = o;
+    pb.rep.prog.threshold = pb.threshold;
+
+    if ((rc = sv->run(&pb, mt)))
         goto fail;
 
-    mt->n_states = c.n;
-    mt->n_actions = c.na;
-    mt->gamma = c.gamma;
-    mt->ground_weight = c.cg;
-    mt->reward_weight = c.cr;
+    mt->n_states = pb.n;
+    mt->n_actions = pb.na;
+    mt->gamma = pb.gamma;
+    mt->ground_weight = pb.cg;
+    mt->reward_weight = pb.cr;
     mt->tol = o->tol;
     mt->ground = o->ground;
-    mt->iterations = it;
-    mt->last_change = change;
-    mt->bound_valid = c.gamma < 1.0 && it > 0;
-    mt->bound = mt->bound_valid ? c.gamma / (1.0 - c.gamma) * change : 0.0;
-    mt->converged = converged;
+    mt->bound_valid = pb.gamma < 1.0 && mt->iterations > 0; /* gamma = 1: no contraction, no bound */
+    mt->bound = mt->bound_valid ? pb.gamma / (1.0 - pb.gamma) * mt->last_change : 0.0;
     mt->model_hash = m->source_hash;
-    mt->threads = c.threads;
-    for (unsigned t = 0; t < c.threads; t++) {
-        mt->lps_solved += c.w[t].solved;
-        mt->lps_skipped += c.w[t].skipped;
-        mt->lps_warm += c.w[t].warm_hits;
-        mt->lps_bounded += c.w[t].bounded;
-        mt->pairs_anchored += c.w[t].anchored;
-    }
-    rc = MDPM_OK;
+    mt->threads = pb.threads;
     goto done;
 
 nomem:
-    mdpm__diag(ctx, "", 0, 0, "out of memory for the metric of %u states x %u actions", c.n, c.na);
+    mdpm__diag(ctx, "", 0, 0, "out of memory for the metric of %u states x %u actions", pb.n, pb.na);
     rc = MDPM_ERR_NOMEM;
 fail:
 done:
-    pool_end(&c);
-    if (c.w)
-        for (unsigned t = 0; t < c.threads; t++) {
-            if (c.w[t].c) {
-                mdpm__lp_fini(&c.w[t].lp); /* GLPK parts of t > 0 went with their threads */
-                mdpm__tp_fini(&c.w[t].tp);
-            }
-        }
-    mdpm__free(ctx, c.store.buf, c.store.cap);
+    mdpm__pool_fini(&pb.pool);
+    mdpm__arena_release(&pb.wk);
     if (rc) {
-        mdpm__arena_release(&arena);
+        mdpm__arena_release(&res);
         return rc;
     }
-    *self = arena;
+    *self = res;
     mt->priv_ = self;
     *out = mt;
     return MDPM_OK;

@@ -178,17 +178,6 @@ MDPM_CF int term_delta(compiler *c, worker *w, uint32_t i, uint32_t j, size_t k,
     return MDPM_OK;
 }
 
-/* Is d0 a metric (triangle inequality)?  Needed for transporting p - q only. */
-MDPM_CF int term_is_metric(const double *d0, uint32_t n)
-{
-    for (uint32_t x = 0; x < n; x++)
-        for (uint32_t y = 0; y < n; y++)
-            for (uint32_t z = 0; z < n; z++)
-                if (d0[(size_t)x * n + y] > d0[(size_t)x * n + z] + d0[(size_t)z * n + y] + 1e-12)
-                    return 0;
-    return 1;
-}
-
 /* Fast path set-up: each state's distinct actions; offsets of every LP's
  * stored basis; the closed forms. */
 MDPM_CF int term_plan(compiler *c, mdpm_arena *arena)
@@ -252,7 +241,7 @@ MDPM_CF int term_plan(compiler *c, mdpm_arena *arena)
         }
     c->term.basis_off[ntri] = cells;
     /* single-thread seconds of a cold pass over every LP, roughly, for
-     * pool_pass() */
+     * pass_run() */
     c->term.pass_work = TERM_TP_SECONDS * (double)ntp + TERM_CF_SECONDS * (double)(ntri - ntp);
     c->term.cell_bytes = maxs <= 256 ? 2 : 4;
     c->term.basis = mdpm__arena_array(arena, cells ? cells : 1, c->term.cell_bytes);

@@ -7,13 +7,15 @@ mdpm_conf.set10('MDPM_HAVE_THREADS', thread_dep.found())
 mdpm_config_h = configure_file(input : 'mdpm_config.h.in', output : 'mdpm_config.h',
   configuration : mdpm_conf)
 
-# The compiler's files (compile_int.h) are one translation unit,
-# compile_all.c; each is listed for the build to track.
-mdpm_compiler_parts = files('compile.c', 'lpterm.c', 'anchor.c', 'store.c', 'pool.c', 'checkpoint.c',
-  'compile_int.h')
+# The compiler's front door is compile.c, with its table of solvers and
+# what the wings share (solver.h: the problem, pool.c's threads and
+# reporter).  The value-iteration wing's files (compile_int.h) are one
+# translation unit, compile_all.c; each is listed for the build to track.
+mdpm_compiler_parts = files('vi.c', 'lpterm.c', 'anchor.c', 'store.c', 'pass.c', 'checkpoint.c',
+  'compile_int.h', 'solver.h')
 # The policy-iteration solver's files (pi_int.h), likewise one unit, pi_all.c.
 mdpm_pi_parts = files('pi.c', 'pi_rows.c', 'pi_jobs.c', 'pi_eval.c', 'pi_prepass.c', 'pi_ckpt.c', 'pi_int.h', 'ckpt_head.h')
-mdpm_src = files('part.c', 'ctx.c', 'scan.c', 'model.c', 'model_build.c', 'pomdp.c', 'ground.c', 'compile_all.c', 'kantorovich.c', 'transport.c', 'pi_all.c', 'file.c', 'learn.c', 'learner.c', 'gen.c', 'text.c', 'ckpt_io.c')
+mdpm_src = files('part.c', 'ctx.c', 'scan.c', 'model.c', 'model_build.c', 'pomdp.c', 'ground.c', 'compile.c', 'pool.c', 'compile_all.c', 'kantorovich.c', 'transport.c', 'pi_all.c', 'file.c', 'learn.c', 'learner.c', 'gen.c', 'text.c', 'ckpt_io.c')
 # As lib/rt/meson.build: a static build is one static library, as always;
 # shared or both, an internal static library of position-independent
 # objects for the project's own programs (tools, tests, experiments and

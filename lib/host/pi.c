@@ -49,75 +49,70 @@
  */
 #include "pi_int.h"
 
-int mdpm__compile_pi(mdpm_ctx *ctx, const mdpm_model *m, const mdpm_compile_opts *o,
-                     mdpm_metric **out)
+/* The reporter's fill (mdpm__report()): LPs solved and closed so far. */
+static void pi_fill(void *ud, mdpm_progress *p)
 {
-    *out = NULL;
+    const pi_c *c = ud;
+    p->lps_solved = p->lps_skipped = 0;
+    for (unsigned t = 0; t < c->threads; t++) {
+        p->lps_solved += c->w[t].solved;
+        p->lps_skipped += c->w[t].closed;
+    }
+}
+
+/* A worker's share of each job (mdpm__pool_bind()). */
+static void pi_thread(void *ud, unsigned t)
+{
+    pi_c *c = ud;
+    jobs_work(c, &c->w[t], 0);
+}
+
+int mdpm__pi_run(mdpm_problem *pb, mdpm_metric *mt)
+{
+    mdpm_ctx *ctx = pb->ctx;
+    const mdpm_model *m = pb->m;
+    const mdpm_compile_opts *o = pb->o;
     pi_c c;
     memset(&c, 0, sizeof c);
     c.ctx = ctx;
     c.m = m;
     c.o = o;
-    c.n = m->n_states;
-    c.na = m->n_actions;
-    c.gamma = o->gamma;
-    c.cg = isnan(o->ground_weight) ? 1.0 - o->gamma : o->ground_weight;
-    c.cr = o->reward_weight;
-    uint64_t N = (uint64_t)c.n * c.na;
-    if (N > 0xFFFFFFFFu || N * (N - 1) / 2 > 0xFFFFFFFFu / 4u || c.na > 255) {
-        mdpm__diag(ctx, "", 0, 0, "model too large: %u states x %u actions", c.n, c.na);
-        return MDPM_ERR_LIMIT;
-    }
-    c.N = (uint32_t)N;
+    c.n = pb->n;
+    c.na = pb->na;
+    c.N = pb->N;
+    c.gamma = pb->gamma;
+    c.cg = pb->cg;
+    c.cr = pb->cr;
+    c.threads = pb->threads;
+    c.pool = &pb->pool;
+    c.rep = &pb->rep;
+    c.prog = &pb->rep.prog;
+    c.dist = pb->dist;
+    c.maxlen = pb->maxlen;
+    uint32_t maxlen = pb->maxlen;
     size_t ntri_s = (size_t)c.n * (c.n - 1) / 2, ntri_p = (size_t)c.N * (c.N - 1) / 2;
-    c.threads = o->threads ? o->threads : mdpm__default_threads();
-    if (!o->threads && ntri_s < PI_PAR_MIN)
-        c.threads = 1;
-#if !MDPM_HAVE_THREADS
-    c.threads = 1;
-#endif
     int rc = MDPM_OK;
     size_t cp_len = 0;
-    mdpm_arena res, wk; /* the result; the working state */
-    mdpm__arena_init(&res, ctx);
-    mdpm__arena_init(&wk, ctx);
-    mdpm_metric *mt = mdpm__arena_alloc(&res, sizeof *mt);
-    mdpm_arena *self = mdpm__arena_alloc(&res, sizeof *self);
-    if (mt) {
-        mt->d = mdpm__arena_array(&res, ntri_s ? ntri_s : 1, sizeof(double));
-        mt->D = mdpm__arena_array(&res, ntri_p ? ntri_p : 1, sizeof(double));
-    }
-    c.dist = mdpm__arena_array(&wk, c.N ? c.N : 1, sizeof(mdpm_dist));
-    c.w = mdpm__arena_array(&wk, c.threads, sizeof(pw));
-    c.d0 = mdpm__arena_array(&wk, ntri_s ? ntri_s : 1, sizeof(double));
-    if (!mt || !self || !mt->d || !mt->D || !c.dist || !c.w || !c.d0)
+    mdpm_arena *wk = &pb->wk; /* the working state (the front door releases it) */
+    c.w = mdpm__arena_array(wk, c.threads, sizeof(pw));
+    c.d0 = mdpm__arena_array(wk, ntri_s ? ntri_s : 1, sizeof(double));
+    if (!c.w || !c.d0)
         goto nomem;
-    uint32_t maxlen;
-    if ((rc = mdpm__dists_build(ctx, &wk, m->P, c.N, c.n, c.dist, &maxlen))) {
-        if (rc == MDPM_ERR_NOMEM)
-            goto nomem;
-        goto fail;
-    }
-    c.maxlen = maxlen;
     {
         /* d0 as a triangle: the n*n matrix only while it is computed */
         size_t nn = (size_t)c.n * c.n;
-        double *full = (double *)o->ground_matrix;
-        if (o->ground != MDPM_GROUND_FILE) {
-            full = mdpm__alloc(ctx, mdpm__mul(nn ? nn : 1, sizeof(double)));
-            if (!full)
-                goto nomem;
-            if ((rc = mdpm_ground_compute(ctx, m, o->ground, full))) {
-                mdpm__free(ctx, full, nn * sizeof(double));
-                goto fail;
-            }
+        double *full = mdpm__alloc(ctx, mdpm__mul(nn ? nn : 1, sizeof(double)));
+        if (!full)
+            goto nomem;
+        if ((rc = mdpm__problem_ground(pb, full))) {
+            mdpm__free(ctx, full, nn * sizeof(double));
+            goto fail;
         }
         for (uint32_t x = 0; x < c.n; x++)
             for (uint32_t y = x + 1; y < c.n; y++)
                 c.d0[sp_index(c.n, x, y)] = full[(size_t)x * c.n + y];
-        if (o->ground != MDPM_GROUND_FILE)
-            mdpm__free(ctx, full, nn * sizeof(double));
-        c.reduce = o->ground != MDPM_GROUND_FILE || prepass_is_metric(c.d0, c.n);
+        mdpm__free(ctx, full, nn * sizeof(double));
+        c.reduce = pb->reduce;
         if (o->checkpoint_path) /* once: every save and the load check it */
             c.d0_hash = mdpm_fnv1a64(c.d0, ntri_s * sizeof(double));
     }
@@ -125,28 +120,28 @@ int mdpm__compile_pi(mdpm_ctx *ctx, const mdpm_model *m, const mdpm_compile_opts
         goto fail;
     c.slot = 2 * maxlen - 1;
     c.cell_bytes = maxlen <= 16 ? 1 : maxlen <= 256 ? 2 : 4;
-    c.bas = mdpm__arena_array(&wk, mdpm__mul(ntri_p ? ntri_p : 1, (size_t)c.slot * c.cell_bytes), 1);
-    c.bok = mdpm__arena_array(&wk, ntri_p ? ntri_p : 1, 1);
-    c.F = mdpm__arena_array(&wk, mdpm__mul(c.n, c.n) ? (size_t)c.n * c.n : 1, sizeof(double));
+    c.bas = mdpm__arena_array(wk, mdpm__mul(ntri_p ? ntri_p : 1, (size_t)c.slot * c.cell_bytes), 1);
+    c.bok = mdpm__arena_array(wk, ntri_p ? ntri_p : 1, 1);
+    c.F = mdpm__arena_array(wk, mdpm__mul(c.n, c.n) ? (size_t)c.n * c.n : 1, sizeof(double));
     if (c.na > 1) {
         size_t k = ntri_s ? ntri_s : 1;
-        c.pick = mdpm__arena_array(&wk, k, sizeof(uint16_t));
-        c.sig = mdpm__arena_array(&wk, k, sizeof(uint16_t));
-        c.pickf = mdpm__arena_array(&wk, k, sizeof(uint16_t));
-        c.linef = mdpm__arena_array(&wk, k, sizeof(uint16_t));
-        c.es = mdpm__arena_array(&wk, k, sizeof(double));
+        c.pick = mdpm__arena_array(wk, k, sizeof(uint16_t));
+        c.sig = mdpm__arena_array(wk, k, sizeof(uint16_t));
+        c.pickf = mdpm__arena_array(wk, k, sizeof(uint16_t));
+        c.linef = mdpm__arena_array(wk, k, sizeof(uint16_t));
+        c.es = mdpm__arena_array(wk, k, sizeof(double));
     }
     if (!c.bas || !c.bok || !c.F || (c.na > 1 && (!c.pick || !c.sig || !c.pickf || !c.linef || !c.es)))
         goto nomem;
     for (unsigned t = 0; t < c.threads; t++) {
         pw *w = &c.w[t];
         w->c = &c;
-        w->wa = mdpm__arena_array(&wk, 2 * (size_t)maxlen, sizeof(double));
-        w->ia = mdpm__arena_array(&wk, 2 * (size_t)maxlen, sizeof(uint32_t));
-        w->rem = mdpm__arena_array(&wk, 2 * (size_t)maxlen, sizeof(double));
-        w->seen = mdpm__arena_array(&wk, 2 * (size_t)maxlen, 1);
-        w->cells = mdpm__arena_array(&wk, 2 * (size_t)maxlen, sizeof(mdpm_tp_cell));
-        w->dbuf = mdpm__arena_array(&wk, (size_t)c.na * c.na, sizeof(double));
+        w->wa = mdpm__arena_array(wk, 2 * (size_t)maxlen, sizeof(double));
+        w->ia = mdpm__arena_array(wk, 2 * (size_t)maxlen, sizeof(uint32_t));
+        w->rem = mdpm__arena_array(wk, 2 * (size_t)maxlen, sizeof(double));
+        w->seen = mdpm__arena_array(wk, 2 * (size_t)maxlen, 1);
+        w->cells = mdpm__arena_array(wk, 2 * (size_t)maxlen, sizeof(mdpm_tp_cell));
+        w->dbuf = mdpm__arena_array(wk, (size_t)c.na * c.na, sizeof(double));
         if (!w->wa || !w->ia || !w->rem || !w->seen || !w->cells || !w->dbuf)
             goto nomem;
         w->wb = w->wa + maxlen;
@@ -154,25 +149,20 @@ int mdpm__compile_pi(mdpm_ctx *ctx, const mdpm_model *m, const mdpm_compile_opts
         if (mdpm__tp_init(&w->tp, ctx, maxlen, maxlen))
             goto nomem;
     }
-    if (maxlen > 256) {
-        mdpm__diag(ctx, "", 0, 0, "the pi solver supports supports of at most 256 states");
-        rc = MDPM_ERR_LIMIT;
-        goto fail;
-    }
     /* the iterate and the evaluation's vectors, all state-pair triangles */
     size_t len = ntri_s;
-    double *x = mdpm__arena_array(&wk, len ? len : 1, sizeof(double));
+    double *x = mdpm__arena_array(wk, len ? len : 1, sizeof(double));
     double *e = mt->d; /* the pass's output: what is stored as d* */
-    double *vr = mdpm__arena_array(&wk, len ? len : 1, sizeof(double));
-    double *vh = mdpm__arena_array(&wk, len ? len : 1, sizeof(double));
-    double *vp = mdpm__arena_array(&wk, len ? len : 1, sizeof(double));
-    double *vv = mdpm__arena_array(&wk, len ? len : 1, sizeof(double));
-    double *vt = mdpm__arena_array(&wk, len ? len : 1, sizeof(double));
+    double *vr = mdpm__arena_array(wk, len ? len : 1, sizeof(double));
+    double *vh = mdpm__arena_array(wk, len ? len : 1, sizeof(double));
+    double *vp = mdpm__arena_array(wk, len ? len : 1, sizeof(double));
+    double *vv = mdpm__arena_array(wk, len ? len : 1, sizeof(double));
+    double *vt = mdpm__arena_array(wk, len ? len : 1, sizeof(double));
     double *obs = NULL, *obs2 = NULL;
     if (o->on_iterate) {
         size_t nn = c.n ? (size_t)c.n * c.n : 1;
-        obs = mdpm__arena_array(&wk, nn, sizeof(double));
-        obs2 = mdpm__arena_array(&wk, nn, sizeof(double));
+        obs = mdpm__arena_array(wk, nn, sizeof(double));
+        obs2 = mdpm__arena_array(wk, nn, sizeof(double));
     }
     if (!x || !vr || !vh || !vp || !vv || !vt || (o->on_iterate && (!obs || !obs2)))
         goto nomem;
@@ -186,13 +176,12 @@ int mdpm__compile_pi(mdpm_ctx *ctx, const mdpm_model *m, const mdpm_compile_opts
         }
         cp_len = len;
     }
-#if MDPM_HAVE_THREADS
-    if (c.threads > 1)
-        pthread_mutex_init(&c.mu, NULL);
-#endif
+    mdpm__pool_bind(c.pool, pi_thread, NULL, &c);
+    c.rep->fill = pi_fill;
+    c.rep->ud = &c;
     memcpy(x, c.d0, len * sizeof(double));
     memcpy(e, c.d0, len * sizeof(double));
-    double thr = c.gamma >= 1.0 ? o->tol : c.gamma > 0 ? o->tol * (1.0 - c.gamma) / c.gamma : INFINITY;
+    double thr = pb->threshold;
     pi_drive dv = {INFINITY, INFINITY, 0, 0, 0, 0};
     uint32_t first = 1;
     if (o->checkpoint_path && o->resume) {
@@ -223,20 +212,19 @@ int mdpm__compile_pi(mdpm_ctx *ctx, const mdpm_model *m, const mdpm_compile_opts
                 goto fail;
             }
     }
-    c.prog.threshold = thr;
-    c.prog.change = c.prog.bound = -1;
-    c.t0 = c.last_report = mdpm__now();
+    c.prog->change = c.prog->bound = -1;
+    c.rep->t0 = c.rep->last = mdpm__now();
     double change = 0;
     int converged = 0;
     uint32_t it;
     for (it = first; it <= o->max_iter; it++) {
-        c.prog.iteration = c.pass = it;
-        c.prog.pairs_total = c.n;
+        c.prog->iteration = c.pass = it;
+        c.prog->pairs_total = c.n;
         if ((rc = jobs_run(&c, JOB_SCATTER, x, NULL)) || (rc = jobs_run(&c, JOB_PASS, x, e)))
             goto fail;
         change = jobs_change(&c);
-        c.prog.change = change;
-            c.prog.bound = c.gamma < 1.0 ? c.gamma / (1.0 - c.gamma) * change : -1;
+        c.prog->change = change;
+            c.prog->bound = c.gamma < 1.0 ? c.gamma / (1.0 - c.gamma) * change : -1;
         if ((rc = jobs_report(&c, 1)))
             goto fail;
         if (o->on_iterate) {
@@ -326,28 +314,17 @@ int mdpm__compile_pi(mdpm_ctx *ctx, const mdpm_model *m, const mdpm_compile_opts
     if (it == 0)
         memcpy(e, c.d0, len * sizeof(double));
     /* Final pass: D = delta_e over every pair of state-action pairs. */
-    c.prog.final_pass = 1;
-    c.prog.iteration = c.pass = it + 1;
-    c.prog.pairs_total = c.N;
+    c.prog->final_pass = 1;
+    c.prog->iteration = c.pass = it + 1;
+    c.prog->pairs_total = c.N;
     if ((rc = jobs_run(&c, JOB_SCATTER, e, NULL)) || (rc = jobs_run(&c, JOB_FINAL, e, mt->D)) ||
         (rc = jobs_report(&c, 1)))
         goto fail;
-    mt->n_states = c.n;
-    mt->n_actions = c.na;
-    mt->gamma = c.gamma;
-    mt->ground_weight = c.cg;
-    mt->reward_weight = c.cr;
-    mt->tol = o->tol;
-    mt->ground = o->ground;
     mt->iterations = it;
     mt->last_change = it ? change : 0;
-    mt->bound_valid = c.gamma < 1.0 && it > 0; /* gamma = 1: no contraction, no bound */
-    mt->bound = mt->bound_valid ? c.gamma / (1.0 - c.gamma) * change : 0.0;
     mt->converged = converged;
-    mt->model_hash = m->source_hash;
     mt->policy_iteration = 1;
     mt->matvecs = c.matvecs;
-    mt->threads = c.threads;
     for (unsigned t = 0; t < c.threads; t++) {
         mt->lps_solved += c.w[t].solved;
         mt->lps_skipped += c.w[t].closed;
@@ -359,10 +336,7 @@ nomem:
     rc = MDPM_ERR_NOMEM;
 fail:
 done:
-#if MDPM_HAVE_THREADS
-    if (c.threads > 1 && c.t0 > 0)
-        pthread_mutex_destroy(&c.mu);
-#endif
+    mdpm__pool_stop(c.pool);
     if (c.w)
         for (unsigned t = 0; t < c.threads; t++)
             if (c.w[t].c)
@@ -371,13 +345,6 @@ done:
         mdpm__free(ctx, c.cp_idx, cp_len * c.slot * sizeof(uint32_t));
         mdpm__free(ctx, c.cp_w, cp_len * c.slot * sizeof(double));
     }
-    mdpm__arena_release(&wk);
-    if (rc) {
-        mdpm__arena_release(&res);
-        return rc;
-    }
-    *self = res;
-    mt->priv_ = self;
-    *out = mt;
-    return MDPM_OK;
+    c.rep->fill = NULL; /* c goes out of scope */
+    return rc;
 }

@@ -2,39 +2,25 @@
 /*
  * pi_jobs.c -- a job over its rows on every thread: jobs_*.
  *
- * Threads take chunks of rows from one locked counter; the thread that
- * called reports progress and notices cancellation.  Threads are started
- * per job (jobs take milliseconds to seconds, and small models use one).
+ * Threads (the shared pool's, pool.c) take chunks of rows from one counter
+ * under the pool's lock; the thread that called reports progress (the
+ * shared reporter) and notices cancellation.
  */
 #include "pi_int.h"
 
 /* The work counter's lock, taken only when there are threads. */
 static void jobs_lock(pi_c *c, int on)
 {
-#if MDPM_HAVE_THREADS
-    if (c->threads > 1)
-        (on ? pthread_mutex_lock : pthread_mutex_unlock)(&c->mu);
-#else
-    (void)c, (void)on;
-#endif
+    if (on)
+        mdpm__pool_lock(c->pool);
+    else
+        mdpm__pool_unlock(c->pool);
 }
 
+/* Throttled progress (the reporter, with pi_fill()); MDPM_ERR_INTERRUPTED on cancel. */
 static int jobs_report(pi_c *c, int force)
 {
-    if (!c->o->progress)
-        return MDPM_OK;
-    double now = mdpm__now();
-    if (!force && now - c->last_report < c->o->progress_interval)
-        return MDPM_OK;
-    c->last_report = now;
-    c->prog.elapsed = now - c->t0;
-    c->prog.remaining = -1;
-    c->prog.lps_solved = c->prog.lps_skipped = 0;
-    for (unsigned t = 0; t < c->threads; t++) {
-        c->prog.lps_solved += c->w[t].solved;
-        c->prog.lps_skipped += c->w[t].closed;
-    }
-    return c->o->progress(c->o->progress_ud, &c->prog) ? MDPM_ERR_INTERRUPTED : MDPM_OK;
+    return mdpm__report(c->rep, force);
 }
 
 static void jobs_work(pi_c *c, pw *w, int main_thread)
@@ -46,7 +32,7 @@ static void jobs_work(pi_c *c, pw *w, int main_thread)
         int more = !c->stop && lo < c->total;
         c->next = hi;
         if (main_thread)
-            c->prog.pairs_done = lo;
+            c->prog->pairs_done = lo;
         jobs_lock(c, 0);
         if (!more)
             return;
@@ -70,17 +56,8 @@ static void jobs_work(pi_c *c, pw *w, int main_thread)
     }
 }
 
-#if MDPM_HAVE_THREADS
-static void *jobs_thread(void *arg)
-{
-    pw *w = arg;
-    jobs_work(w->c, w, 0);
-    return NULL;
-}
-#endif
-
-/* Run a job over its rows on every thread (threads started per job: jobs
- * here take milliseconds to seconds, and small models use one thread). */
+/* Run a job over its rows on every thread (the pool's workers wait between
+ * jobs: each matrix product of an evaluation is two jobs). */
 static int jobs_run(pi_c *c, int job, const double *vin, double *vout)
 {
     c->job = job;
@@ -91,17 +68,10 @@ static int jobs_run(pi_c *c, int job, const double *vin, double *vout)
     c->total = job == JOB_FINAL ? c->N : job == JOB_SCATTER ? (c->n + TILE - 1) / TILE : c->n;
     for (unsigned t = 0; t < c->threads; t++)
         c->w[t].change = c->w[t].change_s = 0, c->w[t].rc = 0;
-    unsigned started = 1;
-#if MDPM_HAVE_THREADS
-    for (; started < c->threads; started++)
-        if (pthread_create(&c->w[started].th, NULL, jobs_thread, &c->w[started]) != 0)
-            break; /* fewer threads: slower, not different */
-#endif
+    mdpm__pool_begin(c->pool); /* fewer threads than asked: slower, not different */
     jobs_work(c, &c->w[0], 1);
-#if MDPM_HAVE_THREADS
-    for (unsigned t = 1; t < started; t++)
-        pthread_join(c->w[t].th, NULL);
-#endif
+    mdpm__pool_wait(c->pool);
+    unsigned started = mdpm__pool_started(c->pool);
     for (unsigned t = 0; t < started; t++) {
         pw *w = &c->w[t];
         if (w->rc && w->rc != MDPM_ERR_INTERRUPTED) {

@@ -1,24 +1,10 @@
 /* SPDX-License-Identifier: MIT */
 /*
- * pi_prepass.c -- the solver's checks before its first pass: prepass_*.
+ * pi_prepass.c -- the solver's checks before its first pass: prepass_*
+ * (whether d0 is a metric is the front door's test, compile.c).
  */
 #include "pi_int.h"
 
-
-static int prepass_is_metric(const double *d0, uint32_t n)
-{
-    for (uint32_t x = 0; x < n; x++)
-        for (uint32_t y = x + 1; y < n; y++)
-            for (uint32_t z = 0; z < n; z++) {
-                if (z == x || z == y)
-                    continue;
-                double xz = d0[x < z ? sp_index(n, x, z) : sp_index(n, z, x)];
-                double zy = d0[z < y ? sp_index(n, z, y) : sp_index(n, y, z)];
-                if (d0[sp_index(n, x, y)] > xz + zy + 1e-12)
-                    return 0;
-            }
-    return 1;
-}
 
 /*
  * gamma = 1 (the undiscounted distance of Tang and van Breugel's setting):

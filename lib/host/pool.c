@@ -1,164 +1,19 @@
 /* SPDX-License-Identifier: MIT */
 /*
- * pool.c -- passes over the work units, on the caller's thread and the
- * worker threads: pool_*.
+ * pool.c -- the worker threads and the progress reporter that every solver
+ * of the compiler shares (solver.h): mdpm__pool_*, mdpm__report().
  *
- * Work is split into chunks handed out under a mutex, so threads balance
- * themselves.  Every result is a pure function of its own LP (and, on the
- * fast path, of that LP's own stored basis), and the sup-norm change is a
- * max, so the output is bit-identical for every thread count.
+ * What a pass does on each thread, and how its work is split, is the
+ * wing's: value iteration hands out state rows (pass.c), policy iteration
+ * the rows of its jobs (pi_jobs.c).  Their results never depend on which
+ * thread ran what.
  */
-#include "compile_int.h"
-
-static void pool_lock(compiler *c)
-{
-#if MDPM_HAVE_THREADS
-    if (c->threads > 1)
-        pthread_mutex_lock(&c->pool.mu);
-#else
-    (void)c;
+#ifndef _POSIX_C_SOURCE
+#define _POSIX_C_SOURCE 200809L
 #endif
-}
+#include <string.h>
 
-static void pool_unlock(compiler *c)
-{
-#if MDPM_HAVE_THREADS
-    if (c->threads > 1)
-        pthread_mutex_unlock(&c->pool.mu);
-#else
-    (void)c;
-#endif
-}
-
-/* Throttled progress callback; returns MDPM_ERR_INTERRUPTED on cancel.
- * Called from the main thread only. */
-MDPM_CF int pool_report(compiler *c, int force)
-{
-    if (!c->o->progress)
-        return MDPM_OK;
-    double now = mdpm__now();
-    if (!force && now - c->pool.last_report < c->o->progress_interval)
-        return MDPM_OK;
-    c->pool.last_report = now;
-    pool_lock(c);
-    c->prog.pairs_done = c->pool.done;
-    c->prog.lps_solved = c->prog.lps_skipped = 0;
-    for (unsigned t = 0; t < c->threads; t++) {
-        c->prog.lps_solved += c->w[t].pub_solved;
-        c->prog.lps_skipped += c->w[t].pub_skipped;
-    }
-    pool_unlock(c);
-    c->prog.elapsed = now - c->t0;
-    c->prog.remaining = -1;
-    if (c->iter_count > 0) {
-        double per_iter = c->iter_time / c->iter_count;
-        double left_iters = 1.0; /* the final pass */
-        if (!c->prog.final_pass && c->prog.change > c->prog.threshold && c->prog.change > 0) {
-            double rate = c->rate > 0 && c->rate < 1 ? c->rate : c->gamma;
-            if (rate > 0 && rate < 1)
-                left_iters += ceil(log(c->prog.threshold / c->prog.change) / log(rate));
-            else
-                left_iters += c->o->max_iter - c->iter_count;
-            if (left_iters > (double)c->o->max_iter - c->iter_count + 1)
-                left_iters = (double)c->o->max_iter - c->iter_count + 1;
-        }
-        double frac = c->prog.pairs_total ? (double)c->prog.pairs_done / c->prog.pairs_total : 0;
-        c->prog.remaining = per_iter * (left_iters - frac);
-        if (c->prog.remaining < 0)
-            c->prog.remaining = 0;
-    }
-    return c->o->progress(c->o->progress_ud, &c->prog) ? MDPM_ERR_INTERRUPTED : MDPM_OK;
-}
-
-/* Hand out the next chunk [*lo, *hi) of work units; 0 when done or stopped. */
-static int pool_grab(compiler *c, worker *w, uint64_t chunk, uint64_t finished, uint64_t *lo, uint64_t *hi)
-{
-    pool_lock(c);
-    c->pool.done += finished;
-    w->pub_solved = w->solved; /* for pool_report(), which reads them under the lock */
-    w->pub_skipped = w->skipped;
-    int more = !c->pool.stop && c->pool.next < c->pool.total;
-    if (more) {
-        *lo = c->pool.next;
-        *hi = c->pool.next + chunk < c->pool.total ? c->pool.next + chunk : c->pool.total;
-        c->pool.next = *hi;
-    }
-    pool_unlock(c);
-    return more;
-}
-
-/* Iteration unit u: state x's row (all y > x), written to the upper
- * triangle of dn only (the caller mirrors it: two threads on neighbouring
- * rows would share the cache lines of the lower one).  Final-pass unit: pair
- * i's row (all j > i).  Rows keep each chunk's memory writes together. */
-static void pool_unit(compiler *c, worker *w, uint64_t u)
-{
-    uint32_t n = c->n, na = c->na;
-    if (!c->final_pass && c->term.klast && c->iter <= c->cum_cap) {
-        anc_row(c, w, (uint32_t)u, c->pool.store_done);
-    } else if (!c->final_pass) {
-        uint32_t x = (uint32_t)u;
-        for (uint32_t y = x + 1; y < n; y++) {
-            for (uint32_t a = 0; a < na; a++)
-                for (uint32_t b = 0; b < na; b++)
-                    if (term_delta(c, w, x * na + a, y * na + b, SIZE_MAX, c->d, &w->dbuf[a * na + b]))
-                        return;
-            /* Hausdorff distance between {x}xA and {y}xA under delta. */
-            double h = 0.0;
-            for (uint32_t a = 0; a < na; a++) {
-                double mn = INFINITY;
-                for (uint32_t b = 0; b < na; b++)
-                    mn = dmin(mn, w->dbuf[a * na + b]);
-                h = dmax(h, mn);
-            }
-            for (uint32_t b = 0; b < na; b++) {
-                double mn = INFINITY;
-                for (uint32_t a = 0; a < na; a++)
-                    mn = dmin(mn, w->dbuf[a * na + b]);
-                h = dmax(h, mn);
-            }
-            c->dn[(size_t)x * n + y] = h;
-            w->change = dmax(w->change, fabs(h - c->d[(size_t)x * n + y]));
-        }
-    } else {
-        uint32_t i = (uint32_t)u, N = c->N;
-        double *row = c->D + (i + 1 < N ? lp_at(c, i, i + 1) : 0);
-        for (uint32_t j = i + 1; j < N; j++)
-            if (term_delta(c, w, i, j, lp_at(c, i, j), c->d, &row[j - i - 1]))
-                return;
-    }
-}
-
-static uint64_t pool_unit_weight(const compiler *c, uint64_t u)
-{
-    return c->final_pass ? c->N - 1 - u : c->n - 1 - u;
-}
-
-static void pool_work(compiler *c, worker *w, int main_thread)
-{
-    uint64_t lo, hi, finished = 0;
-    while (pool_grab(c, w, 1, finished, &lo, &hi)) {
-        finished = 0;
-        for (uint64_t u = c->pool.unit0 + lo; u < c->pool.unit0 + hi; u++) {
-            pool_unit(c, w, u);
-            if (w->rc) {
-                pool_lock(c);
-                c->pool.stop = 1;
-                pool_unlock(c);
-                return;
-            }
-            finished += pool_unit_weight(c, u);
-        }
-        if (main_thread && pool_report(c, 0)) {
-            pool_lock(c);
-            c->pool.stop = 1;
-            c->pool.done += finished;
-            pool_unlock(c);
-            w->rc = MDPM_ERR_INTERRUPTED;
-            return;
-        }
-    }
-}
+#include "solver.h"
 
 #if MDPM_HAVE_THREADS
 /* pass_gen and running are read outside the lock while spinning, so every
@@ -206,167 +61,146 @@ static int pool_spin_until(const unsigned *v, unsigned old, int want_zero)
  * workers that wait, 1.3x faster). */
 static void *pool_thread(void *arg)
 {
-    worker *w = arg;
-    compiler *c = w->c;
+    mdpm_pool_slot *s = arg;
+    mdpm_pool *p = s->pool;
     unsigned seen = 0;
     for (;;) {
-        if (c->pool.spin)
-            pool_spin_until(&c->pool.pass_gen, seen, 0);
-        pthread_mutex_lock(&c->pool.mu);
-        while (!c->pool.quit && LOAD(c->pool.pass_gen) == seen)
-            pthread_cond_wait(&c->pool.go, &c->pool.mu);
-        int quit = c->pool.quit;
-        seen = LOAD(c->pool.pass_gen);
-        pthread_mutex_unlock(&c->pool.mu);
+        if (p->spin)
+            pool_spin_until(&p->pass_gen, seen, 0);
+        pthread_mutex_lock(&p->mu);
+        while (!p->quit && LOAD(p->pass_gen) == seen)
+            pthread_cond_wait(&p->go, &p->mu);
+        int quit = p->quit;
+        seen = LOAD(p->pass_gen);
+        pthread_mutex_unlock(&p->mu);
         if (quit)
             break;
-        pool_work(c, w, 0);
-        pthread_mutex_lock(&c->pool.mu);
-        unsigned left = LOAD(c->pool.running) - 1;
-        STORE(c->pool.running, left);
+        p->run(p->ud, s->t);
+        pthread_mutex_lock(&p->mu);
+        unsigned left = LOAD(p->running) - 1;
+        STORE(p->running, left);
         if (left == 0)
-            pthread_cond_signal(&c->pool.idle);
-        pthread_mutex_unlock(&c->pool.mu);
+            pthread_cond_signal(&p->idle);
+        pthread_mutex_unlock(&p->mu);
     }
-    /* GLPK objects live in this thread's environment: release them here
-     * (the scratch arrays are context memory, freed by the main thread). */
-    mdpm__lp_release_glpk(&w->lp);
-    mdpm__lp_thread_done();
+    if (p->exit)
+        p->exit(p->ud, s->t);
     return NULL;
 }
-
-static void pool_stop(compiler *c)
-{
-    pthread_mutex_lock(&c->pool.mu);
-    c->pool.quit = 1;
-    pthread_cond_broadcast(&c->pool.go);
-    pthread_mutex_unlock(&c->pool.mu);
-    for (unsigned t = 1; t < c->pool.started; t++)
-        pthread_join(c->w[t].th, NULL);
-    c->pool.started = 1;
-}
 #endif
 
-/* Run one pass (an iteration or the final pass) on every worker. */
-MDPM_CF int pool_pass(compiler *c)
+void mdpm__pool_init(mdpm_pool *p, unsigned threads, mdpm_pool_slot *slot)
 {
-    c->pool.next = 0;
-    c->pool.done = 0;
-    c->pool.stop = 0;
-    /* a part's units: its state rows, or their pairs' rows */
-    c->pool.unit0 = c->final_pass ? (uint64_t)c->x0 * c->na : c->x0;
-    c->pool.total = (c->final_pass ? (uint64_t)c->na : 1) * (c->x1 - c->x0);
-    for (unsigned t = 0; t < c->threads; t++) {
-        c->w[t].change = 0;
-        c->w[t].rc = 0;
-    }
-    /* Workers only for passes of POOL_MIN_PASS or more: each pass rewrites
-     * d, and a second core must fetch the lines the first one wrote (on the
-     * clusters, with 2 threads, each of 89 passes of 0.1 ms took longer than
-     * on one, and so did the 0.6 ms final pass).  The estimate is the last
-     * iteration's time (single-thread equivalent), or for the first
-     * iteration and the final pass the cold pass over every LP.  A pass
-     * that builds the store or anchors its unanchored records does so once:
-     * its time is not an estimate of the next one (on a slow moment of this
-     * machine the clusters' anchoring pass took over 1 ms, and the next
-     * passes went to the workers and the row path, at twice the time). */
-    double est = c->final_pass || c->iter_count == 0 ? c->term.pass_work : c->pool.last_pass;
-    int pool = c->threads > 1 && (!c->fast || est >= POOL_MIN_PASS);
-    store_ran st = {0, 0};
-    double start = mdpm__now();
-    int skip = !pool && c->store.done && !c->final_pass && c->term.klast && c->iter <= c->cum_cap;
-    c->pool.store_done = skip ? c->store.done : NULL;
-    if (skip)
-        st = store_run(c, &c->w[0]);
+    memset(p, 0, sizeof *p);
+    p->threads = threads;
+    p->slot = slot;
+    for (unsigned t = 0; slot && t < threads; t++)
+        slot[t].pool = p, slot[t].t = t;
 #if MDPM_HAVE_THREADS
-    if (pool) {
-        if (c->pool.started == 0)
-            for (c->pool.started = 1; c->pool.started < c->threads; c->pool.started++)
-                if (pthread_create(&c->w[c->pool.started].th, NULL, pool_thread, &c->w[c->pool.started]) != 0)
-                    break; /* fewer threads is slower, not wrong */
-        pthread_mutex_lock(&c->pool.mu);
-        STORE(c->pool.running, c->pool.started - 1);
-        STORE(c->pool.pass_gen, c->pool.pass_gen + 1);
-        pthread_cond_broadcast(&c->pool.go);
-        pthread_mutex_unlock(&c->pool.mu);
+    if (threads > 1) {
+        p->spin = threads <= mdpm__default_threads();
+        pthread_mutex_init(&p->mu, NULL);
+        pthread_cond_init(&p->go, NULL);
+        pthread_cond_init(&p->idle, NULL);
+        p->inited = 1;
     }
 #endif
-    if (!st.all)
-        pool_work(c, &c->w[0], 1);
-    else if (pool_report(c, 0))
-        c->w[0].rc = MDPM_ERR_INTERRUPTED;
-#if MDPM_HAVE_THREADS
-    if (pool) {
-        if (c->pool.spin)
-            pool_spin_until(&c->pool.running, 0, 1);
-        pthread_mutex_lock(&c->pool.mu);
-        while (LOAD(c->pool.running) > 0)
-            pthread_cond_wait(&c->pool.idle, &c->pool.mu);
-        pthread_mutex_unlock(&c->pool.mu);
-    }
-#endif
-    if (!c->final_pass && !st.once) {
-        double took = mdpm__now() - start;
-#if MDPM_HAVE_THREADS
-        if (pool)
-            took *= c->pool.started;
-#endif
-        c->pool.last_pass = took;
-    }
-    (void)pool;
-    for (unsigned t = 0; t < c->threads; t++) {
-        worker *w = &c->w[t];
-        if (w->rc && w->rc != MDPM_ERR_INTERRUPTED) {
-            const mdpm_model *m = c->m;
-            uint32_t x = w->err_i / c->na, a = w->err_i % c->na, y = w->err_j / c->na,
-                     b = w->err_j % c->na;
-            char sx[32], sy[32], sa[32], sb[32];
-#define NAME_OF(buf, names, k) (names ? names[k] : (snprintf(buf, sizeof buf, "%u", (unsigned)(k)), buf))
-            mdpm__diag(c->ctx, "", 0, 0,
-                       "Kantorovich LP for (%s,%s)-(%s,%s) failed: %s (GLPK rc %d, status %d)",
-                       NAME_OF(sx, m->state_names, x), NAME_OF(sa, m->action_names, a),
-                       NAME_OF(sy, m->state_names, y), NAME_OF(sb, m->action_names, b),
-                       mdpm_strerror(w->rc), w->lp.last_glpk_rc, w->lp.last_status);
-#undef NAME_OF
-            return w->rc;
-        }
-    }
-    for (unsigned t = 0; t < c->threads; t++)
-        if (c->w[t].rc)
-            return c->w[t].rc;
-    return MDPM_OK;
 }
 
-/* The lock and conditions of a compile with threads (workers start with
- * the first pass that wants them). */
-MDPM_CF void pool_start(compiler *c)
+void mdpm__pool_bind(mdpm_pool *p, void (*run)(void *, unsigned), void (*exit)(void *, unsigned),
+                     void *ud)
+{
+    p->run = run;
+    p->exit = exit;
+    p->ud = ud;
+}
+
+void mdpm__pool_begin(mdpm_pool *p)
 {
 #if MDPM_HAVE_THREADS
-    c->pool.spin = c->threads <= mdpm__default_threads();
-    if (c->threads > 1) {
-        pthread_mutex_init(&c->pool.mu, NULL);
-        pthread_cond_init(&c->pool.go, NULL);
-        pthread_cond_init(&c->pool.idle, NULL);
-        c->pool.inited = 1;
+    if (p->threads < 2)
+        return;
+    if (p->started == 0)
+        for (p->started = 1; p->started < p->threads; p->started++)
+            if (pthread_create(&p->slot[p->started].th, NULL, pool_thread, &p->slot[p->started]) != 0)
+                break; /* fewer threads is slower, not wrong */
+    pthread_mutex_lock(&p->mu);
+    STORE(p->running, p->started - 1);
+    STORE(p->pass_gen, p->pass_gen + 1);
+    pthread_cond_broadcast(&p->go);
+    pthread_mutex_unlock(&p->mu);
+#else
+    (void)p;
+#endif
+}
+
+void mdpm__pool_wait(mdpm_pool *p)
+{
+#if MDPM_HAVE_THREADS
+    if (p->threads < 2)
+        return;
+    if (p->spin)
+        pool_spin_until(&p->running, 0, 1);
+    pthread_mutex_lock(&p->mu);
+    while (LOAD(p->running) > 0)
+        pthread_cond_wait(&p->idle, &p->mu);
+    pthread_mutex_unlock(&p->mu);
+#else
+    (void)p;
+#endif
+}
+
+unsigned mdpm__pool_started(const mdpm_pool *p)
+{
+#if MDPM_HAVE_THREADS
+    return p->started > 1 ? p->started : 1;
+#else
+    (void)p;
+    return 1;
+#endif
+}
+
+void mdpm__pool_stop(mdpm_pool *p)
+{
+#if MDPM_HAVE_THREADS
+    if (p->threads > 1 && p->started > 1) {
+        pthread_mutex_lock(&p->mu);
+        p->quit = 1;
+        pthread_cond_broadcast(&p->go);
+        pthread_mutex_unlock(&p->mu);
+        for (unsigned t = 1; t < p->started; t++)
+            pthread_join(p->slot[t].th, NULL);
+        p->started = 1;
     }
 #else
-    (void)c;
+    (void)p;
 #endif
 }
 
-/* Stop the workers (their GLPK parts go with them) and free the lock. */
-MDPM_CF void pool_end(compiler *c)
+void mdpm__pool_fini(mdpm_pool *p)
 {
+    mdpm__pool_stop(p);
 #if MDPM_HAVE_THREADS
-    if (c->threads > 1 && c->pool.started > 1)
-        pool_stop(c);
-    if (c->pool.inited) {
-        pthread_mutex_destroy(&c->pool.mu);
-        pthread_cond_destroy(&c->pool.go);
-        pthread_cond_destroy(&c->pool.idle);
-        c->pool.inited = 0;
+    if (p->inited) {
+        pthread_mutex_destroy(&p->mu);
+        pthread_cond_destroy(&p->go);
+        pthread_cond_destroy(&p->idle);
+        p->inited = 0;
     }
-#else
-    (void)c;
 #endif
+}
+
+int mdpm__report(mdpm_report *r, int force)
+{
+    if (!r->o->progress)
+        return MDPM_OK;
+    double now = mdpm__now();
+    if (!force && now - r->last < r->o->progress_interval)
+        return MDPM_OK;
+    r->last = now;
+    r->prog.elapsed = now - r->t0;
+    r->prog.remaining = -1;
+    if (r->fill)
+        r->fill(r->ud, &r->prog);
+    return r->o->progress(r->o->progress_ud, &r->prog) ? MDPM_ERR_INTERRUPTED : MDPM_OK;
 }

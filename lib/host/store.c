@@ -530,7 +530,7 @@ MDPM_CF int store_plan(compiler *c, mdpm_arena *arena)
     return MDPM_OK;
 }
 
-/* The store's part of a single-thread iteration pass (pool_pass()), ahead
+/* The store's part of a single-thread iteration pass (pass_run()), ahead
  * of the rows: the first pass with anchors on anchors the unanchored
  * records from their own evaluation, in place; else the store is (re)built
  * when it is missing, stale or still holds unanchored records that anchors
