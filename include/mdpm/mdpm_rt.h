@@ -385,8 +385,9 @@ int mdpm_rt_goals_classify(const mdpm_rt_goals *g, const mdpm_real *w, uint32_t 
  * out in turn, the product of the probabilities each member then gives
  * its label (the goal member from w, the kernel learner l through
  * mdpm_rt_classify_with); 1 when the goal member's is strictly larger,
- * 0 otherwise, a negative error from the kernel.  d is restored (the same
- * samples, maybe in another order); work: 2 n_actions reals.
+ * 0 otherwise, a negative error from the kernel.  An occurrence counted
+ * more than 1024 times weighs as 1024.  d is restored (the same samples,
+ * maybe in another order); work: 2 n_actions reals.
  */
 int mdpm_rt_goals_prefer(const mdpm_rt_metric *m, const mdpm_rt_goals *g, mdpm_rt_demo *d,
                          const mdpm_rt_learner *l, const mdpm_real *w, mdpm_real *work);

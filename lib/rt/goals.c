@@ -133,11 +133,13 @@ int mdpm_rt_goals_classify(const mdpm_rt_goals *g, const mdpm_real *w, uint32_t 
  * without a logarithm */
 static void scale(mdpm_real *r, int32_t *e)
 {
-    while (*r > (mdpm_real)4294967296.0) {
+    /* r > 0 here (the caller stops at an underflow to 0); e stays far from
+     * overflow: each factor moves it by at most 5 */
+    while (*r > (mdpm_real)4294967296.0 && *e < 0x3FFFFFFF) {
         *r *= (mdpm_real)(1.0 / 4294967296.0);
         *e += 1;
     }
-    while (*r < (mdpm_real)(1.0 / 4294967296.0)) {
+    while (*r < (mdpm_real)(1.0 / 4294967296.0) && *e > -0x3FFFFFFF) {
         *r *= (mdpm_real)4294967296.0;
         *e -= 1;
     }
@@ -179,9 +181,15 @@ int mdpm_rt_goals_prefer(const mdpm_rt_metric *m, const mdpm_rt_goals *g, mdpm_r
         mdpm_real pk = work[na + a];
         if (!(pk > 0))
             return 1; /* the kernel gives the left-out label no chance */
-        for (uint32_t k = 0; k < c; k++) {
+        /* an occurrence counts c times, at most 1024 (a demonstration that
+         * repeats one pair more often is compared as if 1024) */
+        for (uint32_t k = 0; k < c && k < 1024u; k++) {
             rg *= num / den;
             rk *= pk;
+            if (!(rk > 0)) /* the kernel's product underflowed: it lost */
+                return rg > 0;
+            if (!(rg > 0))
+                return 0;
             scale(&rg, &eg);
             scale(&rk, &ek);
         }
