@@ -600,7 +600,7 @@ static int predict_open(const uint8_t *p, size_t len, size_t at, uint32_t n, uin
         if (p[i])
             return MDPM_ERR_VALUE;
     float e = bitsf(rd32(p + at));
-    if (!(e > 0 && e < 1))
+    if (!(e >= 0x1p-24f && e < 1)) /* check 18: eps in [2^-24, 1) */
         return MDPM_ERR_VALUE;
     if (rd32(p + at + 4))
         return MDPM_ERR_VALUE;
@@ -711,8 +711,10 @@ static void reader_on(gfile *f)
         {0x80000000u, MDPM_ERR_VALUE},
         {0x7F800000u, MDPM_ERR_VALUE},
         {fbits(1.5f), MDPM_ERR_VALUE},
-        {0x3F7FFFFFu, MDPM_OK}, /* the largest float below 1 */
-        {1u, MDPM_OK},          /* the smallest positive (subnormal) */
+        {0x3F7FFFFFu, MDPM_OK},     /* the largest float below 1 */
+        {0x33800000u, MDPM_OK},     /* 2^-24, the smallest allowed */
+        {0x337FFFFFu, MDPM_ERR_VALUE}, /* just below 2^-24 */
+        {1u, MDPM_ERR_VALUE},       /* the smallest positive (subnormal): eps/m underflows in float */
         {fbits(0.5f), MDPM_OK},
     };
     for (unsigned e = 0; e < sizeof es / sizeof es[0]; e++) {

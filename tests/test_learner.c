@@ -596,10 +596,18 @@ static void test_classify_with_hand(void **state)
                     e = (mdpm_rt_learner){(uint32_t)member, (uint32_t)prior, bad_sigma[k], 0.1};
                     assert_int_equal(mdpm_rt_classify_with(&v, &d, &e, 0, nh, pi), MDPM_ERR_INVAL);
                 }
-                static const double bad_alpha[] = {-1e-9, NAN, INFINITY};
-                for (size_t k = 0; k < 3; k++) {
+                static const double bad_alpha[] = {-1e-9, NAN, INFINITY, 2 * MDPM_RT_ALPHA_MAX};
+                for (size_t k = 0; k < 4; k++) {
                     e = (mdpm_rt_learner){(uint32_t)member, (uint32_t)prior, 1, bad_alpha[k]};
                     assert_int_equal(mdpm_rt_classify_with(&v, &d, &e, 0, nh, pi), MDPM_ERR_INVAL);
+                }
+                /* the largest alpha: n-hat large but finite, pi the prior's
+                 * (uniform, or the label frequencies (c_a + 1/m)/(c + 1)) */
+                e = (mdpm_rt_learner){(uint32_t)member, (uint32_t)prior, 1, MDPM_RT_ALPHA_MAX};
+                assert_true(mdpm_rt_classify_with(&v, &d, &e, 0, nh, pi) >= 0);
+                for (uint32_t a = 0; a < v.n_actions; a++) {
+                    assert_true(nh[a] >= MDPM_RT_ALPHA_MAX / (d.total + 1) && nh[a] <= v.n_actions * MDPM_RT_ALPHA_MAX);
+                    assert_true(pi[a] > 0 && pi[a] < 1);
                 }
                 e = (mdpm_rt_learner){(uint32_t)member, (uint32_t)prior, 1, 0.1};
                 assert_int_equal(mdpm_rt_classify_with(&v, &d, &e, 4, nh, pi), MDPM_ERR_RANGE);
@@ -1025,6 +1033,7 @@ static void e_res3(uint8_t *p, size_t l) { (void)l; Q(p)[31] = 0x80; }
 static void e_alpha_nan(uint8_t *p, size_t l) { (void)l; wr32(Q(p) + 12, 0x7FC00000u); }
 static void e_alpha_neg(uint8_t *p, size_t l) { (void)l; wr32(Q(p) + 12, fbits(-1e-3f)); }
 static void e_alpha_inf(uint8_t *p, size_t l) { (void)l; wr32(Q(p) + 12, 0x7F800000u); }
+static void e_alpha_big(uint8_t *p, size_t l) { (void)l; wr32(Q(p) + 12, 0x5F800001u); } /* above 2^64 */
 static void e_sp_big(uint8_t *p, size_t l) { (void)l; wr32(Q(p) + 16, fbits(1.5f)); }
 static void e_sp_ulp(uint8_t *p, size_t l) { (void)l; wr32(Q(p) + 16, 0x3F800001u); }
 static void e_sh_nan(uint8_t *p, size_t l) { (void)l; wr32(Q(p) + 20, 0x7FC00000u); }
@@ -1098,6 +1107,7 @@ static void e_flag6(uint8_t *p, size_t l) { (void)l; wr32(p + 44, rd32(p + 44) |
 static void ok_minor0(uint8_t *p, size_t l) { (void)l; p[10] = 0; }
 static void ok_minor9(uint8_t *p, size_t l) { (void)l; p[10] = 9; }
 static void ok_alpha0(uint8_t *p, size_t l) { (void)l; wr32(Q(p) + 12, 0); }
+static void ok_alpha_max(uint8_t *p, size_t l) { (void)l; wr32(Q(p) + 12, 0x5F800000u); } /* 2^64 */
 static void ok_scores1(uint8_t *p, size_t l)
 {
     (void)l;
@@ -1151,6 +1161,7 @@ static void test_reader_checks(void **state)
         {"alpha NaN", e_alpha_nan, MDPM_ERR_VALUE},
         {"alpha negative", e_alpha_neg, MDPM_ERR_VALUE},
         {"alpha inf", e_alpha_inf, MDPM_ERR_VALUE},
+        {"alpha just above 2^64", e_alpha_big, MDPM_ERR_VALUE},
         {"score_pairs 1.5", e_sp_big, MDPM_ERR_VALUE},
         {"score_pairs 1 + ulp", e_sp_ulp, MDPM_ERR_VALUE},
         {"score_hops NaN", e_sh_nan, MDPM_ERR_VALUE},
@@ -1215,6 +1226,7 @@ static void test_reader_checks(void **state)
         {"minor 0", ok_minor0, 0},
         {"minor 9", ok_minor9, 0},
         {"alpha 0", ok_alpha0, 0},
+        {"alpha 2^64", ok_alpha_max, 0},
         {"scores exactly 1 and 0", ok_scores1, 0},
         {"score_se 0", ok_se0, 0},
         {"score_se subnormal (byte 24, once reserved)", ok_se_sub, 0},

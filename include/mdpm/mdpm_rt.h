@@ -227,10 +227,20 @@ int mdpm_rt_demo_remove(mdpm_rt_demo *d, const mdpm_rt_metric *m, uint32_t state
  * nhat and pi each hold n_actions values (pi may be NULL).  Returns the
  * argmax action (ties to the lowest index) or a negative error
  * (MDPM_ERR_RANGE for a bad state, MDPM_ERR_INVAL for sigma <= 0 or
- * alpha < 0 or non-finite, or alpha = 0 with an empty demonstration).
+ * non-finite, alpha outside [0, MDPM_RT_ALPHA_MAX], or alpha = 0 with an
+ * empty demonstration).
  * Cost: n_actions * demo->len table look-ups and kernel evaluations; no
  * allocation.
  */
+/* The largest alpha the kernel rule takes: 2^64 with float, 2^700 with
+ * double, so that n-hat stays finite for up to 2^32 actions.  Metric files
+ * store alpha <= 2^64. */
+#if defined(MDPM_RT_DOUBLE) && MDPM_RT_DOUBLE
+#define MDPM_RT_ALPHA_MAX 0x1p+700
+#else
+#define MDPM_RT_ALPHA_MAX 0x1p+64f
+#endif
+
 int mdpm_rt_classify(const mdpm_rt_metric *m, const mdpm_rt_demo *d, mdpm_real sigma,
                      mdpm_real alpha, uint32_t state, mdpm_real *nhat, mdpm_real *pi);
 
@@ -308,7 +318,7 @@ typedef struct mdpm_rt_learner {
     uint32_t member;  /* enum mdpm_member */
     uint32_t prior;   /* enum mdpm_prior */
     mdpm_real sigma;  /* > 0: D units (pairs) or hops (hops) */
-    mdpm_real alpha;  /* >= 0 */
+    mdpm_real alpha;  /* in [0, MDPM_RT_ALPHA_MAX] */
 } mdpm_rt_learner;
 
 /*
@@ -358,7 +368,7 @@ int mdpm_rt_query_with(const mdpm_rt_metric *m, const mdpm_rt_demo *d, const mdp
  */
 typedef struct mdpm_rt_goals {
     const uint8_t *bits;   /* the table inside the file */
-    mdpm_real eps;         /* in (0,1) */
+    mdpm_real eps;         /* in [2^-24, 1) */
     uint32_t n_states, n_actions;
 } mdpm_rt_goals;
 

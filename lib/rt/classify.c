@@ -137,8 +137,9 @@ int mdpm_rt_classify_with(const mdpm_rt_metric *m, const mdpm_rt_demo *d, const 
         return MDPM_ERR_RANGE;
     mdpm_real sigma = l->sigma, alpha = l->alpha;
     /* NaN fails every comparison, infinity the second one (no subtraction:
-     * see neg()). */
-    if (!(sigma > 0 && sigma <= REAL_MAX) || !(alpha >= 0 && alpha <= REAL_MAX) ||
+     * see neg()); a larger alpha would overflow n-hat with the label prior
+     * and m up to 2^32. */
+    if (!(sigma > 0 && sigma <= REAL_MAX) || !(alpha >= 0 && alpha <= MDPM_RT_ALPHA_MAX) ||
         l->member > MDPM_MEMBER_HOPS || l->prior > MDPM_PRIOR_LABELS)
         return MDPM_ERR_INVAL;
     if (alpha == 0 && d->total == 0)

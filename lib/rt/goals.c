@@ -36,8 +36,9 @@ int mdpm_rt_goals_open(const mdpm_rt_metric *m, mdpm_rt_goals *g)
             return MDPM_ERR_VALUE;
     q = m->base + at;
     uint32_t e = ld32(q + MDPM_GOAL_EPS);
-    /* eps in (0,1): positive floats below 1.0f order like their bits */
-    if (e - 1u >= 0x3F7FFFFFu || ld32(q + MDPM_GOAL_RESERVED))
+    /* eps in [2^-24, 1): positive floats below 1.0f order like their
+     * bits; eps/m >= 2^-56 keeps every product of fit() above 0 in float */
+    if (e - 0x33800000u > 0x3F7FFFFFu - 0x33800000u || ld32(q + MDPM_GOAL_RESERVED))
         return MDPM_ERR_VALUE;
     const uint8_t *b = q + MDPM_GOAL_HEAD_BYTES;
     /* every (g, x) has an optimal action, and the bits past the table are zero */

@@ -144,7 +144,7 @@ static int learner_check(const uint8_t *p, uint32_t hdr, uint32_t size, uint32_t
     for (uint32_t o = MDPM_LRN_SCORE_PAIRS; o <= MDPM_LRN_SCORE_SE; o += 4)
         if (ld32(q + o) > 0x3F800000u)
             return MDPM_ERR_VALUE;
-    if (!f32_ok(ld32(q + MDPM_LRN_ALPHA)))
+    if (ld32(q + MDPM_LRN_ALPHA) > 0x5F800000u) /* alpha in [0, 2^64]: bits order like values */
         return MDPM_ERR_VALUE;
     uint32_t prev = 0;
     for (uint32_t r = 0; r < rows; r++) {
