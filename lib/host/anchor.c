@@ -162,7 +162,7 @@ MDPM_CF void anc_compile(compiler *c, size_t sp, uint32_t x, uint32_t y)
         uint8_t cls = c->gamma == 0 ? (uint8_t)LP_ZERO : c->term.lpclass[t], k;
         uint64_t arg = t, nc = 0; /* < 2^32: anc_ok */
         if (cls == LP_CLOSED || cls == LP_CLOSED2)
-            nc = c->term.cf_off[t + 1] - c->term.cf_off[t];
+            nc = offs_at(&c->term.cf_off, t + 1) - offs_at(&c->term.cf_off, t);
         switch (cls) {
         case LP_ZERO:
             k = AK_ZERO;
@@ -171,12 +171,12 @@ MDPM_CF void anc_compile(compiler *c, size_t sp, uint32_t x, uint32_t y)
             k = AK_POINT, arg = (uint64_t)c->dist[i].idx[0] * c->n + c->dist[j].idx[0];
             break;
         case LP_CLOSED2:
-            k = AK_2X2, arg = c->term.cf_off[t];
+            k = AK_2X2, arg = offs_at(&c->term.cf_off, t);
             break;
         case LP_CLOSED:
             k = nc == 1 ? AK_C1 : nc == 2 ? AK_C2 : AK_CN;
             if (nc <= 2)
-                arg = c->term.cf_off[t];
+                arg = offs_at(&c->term.cf_off, t);
             break;
         default:
             k = AK_TP;

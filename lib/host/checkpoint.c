@@ -24,7 +24,7 @@ static unsigned ckpt_fields(const compiler *c, double *d, uint32_t it, ckpt_fiel
     f[k++] = (ckpt_field){c->cum, ((size_t)it + 1) * sizeof(double)};
     if (c->fast) {
         f[k++] = (ckpt_field){c->term.basis_ok, ntri};
-        f[k++] = (ckpt_field){c->term.basis, c->term.basis_off[ntri] * c->term.cell_bytes};
+        f[k++] = (ckpt_field){c->term.basis, offs_at(&c->term.basis_off, ntri) * c->term.cell_bytes};
         f[k++] = (ckpt_field){c->term.klast, ntri * sizeof(double)};
         f[k++] = (ckpt_field){c->term.kiter, ntri * sizeof(uint32_t)};
         if (ns) {
@@ -56,7 +56,7 @@ static void ckpt_head_fill(const compiler *c, ckpt_head *h, uint32_t it, double 
     h->gamma = c->gamma, h->cg = c->cg, h->cr = c->cr, h->tol = c->o->tol;
     h->n = c->n, h->na = c->na, h->ground = (uint32_t)c->o->ground;
     h->cell_bytes = c->fast ? c->term.cell_bytes : 0;
-    h->basis_cells = c->fast ? c->term.basis_off[c->nlp] : 0;
+    h->basis_cells = c->fast ? offs_at(&c->term.basis_off, c->nlp) : 0;
     h->iter = it;
     h->cum_len = it + 1;
     h->change = change;

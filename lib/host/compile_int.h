@@ -50,6 +50,7 @@
 #include "kantorovich.h"
 #include "mdpm/mdpm_part.h"
 #include "solver.h" /* the problem, the pool, the reporter */
+#include "offs.h" /* offs: per-LP offsets */
 #include "transport.h"
 
 #ifndef MDPM_CF
@@ -161,12 +162,12 @@ typedef struct cterm {
      * of each group with the same distribution and reward */
     uint32_t *nu, *ua;
     /* a stored basis per LP, cells of cell_bytes */
-    uint64_t *basis_off;   /* N(N-1)/2 + 1 offsets, in cells */
+    offs basis_off;        /* N(N-1)/2 + 1 offsets, in cells */
     uint8_t *basis;
     uint8_t *basis_ok;     /* 1 once an LP has a stored basis */
     unsigned cell_bytes;
     uint8_t *lpclass;      /* LP_* above */
-    uint64_t *cf_off;      /* closed forms: N(N-1)/2 + 1 offsets into cf_idx */
+    offs cf_off;           /* closed forms: N(N-1)/2 + 1 offsets into cf_idx */
     uint32_t *cf_idx;      /* cost index u*n + v per term */
     double *cf_w;          /* weights, also at cf_off */
     /* the last exact K of each transport LP and the iteration that
@@ -348,15 +349,18 @@ static inline double term_closed_value(const compiler *c, size_t k, uint32_t i, 
     case LP_POINTS:
         return d[(size_t)c->dist[i].idx[0] * c->n + c->dist[j].idx[0]];
     case LP_CLOSED: { /* one coupling: sum of weight * cost (term_plan()) */
-        const uint32_t *ix = c->term.cf_idx + c->term.cf_off[k];
-        const double *cw = c->term.cf_w + c->term.cf_off[k];
+        uint64_t at = offs_at(&c->term.cf_off, k);
+        const uint32_t *ix = c->term.cf_idx + at;
+        const double *cw = c->term.cf_w + at;
         double z = 0;
-        for (uint32_t t = 0, nc = (uint32_t)(c->term.cf_off[k + 1] - c->term.cf_off[k]); t < nc; t++)
+        for (uint32_t t = 0, nc = (uint32_t)(offs_at(&c->term.cf_off, k + 1) - at); t < nc; t++)
             z += cw[t] * d[ix[t]];
         return z;
     }
-    case LP_CLOSED2: /* 2x2: the better of the two end-point couplings */
-        return term_closed2(c->term.cf_idx + c->term.cf_off[k], c->term.cf_w + c->term.cf_off[k], d);
+    case LP_CLOSED2: { /* 2x2: the better of the two end-point couplings */
+        uint64_t at = offs_at(&c->term.cf_off, k);
+        return term_closed2(c->term.cf_idx + at, c->term.cf_w + at, d);
+    }
     default: /* LP_ZERO */
         return 0;
     }

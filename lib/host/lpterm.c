@@ -78,8 +78,9 @@ static int term_kanto(compiler *c, worker *w, uint32_t i, uint32_t j, size_t k, 
 static uint32_t term_closed_form(compiler *c, const worker *w, uint32_t lm, uint32_t ln, size_t k, int write)
 {
     uint32_t n = c->n, nc = 0;
-    uint32_t *ix = write ? c->term.cf_idx + c->term.cf_off[k] : NULL;
-    double *cw = write ? c->term.cf_w + c->term.cf_off[k] : NULL;
+    uint64_t at = write ? offs_at(&c->term.cf_off, k) : 0;
+    uint32_t *ix = write ? c->term.cf_idx + at : NULL;
+    double *cw = write ? c->term.cf_w + at : NULL;
     if (lm == 0 || ln == 0) /* LP_ZERO: equal up to rounding */
         return 0;
     if (lm == 1 || ln == 1) {
@@ -120,7 +121,7 @@ static int term_transport(compiler *c, worker *w, size_t k, const mdpm_dist *p, 
      * the bases it leaves make iterations 3-5 faster too).  Later bases stay
      * good starts; cold ones there were slower. */
     int warm = c->term.basis_ok[k] && c->term.kiter[k] > 1;
-    uint8_t *store = c->term.basis + c->term.basis_off[k] * c->term.cell_bytes;
+    uint8_t *store = c->term.basis + offs_at(&c->term.basis_off, k) * c->term.cell_bytes;
     if (warm)
         for (uint32_t e = 0; e < ncell; e++) {
             if (c->term.cell_bytes == 2)
@@ -200,9 +201,11 @@ MDPM_CF int term_plan(compiler *c, mdpm_arena *arena)
         }
         c->term.nu[x] = k;
     }
-    c->term.basis_off = mdpm__arena_array(arena, ntri + 1, sizeof(uint64_t));
+    /* an LP's cells: lm + ln - 1 <= 2 maxlen - 1; its closed-form slots:
+     * max(lm, ln) <= maxlen, or 5 */
+    uint64_t most = 2 * (uint64_t)c->maxlen + 5;
     c->term.basis_ok = mdpm__arena_array(arena, ntri ? ntri : 1, 1);
-    if (!c->term.basis_off || !c->term.basis_ok)
+    if (offs_alloc(&c->term.basis_off, arena, ntri + 1, most) || !c->term.basis_ok)
         return MDPM_ERR_NOMEM;
     c->term.lpclass = mdpm__arena_array(arena, ntri ? ntri : 1, 1);
     c->term.klast = mdpm__arena_array(arena, ntri ? ntri : 1, sizeof(double));
@@ -214,7 +217,7 @@ MDPM_CF int term_plan(compiler *c, mdpm_arena *arena)
     size_t k = 0;
     for (uint32_t i = c->x0 * na; i < c->x1 * na; i++)
         for (uint32_t j = i + 1; j < N; j++, k++) {
-            c->term.basis_off[k] = cells;
+            offs_set(&c->term.basis_off, k, cells);
             uint32_t lm, ln;
             c->term.lpclass[k] = LP_ZERO;
             if (term_dist_equal(&c->dist[i], &c->dist[j]))
@@ -239,7 +242,7 @@ MDPM_CF int term_plan(compiler *c, mdpm_arena *arena)
                     maxs = ln;
             }
         }
-    c->term.basis_off[ntri] = cells;
+    offs_set(&c->term.basis_off, ntri, cells);
     /* single-thread seconds of a cold pass over every LP, roughly, for
      * pass_run() */
     c->term.pass_work = TERM_TP_SECONDS * (double)ntp + TERM_CF_SECONDS * (double)(ntri - ntp);
@@ -250,22 +253,21 @@ MDPM_CF int term_plan(compiler *c, mdpm_arena *arena)
     /* closed forms: cost indices and weights, written in a second sweep */
     if (ncf == 0)
         return MDPM_OK; /* none (only point masses): no LP_CLOSED to look up */
-    c->term.cf_off = mdpm__arena_array(arena, ntri + 1, sizeof(uint64_t));
     c->term.cf_idx = mdpm__arena_array(arena, ncf, sizeof(uint32_t));
     c->term.cf_w = mdpm__arena_array(arena, ncf, sizeof(double));
-    if (!c->term.cf_off || !c->term.cf_idx || !c->term.cf_w)
+    if (offs_alloc(&c->term.cf_off, arena, ntri + 1, most) || !c->term.cf_idx || !c->term.cf_w)
         return MDPM_ERR_NOMEM;
     uint64_t at = 0;
     k = 0;
     for (uint32_t i = c->x0 * na; i < c->x1 * na; i++)
         for (uint32_t j = i + 1; j < N; j++, k++) {
-            c->term.cf_off[k] = at;
+            offs_set(&c->term.cf_off, k, at);
             if (c->term.lpclass[k] == LP_CLOSED || c->term.lpclass[k] == LP_CLOSED2) {
                 uint32_t lm, ln;
                 term_reduced(c, &c->dist[i], &c->dist[j], w, &lm, &ln);
                 at += term_closed_form(c, w, lm, ln, k, 1);
             }
         }
-    c->term.cf_off[ntri] = at;
+    offs_set(&c->term.cf_off, ntri, at);
     return MDPM_OK;
 }

@@ -99,8 +99,9 @@ static inline void store_uniform(const compiler *c, size_t t, uint32_t i, uint32
 {
     uint32_t a = 0, b = 0;
     if (c->term.lpclass[t] == LP_CLOSED2) {
-        memcpy(ix, c->term.cf_idx + c->term.cf_off[t], 4 * sizeof *ix);
-        memcpy(w, c->term.cf_w + c->term.cf_off[t], 5 * sizeof *w);
+        uint64_t at = offs_at(&c->term.cf_off, t);
+        memcpy(ix, c->term.cf_idx + at, 4 * sizeof *ix);
+        memcpy(w, c->term.cf_w + at, 5 * sizeof *w);
         return;
     }
     memset(w, 0, 5 * sizeof *w);
@@ -110,11 +111,12 @@ static inline void store_uniform(const compiler *c, size_t t, uint32_t i, uint32
         w[2] = 1;
         break;
     case LP_CLOSED: {
-        const uint32_t *ci = c->term.cf_idx + c->term.cf_off[t];
-        const double *cw = c->term.cf_w + c->term.cf_off[t];
+        uint64_t at = offs_at(&c->term.cf_off, t);
+        const uint32_t *ci = c->term.cf_idx + at;
+        const double *cw = c->term.cf_w + at;
         a = b = ci[0];
         w[2] = cw[0];
-        if (c->term.cf_off[t + 1] - c->term.cf_off[t] == 2)
+        if (offs_at(&c->term.cf_off, t + 1) - at == 2)
             b = ci[1], w[3] = cw[1];
         break;
     }
@@ -519,7 +521,7 @@ MDPM_CF int store_plan(compiler *c, mdpm_arena *arena)
                     size_t k = lp_at(c, i, j);
                     uint8_t cls = c->term.lpclass[k];
                     ok = cls != LP_TRANSPORT &&
-                         !(cls == LP_CLOSED && c->term.cf_off[k + 1] - c->term.cf_off[k] > 2);
+                         !(cls == LP_CLOSED && offs_at(&c->term.cf_off, k + 1) - offs_at(&c->term.cf_off, k) > 2);
                 }
             c->store.dense[sp] = (uint8_t)ok;
             ndense += ok;
