@@ -944,5 +944,23 @@ else
     echo "skip taskset (util-linux not installed)"
 fi
 
+# --- --memory-limit: a compile that cannot fit fails before its iterations
+# with the sizes in the message (a 20x20 grid holds ~16 MiB after set-up
+# begins and needs >= 24 MiB more: 16 bytes per LP and three n^2 matrices),
+# leaves no file, and one that fits is the same byte for byte.
+"$MDPM" gen grid --width 20 --height 20 --slip 0.2 -o "$T/mem.mdp"
+expect 1 "--memory-limit 30M: cannot fit" "$MDPM" compile "$T/mem.mdp" -o "$T/mem_small.mdpm" -q --memory-limit 30M
+grep -q "not enough memory: the compile needs at least .* GiB more than the .* GiB it holds, and its limit is 0.0293 GiB" "$T/err" &&
+    ok "--memory-limit 30M: the message gives the sizes" || bad "--memory-limit 30M: the message gives the sizes"
+[ -e "$T/mem_small.mdpm" ] && bad "--memory-limit 30M: no output file" || ok "--memory-limit 30M: no output file"
+expect 1 "--memory-limit 1K: not even the model" "$MDPM" compile "$T/mem.mdp" -o "$T/mem_small.mdpm" -q --memory-limit 1K
+grep -q "out of memory" "$T/err" && ok "--memory-limit 1K says out of memory" || bad "--memory-limit 1K says out of memory"
+expect 0 "--memory-limit 1G" "$MDPM" compile "$T/mem.mdp" -o "$T/mem_1g.mdpm" -q --memory-limit 1G
+expect 0 "--memory-limit none" "$MDPM" compile "$T/mem.mdp" -o "$T/mem_none.mdpm" -q --memory-limit none
+cmp -s "$T/mem_1g.mdpm" "$T/mem_none.mdpm" && ok "--memory-limit: the same file" || bad "--memory-limit: the same file"
+for v in 0 1.5G 12x G -1 99999999999999999999T; do
+    expect 2 "--memory-limit $v refused" "$MDPM" compile "$T/mem.mdp" -o "$T/mem_bad.mdpm" --memory-limit "$v"
+done
+
 echo "$pass passed, $fail failed"
 [ "$fail" -eq 0 ]

@@ -154,6 +154,7 @@ typedef struct compile_args {
     int quiet, precision, names, store;
     int gamma_given; /* --gamma given: the model's discount: is not the default */
     int learner;     /* 1: choose the default learner and store it (--learner auto) */
+    size_t memory_limit; /* --memory-limit: bytes the context may hold, 0: none */
     mdpm_compile_opts o;
     mdpm_parse_opts po;
 } compile_args;

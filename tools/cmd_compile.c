@@ -51,6 +51,10 @@ const char compile_options_help[] =
     "                         CPU this process may use: affinity, cgroup quota,\n"
     "                         at most 64); the output is bit-identical for\n"
     "                         every N\n"
+    "  --memory-limit SIZE    the most memory the compile may take, in bytes or with\n"
+    "                         a suffix K, M, G or T (powers of 1024), or 'none'\n"
+    "                         (default: the machine's physical memory); a compile\n"
+    "                         that cannot fit fails before its iterations (exit 1)\n"
     "  --no-names             do not store state/action names in OUT\n"
     "  --learner L            auto (default): simulate goal tasks on the model and\n"
     "                         store the kernel and bandwidths that generalize best\n"
@@ -206,6 +210,34 @@ static int parse_precision(const char *s)
     return 0;
 }
 
+/* --memory-limit: digits, then K, M, G or T (powers of 1024), or 'none' */
+static size_t parse_size(const char *v)
+{
+    if (!strcmp(v, "none"))
+        return 0;
+    uint64_t x = 0;
+    const char *p = v;
+    while (*p >= '0' && *p <= '9' && x <= UINT64_MAX / 10)
+        x = x * 10 + (uint64_t)(*p++ - '0');
+    unsigned sh = *p == 'K' ? 10 : *p == 'M' ? 20 : *p == 'G' ? 30 : *p == 'T' ? 40 : 0;
+    if (sh)
+        p++;
+    if (p == v || *v < '0' || *v > '9' || *p || x == 0 || x > (uint64_t)SIZE_MAX >> sh)
+        cli_usage_error("compile", "--memory-limit must be a positive size such as 4096M, 16G or none, got '%s'",
+                        v);
+    return (size_t)(x << sh);
+}
+
+/* The default --memory-limit: the physical memory (0, no limit, when it
+ * cannot be told). */
+static size_t physical_memory(void)
+{
+    long pages = sysconf(_SC_PHYS_PAGES), size = sysconf(_SC_PAGESIZE);
+    if (pages <= 0 || size <= 0 || (uint64_t)pages > (uint64_t)SIZE_MAX / (uint64_t)size)
+        return 0;
+    return (size_t)pages * (size_t)size;
+}
+
 void compile_parse(compile_args *ca, int argc, char **argv, const char *head)
 {
     cli_args a;
@@ -216,7 +248,8 @@ void compile_parse(compile_args *ca, int argc, char **argv, const char *head)
     mdpm_parse_opts po;
     mdpm_compile_opts_default(&o);
     mdpm_parse_opts_default(&po);
-    int every_given = 0;
+    int every_given = 0, memory_given = 0;
+    size_t memory_limit = 0;
     po.drop_reward_table = 1; /* the compile reads P and r only: N*n doubles less */
     cli_init(&a, "compile", argc, argv);
     while (cli_next(&a, &opt, &pos)) {
@@ -292,6 +325,9 @@ void compile_parse(compile_args *ca, int argc, char **argv, const char *head)
                 learner = 0;
             else
                 cli_usage_error("compile", "--learner must be auto or paper, got '%s'", v);
+        } else if (cli_is(opt, "--memory-limit", NULL)) {
+            memory_limit = parse_size(cli_value(&a));
+            memory_given = 1;
         } else if (cli_is(opt, "--no-names", NULL)) {
             names = 0;
         } else if (cli_is(opt, "--ignore-observations", NULL)) {
@@ -322,6 +358,7 @@ void compile_parse(compile_args *ca, int argc, char **argv, const char *head)
     ca->quiet = quiet, ca->precision = precision, ca->names = names, ca->store = store;
     ca->gamma_given = gamma_given;
     ca->learner = learner;
+    ca->memory_limit = memory_given ? memory_limit : physical_memory();
     ca->o = o, ca->po = po;
 }
 
@@ -330,6 +367,7 @@ int compile_load(mdpm_ctx *ctx, compile_args *ca, FILE *err, mdpm_model **model,
     mdpm_compile_opts *o = &ca->o;
     const char *ground = ca->ground;
     *model = NULL, *gm = NULL;
+    mdpm_ctx_set_mem_limit(ctx, ca->memory_limit);
     if (mdpm_compile_opts_check(ctx, o)) {
         fprintf(err, "%s compile: %s\nTry '%s compile --help'.\n", cli_prog, mdpm_last_diag(ctx)->message,
                 cli_prog);

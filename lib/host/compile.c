@@ -133,6 +133,20 @@ static int ground_is_metric(const mdpm_compile_opts *o, uint32_t n)
     return 1;
 }
 
+int mdpm__problem_alloc_D(const mdpm_problem *pb, mdpm_metric *mt)
+{
+    mt->D = mdpm__arena_array(pb->res, pb->nlp ? pb->nlp : 1, sizeof(double)); /* the part's */
+    if (mt->D)
+        return MDPM_OK;
+    mdpm_ctx *ctx = pb->ctx;
+    if (ctx->limit)
+        mdpm__diag(ctx, "", 0, 0, "out of memory for D of %u states x %u actions (the memory limit is %.3g GiB)",
+                   pb->n, pb->na, ctx->limit / 1073741824.0);
+    else
+        mdpm__diag(ctx, "", 0, 0, "out of memory for D of %u states x %u actions", pb->n, pb->na);
+    return MDPM_ERR_NOMEM;
+}
+
 int mdpm__problem_ground(const mdpm_problem *pb, double *d0)
 {
     const mdpm_compile_opts *o = pb->o;
@@ -214,13 +228,12 @@ static int compile_rows(mdpm_ctx *ctx, const mdpm_model *m, const mdpm_compile_o
     size_t ntri_s = (size_t)pb.n * (pb.n - 1) / 2;
     mdpm_metric *mt = mdpm__arena_alloc(&res, sizeof *mt);
     mdpm_arena *self = mdpm__arena_alloc(&res, sizeof *self);
-    if (mt) {
+    if (mt)
         mt->d = mdpm__arena_array(&res, ntri_s ? ntri_s : 1, sizeof(double));
-        mt->D = mdpm__arena_array(&res, pb.nlp ? pb.nlp : 1, sizeof(double)); /* the part's */
-    }
+    pb.res = &res;
     pb.dist = mdpm__arena_array(&pb.wk, pb.N ? pb.N : 1, sizeof(mdpm_dist));
     mdpm_pool_slot *slot = mdpm__arena_array(&pb.wk, pb.threads, sizeof *slot);
-    if (!mt || !self || !mt->d || !mt->D || !pb.dist || !slot)
+    if (!mt || !self || !mt->d || !pb.dist || !slot)
         goto nomem;
     if ((rc = mdpm__dists_build(ctx, &pb.wk, m->P, pb.N, pb.n, pb.dist, &pb.maxlen))) {
         if (rc == MDPM_ERR_NOMEM)
@@ -255,7 +268,11 @@ static int compile_rows(mdpm_ctx *ctx, const mdpm_model *m, const mdpm_compile_o
     goto done;
 
 nomem:
-    mdpm__diag(ctx, "", 0, 0, "out of memory for the metric of %u states x %u actions", pb.n, pb.na);
+    if (ctx->limit)
+        mdpm__diag(ctx, "", 0, 0, "out of memory for the metric of %u states x %u actions (the memory limit is %.3g GiB)",
+                   pb.n, pb.na, ctx->limit / 1073741824.0);
+    else
+        mdpm__diag(ctx, "", 0, 0, "out of memory for the metric of %u states x %u actions", pb.n, pb.na);
     rc = MDPM_ERR_NOMEM;
 fail:
 done:

@@ -319,7 +319,9 @@ static inline size_t sp_at(const compiler *c, uint32_t x, uint32_t y)
 /* ============================================ what the files offer each other */
 
 /* lpterm.c */
-MDPM_CF int term_plan(compiler *c, mdpm_arena *arena);
+/* iter: the arrays only iterations use (last K and its iteration), which
+ * the wing releases before the final pass */
+MDPM_CF int term_plan(compiler *c, mdpm_arena *arena, mdpm_arena *iter);
 MDPM_CF int term_delta(compiler *c, worker *w, uint32_t i, uint32_t j, size_t k, const double *d,
                        double *out);
 

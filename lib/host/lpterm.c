@@ -120,7 +120,7 @@ static int term_transport(compiler *c, worker *w, size_t k, const mdpm_dist *p, 
      * fewer pivots (50x10: iteration 2 takes 0.91 s instead of 1.37 s, and
      * the bases it leaves make iterations 3-5 faster too).  Later bases stay
      * good starts; cold ones there were slower. */
-    int warm = c->term.basis_ok[k] && c->term.kiter[k] > 1;
+    int warm = c->term.basis_ok[k] && (!c->term.kiter || c->term.kiter[k] > 1); /* final pass: vi.c folded it */
     uint8_t *store = c->term.basis + offs_at(&c->term.basis_off, k) * c->term.cell_bytes;
     if (warm)
         for (uint32_t e = 0; e < ncell; e++) {
@@ -181,7 +181,7 @@ MDPM_CF int term_delta(compiler *c, worker *w, uint32_t i, uint32_t j, size_t k,
 
 /* Fast path set-up: each state's distinct actions; offsets of every LP's
  * stored basis; the closed forms. */
-MDPM_CF int term_plan(compiler *c, mdpm_arena *arena)
+MDPM_CF int term_plan(compiler *c, mdpm_arena *arena, mdpm_arena *iter)
 {
     uint32_t N = c->N, maxs = 0, na = c->na;
     size_t ntri = c->nlp; /* this part's LPs */
@@ -208,8 +208,8 @@ MDPM_CF int term_plan(compiler *c, mdpm_arena *arena)
     if (offs_alloc(&c->term.basis_off, arena, ntri + 1, most) || !c->term.basis_ok)
         return MDPM_ERR_NOMEM;
     c->term.lpclass = mdpm__arena_array(arena, ntri ? ntri : 1, 1);
-    c->term.klast = mdpm__arena_array(arena, ntri ? ntri : 1, sizeof(double));
-    c->term.kiter = mdpm__arena_array(arena, ntri ? ntri : 1, sizeof(uint32_t));
+    c->term.klast = mdpm__arena_array(iter, ntri ? ntri : 1, sizeof(double));
+    c->term.kiter = mdpm__arena_array(iter, ntri ? ntri : 1, sizeof(uint32_t));
     if (!c->term.lpclass || !c->term.klast || !c->term.kiter)
         return MDPM_ERR_NOMEM;
     worker *w = &c->w[0];

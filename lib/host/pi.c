@@ -317,7 +317,8 @@ int mdpm__pi_run(mdpm_problem *pb, mdpm_metric *mt)
     c.prog->final_pass = 1;
     c.prog->iteration = c.pass = it + 1;
     c.prog->pairs_total = c.N;
-    if ((rc = jobs_run(&c, JOB_SCATTER, e, NULL)) || (rc = jobs_run(&c, JOB_FINAL, e, mt->D)) ||
+    if ((rc = mdpm__problem_alloc_D(pb, mt)) || (rc = jobs_run(&c, JOB_SCATTER, e, NULL)) ||
+        (rc = jobs_run(&c, JOB_FINAL, e, mt->D)) ||
         (rc = jobs_report(&c, 1)))
         goto fail;
     mt->iterations = it;

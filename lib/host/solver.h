@@ -146,6 +146,9 @@ typedef struct mdpm_problem {
     uint32_t x0, x1;
     size_t k0, nlp, sp0, nsp;
     mdpm_arena wk;            /* working memory, released after the run */
+    mdpm_arena *res;          /* the result's: a wing allocates mt->D there at
+                               * its final pass (mdpm__problem_alloc_D()), when
+                               * what only the iterations needed is gone */
     mdpm_pool pool;
     mdpm_report rep;
 } mdpm_problem;
@@ -178,6 +181,10 @@ typedef struct mdpm_solver_row {
  * below PI_PAR_MIN state pairs one thread does everything. */
 #define POOL_TINY 4096
 #define PI_PAR_MIN 20000
+
+/* mt->D (the part's pairs of pairs) in the result's arena; MDPM_ERR_NOMEM
+ * with the diagnostic set. */
+int mdpm__problem_alloc_D(const mdpm_problem *pb, mdpm_metric *mt);
 
 /* The wings. */
 int mdpm__vi_run(mdpm_problem *pb, mdpm_metric *mt); /* vi.c: reference and fast */

@@ -21,6 +21,10 @@
  */
 #include "compile_int.h"
 
+/* bytes per LP the fast path always allocates: class, basis flag, last K
+ * (double), its iteration (u32), basis offset (u16; lpterm.c) */
+#define VI_LP_BYTES (1 + 1 + 8 + 4 + 2)
+
 /* A part's rows of dn (upper triangle) into the state triangle t, the
  * driver's sync, and every row back into dn (both triangles); change and
  * the sample counts become the maxima and sums over all parts. */
@@ -75,8 +79,24 @@ int mdpm__vi_run(mdpm_problem *pb, mdpm_metric *mt)
     uint32_t maxlen = pb->maxlen;
     int rc = MDPM_OK;
 
-    mdpm_arena *arena = &pb->wk;
+    mdpm_arena *arena = &pb->wk, iter_ar; /* iter_ar: what only the iterations use */
+    mdpm__arena_init(&iter_ar, ctx);
     size_t nn = (size_t)c.n * c.n;
+    /* A compile that cannot fit under the context's limit says so now, not
+     * after minutes of set-up: d, d_next, d0, and per LP of the fast path
+     * its class, basis flag, last K and its iteration and basis offset (a
+     * lower bound of what follows: the bases, closed forms and anchors
+     * come on top). */
+    if (ctx->limit) {
+        double least = 3.0 * (double)nn * sizeof(double) + (c.fast ? (double)c.nlp * VI_LP_BYTES : 0.0);
+        if ((double)ctx->used + least > (double)ctx->limit) {
+            mdpm__diag(ctx, "", 0, 0,
+                       "not enough memory: the compile needs at least %.3g GiB more than the %.3g GiB it holds, "
+                       "and its limit is %.3g GiB",
+                       least / 1073741824.0, ctx->used / 1073741824.0, ctx->limit / 1073741824.0);
+            return MDPM_ERR_NOMEM;
+        }
+    }
     double *d = mdpm__arena_array(arena, nn, sizeof(double));
     double *dn = mdpm__arena_array(arena, nn, sizeof(double));
     c.d0 = mdpm__arena_array(arena, nn, sizeof(double));
@@ -113,9 +133,9 @@ int mdpm__vi_run(mdpm_problem *pb, mdpm_metric *mt)
     if (c.fast) {
         /* the cumulative changes, for the bounds (anchor.c) */
         c.cum_cap = o->max_iter < (1u << 20) ? o->max_iter + 1 : (1u << 20);
-        c.cum = mdpm__arena_array(arena, (size_t)c.cum_cap + 1, sizeof(double));
-        if (!c.cum || (rc = term_plan(&c, arena)) || (rc = anc_plan(&c, arena)) ||
-            (rc = store_plan(&c, arena)))
+        c.cum = mdpm__arena_array(&iter_ar, (size_t)c.cum_cap + 1, sizeof(double));
+        if (!c.cum || (rc = term_plan(&c, arena, &iter_ar)) || (rc = anc_plan(&c, &iter_ar)) ||
+            (rc = store_plan(&c, &iter_ar)))
             goto nomem;
     }
     memcpy(d, c.d0, nn * sizeof(double));
@@ -202,7 +222,24 @@ int mdpm__vi_run(mdpm_problem *pb, mdpm_metric *mt)
     if (it > o->max_iter)
         it = o->max_iter; /* 0 when asked for no iteration: D = delta_{d0} */
 
-    /* Final pass: D = delta_{d_N} over every pair of state-action pairs. */
+    /* Final pass: D = delta_{d_N} over every pair of state-action pairs.
+     * It reads the stored bases and closed forms, never the bounds, the
+     * anchors or the program store: those go first, and D takes their
+     * place (8 of about 21 bytes per LP; a 64x64 slippery grid peaks 1 GB
+     * lower). */
+    if (c.term.kiter) /* term_transport() starts warm only from bases of iteration 2 on */
+        for (size_t k = 0; k < c.nlp; k++)
+            if (c.term.kiter[k] <= 1)
+                c.term.basis_ok[k] = 0;
+    c.term.klast = NULL;
+    c.term.kiter = NULL;
+    c.cum = NULL;
+    memset(&c.anc, 0, sizeof c.anc);
+    mdpm__free(ctx, c.store.buf, c.store.cap);
+    memset(&c.store, 0, sizeof c.store);
+    mdpm__arena_release(&iter_ar);
+    if ((rc = mdpm__problem_alloc_D(pb, mt)))
+        goto fail;
     c.final_pass = c.prog->final_pass = 1;
     c.iter = it + 1;
     c.prog->iteration = it + 1;
@@ -234,7 +271,11 @@ int mdpm__vi_run(mdpm_problem *pb, mdpm_metric *mt)
     goto done;
 
 nomem:
-    mdpm__diag(ctx, "", 0, 0, "out of memory for the metric of %u states x %u actions", c.n, c.na);
+    if (ctx->limit)
+        mdpm__diag(ctx, "", 0, 0, "out of memory for the metric of %u states x %u actions (the memory limit is %.3g GiB)",
+                   c.n, c.na, ctx->limit / 1073741824.0);
+    else
+        mdpm__diag(ctx, "", 0, 0, "out of memory for the metric of %u states x %u actions", c.n, c.na);
     rc = MDPM_ERR_NOMEM;
 fail:
 done:
@@ -247,6 +288,7 @@ done:
             }
         }
     mdpm__free(ctx, c.store.buf, c.store.cap);
+    mdpm__arena_release(&iter_ar);
     c.rep->fill = NULL; /* c goes out of scope */
     return rc;
 }
