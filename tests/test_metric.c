@@ -962,6 +962,71 @@ static void test_checkpoint_versions(void **state)
     mdpm_model_free(ctx, mod);
 }
 
+/* The fast path stores bases in 1-byte cells (two nibbles) when no
+ * support exceeds 16 states (formats/checkpoint.md); a checkpoint whose
+ * bases are 2-byte cells (an earlier mdpm's) is refused with a message
+ * that says so, not as one of "another model". */
+static void test_checkpoint_cells(void **state)
+{
+    (void)state;
+    rng = 11;
+    mdpm_model *mod = random_model(8, 3, 1);
+    char path[] = "/tmp/mdpm-test-ckpt-XXXXXX";
+    temp_path(path);
+    mdpm_compile_opts o;
+    mdpm_compile_opts_default(&o);
+    o.tol = 1e-9;
+    mdpm_metric *mt;
+    uint32_t stop = 7;
+    o.checkpoint_path = path;
+    o.checkpoint_every = 3;
+    o.on_iterate = stop_after;
+    o.on_iterate_ud = &stop;
+    assert_int_equal(mdpm_compile(ctx, mod, &o, &mt), MDPM_ERR_INTERRUPTED);
+    o.on_iterate = NULL;
+    o.resume = 1;
+    FILE *f = fopen(path, "rb");
+    assert_non_null(f);
+    static uint8_t buf[1 << 20], wide[1 << 20];
+    size_t len = fread(buf, 1, sizeof buf, f);
+    fclose(f);
+    assert_true(len > 112 && len < sizeof buf / 2);
+    uint32_t cb, cum_len;
+    uint64_t cells;
+    memcpy(&cb, buf + 76, 4);
+    memcpy(&cells, buf + 80, 8);
+    memcpy(&cum_len, buf + 92, 4);
+    assert_int_equal(cb, 1); /* supports of at most 8 states */
+    assert_true(cells > 0);
+    /* the same checkpoint with each nibble pair as two bytes */
+    size_t ntri = (size_t)24 * 23 / 2, at = 112 + (size_t)8 * 8 * 8 + (size_t)cum_len * 8 + ntri;
+    assert_true(at + cells + 4 <= len);
+    memcpy(wide, buf, at);
+    for (uint64_t e = 0; e < cells; e++)
+        wide[at + 2 * e] = buf[at + e] >> 4, wide[at + 2 * e + 1] = buf[at + e] & 15;
+    memcpy(wide + at + 2 * cells, buf + at + cells, len - at - cells);
+    size_t wlen = len + cells;
+    cb = 2;
+    memcpy(wide + 76, &cb, 4);
+    uint32_t crc = mdpm_crc32(0, wide, wlen - 4);
+    memcpy(wide + wlen - 4, &crc, 4);
+    f = fopen(path, "wb");
+    assert_non_null(f);
+    assert_int_equal(fwrite(wide, 1, wlen, f), wlen);
+    fclose(f);
+    assert_int_equal(mdpm_compile(ctx, mod, &o, &mt), MDPM_ERR_INVAL);
+    assert_non_null(strstr(mdpm_last_diag(ctx)->message, "2-byte cells and this mdpm in 1-byte ones"));
+    /* and the checkpoint as written resumes */
+    f = fopen(path, "wb");
+    assert_non_null(f);
+    assert_int_equal(fwrite(buf, 1, len, f), len);
+    fclose(f);
+    assert_int_equal(mdpm_compile(ctx, mod, &o, &mt), 0);
+    mdpm_metric_free(ctx, mt);
+    remove(path);
+    mdpm_model_free(ctx, mod);
+}
+
 /* Resuming late in a run on a model with duplicate actions (the clusters:
  * noop and walks into walls) gives the bytes of an uninterrupted run.  By
  * iteration 40 the fast solver's anchors have been taken over distinct
@@ -1210,6 +1275,7 @@ int main(void)
         cmocka_unit_test(test_checkpoint_resume),
         cmocka_unit_test(test_checkpoint_resume_late),
         cmocka_unit_test(test_checkpoint_versions),
+        cmocka_unit_test(test_checkpoint_cells),
         cmocka_unit_test(test_checkpoint_crafted),
         cmocka_unit_test(test_option_checks),
         cmocka_unit_test(test_cancel),

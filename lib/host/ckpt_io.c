@@ -72,6 +72,15 @@ int mdpm__ckpt_same(mdpm_ctx *ctx, const char *path, const ckpt_head *h, const c
 {
     if (memcmp(h, want, sizeof *h) == 0)
         return MDPM_OK;
+    ckpt_head cells = *h;
+    cells.cell_bytes = want->cell_bytes;
+    if (memcmp(&cells, want, sizeof *h) == 0) { /* stored bases of another encoding */
+        mdpm__diag(ctx, path, 0, 0,
+                   "checkpoint stores bases in %u-byte cells and this mdpm in %u-byte ones (it was made by an "
+                   "earlier mdpm): it cannot be resumed; remove it to start over",
+                   h->cell_bytes, want->cell_bytes);
+        return MDPM_ERR_INVAL;
+    }
     mdpm__diag(ctx, path, 0, 0,
                "checkpoint was made for another model or other parameters; "
                "resume needs the same model, flags and solver");

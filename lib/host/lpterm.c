@@ -123,12 +123,8 @@ static int term_transport(compiler *c, worker *w, size_t k, const mdpm_dist *p, 
     int warm = c->term.basis_ok[k] && (!c->term.kiter || c->term.kiter[k] > 1); /* final pass: vi.c folded it */
     uint8_t *store = c->term.basis + offs_at(&c->term.basis_off, k) * c->term.cell_bytes;
     if (warm)
-        for (uint32_t e = 0; e < ncell; e++) {
-            if (c->term.cell_bytes == 2)
-                w->cells[e].i = store[2 * e], w->cells[e].j = store[2 * e + 1];
-            else
-                memcpy(&w->cells[e], store + 4 * e, 4);
-        }
+        for (uint32_t e = 0; e < ncell; e++)
+            w->cells[e] = mdpm__cell_get(c->term.cell_bytes, store, e);
     uint32_t piv;
     int rc = mdpm__tp_solve(&w->tp, lm, ln, w->wa, w->wb, w->cells, warm, out, &piv);
     if (c->term.klast) {
@@ -147,12 +143,8 @@ static int term_transport(compiler *c, worker *w, size_t k, const mdpm_dist *p, 
     w->solved++;
     if (warm && piv == 0)
         w->warm_hits++;
-    for (uint32_t e = 0; e < ncell; e++) {
-        if (c->term.cell_bytes == 2)
-            store[2 * e] = (uint8_t)w->cells[e].i, store[2 * e + 1] = (uint8_t)w->cells[e].j;
-        else
-            memcpy(store + 4 * e, &w->cells[e], 4);
-    }
+    for (uint32_t e = 0; e < ncell; e++)
+        mdpm__cell_put(c->term.cell_bytes, store, e, w->cells[e]);
     c->term.basis_ok[k] = 1;
     return MDPM_OK;
 }
@@ -246,7 +238,7 @@ MDPM_CF int term_plan(compiler *c, mdpm_arena *arena, mdpm_arena *iter)
     /* single-thread seconds of a cold pass over every LP, roughly, for
      * pass_run() */
     c->term.pass_work = TERM_TP_SECONDS * (double)ntp + TERM_CF_SECONDS * (double)(ntri - ntp);
-    c->term.cell_bytes = maxs <= 256 ? 2 : 4;
+    c->term.cell_bytes = mdpm__cell_bytes(maxs);
     c->term.basis = mdpm__arena_array(arena, cells ? cells : 1, c->term.cell_bytes);
     if (!c->term.basis)
         return MDPM_ERR_NOMEM;

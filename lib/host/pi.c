@@ -119,7 +119,7 @@ int mdpm__pi_run(mdpm_problem *pb, mdpm_metric *mt)
     if (c.gamma >= 1.0 && (rc = prepass_undiscounted_ok(&c)))
         goto fail;
     c.slot = 2 * maxlen - 1;
-    c.cell_bytes = maxlen <= 16 ? 1 : maxlen <= 256 ? 2 : 4;
+    c.cell_bytes = mdpm__cell_bytes(maxlen);
     c.bas = mdpm__arena_array(wk, mdpm__mul(ntri_p ? ntri_p : 1, (size_t)c.slot * c.cell_bytes), 1);
     c.bok = mdpm__arena_array(wk, ntri_p ? ntri_p : 1, 1);
     c.F = mdpm__arena_array(wk, mdpm__mul(c.n, c.n) ? (size_t)c.n * c.n : 1, sizeof(double));

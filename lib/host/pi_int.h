@@ -134,29 +134,16 @@ static inline void reduced(const pi_c *c, uint32_t i, uint32_t j, pw *w, uint32_
 
 static uint8_t *slot_of(const pi_c *c, size_t k) { return c->bas + k * c->slot * c->cell_bytes; }
 
-/* Basic cells as stored: a byte of two nibbles (supports up to 16), two
- * bytes (up to 256), or an mdpm_tp_cell.  A 10,000-state chain has 50 M
- * LPs: a byte a cell is half a gigabyte less. */
+/* Basic cells as stored (transport.h); a 10,000-state chain has 50 M LPs:
+ * a byte a cell is half a gigabyte less. */
 static inline mdpm_tp_cell cell_get(const pi_c *c, const uint8_t *st, uint32_t e)
 {
-    mdpm_tp_cell cell;
-    if (c->cell_bytes == 1)
-        cell.i = st[e] >> 4, cell.j = st[e] & 15;
-    else if (c->cell_bytes == 2)
-        cell.i = st[2 * e], cell.j = st[2 * e + 1];
-    else
-        memcpy(&cell, st + 4 * e, 4);
-    return cell;
+    return mdpm__cell_get(c->cell_bytes, st, e);
 }
 
 static inline void cell_put(const pi_c *c, uint8_t *st, uint32_t e, mdpm_tp_cell cell)
 {
-    if (c->cell_bytes == 1)
-        st[e] = (uint8_t)(cell.i << 4 | cell.j);
-    else if (c->cell_bytes == 2)
-        st[2 * e] = (uint8_t)cell.i, st[2 * e + 1] = (uint8_t)cell.j;
-    else
-        memcpy(st + 4 * e, &cell, 4);
+    mdpm__cell_put(c->cell_bytes, st, e, cell);
 }
 
 
