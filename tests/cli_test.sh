@@ -418,6 +418,30 @@ wait $pid
 st=$?
 [ $st -eq 143 ] && ok "compile -q: SIGTERM exits 143 (after $((k * 100)) ms)" || bad "compile -q: SIGTERM exits $st, want 143"
 ls "$T" | grep -q '^sigq' && bad "compile -q: SIGTERM leaves no file" || ok "compile -q: SIGTERM leaves no file"
+# ... and during the set-up before iteration 1 (a slippery 40x40 grid: its LP
+# tables take ~5 s here), which reports too: exit 143 within 2 s, no file.
+# (Before the set-up reported, the signal waited for iteration 1.)
+"$MDPM" gen grid --width 40 --height 40 --slip 0.2 -o "$T/s40.mdp" 2>"$T/err"
+"$MDPM" compile "$T/s40.mdp" -o "$T/sigs.mdpm" 2>"$T/err" &
+pid=$!
+sleep 1.5
+kill -TERM $pid
+k=0
+while kill -0 $pid 2>/dev/null && [ $k -lt 20 ]; do
+    sleep 0.1
+    k=$((k + 1))
+done
+if kill -0 $pid 2>/dev/null; then
+    kill -9 $pid
+    bad "compile still running 2 s after a SIGTERM during set-up"
+fi
+wait $pid
+st=$?
+[ $st -eq 143 ] && ok "set-up: SIGTERM exits 143 (after $((k * 100)) ms)" || bad "set-up: SIGTERM exits $st, want 143"
+[ -e "$T/sigs.mdpm" ] && bad "set-up: SIGTERM leaves no file" || ok "set-up: SIGTERM leaves no file"
+grep -q "^mdpm compile: interrupted by SIGTERM during set-up; .*sigs.mdpm left untouched$" "$T/err" &&
+    ok "set-up: the message says during set-up" ||
+    echo "note (the signal came after the set-up, or the message changed: the set-up test is weaker): $(cat "$T/err")"
 
 # --- classify / query / export-c: the command-line contract (numbers: tests/ref/check_classify.py)
 printf 's1 c\n' >"$T/fig1.demo"
@@ -898,6 +922,8 @@ cg_quota() {
 }
 "$MDPM" compile "$T/th.mdp" -o "$T/th1.mdpm" --threads 1 2>"$T/err" && [ "$(threads_of)" = 1 ] &&
     ok "--threads 1: the summary says 1 thread" || bad "--threads 1 in the summary: '$(threads_of)'"
+grep -q "^mdpm compile: wrote .* without an LP; set-up [0-9]*\.[0-9][0-9] s; 1 thread$" "$T/err" &&
+    ok "the summary gives the set-up time" || bad "the summary gives the set-up time: $(tail -n 1 "$T/err")"
 MDPM_THREADS=1 "$MDPM" compile "$T/th.mdp" -o "$T/th_env1.mdpm" 2>"$T/err" && [ "$(threads_of)" = 1 ] &&
     ok "MDPM_THREADS=1: 1 thread" || bad "MDPM_THREADS=1: '$(threads_of)' threads"
 MDPM_THREADS=3 "$MDPM" compile "$T/th.mdp" -o "$T/th_env3.mdpm" 2>"$T/err" && [ "$(threads_of)" = 3 ] &&

@@ -20,6 +20,7 @@ unit_tests = {
   'learn' : files('test_learn.c'),
   'part' : files('test_part.c'),
   'threads' : files('test_threads.c'),
+  'setup' : files('test_setup.c'),
 }
 
 # `mdpm export-c` output, generated at build time, must compile and open.

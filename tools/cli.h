@@ -180,6 +180,8 @@ typedef struct progress_state {
     uint32_t iteration; /* the iteration (or pass) iter_t0 belongs to */
     int final_pass;
     double iter_t0;     /* elapsed seconds when it started */
+    int setup;            /* the last report's mdpm_progress.setup and */
+    double setup_seconds; /* setup_seconds */
 } progress_state;
 int compile_progress(void *ud, const mdpm_progress *p);
 

@@ -134,14 +134,25 @@ static void fmt_time(char *buf, size_t n, double s)
  * pairs in it, the last change once there is one, the bound once it is
  * defined, elapsed, and the library's estimate of the time left -- or,
  * before it has one (iteration 1), this iteration's end from its own pace.
+ * Before iteration 1, "setting up" and the time so far: on large models
+ * that takes seconds (docs/performance.md, "Set-up").
  */
 int compile_progress(void *ud, const mdpm_progress *p)
 {
     progress_state *ps = ud;
+    ps->setup = p->setup;
+    ps->setup_seconds = p->setup_seconds;
     if (got_signal)
         return 1;
     if (!ps->show)
         return 0;
+    if (p->setup) {
+        char t[32];
+        fmt_time(t, sizeof t, p->elapsed);
+        fprintf(stderr, "\r\033[Ksetting up (before iteration 1), elapsed %s", t);
+        ps->shown = 1;
+        return 0;
+    }
     if (p->iteration != ps->iteration || p->final_pass != ps->final_pass) {
         ps->iteration = p->iteration;
         ps->final_pass = p->final_pass;
@@ -420,7 +431,7 @@ int cmd_compile(int argc, char **argv)
     double *gm = NULL;
     uint8_t *buf = NULL;
     size_t len = 0;
-    progress_state ps = {!quiet && isatty(2), 0, 0, 0, 0};
+    progress_state ps = {!quiet && isatty(2), 0, 0, 0, 0, 0, 0};
 
     if ((status = compile_load(ctx, &ca, stderr, &model, &gm)) != EXIT_OK)
         goto done;
@@ -491,17 +502,18 @@ int cmd_compile(int argc, char **argv)
         fprintf(stderr,
                 "mdpm compile: wrote %s (%zu byte%s): %u state%s, %u action%s, %u iteration%s, "
                 "last change %.3g, %s%.3g; %llu LP%s solved (%llu by a kept basis), %llu without an LP; "
-                "%u thread%s\n",
+                "set-up %.2f s; %u thread%s\n",
                 cli_esc(out_path), len, cli_s(len), mt->n_states, cli_s(mt->n_states), mt->n_actions,
                 cli_s(mt->n_actions), mt->iterations, cli_s(mt->iterations), mt->last_change,
                 mt->bound_valid ? "bound " : "no bound, change ", mt->bound_valid ? mt->bound : mt->last_change,
                 (unsigned long long)mt->lps_solved, cli_s(mt->lps_solved), (unsigned long long)mt->lps_warm,
-                (unsigned long long)mt->lps_skipped, mt->threads, cli_s(mt->threads));
+                (unsigned long long)mt->lps_skipped, ps.setup_seconds, mt->threads, cli_s(mt->threads));
 
 done:
     if (got_signal) {
-        fprintf(stderr, "mdpm compile: interrupted by %s; %s left untouched\n",
-                got_signal == SIGINT ? "SIGINT" : "SIGTERM", cli_esc(out_path));
+        fprintf(stderr, "mdpm compile: interrupted by %s%s; %s left untouched\n",
+                got_signal == SIGINT ? "SIGINT" : "SIGTERM", ps.setup ? " during set-up" : "",
+                cli_esc(out_path));
         struct stat st;
         if (o.checkpoint_path && stat(o.checkpoint_path, &st) == 0)
             resume_hint(o.checkpoint_path, argc, argv, o.resume);

@@ -218,20 +218,44 @@ int mdpm_ground_parse(mdpm_ctx *ctx, const char *text, size_t len, const char *f
 
 /* ----------------------------------------------------------------- metric */
 
-/* Progress report, passed to the callback during mdpm_compile(). */
+/*
+ * Progress report, passed to the callback during mdpm_compile() (and
+ * mdpm_compile_part()), at most every opts.progress_interval seconds and
+ * after each iteration and the final pass.
+ *
+ * Set-up: before iteration 1 the compiler builds the sparse transition
+ * rows, tests a given ground matrix for the triangle inequality (cubic in
+ * the states: minutes for 10,000), computes the ground distance, and the
+ * solver prepares its tables (the fast solver: every LP's class, closed
+ * form and basis slot, the anchors, the program store; pi: the bases, and
+ * with gamma = 1 the graph pre-pass and the first policy's evaluation), and
+ * a resume reads its checkpoint.  That takes seconds on large models (8 to
+ * 12 s for a 48x48 grid: docs/performance.md, "Set-up") and reports too, with
+ * setup = 1, iteration 0, final_pass 0, change and bound -1 and
+ * pairs_total 0 (its work is not counted in pairs; the LP counts are those
+ * of pi's first evaluation at gamma = 1, else 0); the callback can cancel
+ * it as any other report.  Small models report no set-up at all.
+ */
 typedef struct mdpm_progress {
-    uint32_t iteration;       /* 1-based; the final pass reports the number of
-                                 iterations run + 1 (mdpm_metric.iterations
-                                 + 1; max_iter + 1 only when all max_iter
-                                 iterations ran) */
+    uint32_t iteration;       /* 1-based; 0 during set-up; the final pass
+                                 reports the number of iterations run + 1
+                                 (mdpm_metric.iterations + 1; max_iter + 1
+                                 only when all max_iter iterations ran) */
     int final_pass;           /* 1 while computing D from d* */
     uint64_t pairs_done, pairs_total; /* within this iteration / pass */
     double change;            /* last completed iteration's sup change, or -1 */
     double bound;             /* gamma/(1-gamma)*change, or -1 */
     double threshold;         /* the change that stops the iteration */
-    double elapsed;           /* seconds since start */
+    double elapsed;           /* seconds since mdpm_compile() began, set-up included */
     double remaining;         /* estimate in seconds, or -1 when unknown */
     uint64_t lps_solved, lps_skipped;
+    /* set-up (at the end: the fields above keep their places) */
+    int setup;                /* 1 during set-up (above), 0 from iteration 1 on
+                                 (or the final pass, with max_iter 0) */
+    double setup_seconds;     /* seconds the set-up took, that is, from the
+                                 start of mdpm_compile() to the start of
+                                 iteration 1; while setup is 1, so far
+                                 (= elapsed) */
 } mdpm_progress;
 
 /* Return non-zero to cancel: mdpm_compile() then returns MDPM_ERR_INTERRUPTED. */

@@ -643,7 +643,8 @@ MDPM_CF int anc_row(compiler *c, worker *w, uint32_t x, const uint32_t *store_do
     return MDPM_OK;
 }
 
-/* The anchors' arrays (fast path; none when anc_pairs() is 0). */
+/* The anchors' arrays (fast path; none when anc_pairs() is 0):
+ * MDPM_ERR_NOMEM, or MDPM_ERR_INTERRUPTED when c->rep cancels. */
 MDPM_CF int anc_plan(compiler *c, mdpm_arena *arena)
 {
     uint32_t maxu = 1;
@@ -658,19 +659,21 @@ MDPM_CF int anc_plan(compiler *c, mdpm_arena *arena)
     size_t ns = anc_pairs(c);
     if (ns == 0)
         return MDPM_OK;
-    c->anc.cum = mdpm__arena_array(arena, ns, sizeof(double));
-    c->anc.h = mdpm__arena_array(arena, ns, sizeof(double));
-    c->anc.n = mdpm__arena_array(arena, ns, 1);
-    c->anc.nl = mdpm__arena_array(arena, ns, 1);
-    c->anc.e = mdpm__arena_array(arena, ns * c->anc.cap, sizeof(uint16_t));
-    c->anc.l = mdpm__arena_array(arena, ns * c->anc.lines, sizeof(uint32_t));
-    c->anc.arg = mdpm__arena_array(arena, ns * c->anc.cap, sizeof(uint32_t));
-    c->anc.k = mdpm__arena_array(arena, ns * c->anc.cap, 1);
-    c->anc.cf = mdpm__arena_array(arena, ns, 1);
-    c->anc.ks = mdpm__arena_array(arena, ns * 8, 1);
-    if (!c->anc.cum || !c->anc.h || !c->anc.n || !c->anc.nl || !c->anc.e || !c->anc.l || !c->anc.arg ||
-        !c->anc.k || !c->anc.cf || !c->anc.ks)
-        return MDPM_ERR_NOMEM;
+    /* 171 bytes per state pair at 4 actions: 450 MB for a 48x48 grid, which
+     * take seconds to fault in (mdpm__setup_array() reports meanwhile) */
+    int rc = MDPM_OK;
+    c->anc.cum = mdpm__setup_array(c->rep, arena, ns, sizeof(double), &rc);
+    c->anc.h = mdpm__setup_array(c->rep, arena, ns, sizeof(double), &rc);
+    c->anc.n = mdpm__setup_array(c->rep, arena, ns, 1, &rc);
+    c->anc.nl = mdpm__setup_array(c->rep, arena, ns, 1, &rc);
+    c->anc.e = mdpm__setup_array(c->rep, arena, ns * c->anc.cap, sizeof(uint16_t), &rc);
+    c->anc.l = mdpm__setup_array(c->rep, arena, ns * c->anc.lines, sizeof(uint32_t), &rc);
+    c->anc.arg = mdpm__setup_array(c->rep, arena, ns * c->anc.cap, sizeof(uint32_t), &rc);
+    c->anc.k = mdpm__setup_array(c->rep, arena, ns * c->anc.cap, 1, &rc);
+    c->anc.cf = mdpm__setup_array(c->rep, arena, ns, 1, &rc);
+    c->anc.ks = mdpm__setup_array(c->rep, arena, ns * 8, 1, &rc);
+    if (rc)
+        return rc;
     for (size_t t = 0; t < ns; t++)
         c->anc.n[t] = ANC_NONE;
     return MDPM_OK;

@@ -118,29 +118,95 @@ void mdpm_metric_free(mdpm_ctx *ctx, mdpm_metric *mt)
  * the largest of them, with 1 (at least every finite one) between states
  * that no path joins; their test never failed, and is not run.  A matrix
  * given (a ground file, or opts.ground_matrix through the API) is tested
- * over every ordered triple of its n*n entries.
+ * over every ordered triple of its n*n entries: n^3 comparisons, which no
+ * order of the loops avoids (it is checking a min-plus product).
+ *
+ * The loops run x, z, y so that the innermost one reads rows x and z in
+ * order: over y, then z, it strided a column and took 4x longer on one
+ * core at 1152 states.  The comparison is the very same expression, so the
+ * answer is the same for every matrix (NaN included: never a violation).
+ * Rows x are handed out one at a time; every SETUP_TICK comparisons a
+ * thread looks whether to stop (a violation found, or on the calling
+ * thread a cancel).
  */
-static int ground_is_metric(const mdpm_compile_opts *o, uint32_t n)
+typedef struct metric_job {
+    const double *d0;
+    uint32_t n, next;         /* rows handed out (under the pool's lock) */
+    int stop, bad, rc;        /* under the lock */
+    mdpm_pool *pool;
+    mdpm_report *rep;
+} metric_job;
+
+static int metric_stop(metric_job *j, int bad, int rc)
 {
-    if (o->ground != MDPM_GROUND_FILE)
-        return 1;
-    const double *d0 = o->ground_matrix;
-    for (uint32_t x = 0; x < n; x++)
-        for (uint32_t y = 0; y < n; y++)
-            for (uint32_t z = 0; z < n; z++)
-                if (d0[(size_t)x * n + y] > d0[(size_t)x * n + z] + d0[(size_t)z * n + y] + 1e-12)
-                    return 0;
-    return 1;
+    mdpm__pool_lock(j->pool);
+    if (bad)
+        j->bad = 1;
+    if (rc)
+        j->rc = rc;
+    j->stop |= bad || rc;
+    int stop = j->stop;
+    mdpm__pool_unlock(j->pool);
+    return stop;
 }
 
-int mdpm__problem_ground(const mdpm_problem *pb, double *d0)
+static void metric_work(void *ud, unsigned t)
+{
+    metric_job *j = ud;
+    const double *d0 = j->d0;
+    uint32_t n = j->n;
+    uint64_t since = 0;
+    for (;;) {
+        mdpm__pool_lock(j->pool);
+        int more = !j->stop && j->next < n;
+        uint32_t x = more ? j->next++ : 0;
+        mdpm__pool_unlock(j->pool);
+        if (!more)
+            return;
+        const double *dx = d0 + (size_t)x * n;
+        for (uint32_t z = 0; z < n; z++) {
+            const double *dz = d0 + (size_t)z * n;
+            double dxz = dx[z];
+            int bad = 0;
+            for (uint32_t y = 0; y < n; y++)
+                bad |= dx[y] > dxz + dz[y] + 1e-12;
+            if (bad) {
+                metric_stop(j, 1, MDPM_OK);
+                return;
+            }
+            if ((since += n) >= SETUP_TICK) {
+                since = 0;
+                if (metric_stop(j, 0, t == 0 ? mdpm__report(j->rep, 0) : MDPM_OK))
+                    return;
+            }
+        }
+    }
+}
+
+int mdpm__ground_is_metric(const double *d0, uint32_t n, mdpm_pool *pool, mdpm_report *rep, int *is_metric)
+{
+    metric_job j = {d0, n, 0, 0, 0, MDPM_OK, pool, rep};
+    /* the workers only for a few milliseconds of work or more */
+    int par = pool->threads > 1 && (uint64_t)n * n * n >= SETUP_TICK;
+    if (par) {
+        mdpm__pool_bind(pool, metric_work, NULL, &j);
+        mdpm__pool_begin(pool);
+    }
+    metric_work(&j, 0);
+    if (par)
+        mdpm__pool_wait(pool);
+    *is_metric = !j.bad;
+    return j.rc;
+}
+
+int mdpm__problem_ground(mdpm_problem *pb, double *d0)
 {
     const mdpm_compile_opts *o = pb->o;
     if (o->ground == MDPM_GROUND_FILE) {
         memcpy(d0, o->ground_matrix, (size_t)pb->n * pb->n * sizeof(double));
         return MDPM_OK;
     }
-    return mdpm_ground_compute(pb->ctx, pb->m, o->ground, d0);
+    return mdpm__ground_compute(pb->ctx, pb->m, o->ground, d0, &pb->rep);
 }
 
 /* The compile of state rows [part->x0, part->x1), or of all of them
@@ -206,6 +272,13 @@ static int compile_rows(mdpm_ctx *ctx, const mdpm_model *m, const mdpm_compile_o
     if (part)
         part->pairs_first = pb.k0, part->pairs_count = pb.nlp;
 
+    /* The reporter from here on: set-up reports too (solver.h). */
+    pb.rep.o = o;
+    pb.rep.t0 = pb.rep.last = mdpm__now();
+    pb.rep.prog.setup = 1;
+    pb.rep.prog.change = pb.rep.prog.bound = -1;
+    pb.rep.prog.threshold = pb.threshold;
+
     /* The result in an arena of its own, whose header is copied into
      * itself at the end; the working state in pb.wk, released after. */
     mdpm_arena res;
@@ -215,14 +288,17 @@ static int compile_rows(mdpm_ctx *ctx, const mdpm_model *m, const mdpm_compile_o
     mdpm_metric *mt = mdpm__arena_alloc(&res, sizeof *mt);
     mdpm_arena *self = mdpm__arena_alloc(&res, sizeof *self);
     if (mt) {
-        mt->d = mdpm__arena_array(&res, ntri_s ? ntri_s : 1, sizeof(double));
-        mt->D = mdpm__arena_array(&res, pb.nlp ? pb.nlp : 1, sizeof(double)); /* the part's */
+        mt->d = mdpm__setup_array(&pb.rep, &res, ntri_s ? ntri_s : 1, sizeof(double), &rc);
+        mt->D = mdpm__setup_array(&pb.rep, &res, pb.nlp ? pb.nlp : 1, sizeof(double), &rc); /* the part's */
     }
+    if (rc == MDPM_ERR_INTERRUPTED)
+        goto fail;
     pb.dist = mdpm__arena_array(&pb.wk, pb.N ? pb.N : 1, sizeof(mdpm_dist));
     mdpm_pool_slot *slot = mdpm__arena_array(&pb.wk, pb.threads, sizeof *slot);
     if (!mt || !self || !mt->d || !mt->D || !pb.dist || !slot)
         goto nomem;
-    if ((rc = mdpm__dists_build(ctx, &pb.wk, m->P, pb.N, pb.n, pb.dist, &pb.maxlen))) {
+    mdpm__pool_init(&pb.pool, pb.threads, slot);
+    if ((rc = mdpm__dists_build(ctx, &pb.wk, m->P, pb.N, pb.n, pb.dist, &pb.maxlen, &pb.rep))) {
         if (rc == MDPM_ERR_NOMEM)
             goto nomem;
         goto fail;
@@ -233,10 +309,10 @@ static int compile_rows(mdpm_ctx *ctx, const mdpm_model *m, const mdpm_compile_o
         rc = MDPM_ERR_LIMIT;
         goto fail;
     }
-    pb.reduce = sv->reduce && ground_is_metric(o, pb.n);
-    mdpm__pool_init(&pb.pool, pb.threads, slot);
-    pb.rep.o = o;
-    pb.rep.prog.threshold = pb.threshold;
+    pb.reduce = sv->reduce;
+    if (pb.reduce && o->ground == MDPM_GROUND_FILE &&
+        (rc = mdpm__ground_is_metric(o->ground_matrix, pb.n, &pb.pool, &pb.rep, &pb.reduce)))
+        goto fail;
 
     if ((rc = sv->run(&pb, mt)))
         goto fail;

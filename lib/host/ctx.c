@@ -100,7 +100,8 @@ void mdpm__arena_init(mdpm_arena *a, mdpm_ctx *ctx)
     a->chunk_size = 64u * 1024u;
 }
 
-void *mdpm__arena_alloc(mdpm_arena *a, size_t size)
+/* size bytes, 16-byte aligned, as they come from the allocator. */
+static void *arena_take(mdpm_arena *a, size_t size)
 {
     size = (size + 15u) & ~(size_t)15u;
     if (size == 0)
@@ -121,16 +122,22 @@ void *mdpm__arena_alloc(mdpm_arena *a, size_t size)
             n->next = c->next;
             c->next = n;
             n->used = size;
-            void *p = (char *)n + CHUNK_HDR;
-            memset(p, 0, size);
-            return p;
+            return (char *)n + CHUNK_HDR;
         }
         n->next = c;
         a->head = c = n;
     }
     void *p = (char *)c + CHUNK_HDR + c->used;
     c->used += size;
-    memset(p, 0, size);
+    return p;
+}
+
+void *mdpm__arena_alloc(mdpm_arena *a, size_t size)
+{
+    void *p = arena_take(a, size);
+    size = (size + 15u) & ~(size_t)15u;
+    if (p)
+        memset(p, 0, size ? size : 16);
     return p;
 }
 
@@ -140,6 +147,14 @@ void *mdpm__arena_array(mdpm_arena *a, size_t n, size_t size)
     if (!bytes && n && size)
         return NULL;
     return mdpm__arena_alloc(a, bytes);
+}
+
+void *mdpm__arena_array_raw(mdpm_arena *a, size_t n, size_t size)
+{
+    size_t bytes = mdpm__mul(n, size);
+    if (!bytes && n && size)
+        return NULL;
+    return arena_take(a, bytes);
 }
 
 char *mdpm__arena_strndup(mdpm_arena *a, const char *s, size_t len)

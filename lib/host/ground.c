@@ -14,9 +14,11 @@
 /*
  * Hop distances: BFS from every state over the undirected support graph,
  * stored as adjacency lists (each undirected edge at most twice per end, which
- * BFS tolerates).  O(n (n + E)) time, O(n + E) extra memory.
+ * BFS tolerates).  O(n (n + E)) time, O(n + E) extra memory.  Each row of
+ * P read and each search tells r (mdpm__report_work()) of its steps:
+ * seconds of set-up on large models, which a cancel must not wait for.
  */
-static int hops(mdpm_ctx *ctx, const mdpm_model *m, double *d0)
+static int hops(mdpm_ctx *ctx, const mdpm_model *m, double *d0, struct mdpm_report *r)
 {
     uint32_t n = m->n_states, na = m->n_actions;
     mdpm_arena a;
@@ -36,6 +38,8 @@ static int hops(mdpm_ctx *ctx, const mdpm_model *m, double *d0)
         memset(mark, 0, (size_t)n * sizeof *mark);
         for (uint32_t x = 0; x < n; x++)
             for (uint32_t act = 0; act < na; act++) {
+                if ((rc = mdpm__report_work(r, n)))
+                    goto done;
                 const double *row = m->P + ((size_t)x * na + act) * n;
                 for (uint32_t y = 0; y < n; y++) {
                     if (!(row[y] > 0) || y == x || mark[y] == x + 1)
@@ -68,6 +72,8 @@ static int hops(mdpm_ctx *ctx, const mdpm_model *m, double *d0)
     /* Raw hop counts in d0, -1 for unreachable; then scale. */
     double maxd = 0;
     for (uint32_t src = 0; src < n; src++) {
+        if ((rc = mdpm__report_work(r, (uint64_t)n + off[n])))
+            goto done;
         double *row = d0 + (size_t)src * n;
         for (uint32_t y = 0; y < n; y++)
             row[y] = -1;
@@ -103,6 +109,11 @@ done:
 
 int mdpm_ground_compute(mdpm_ctx *ctx, const mdpm_model *m, int kind, double *d0)
 {
+    return mdpm__ground_compute(ctx, m, kind, d0, NULL);
+}
+
+int mdpm__ground_compute(mdpm_ctx *ctx, const mdpm_model *m, int kind, double *d0, struct mdpm_report *r)
+{
     if (!ctx)
         return MDPM_ERR_INVAL;
     if (!m || !d0 || !m->P || !m->n_states || !m->n_actions) {
@@ -112,7 +123,7 @@ int mdpm_ground_compute(mdpm_ctx *ctx, const mdpm_model *m, int kind, double *d0
     uint32_t n = m->n_states;
     switch (kind) {
     case MDPM_GROUND_HOPS:
-        return hops(ctx, m, d0);
+        return hops(ctx, m, d0, r);
     case MDPM_GROUND_ZERO_ONE:
         for (size_t i = 0; i < (size_t)n * n; i++)
             d0[i] = i / n == i % n ? 0.0 : 1.0;

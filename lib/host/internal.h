@@ -46,7 +46,7 @@ size_t mdpm__mul(size_t n, size_t size);
 
 /*
  * Arena: a chain of chunks from the context allocator, released at once.
- * Allocations are 16-byte aligned and zero-filled.
+ * Allocations are 16-byte aligned and zero-filled (but _raw's).
  */
 typedef struct mdpm_arena_chunk mdpm_arena_chunk;
 typedef struct mdpm_arena {
@@ -58,6 +58,9 @@ typedef struct mdpm_arena {
 void mdpm__arena_init(mdpm_arena *a, mdpm_ctx *ctx);
 void *mdpm__arena_alloc(mdpm_arena *a, size_t size);
 void *mdpm__arena_array(mdpm_arena *a, size_t n, size_t size); /* overflow-checked */
+/* Not zero-filled: for the compiler's set-up, which zeroes its large arrays
+ * in slices between progress reports (mdpm__setup_array(), solver.h). */
+void *mdpm__arena_array_raw(mdpm_arena *a, size_t n, size_t size);
 char *mdpm__arena_strndup(mdpm_arena *a, const char *s, size_t len);
 void mdpm__arena_release(mdpm_arena *a);
 
@@ -72,5 +75,17 @@ void mdpm__diag(mdpm_ctx *ctx, const char *file, unsigned line, unsigned col, co
 
 /* Monotonic seconds. */
 double mdpm__now(void);
+
+/* The compiler's set-up reporter (solver.h): long loops before iteration 1
+ * tell it of `units` of work done (about a nanosecond each); every
+ * SETUP_TICK of them it reports progress, and MDPM_ERR_INTERRUPTED when
+ * the callback cancels.  r NULL (a call from outside a compile): nothing. */
+struct mdpm_report;
+int mdpm__report_work(struct mdpm_report *r, uint64_t units);
+
+/* mdpm_ground_compute() for the compiler's set-up: the hop search reports
+ * to r (NULL: nobody) and stops with MDPM_ERR_INTERRUPTED when it cancels. */
+int mdpm__ground_compute(mdpm_ctx *ctx, const mdpm_model *m, int kind, double *d0, struct mdpm_report *r);
+
 
 #endif

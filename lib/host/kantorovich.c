@@ -246,10 +246,13 @@ void mdpm__dist_reduce(const mdpm_dist *p, const mdpm_dist *q, int reduce, uint3
 }
 
 int mdpm__dists_build(mdpm_ctx *ctx, mdpm_arena *a, const double *P, uint32_t N, uint32_t n,
-                      mdpm_dist *dist, uint32_t *maxlen)
+                      mdpm_dist *dist, uint32_t *maxlen, struct mdpm_report *r)
 {
     *maxlen = 1;
     for (uint32_t p = 0; p < N; p++) {
+        int rc = mdpm__report_work(r, n);
+        if (rc)
+            return rc;
         const double *row = P + (size_t)p * n;
         uint32_t len = 0;
         for (uint32_t t = 0; t < n; t++)

@@ -27,9 +27,10 @@ void mdpm__dist_reduce(const mdpm_dist *p, const mdpm_dist *q, int reduce, uint3
 
 /* The N rows of P (n successors each) as sparse distributions, their arrays
  * from arena a; *maxlen the largest support.  MDPM_ERR_NOMEM, or
- * MDPM_ERR_INVAL with a diagnostic for an empty row. */
+ * MDPM_ERR_INVAL with a diagnostic for an empty row, or
+ * MDPM_ERR_INTERRUPTED when the set-up reporter r cancels (may be NULL). */
 int mdpm__dists_build(mdpm_ctx *ctx, mdpm_arena *a, const double *P, uint32_t N, uint32_t n,
-                      mdpm_dist *dist, uint32_t *maxlen);
+                      mdpm_dist *dist, uint32_t *maxlen, struct mdpm_report *r);
 
 /* One LP solver: a reusable GLPK problem object.  Not shared between
  * threads (GLPK's environment is thread-local). */

@@ -179,11 +179,14 @@ MDPM_CF int term_delta(compiler *c, worker *w, uint32_t i, uint32_t j, size_t k,
 }
 
 /* Fast path set-up: each state's distinct actions; offsets of every LP's
- * stored basis; the closed forms. */
+ * stored basis; the closed forms.  Its arrays and sweeps are the most of
+ * the set-up (docs/performance.md, "Set-up"), and report to c->rep:
+ * MDPM_ERR_NOMEM or MDPM_ERR_INTERRUPTED. */
 MDPM_CF int term_plan(compiler *c, mdpm_arena *arena)
 {
     uint32_t N = c->N, maxs = 0, na = c->na;
     size_t ntri = c->nlp; /* this part's LPs */
+    int rc = MDPM_OK;
     c->term.nu = mdpm__arena_array(arena, c->n ? c->n : 1, sizeof(uint32_t));
     c->term.ua = mdpm__arena_array(arena, N ? N : 1, sizeof(uint32_t));
     if (!c->term.nu || !c->term.ua)
@@ -200,19 +203,19 @@ MDPM_CF int term_plan(compiler *c, mdpm_arena *arena)
         }
         c->term.nu[x] = k;
     }
-    c->term.basis_off = mdpm__arena_array(arena, ntri + 1, sizeof(uint64_t));
-    c->term.basis_ok = mdpm__arena_array(arena, ntri ? ntri : 1, 1);
-    if (!c->term.basis_off || !c->term.basis_ok)
-        return MDPM_ERR_NOMEM;
-    c->term.lpclass = mdpm__arena_array(arena, ntri ? ntri : 1, 1);
-    c->term.klast = mdpm__arena_array(arena, ntri ? ntri : 1, sizeof(double));
-    c->term.kiter = mdpm__arena_array(arena, ntri ? ntri : 1, sizeof(uint32_t));
-    if (!c->term.lpclass || !c->term.klast || !c->term.kiter)
-        return MDPM_ERR_NOMEM;
+    c->term.basis_off = mdpm__setup_array(c->rep, arena, ntri + 1, sizeof(uint64_t), &rc);
+    c->term.basis_ok = mdpm__setup_array(c->rep, arena, ntri ? ntri : 1, 1, &rc);
+    c->term.lpclass = mdpm__setup_array(c->rep, arena, ntri ? ntri : 1, 1, &rc);
+    c->term.klast = mdpm__setup_array(c->rep, arena, ntri ? ntri : 1, sizeof(double), &rc);
+    c->term.kiter = mdpm__setup_array(c->rep, arena, ntri ? ntri : 1, sizeof(uint32_t), &rc);
+    if (rc)
+        return rc;
     worker *w = &c->w[0];
     uint64_t cells = 0, ncf = 0, ntp = 0;
     size_t k = 0;
-    for (uint32_t i = c->x0 * na; i < c->x1 * na; i++)
+    for (uint32_t i = c->x0 * na; i < c->x1 * na; i++) {
+        if ((rc = mdpm__report_work(c->rep, 16 * (uint64_t)(N - i))))
+            return rc;
         for (uint32_t j = i + 1; j < N; j++, k++) {
             c->term.basis_off[k] = cells;
             uint32_t lm, ln;
@@ -239,25 +242,28 @@ MDPM_CF int term_plan(compiler *c, mdpm_arena *arena)
                     maxs = ln;
             }
         }
+    }
     c->term.basis_off[ntri] = cells;
     /* single-thread seconds of a cold pass over every LP, roughly, for
      * pass_run() */
     c->term.pass_work = TERM_TP_SECONDS * (double)ntp + TERM_CF_SECONDS * (double)(ntri - ntp);
     c->term.cell_bytes = maxs <= 256 ? 2 : 4;
-    c->term.basis = mdpm__arena_array(arena, cells ? cells : 1, c->term.cell_bytes);
-    if (!c->term.basis)
-        return MDPM_ERR_NOMEM;
+    c->term.basis = mdpm__setup_array(c->rep, arena, cells ? cells : 1, c->term.cell_bytes, &rc);
+    if (rc)
+        return rc;
     /* closed forms: cost indices and weights, written in a second sweep */
     if (ncf == 0)
         return MDPM_OK; /* none (only point masses): no LP_CLOSED to look up */
-    c->term.cf_off = mdpm__arena_array(arena, ntri + 1, sizeof(uint64_t));
-    c->term.cf_idx = mdpm__arena_array(arena, ncf, sizeof(uint32_t));
-    c->term.cf_w = mdpm__arena_array(arena, ncf, sizeof(double));
-    if (!c->term.cf_off || !c->term.cf_idx || !c->term.cf_w)
-        return MDPM_ERR_NOMEM;
+    c->term.cf_off = mdpm__setup_array(c->rep, arena, ntri + 1, sizeof(uint64_t), &rc);
+    c->term.cf_idx = mdpm__setup_array(c->rep, arena, ncf, sizeof(uint32_t), &rc);
+    c->term.cf_w = mdpm__setup_array(c->rep, arena, ncf, sizeof(double), &rc);
+    if (rc)
+        return rc;
     uint64_t at = 0;
     k = 0;
-    for (uint32_t i = c->x0 * na; i < c->x1 * na; i++)
+    for (uint32_t i = c->x0 * na; i < c->x1 * na; i++) {
+        if ((rc = mdpm__report_work(c->rep, 16 * (uint64_t)(N - i))))
+            return rc;
         for (uint32_t j = i + 1; j < N; j++, k++) {
             c->term.cf_off[k] = at;
             if (c->term.lpclass[k] == LP_CLOSED || c->term.lpclass[k] == LP_CLOSED2) {
@@ -266,6 +272,7 @@ MDPM_CF int term_plan(compiler *c, mdpm_arena *arena)
                 at += term_closed_form(c, w, lm, ln, k, 1);
             }
         }
+    }
     c->term.cf_off[ntri] = at;
     return MDPM_OK;
 }

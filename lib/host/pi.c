@@ -95,7 +95,9 @@ int mdpm__pi_run(mdpm_problem *pb, mdpm_metric *mt)
     size_t cp_len = 0;
     mdpm_arena *wk = &pb->wk; /* the working state (the front door releases it) */
     c.w = mdpm__arena_array(wk, c.threads, sizeof(pw));
-    c.d0 = mdpm__arena_array(wk, ntri_s ? ntri_s : 1, sizeof(double));
+    c.d0 = mdpm__setup_array(c.rep, wk, ntri_s ? ntri_s : 1, sizeof(double), &rc);
+    if (rc == MDPM_ERR_INTERRUPTED)
+        goto fail;
     if (!c.w || !c.d0)
         goto nomem;
     {
@@ -120,17 +122,21 @@ int mdpm__pi_run(mdpm_problem *pb, mdpm_metric *mt)
         goto fail;
     c.slot = 2 * maxlen - 1;
     c.cell_bytes = maxlen <= 16 ? 1 : maxlen <= 256 ? 2 : 4;
-    c.bas = mdpm__arena_array(wk, mdpm__mul(ntri_p ? ntri_p : 1, (size_t)c.slot * c.cell_bytes), 1);
-    c.bok = mdpm__arena_array(wk, ntri_p ? ntri_p : 1, 1);
-    c.F = mdpm__arena_array(wk, mdpm__mul(c.n, c.n) ? (size_t)c.n * c.n : 1, sizeof(double));
+    /* the large arrays zeroed between reports (mdpm__setup_array()) */
+    size_t nbas = mdpm__mul(ntri_p ? ntri_p : 1, (size_t)c.slot * c.cell_bytes);
+    c.bas = nbas ? mdpm__setup_array(c.rep, wk, nbas, 1, &rc) : NULL;
+    c.bok = mdpm__setup_array(c.rep, wk, ntri_p ? ntri_p : 1, 1, &rc);
+    c.F = mdpm__setup_array(c.rep, wk, mdpm__mul(c.n, c.n) ? (size_t)c.n * c.n : 1, sizeof(double), &rc);
     if (c.na > 1) {
         size_t k = ntri_s ? ntri_s : 1;
-        c.pick = mdpm__arena_array(wk, k, sizeof(uint16_t));
-        c.sig = mdpm__arena_array(wk, k, sizeof(uint16_t));
-        c.pickf = mdpm__arena_array(wk, k, sizeof(uint16_t));
-        c.linef = mdpm__arena_array(wk, k, sizeof(uint16_t));
-        c.es = mdpm__arena_array(wk, k, sizeof(double));
+        c.pick = mdpm__setup_array(c.rep, wk, k, sizeof(uint16_t), &rc);
+        c.sig = mdpm__setup_array(c.rep, wk, k, sizeof(uint16_t), &rc);
+        c.pickf = mdpm__setup_array(c.rep, wk, k, sizeof(uint16_t), &rc);
+        c.linef = mdpm__setup_array(c.rep, wk, k, sizeof(uint16_t), &rc);
+        c.es = mdpm__setup_array(c.rep, wk, k, sizeof(double), &rc);
     }
+    if (rc == MDPM_ERR_INTERRUPTED)
+        goto fail;
     if (!c.bas || !c.bok || !c.F || (c.na > 1 && (!c.pick || !c.sig || !c.pickf || !c.linef || !c.es)))
         goto nomem;
     for (unsigned t = 0; t < c.threads; t++) {
@@ -151,19 +157,21 @@ int mdpm__pi_run(mdpm_problem *pb, mdpm_metric *mt)
     }
     /* the iterate and the evaluation's vectors, all state-pair triangles */
     size_t len = ntri_s;
-    double *x = mdpm__arena_array(wk, len ? len : 1, sizeof(double));
+    double *x = mdpm__setup_array(c.rep, wk, len ? len : 1, sizeof(double), &rc);
     double *e = mt->d; /* the pass's output: what is stored as d* */
-    double *vr = mdpm__arena_array(wk, len ? len : 1, sizeof(double));
-    double *vh = mdpm__arena_array(wk, len ? len : 1, sizeof(double));
-    double *vp = mdpm__arena_array(wk, len ? len : 1, sizeof(double));
-    double *vv = mdpm__arena_array(wk, len ? len : 1, sizeof(double));
-    double *vt = mdpm__arena_array(wk, len ? len : 1, sizeof(double));
+    double *vr = mdpm__setup_array(c.rep, wk, len ? len : 1, sizeof(double), &rc);
+    double *vh = mdpm__setup_array(c.rep, wk, len ? len : 1, sizeof(double), &rc);
+    double *vp = mdpm__setup_array(c.rep, wk, len ? len : 1, sizeof(double), &rc);
+    double *vv = mdpm__setup_array(c.rep, wk, len ? len : 1, sizeof(double), &rc);
+    double *vt = mdpm__setup_array(c.rep, wk, len ? len : 1, sizeof(double), &rc);
     double *obs = NULL, *obs2 = NULL;
     if (o->on_iterate) {
         size_t nn = c.n ? (size_t)c.n * c.n : 1;
-        obs = mdpm__arena_array(wk, nn, sizeof(double));
-        obs2 = mdpm__arena_array(wk, nn, sizeof(double));
+        obs = mdpm__setup_array(c.rep, wk, nn, sizeof(double), &rc);
+        obs2 = mdpm__setup_array(c.rep, wk, nn, sizeof(double), &rc);
     }
+    if (rc == MDPM_ERR_INTERRUPTED)
+        goto fail;
     if (!x || !vr || !vh || !vp || !vv || !vt || (o->on_iterate && (!obs || !obs2)))
         goto nomem;
     if (c.gamma > 0 && (double)len * c.slot * (sizeof(uint32_t) + sizeof(double)) <= (double)PI_STORE_MAX) {
@@ -213,7 +221,7 @@ int mdpm__pi_run(mdpm_problem *pb, mdpm_metric *mt)
             }
     }
     c.prog->change = c.prog->bound = -1;
-    c.rep->t0 = c.rep->last = mdpm__now();
+    mdpm__report_setup_end(c.rep);
     double change = 0;
     int converged = 0;
     uint32_t it;

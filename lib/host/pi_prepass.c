@@ -76,7 +76,10 @@ static int prepass_undiscounted_ok(pi_c *c)
     off[0] = 0;
     /* seeds: pairs with a common successor (they step onto the diagonal) */
     size_t head = 0, tail = 0;
-    for (uint32_t u = 0; u < n; u++)
+    int rc = MDPM_OK;
+    for (uint32_t u = 0; u < n && !rc; u++) {
+        uint64_t deg = off[u + 1] - off[u];
+        rc = mdpm__report_work(c->rep, deg * deg + 1); /* set-up: cancellable */
         for (uint32_t s = off[u]; s < off[u + 1]; s++)
             for (uint32_t t = s + 1; t < off[u + 1]; t++) {
                 uint32_t x = pred[s], y = pred[t];
@@ -86,9 +89,11 @@ static int prepass_undiscounted_ok(pi_c *c)
                 if (!good[k])
                     good[k] = 1, queue[2 * tail] = x, queue[2 * tail + 1] = y, tail++;
             }
-    while (head < tail) {
+    }
+    while (head < tail && !rc) {
         uint32_t u = queue[2 * head], v = queue[2 * head + 1];
         head++;
+        rc = mdpm__report_work(c->rep, (uint64_t)(off[u + 1] - off[u]) * (off[v + 1] - off[v]) + 1);
         for (uint32_t s = off[u]; s < off[u + 1]; s++)
             for (uint32_t t = off[v]; t < off[v + 1]; t++) {
                 uint32_t x = pred[s], y = pred[t];
@@ -99,8 +104,7 @@ static int prepass_undiscounted_ok(pi_c *c)
                     good[k] = 1, queue[2 * tail] = x, queue[2 * tail + 1] = y, tail++;
             }
     }
-    int rc = MDPM_OK;
-    if (tail < npairs) {
+    if (!rc && tail < npairs) {
         uint32_t bx = 0, by = 1;
         for (uint32_t x = 0; x < n && rc == MDPM_OK; x++)
             for (uint32_t y = x + 1; y < n; y++)

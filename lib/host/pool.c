@@ -199,8 +199,44 @@ int mdpm__report(mdpm_report *r, int force)
         return MDPM_OK;
     r->last = now;
     r->prog.elapsed = now - r->t0;
+    if (r->prog.setup)
+        r->prog.setup_seconds = r->prog.elapsed;
     r->prog.remaining = -1;
     if (r->fill)
         r->fill(r->ud, &r->prog);
     return r->o->progress(r->o->progress_ud, &r->prog) ? MDPM_ERR_INTERRUPTED : MDPM_OK;
+}
+
+void mdpm__report_setup_end(mdpm_report *r)
+{
+    r->prog.setup = 0;
+    r->prog.setup_seconds = mdpm__now() - r->t0;
+}
+
+int mdpm__report_work(struct mdpm_report *r, uint64_t units)
+{
+    if (!r || (r->work += units) < SETUP_TICK)
+        return MDPM_OK;
+    r->work = 0;
+    return mdpm__report(r, 0);
+}
+
+/* Slices of about a tick (SETUP_TICK bytes). */
+void *mdpm__setup_array(mdpm_report *r, mdpm_arena *a, size_t n, size_t size, int *rc)
+{
+    if (*rc)
+        return NULL;
+    unsigned char *p = mdpm__arena_array_raw(a, n, size);
+    if (!p) {
+        *rc = MDPM_ERR_NOMEM;
+        return NULL;
+    }
+    size_t bytes = n * size; /* the arena checked the product */
+    for (size_t at = 0; at < bytes; at += SETUP_TICK) {
+        size_t k = bytes - at < SETUP_TICK ? bytes - at : (size_t)SETUP_TICK;
+        memset(p + at, 0, k);
+        if ((*rc = mdpm__report_work(r, k)))
+            return NULL;
+    }
+    return p;
 }

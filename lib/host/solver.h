@@ -108,22 +108,48 @@ static inline void mdpm__pool_unlock(mdpm_pool *p)
 
 /* =================================================== the reporter (pool.c)
  *
- * The wing keeps prog's fields current (iteration, pairs_total, change,
- * bound, final_pass; threshold is set by the front door) and sets t0 when
- * its iterations start; mdpm__report() throttles to
- * opts.progress_interval (force: now), sets elapsed and remaining = -1,
- * lets fill() add the wing's counts (and an estimate of remaining), and
- * calls opts.progress: MDPM_ERR_INTERRUPTED when it asks to cancel.  From
- * the calling thread only. */
+ * t0 is the compile's start (the front door sets it, and prog.setup = 1);
+ * the wing keeps prog's fields current (iteration, pairs_total, change,
+ * bound, final_pass; threshold is set by the front door) and calls
+ * mdpm__report_setup_end() as its iterations start; mdpm__report()
+ * throttles to opts.progress_interval (force: now), sets elapsed (since t0),
+ * remaining = -1 and, during set-up, setup_seconds, lets fill() add the
+ * wing's counts (and an estimate of remaining), and calls opts.progress:
+ * MDPM_ERR_INTERRUPTED when it asks to cancel.  From the calling thread
+ * only. */
 typedef struct mdpm_report {
     const mdpm_compile_opts *o;
     mdpm_progress prog;
     double t0, last;
+    uint64_t work;            /* set-up units since the clock was last read */
     void (*fill)(void *ud, mdpm_progress *p);
     void *ud;
 } mdpm_report;
 
 int mdpm__report(mdpm_report *r, int force);
+/* Set-up is over: prog.setup = 0 and setup_seconds fixed. */
+void mdpm__report_setup_end(mdpm_report *r);
+
+/* Set-up (everything before iteration 1) reports too, so that a progress
+ * callback sees it and can cancel it (the CLI's SIGTERM): its long loops
+ * call mdpm__report_work() (internal.h) every so often with the units of
+ * work done, about a nanosecond each (a comparison, a byte zeroed, 16 per
+ * LP looked at); only every SETUP_TICK of them is the clock read. */
+#define SETUP_TICK ((uint64_t)1 << 22)
+
+/* An array of the set-up, from arena a, zero-filled in slices with
+ * mdpm__report_work() between them: a 48x48 grid's arrays are 2 GB, whose
+ * first touch took 10 of its 12 s of set-up here (docs/performance.md,
+ * "Set-up"), and a cancel must not wait for that.  NULL when *rc is set on entry, or sets it: MDPM_ERR_NOMEM
+ * or MDPM_ERR_INTERRUPTED (so that a group of arrays is one test). */
+void *mdpm__setup_array(mdpm_report *r, mdpm_arena *a, size_t n, size_t size, int *rc);
+
+/* Is the n*n matrix d0 a metric: d0[x][y] <= d0[x][z] + d0[z][y] + 1e-12 for
+ * every ordered triple (compile.c)?  On the pool's threads (bound to it for
+ * the test; the wing binds its own after), stopping at the first violation
+ * any finds.  MDPM_ERR_INTERRUPTED when the reporter's callback cancels
+ * (*is_metric is then meaningless). */
+int mdpm__ground_is_metric(const double *d0, uint32_t n, mdpm_pool *pool, mdpm_report *rep, int *is_metric);
 
 /* ===================================================== the problem */
 
@@ -150,8 +176,9 @@ typedef struct mdpm_problem {
     mdpm_report rep;
 } mdpm_problem;
 
-/* d0 as an n*n matrix: opts.ground_matrix, or computed (compile.c). */
-int mdpm__problem_ground(const mdpm_problem *pb, double *d0);
+/* d0 as an n*n matrix: opts.ground_matrix, or computed (compile.c);
+ * MDPM_ERR_INTERRUPTED when pb->rep's callback cancels. */
+int mdpm__problem_ground(mdpm_problem *pb, double *d0);
 
 /* A wing's run: the fixed point into mt->d (n(n-1)/2) and mt->D (the
  * part's nlp LPs), and mt's fields iterations, last_change, converged and

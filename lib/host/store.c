@@ -497,19 +497,23 @@ static int store_pass(compiler *c, worker *w)
 }
 
 /* The store's arrays, for models with closed-form state pairs and no
- * rewards in delta (else nothing: the store is not used). */
+ * rewards in delta (else nothing: the store is not used): MDPM_ERR_NOMEM,
+ * or MDPM_ERR_INTERRUPTED when c->rep cancels. */
 MDPM_CF int store_plan(compiler *c, mdpm_arena *arena)
 {
     size_t ns = anc_pairs(c), sp = 0, ndense = 0;
     uint32_t n = c->n, na = c->na;
     if (ns == 0 || c->cr != 0 || c->gamma == 0)
         return MDPM_OK;
-    c->store.dense = mdpm__arena_array(arena, ns, 1);
-    c->store.done = mdpm__arena_array(arena, ns, sizeof(uint32_t));
-    c->store.count = mdpm__arena_array(arena, PROG_KEYS, sizeof(uint32_t));
-    if (!c->store.dense || !c->store.done || !c->store.count)
-        return MDPM_ERR_NOMEM;
-    for (uint32_t x = c->x0; x < c->x1; x++)
+    int rc = MDPM_OK;
+    c->store.dense = mdpm__setup_array(c->rep, arena, ns, 1, &rc);
+    c->store.done = mdpm__setup_array(c->rep, arena, ns, sizeof(uint32_t), &rc);
+    c->store.count = mdpm__setup_array(c->rep, arena, PROG_KEYS, sizeof(uint32_t), &rc);
+    if (rc)
+        return rc;
+    for (uint32_t x = c->x0; x < c->x1; x++) {
+        if ((rc = mdpm__report_work(c->rep, 16 * (uint64_t)(n - x) * c->term.nu[x])))
+            return rc;
         for (uint32_t y = x + 1; y < n; y++, sp++) {
             int ok = 1;
             for (uint32_t s = 0; ok && s < c->term.nu[x]; s++)
@@ -524,6 +528,7 @@ MDPM_CF int store_plan(compiler *c, mdpm_arena *arena)
             c->store.dense[sp] = (uint8_t)ok;
             ndense += ok;
         }
+    }
     if (ndense == 0)
         c->store.anc_go = 1;
     c->store.limit = PROG_LIMIT * (c->nlp * sizeof(double)) + PROG_LIMIT_EXTRA;

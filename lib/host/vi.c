@@ -77,9 +77,11 @@ int mdpm__vi_run(mdpm_problem *pb, mdpm_metric *mt)
 
     mdpm_arena *arena = &pb->wk;
     size_t nn = (size_t)c.n * c.n;
-    double *d = mdpm__arena_array(arena, nn, sizeof(double));
-    double *dn = mdpm__arena_array(arena, nn, sizeof(double));
-    c.d0 = mdpm__arena_array(arena, nn, sizeof(double));
+    double *d = mdpm__setup_array(c.rep, arena, nn, sizeof(double), &rc);
+    double *dn = mdpm__setup_array(c.rep, arena, nn, sizeof(double), &rc);
+    c.d0 = mdpm__setup_array(c.rep, arena, nn, sizeof(double), &rc);
+    if (rc == MDPM_ERR_INTERRUPTED)
+        goto fail;
     c.w = mdpm__arena_array(arena, c.threads, sizeof(worker));
     if (!d || !dn || !c.d0 || !c.w)
         goto nomem;
@@ -114,9 +116,13 @@ int mdpm__vi_run(mdpm_problem *pb, mdpm_metric *mt)
         /* the cumulative changes, for the bounds (anchor.c) */
         c.cum_cap = o->max_iter < (1u << 20) ? o->max_iter + 1 : (1u << 20);
         c.cum = mdpm__arena_array(arena, (size_t)c.cum_cap + 1, sizeof(double));
-        if (!c.cum || (rc = term_plan(&c, arena)) || (rc = anc_plan(&c, arena)) ||
-            (rc = store_plan(&c, arena)))
+        if (!c.cum)
             goto nomem;
+        if ((rc = term_plan(&c, arena)) || (rc = anc_plan(&c, arena)) || (rc = store_plan(&c, arena))) {
+            if (rc == MDPM_ERR_NOMEM)
+                goto nomem;
+            goto fail; /* cancelled */
+        }
     }
     memcpy(d, c.d0, nn * sizeof(double));
     mdpm__pool_bind(c.pool, pass_thread, pass_thread_exit, &c);
@@ -125,7 +131,6 @@ int mdpm__vi_run(mdpm_problem *pb, mdpm_metric *mt)
 
     c.prog->change = -1;
     c.prog->bound = -1;
-    c.rep->t0 = c.rep->last = mdpm__now();
 
     double change = 0.0, prev_change = -1;
     double slack_factor = c.gamma < 1 ? dmin(ANC_SLACK, ANC_MARGIN * c.gamma / (1 - c.gamma)) : ANC_SLACK;
@@ -144,6 +149,7 @@ int mdpm__vi_run(mdpm_problem *pb, mdpm_metric *mt)
         }
         rc = MDPM_OK;
     }
+    mdpm__report_setup_end(c.rep);
     for (it = first; it <= o->max_iter && !converged; it++) {
         double ts = mdpm__now();
         c.prog->iteration = it;
