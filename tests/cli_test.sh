@@ -418,6 +418,30 @@ wait $pid
 st=$?
 [ $st -eq 143 ] && ok "compile -q: SIGTERM exits 143 (after $((k * 100)) ms)" || bad "compile -q: SIGTERM exits $st, want 143"
 ls "$T" | grep -q '^sigq' && bad "compile -q: SIGTERM leaves no file" || ok "compile -q: SIGTERM leaves no file"
+# ... and during the set-up before iteration 1 (a slippery 40x40 grid: its LP
+# tables take ~5 s here), which reports too: exit 143 within 2 s, no file.
+# (Before the set-up reported, the signal waited for iteration 1.)
+"$MDPM" gen grid --width 40 --height 40 --slip 0.2 -o "$T/s40.mdp" 2>"$T/err"
+"$MDPM" compile "$T/s40.mdp" -o "$T/sigs.mdpm" 2>"$T/err" &
+pid=$!
+sleep 1.5
+kill -TERM $pid
+k=0
+while kill -0 $pid 2>/dev/null && [ $k -lt 20 ]; do
+    sleep 0.1
+    k=$((k + 1))
+done
+if kill -0 $pid 2>/dev/null; then
+    kill -9 $pid
+    bad "compile still running 2 s after a SIGTERM during set-up"
+fi
+wait $pid
+st=$?
+[ $st -eq 143 ] && ok "set-up: SIGTERM exits 143 (after $((k * 100)) ms)" || bad "set-up: SIGTERM exits $st, want 143"
+[ -e "$T/sigs.mdpm" ] && bad "set-up: SIGTERM leaves no file" || ok "set-up: SIGTERM leaves no file"
+grep -q "^mdpm compile: interrupted by SIGTERM during set-up; .*sigs.mdpm left untouched$" "$T/err" &&
+    ok "set-up: the message says during set-up" ||
+    echo "note (the signal came after the set-up, or the message changed: the set-up test is weaker): $(cat "$T/err")"
 
 # --- classify / query / export-c: the command-line contract (numbers: tests/ref/check_classify.py)
 printf 's1 c\n' >"$T/fig1.demo"
@@ -898,6 +922,8 @@ cg_quota() {
 }
 "$MDPM" compile "$T/th.mdp" -o "$T/th1.mdpm" --threads 1 2>"$T/err" && [ "$(threads_of)" = 1 ] &&
     ok "--threads 1: the summary says 1 thread" || bad "--threads 1 in the summary: '$(threads_of)'"
+grep -q "^mdpm compile: wrote .* without an LP; set-up [0-9]*\.[0-9][0-9] s; 1 thread$" "$T/err" &&
+    ok "the summary gives the set-up time" || bad "the summary gives the set-up time: $(tail -n 1 "$T/err")"
 MDPM_THREADS=1 "$MDPM" compile "$T/th.mdp" -o "$T/th_env1.mdpm" 2>"$T/err" && [ "$(threads_of)" = 1 ] &&
     ok "MDPM_THREADS=1: 1 thread" || bad "MDPM_THREADS=1: '$(threads_of)' threads"
 MDPM_THREADS=3 "$MDPM" compile "$T/th.mdp" -o "$T/th_env3.mdpm" 2>"$T/err" && [ "$(threads_of)" = 3 ] &&
@@ -945,14 +971,14 @@ else
 fi
 
 # --- --memory-limit: a compile that cannot fit fails before its iterations
-# with the sizes in the message (a 20x20 grid holds ~16 MiB after set-up
+# with the sizes in the message (a 20x20 grid holds ~6 MiB when set-up
 # begins and needs >= 24 MiB more: 16 bytes per LP and three n^2 matrices),
 # leaves no file, and one that fits is the same byte for byte.
 "$MDPM" gen grid --width 20 --height 20 --slip 0.2 -o "$T/mem.mdp"
-expect 1 "--memory-limit 30M: cannot fit" "$MDPM" compile "$T/mem.mdp" -o "$T/mem_small.mdpm" -q --memory-limit 30M
-grep -q "not enough memory: the compile needs at least .* GiB more than the .* GiB it holds, and its limit is 0.0293 GiB" "$T/err" &&
-    ok "--memory-limit 30M: the message gives the sizes" || bad "--memory-limit 30M: the message gives the sizes"
-[ -e "$T/mem_small.mdpm" ] && bad "--memory-limit 30M: no output file" || ok "--memory-limit 30M: no output file"
+expect 1 "--memory-limit 25M: cannot fit" "$MDPM" compile "$T/mem.mdp" -o "$T/mem_small.mdpm" -q --memory-limit 25M
+grep -q "not enough memory: the compile needs at least .* GiB more than the .* GiB it holds, and its limit is 0.0244 GiB" "$T/err" &&
+    ok "--memory-limit 25M: the message gives the sizes" || bad "--memory-limit 25M: the message gives the sizes"
+[ -e "$T/mem_small.mdpm" ] && bad "--memory-limit 25M: no output file" || ok "--memory-limit 25M: no output file"
 expect 1 "--memory-limit 1K: not even the model" "$MDPM" compile "$T/mem.mdp" -o "$T/mem_small.mdpm" -q --memory-limit 1K
 grep -q "out of memory" "$T/err" && ok "--memory-limit 1K says out of memory" || bad "--memory-limit 1K says out of memory"
 expect 0 "--memory-limit 1G" "$MDPM" compile "$T/mem.mdp" -o "$T/mem_1g.mdpm" -q --memory-limit 1G

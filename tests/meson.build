@@ -21,6 +21,7 @@ unit_tests = {
   'part' : files('test_part.c'),
   'threads' : files('test_threads.c'),
   'offs' : files('test_offs.c'),
+  'setup' : files('test_setup.c'),
 }
 
 # `mdpm export-c` output, generated at build time, must compile and open.
