@@ -879,6 +879,35 @@ static int stop_after(void *ud, uint32_t k, const double *d_prev, const double *
     return k >= *(const uint32_t *)ud;
 }
 
+/* A checkpoint of `mod` after iteration 6 (every 3, stopped at 7) into
+ * path, read into buf (cap bytes); o is left set to resume from it. */
+static size_t ckpt_after_6(mdpm_model *mod, mdpm_compile_opts *o, const char *path, uint8_t *buf, size_t cap)
+{
+    mdpm_metric *mt;
+    uint32_t stop = 7;
+    o->checkpoint_path = path;
+    o->checkpoint_every = 3;
+    o->on_iterate = stop_after;
+    o->on_iterate_ud = &stop;
+    assert_int_equal(mdpm_compile(ctx, mod, o, &mt), MDPM_ERR_INTERRUPTED);
+    o->on_iterate = NULL;
+    o->resume = 1;
+    FILE *f = fopen(path, "rb");
+    assert_non_null(f);
+    size_t len = fread(buf, 1, cap, f);
+    fclose(f);
+    assert_true(len > 112 && len < cap);
+    return len;
+}
+
+static void write_all(const char *path, const uint8_t *buf, size_t len)
+{
+    FILE *f = fopen(path, "wb");
+    assert_non_null(f);
+    assert_int_equal(fwrite(buf, 1, len, f), len);
+    fclose(f);
+}
+
 /* The format's versions (formats/checkpoint.md): a checkpoint written as
  * version 3 (magic MDPMCKP1, the same layout) resumes to the same bytes as
  * one run; version 2 under either magic is refused.  And a checkpoint that
@@ -896,21 +925,9 @@ static void test_checkpoint_versions(void **state)
     o.tol = 1e-9;
     mdpm_metric *whole, *resumed;
     assert_int_equal(mdpm_compile(ctx, mod, &o, &whole), 0);
-    uint32_t stop = 7;
-    o.checkpoint_path = path;
-    o.checkpoint_every = 3;
-    o.on_iterate = stop_after;
-    o.on_iterate_ud = &stop;
-    assert_int_equal(mdpm_compile(ctx, mod, &o, &resumed), MDPM_ERR_INTERRUPTED);
-    o.on_iterate = NULL;
-    o.resume = 1;
     /* the file as version 3 wrote it: old magic, version 3, CRC fixed up */
-    FILE *f = fopen(path, "rb");
-    assert_non_null(f);
     static uint8_t buf[1 << 20];
-    size_t len = fread(buf, 1, sizeof buf, f);
-    fclose(f);
-    assert_true(len > 100 && len < sizeof buf);
+    size_t len = ckpt_after_6(mod, &o, path, buf, sizeof buf);
     assert_memory_equal(buf, "MDPMCKPT", 8);
     uint32_t v;
     memcpy(&v, buf + 8, 4);
@@ -931,10 +948,7 @@ static void test_checkpoint_versions(void **state)
         memcpy(buf + 8, &v, 4);
         uint32_t crc = mdpm_crc32(0, buf, len - 4);
         memcpy(buf + len - 4, &crc, 4);
-        f = fopen(path, "wb");
-        assert_non_null(f);
-        assert_int_equal(fwrite(buf, 1, len, f), len);
-        fclose(f);
+        write_all(path, buf, len);
         int rc = mdpm_compile(ctx, mod, &o, &resumed);
         if (variant) {
             assert_int_equal(rc, MDPM_ERR_PARSE);
@@ -977,20 +991,8 @@ static void test_checkpoint_cells(void **state)
     mdpm_compile_opts_default(&o);
     o.tol = 1e-9;
     mdpm_metric *mt;
-    uint32_t stop = 7;
-    o.checkpoint_path = path;
-    o.checkpoint_every = 3;
-    o.on_iterate = stop_after;
-    o.on_iterate_ud = &stop;
-    assert_int_equal(mdpm_compile(ctx, mod, &o, &mt), MDPM_ERR_INTERRUPTED);
-    o.on_iterate = NULL;
-    o.resume = 1;
-    FILE *f = fopen(path, "rb");
-    assert_non_null(f);
-    static uint8_t buf[1 << 20], wide[1 << 20];
-    size_t len = fread(buf, 1, sizeof buf, f);
-    fclose(f);
-    assert_true(len > 112 && len < sizeof buf / 2);
+    static uint8_t buf[1 << 19], wide[1 << 20];
+    size_t len = ckpt_after_6(mod, &o, path, buf, sizeof buf);
     uint32_t cb, cum_len;
     uint64_t cells;
     memcpy(&cb, buf + 76, 4);
@@ -1010,17 +1012,11 @@ static void test_checkpoint_cells(void **state)
     memcpy(wide + 76, &cb, 4);
     uint32_t crc = mdpm_crc32(0, wide, wlen - 4);
     memcpy(wide + wlen - 4, &crc, 4);
-    f = fopen(path, "wb");
-    assert_non_null(f);
-    assert_int_equal(fwrite(wide, 1, wlen, f), wlen);
-    fclose(f);
+    write_all(path, wide, wlen);
     assert_int_equal(mdpm_compile(ctx, mod, &o, &mt), MDPM_ERR_INVAL);
     assert_non_null(strstr(mdpm_last_diag(ctx)->message, "2-byte cells and this mdpm in 1-byte ones"));
     /* and the checkpoint as written resumes */
-    f = fopen(path, "wb");
-    assert_non_null(f);
-    assert_int_equal(fwrite(buf, 1, len, f), len);
-    fclose(f);
+    write_all(path, buf, len);
     assert_int_equal(mdpm_compile(ctx, mod, &o, &mt), 0);
     mdpm_metric_free(ctx, mt);
     remove(path);
