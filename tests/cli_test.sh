@@ -686,8 +686,13 @@ kill -9 $pid 2>/dev/null
 wait $pid 2>/dev/null
 [ -e "$T/ck_res.mdpm" ] && echo "note (compile finished before the kill: the resume test is weaker)"
 [ -s "$T/ck.state" ] && ok "checkpoint written before the kill" || bad "checkpoint written before the kill"
-expect 0 "compile --resume" "$MDPM" compile "$T/ck.mdp" -o "$T/ck_res.mdpm" --quiet --checkpoint "$T/ck.state" --resume
+had=$([ -s "$T/ck.state" ] && echo 1)
+expect 0 "compile --resume" "$MDPM" compile "$T/ck.mdp" -o "$T/ck_res.mdpm" --checkpoint "$T/ck.state" --resume
 cmp -s "$T/ck_whole.mdpm" "$T/ck_res.mdpm" && ok "resumed file is bit-identical" || bad "resumed file is bit-identical"
+if [ -n "$had" ]; then
+    grep -q "iterations* (resumed after iteration [1-9][0-9]*), " "$T/err" && ok "the summary says it resumed, and after which iteration" ||
+        bad "the summary says it resumed, and after which iteration"
+fi
 [ -e "$T/ck.state" ] && bad "checkpoint removed after success" || ok "checkpoint removed after success"
 expect 2 "--resume without --checkpoint" "$MDPM" compile "$T/ck.mdp" -o "$T/x" --resume
 # the same with --solver pi on a 1000-state chain (7 passes; a checkpoint
@@ -708,6 +713,9 @@ wait $pid 2>/dev/null
 expect 0 "compile --solver pi --resume" "$MDPM" compile "$T/chain.mdp" -o "$T/chain_res.mdpm" --solver pi \
     --gamma 0.9 --checkpoint "$T/chain.state" --resume
 cmp -s "$T/chain_whole.mdpm" "$T/chain_res.mdpm" && ok "pi: resumed file is bit-identical" || bad "pi: resumed file is bit-identical"
+grep -q "(resumed after pass [1-9][0-9]*), " "$T/err" && ok "pi: the summary says after which pass it resumed" ||
+    bad "pi: the summary says after which pass it resumed"
+grep -q "resumed" "$T/chain_whole.err" && bad "a whole compile does not say resumed" || ok "a whole compile does not say resumed"
 # it did resume: fewer LPs than the whole run's (its summary line)
 lps() { sed -n 's/.*; \([0-9]*\) LPs solved.*/\1/p' "$1"; }
 [ -n "$(lps "$T/err")" ] && [ "$(lps "$T/err")" -lt "$(lps "$T/chain_whole.err")" ] && ok "pi: the resume skipped the passes done" ||

@@ -536,13 +536,17 @@ int cmd_compile(int argc, char **argv)
     status = EXIT_OK;
     if (o.checkpoint_path)
         remove(o.checkpoint_path); /* the state it holds is now in OUT */
+    char resumed[64] = "";
+    if (mt->resumed_after) /* the counts that follow are this run's */
+        snprintf(resumed, sizeof resumed, " (resumed after %s %u)", mt->policy_iteration ? "pass" : "iteration",
+                 mt->resumed_after);
     if (!quiet)
         fprintf(stderr,
-                "mdpm compile: wrote %s (%zu byte%s): %u state%s, %u action%s, %u iteration%s, "
+                "mdpm compile: wrote %s (%zu byte%s): %u state%s, %u action%s, %u iteration%s%s, "
                 "last change %.3g, %s%.3g; %llu LP%s solved (%llu by a kept basis), %llu without an LP; "
                 "set-up %.2f s; %u thread%s\n",
                 cli_esc(out_path), len, cli_s(len), mt->n_states, cli_s(mt->n_states), mt->n_actions,
-                cli_s(mt->n_actions), mt->iterations, cli_s(mt->iterations), mt->last_change,
+                cli_s(mt->n_actions), mt->iterations, cli_s(mt->iterations), resumed, mt->last_change,
                 mt->bound_valid ? "bound " : "no bound, change ", mt->bound_valid ? mt->bound : mt->last_change,
                 (unsigned long long)mt->lps_solved, cli_s(mt->lps_solved), (unsigned long long)mt->lps_warm,
                 (unsigned long long)mt->lps_skipped, ps.setup_seconds, mt->threads, cli_s(mt->threads));

@@ -330,6 +330,10 @@ typedef struct mdpm_metric {
                                  the default (MDPM_THREADS, else the CPUs this
                                  process may use, at most 64); 1 for models too
                                  small to share out.  0 when not compiled here. */
+    uint32_t resumed_after;   /* the iteration (pi: pass) of the checkpoint this
+                                 compile resumed from (opts.resume), 0 when it
+                                 started from the beginning; the lps_ counts
+                                 are of this run only, not the checkpoint's */
     void *priv_;
 } mdpm_metric;
 

@@ -201,7 +201,7 @@ int mdpm__pi_run(mdpm_problem *pb, mdpm_metric *mt)
         else if (rc)
             goto fail;
         else
-            first = done_it + 1;
+            first = done_it + 1, mt->resumed_after = done_it;
     }
     if (c.gamma >= 1.0 && o->max_iter > 0 && first == 1) {
         /* the first policy: the product coupling, proper by prepass_undiscounted_ok();

@@ -162,6 +162,7 @@ int mdpm__vi_run(mdpm_problem *pb, mdpm_metric *mt)
         rc = from ? ckpt_load(&c, from, d, &done_it, &change) : MDPM_ERR_INVAL;
         if (rc == MDPM_OK) {
             first = done_it + 1; /* checkpoints are only taken before convergence */
+            mt->resumed_after = done_it;
             prev_change = change;
             c.prog->change = change;
         } else if (rc != CKPT_MISSING) {
