@@ -289,7 +289,9 @@ struct compiler {
     mdpm_progress *prog;   /* rep's: vi.c's fields, and pass_fill()'s counts */
     double iter_time;
     uint32_t iter_count;
-    double rate;
+    double rate, prev_rate;  /* the last two ratios of successive changes */
+    double first_iter, iter_wall[3]; /* wall seconds of the first and the last three iterations */
+    uint64_t solved_iters;   /* LPs the iterations solved (for the final pass's estimate) */
     /* a part (mdpm_compile_part()): state rows [x0, x1), whose LPs are
      * [k0, k0 + nlp) and state pairs [sp0, sp0 + nsp) in the triangles; the
      * per-LP and per-state-pair arrays hold those only, indexed from 0

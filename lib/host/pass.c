@@ -27,23 +27,36 @@ MDPM_CF void pass_fill(void *ud, mdpm_progress *p)
         c->prog->lps_skipped += c->w[t].pub_skipped;
     }
     pass_unlock(c);
-    if (c->iter_count > 0) {
-        double per_iter = c->iter_time / c->iter_count;
-        double left_iters = 1.0; /* the final pass */
-        if (!c->prog->final_pass && c->prog->change > c->prog->threshold && c->prog->change > 0) {
-            double rate = c->rate > 0 && c->rate < 1 ? c->rate : c->gamma;
-            if (rate > 0 && rate < 1)
-                left_iters += ceil(log(c->prog->threshold / c->prog->change) / log(rate));
-            else
-                left_iters += c->o->max_iter - c->iter_count;
-            if (left_iters > (double)c->o->max_iter - c->iter_count + 1)
-                left_iters = (double)c->o->max_iter - c->iter_count + 1;
-        }
-        double frac = c->prog->pairs_total ? (double)c->prog->pairs_done / c->prog->pairs_total : 0;
-        c->prog->remaining = per_iter * (left_iters - frac);
-        if (c->prog->remaining < 0)
-            c->prog->remaining = 0;
+    /* The estimate, only once it can be honest: iterations cost less and
+     * less as bounds and anchors take over (an 80x8 random model: 5 s for
+     * each of the first two, 0.05 s from the sixth on), so an average of
+     * the first ones, times the iterations the contraction still needs,
+     * said ten minutes for an 18 s compile.  Unknown (-1) until three
+     * successive iterations cost within a factor 1.25 of each other and
+     * the change has shrunk at a steady rate twice; then the last
+     * iteration's time per iteration left, and for the final pass (every
+     * LP, from its kept basis) the iterations' time per LP solved. */
+    c->prog->remaining = -1;
+    const double *t = c->iter_wall;
+    double tmin = fmin(t[0], fmin(t[1], t[2])), tmax = fmax(t[0], fmax(t[1], t[2]));
+    int steady = c->iter_count >= 3 && tmax <= 1.25 * tmin &&
+                 c->rate > 0 && c->rate < 1 && c->prev_rate > 0 && c->prev_rate < 1 &&
+                 fabs(c->rate - c->prev_rate) <= 0.25 * c->rate;
+    if (c->prog->final_pass && c->iter_count > 0)
+        steady = 1; /* the final pass: its own progress */
+    if (!steady)
+        return;
+    double left_iters = 0;
+    if (!c->prog->final_pass && c->prog->change > c->prog->threshold && c->prog->change > 0) {
+        left_iters = ceil(log(c->prog->threshold / c->prog->change) / log(c->rate));
+        if (left_iters > (double)c->o->max_iter - c->iter_count)
+            left_iters = (double)c->o->max_iter - c->iter_count;
     }
+    double frac = c->prog->pairs_total ? (double)c->prog->pairs_done / c->prog->pairs_total : 0;
+    uint64_t solved = c->prog->final_pass ? c->solved_iters : c->prog->lps_solved;
+    double final = solved ? c->iter_time / (double)solved * (double)c->nlp : c->first_iter;
+    double rem = c->prog->final_pass ? final * (1 - frac) : t[0] * (left_iters - frac) + final;
+    c->prog->remaining = rem > 0 ? rem : 0;
 }
 
 /* Throttled progress callback; MDPM_ERR_INTERRUPTED on cancel. */

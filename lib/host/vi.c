@@ -202,10 +202,13 @@ int mdpm__vi_run(mdpm_problem *pb, mdpm_metric *mt)
         double *t = d;
         d = dn;
         dn = t;
-        c.iter_time += mdpm__now() - ts;
-        c.iter_count++;
+        double took = mdpm__now() - ts;
+        c.iter_time += took;
+        c.iter_wall[2] = c.iter_wall[1], c.iter_wall[1] = c.iter_wall[0], c.iter_wall[0] = took;
+        if (c.iter_count++ == 0)
+            c.first_iter = took;
         if (prev_change > 0 && change > 0)
-            c.rate = change / prev_change;
+            c.prev_rate = c.rate, c.rate = change / prev_change;
         prev_change = change;
         c.prog->change = change;
         c.prog->bound = c.gamma < 1.0 ? c.gamma / (1.0 - c.gamma) * change : -1;
@@ -247,6 +250,8 @@ int mdpm__vi_run(mdpm_problem *pb, mdpm_metric *mt)
     mdpm__arena_release(&iter_ar);
     if ((rc = mdpm__problem_alloc_D(pb, mt)))
         goto fail;
+    for (unsigned t = 0; t < c.threads; t++)
+        c.solved_iters += c.w[t].solved;
     c.final_pass = c.prog->final_pass = 1;
     c.iter = it + 1;
     c.prog->iteration = it + 1;
