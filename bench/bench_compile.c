@@ -178,6 +178,7 @@ int main(int argc, char **argv)
         fo.ground = MDPM_GROUND_FILE;
         fo.ground_matrix = gm;
         fo.max_iter = 0;
+        fo.solver = MDPM_SOLVER_FAST; /* the floor is the fast solver's pass (auto's too) */
         /* Times are medians of reps runs, interleaved (all threads, one
          * thread, floor) so that the three see the same machine and the same
          * heap; the first run above warms the heap and is not counted.  Big

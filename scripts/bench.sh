@@ -3,6 +3,8 @@
 # bench.sh -- run the compiler benchmark suite and plot it (docs/performance.md).
 # Usage: scripts/bench.sh [--quick] [--budget SECONDS] [--verify]
 #        scripts/bench.sh --pi [--long] [--pairs K]
+#        scripts/bench.sh --auto [--quick] [--pairs K] [--mdpm PATH]
+#        scripts/bench.sh --auto-rule [--quick] [--pairs K] [--mdpm PATH]
 # Writes the table to docs/results/bench.tsv and the plot to
 # docs/results/bench-time.png (gnuplot).  Takes ~6 minutes without --quick.
 # --pi: policy iteration (--solver pi) against the default solver on Markov
@@ -11,11 +13,28 @@
 # then fast), K pairs (default 3) on what takes under a minute, medians;
 # docs/results/bench-pi.tsv.  About 6 minutes on a quiet 2-core machine, 12
 # with --long (measured 2026-12-22).
+# --auto: the default command (`mdpm compile MODEL -o OUT`, --solver auto)
+# against the same with --solver fast (the default before auto), in pairs,
+# the fast/default ratio measured in the run: a 2000-state chain (the
+# target: at least 3x) and models where auto keeps fast (their files byte
+# for byte); docs/results/bench-auto.tsv (scripts/bench-auto.sh).  About
+# 5 minutes on a quiet 2-core machine, under 1 with --quick.
+# --auto-rule: the measurements behind auto's rule, --solver fast against
+# --solver pi in pairs over models that cross each of its conditions;
+# docs/results/bench-auto-rule.tsv (scripts/bench-auto-rule.sh, ~17 min).
 set -eu
 cd "$(dirname "$0")/.."
 if [ "${1:-}" = "--pi" ]; then
     shift
     exec scripts/bench-pi.sh "$@"
+fi
+if [ "${1:-}" = "--auto" ]; then
+    shift
+    exec scripts/bench-auto.sh "$@"
+fi
+if [ "${1:-}" = "--auto-rule" ]; then
+    shift
+    exec scripts/bench-auto-rule.sh "$@"
 fi
 scripts/deps.sh build
 command -v gnuplot >/dev/null 2>&1 || {

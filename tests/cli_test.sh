@@ -100,7 +100,7 @@ for c in demo solve; do
 done
 # --version: the formats it reads and writes (formats/mdpm-metric.md)
 "$MDPM" --version >"$T/out" 2>&1
-grep -qx "mdpm [0-9.]* (reads metric file formats 1.0-1.3; writes 1.3 with the default learner, compile's default (1.2 for models of more than 1024 states: no goal table); without one 1.1 for a states store or --solver pi, else 1.0)" "$T/out" \
+grep -qx "mdpm [0-9.]* (reads metric file formats 1.0-1.3; writes 1.3 with the default learner, compile's default (1.2 for models of more than 1024 states: no goal table); without one 1.1 for a states store or policy iteration (--solver pi, or auto's pick), else 1.0)" "$T/out" \
     && ok "--version names the formats read and written" || bad "--version names the formats read and written ($(cat "$T/out"))"
 expect 0 "mdpm help help" "$MDPM" help help
 grep -q "^usage: mdpm COMMAND" "$T/out" && [ ! -s "$T/err" ] && ok "help help prints the command list" || bad "help help prints the command list"
@@ -301,6 +301,37 @@ expect 1 "missing model file" "$MDPM" compile "$T/none.mdp" -o "$T/new.mdpm"
 expect 0 "compile --solver pi" "$MDPM" compile "$EX/fig1.mdp" -o "$T/pi.mdpm" --solver pi --quiet
 "$MDPM" inspect "$T/pi.mdpm" | grep -q "solver: *policy iteration" && ok "inspect shows policy iteration" || bad "inspect shows policy iteration"
 "$MDPM" inspect "$T/fig1.mdpm" | grep -q "solver: *value iteration" && ok "inspect shows value iteration" || bad "inspect shows value iteration"
+
+# --- --solver auto, the default (docs/performance.md, "The default solver"):
+# pi on a chain whose rows reach 3 to 16 states when value iteration would
+# need 100 iterations or more, else fast; the file is the picked solver's,
+# byte for byte, and the summary and inspect say which
+"$MDPM" compile --help | grep -q -- "--solver S  *auto (default)" && ok "compile --help: auto is the default solver" ||
+    bad "compile --help: auto is the default solver"
+expect 2 "--solver magic" "$MDPM" compile "$EX/fig1.mdp" -o "$T/x.mdpm" --solver magic
+grep -q "must be auto, fast, reference or pi" "$T/err" && ok "--solver names auto among its values" || bad "--solver names auto among its values"
+"$MDPM" gen random --states 60 --actions 1 --branch 0.05:0.1 --seed 4 -o "$T/ch60.mdp"     # 3 to 6 successors
+"$MDPM" gen random --states 60 --actions 1 --branch 0.017:0.033 --seed 4 -o "$T/ch60n.mdp" # 1 or 2
+"$MDPM" compile "$T/ch60.mdp" -o "$T/ch_auto.mdpm" --learner paper 2>"$T/err"
+"$MDPM" compile "$T/ch60.mdp" -o "$T/ch_pi.mdpm" --learner paper --solver pi -q
+cmp -s "$T/ch_auto.mdpm" "$T/ch_pi.mdpm" && ok "auto on a chain: --solver pi's file" || bad "auto on a chain: --solver pi's file"
+grep -q "^mdpm compile: wrote .* 1 action, .*; solver pi (auto); [0-9]* threads*$" "$T/err" && ok "the summary names auto's pick: pi" ||
+    bad "the summary names auto's pick: pi ($(cat "$T/err"))"
+"$MDPM" inspect "$T/ch_auto.mdpm" | grep -q "solver: *policy iteration (pi: --solver pi, or auto's pick)" &&
+    "$MDPM" inspect "$T/ch_auto.mdpm" --json | grep -q '"policy_iteration":true,"solver":"pi"' &&
+    ok "inspect names pi for auto's chain" || bad "inspect names pi for auto's chain"
+for m in "$EX/fig1.mdp" "$EX/grid8.mdp" "$T/ch60n.mdp" "$T/ch60.mdp --max-iter 0" "$T/ch60.mdp --gamma 0.8" \
+    "$T/ch60.mdp --tol 1e-2" "$T/ch60.mdp --gamma 1 --ground-weight 0.1"; do
+    # shellcheck disable=SC2086
+    "$MDPM" compile $m -o "$T/a_auto.mdpm" 2>"$T/err" &&
+        "$MDPM" compile $m -o "$T/a_fast.mdpm" --solver fast -q 2>/dev/null &&
+        cmp -s "$T/a_auto.mdpm" "$T/a_fast.mdpm" && grep -q "; solver fast (auto); " "$T/err" &&
+        "$MDPM" inspect "$T/a_auto.mdpm" | grep -q "solver: *value iteration (fast: --solver fast, or auto's pick" &&
+        "$MDPM" inspect "$T/a_auto.mdpm" --json | grep -q '"solver":"fast-or-reference"' &&
+        ok "auto on $(basename "$m"): --solver fast's file, named so" || bad "auto on $(basename "$m"): --solver fast's file, named so"
+done
+"$MDPM" compile "$EX/fig1.mdp" -o "$T/a_ref.mdpm" --solver reference 2>"$T/err"
+grep -q "; solver reference; " "$T/err" && ok "the summary names --solver reference" || bad "the summary names --solver reference"
 
 # --- full disk and unwritable places
 expect 1 "-o /dev/full" "$MDPM" compile "$EX/fig1.mdp" -o /dev/full --quiet
@@ -666,11 +697,13 @@ expect 0 "compile --resume" "$MDPM" compile "$T/ck.mdp" -o "$T/ck_res.mdpm" --qu
 cmp -s "$T/ck_whole.mdpm" "$T/ck_res.mdpm" && ok "resumed file is bit-identical" || bad "resumed file is bit-identical"
 [ -e "$T/ck.state" ] && bad "checkpoint removed after success" || ok "checkpoint removed after success"
 expect 2 "--resume without --checkpoint" "$MDPM" compile "$T/ck.mdp" -o "$T/x" --resume
-# the same with --solver pi on a 1000-state chain (7 passes; a checkpoint
-# after each by default, no --checkpoint-every)
+# the same with policy iteration on a 1000-state chain (7 passes; a
+# checkpoint after each by default, no --checkpoint-every): the killed run
+# under --solver auto (the default), which picks pi and its interval, the
+# resume with --solver pi, which takes auto's checkpoint as its own
 "$MDPM" gen random --states 1000 --actions 1 --branch 0.004:0.006 --seed 1 -o "$T/chain.mdp"
 "$MDPM" compile "$T/chain.mdp" -o "$T/chain_whole.mdpm" --solver pi --gamma 0.9 2>"$T/chain_whole.err"
-"$MDPM" compile "$T/chain.mdp" -o "$T/chain_res.mdpm" --quiet --solver pi --gamma 0.9 --checkpoint "$T/chain.state" &
+"$MDPM" compile "$T/chain.mdp" -o "$T/chain_res.mdpm" --quiet --gamma 0.9 --checkpoint "$T/chain.state" &
 pid=$!
 i=0
 while [ $i -lt 300 ] && [ ! -s "$T/chain.state" ]; do
@@ -680,7 +713,7 @@ done
 kill -9 $pid 2>/dev/null
 wait $pid 2>/dev/null
 [ -e "$T/chain_res.mdpm" ] && echo "note (pi compile finished before the kill: the resume test is weaker)"
-[ -s "$T/chain.state" ] && ok "pi: checkpoint written before the kill" || bad "pi: checkpoint written before the kill"
+[ -s "$T/chain.state" ] && ok "auto (pi): checkpoint written before the kill" || bad "auto (pi): checkpoint written before the kill"
 expect 0 "compile --solver pi --resume" "$MDPM" compile "$T/chain.mdp" -o "$T/chain_res.mdpm" --solver pi \
     --gamma 0.9 --checkpoint "$T/chain.state" --resume
 cmp -s "$T/chain_whole.mdpm" "$T/chain_res.mdpm" && ok "pi: resumed file is bit-identical" || bad "pi: resumed file is bit-identical"

@@ -4,7 +4,8 @@
 #
 # 1. N = 1, 2, 3 ranks on the examples, the test models and the benchmark
 #    models (their generators), with a spread of compile flags: the file is
-#    mdpm compile's, byte for byte, in both stores; --solver pi refused;
+#    mdpm compile's, byte for byte, in both stores; --solver pi refused,
+#    --solver auto fast on a chain;
 #    mdpm compile's checks (OUT = MODEL, the model's discount:).
 # 2. Faults: a rank killed with SIGKILL, a rank out of memory, SIGTERM to
 #    the launcher: non-zero exit within 30 s, no output file, and (for the
@@ -76,6 +77,17 @@ grep -q '^FAIL' "$T/log1" && fail=1
 "$MDPM" compile "$MDPM_EXAMPLES/grid.mdp" -o - -q --learner paper > "$T/ref.out"
 "$MPIEXEC" -n 2 "$MDPM_MPI" compile "$MDPM_EXAMPLES/grid.mdp" -o - -q > "$T/mpi.out" &&
     cmp -s "$T/ref.out" "$T/mpi.out" && echo "ok: -n 2 -o -" || bad "-o - differs"
+
+# --solver auto (the default) over ranks is fast, as parts are: on a chain,
+# where mdpm compile's auto picks policy iteration, the --solver fast file
+"$MDPM" gen random --states 60 --actions 1 --branch 0.05:0.1 --seed 4 -o "$T/chain.mdp"
+"$MDPM" compile "$T/chain.mdp" -o "$T/ref.mdpm" -q --learner paper --solver fast
+"$MDPM" compile "$T/chain.mdp" -o "$T/auto.mdpm" -q --learner paper
+cmp -s "$T/ref.mdpm" "$T/auto.mdpm" && bad "mdpm compile's auto did not pick pi on the chain (the next check tests nothing)"
+"$MPIEXEC" -n 2 "$MDPM_MPI" compile "$T/chain.mdp" -o "$T/mpi.mdpm" -q < /dev/null &&
+    cmp -s "$T/ref.mdpm" "$T/mpi.mdpm" && echo "ok: -n 2 auto on a chain: the --solver fast file" ||
+    bad "-n 2 auto on a chain: not the --solver fast file"
+rm -f "$T/mpi.mdpm"
 
 # a usage error: said once, exit 2, as mdpm compile
 "$MPIEXEC" -n 3 "$MDPM_MPI" compile "$MDPM_EXAMPLES/grid.mdp" -o "$T/u.mdpm" --bogus 2> "$T/usage.err" < /dev/null

@@ -291,6 +291,39 @@ static void test_parts_resume(void **st)
     mdpm_ctx_free(ctx);
 }
 
+/* --solver auto, the default, on a chain: the whole compile runs policy
+ * iteration, which does not split, and the parts run the fast solver: they
+ * give its answer to the bit (not a refusal, not pi's answer). */
+static void test_parts_auto(void **st)
+{
+    (void)st;
+    mdpm_ctx *ctx = mdpm_ctx_new(NULL, NULL);
+    mdpm_model *m;
+    assert_int_equal(mdpm_gen_random(ctx, 40, 1, 0.08, 0.15, 5, &m), 0);
+    job j;
+    memset(&j, 0, sizeof j);
+    j.m = m;
+    mdpm_compile_opts_default(&j.o);
+    assert_int_equal(j.o.solver, MDPM_SOLVER_AUTO);
+    mdpm_metric *whole;
+    assert_int_equal(mdpm_compile(ctx, m, &j.o, &whole), 0);
+    assert_true(whole->policy_iteration);
+    mdpm_metric_free(ctx, whole);
+    mdpm_compile_opts fast = j.o;
+    fast.solver = MDPM_SOLVER_FAST;
+    assert_int_equal(mdpm_compile(ctx, m, &fast, &whole), 0);
+    j.np = 2;
+    assert_int_equal(mdpm_part_plan(ctx, m, j.np, j.bounds), 0);
+    assert_int_equal(run_job(&j, 0), 0);
+    for (unsigned r = 0; r < j.np; r++)
+        assert_false(j.p[r].mt->policy_iteration);
+    check_against(&j, ctx, whole, MDPM_PREC_U16);
+    free_job(&j);
+    mdpm_metric_free(ctx, whole);
+    mdpm_model_free(ctx, m);
+    mdpm_ctx_free(ctx);
+}
+
 /* The streamed writer alone, from a whole compile: the bytes of
  * mdpm_metric_encode() at every precision, with and without names; a
  * value above the stated maximum, too few values, or an abort leave no
@@ -355,6 +388,7 @@ int main(void)
         cmocka_unit_test(test_writer),
         cmocka_unit_test(test_parts_bit_identical),
         cmocka_unit_test(test_parts_resume),
+        cmocka_unit_test(test_parts_auto),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

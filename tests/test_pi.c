@@ -424,6 +424,114 @@ static void test_undiscounted(void **state)
     mdpm_model_free(ctx, mod);
 }
 
+/* The encoded file of a metric (f32, no names): what mdpm compile writes. */
+static void encoded(const mdpm_metric *mt, uint8_t **buf, size_t *len)
+{
+    assert_int_equal(mdpm_metric_encode(ctx, mt, NULL, MDPM_PREC_F32, buf, len), 0);
+}
+
+/* A default compile (MDPM_SOLVER_AUTO) and one with `solver`: the same
+ * metric and the same file, to the bit. */
+static mdpm_metric *auto_is(const mdpm_model *mod, int solver)
+{
+    mdpm_compile_opts o;
+    mdpm_compile_opts_default(&o);
+    mdpm_metric *a, *b;
+    assert_int_equal(mdpm_compile(ctx, mod, &o, &a), 0);
+    o.solver = solver;
+    assert_int_equal(mdpm_compile(ctx, mod, &o, &b), 0);
+    same_metric(a, b);
+    assert_int_equal(a->policy_iteration, solver == MDPM_SOLVER_PI);
+    assert_int_equal(b->policy_iteration, a->policy_iteration);
+    uint8_t *fa, *fb;
+    size_t la, lb;
+    encoded(a, &fa, &la);
+    encoded(b, &fb, &lb);
+    assert_int_equal(la, lb);
+    assert_memory_equal(fa, fb, la);
+    mdpm_buffer_free(ctx, fa, la);
+    mdpm_buffer_free(ctx, fb, lb);
+    mdpm_metric_free(ctx, b);
+    return a;
+}
+
+/*
+ * --solver auto, the default (docs/performance.md, "The default solver"):
+ * mdpm_compile_solver()'s rule on each of its conditions and their
+ * boundaries, and a default compile is the picked solver's to the bit --
+ * pi on a chain whose rows reach 3 to 16 states (and within the bounds of
+ * the fast solver's answer), fast on several actions and on a chain of
+ * rows of 1 or 2 states.
+ */
+static void test_auto(void **state)
+{
+    (void)state;
+    mdpm_compile_opts o;
+    mdpm_compile_opts_default(&o);
+    assert_int_equal(o.solver, MDPM_SOLVER_AUTO);
+    assert_int_equal(mdpm_compile_opts_check(ctx, &o), 0);
+    mdpm_model *chain, *two, *narrow, *r16, *r17, *wide;
+    assert_int_equal(mdpm_gen_random(ctx, 40, 1, 0.08, 0.15, 7, &chain), 0);   /* 3 to 6 successors */
+    assert_int_equal(mdpm_gen_random(ctx, 30, 2, 0.1, 0.2, 7, &two), 0);
+    assert_int_equal(mdpm_gen_random(ctx, 40, 1, 0.025, 0.05, 7, &narrow), 0); /* 1 or 2 */
+    assert_int_equal(mdpm_gen_random(ctx, 40, 1, 0.4, 0.4, 7, &r16), 0);       /* 16 */
+    assert_int_equal(mdpm_gen_random(ctx, 40, 1, 0.425, 0.425, 7, &r17), 0);   /* 17 */
+    assert_int_equal(mdpm_gen_random(ctx, 300, 1, 0.9, 1.0, 7, &wide), 0);     /* 270 to 300 */
+    assert_int_equal(mdpm_compile_solver(chain, &o), MDPM_SOLVER_PI);
+    assert_int_equal(mdpm_compile_solver(chain, NULL), MDPM_SOLVER_PI);
+    assert_int_equal(mdpm_compile_solver(two, &o), MDPM_SOLVER_FAST);
+    assert_int_equal(mdpm_compile_solver(narrow, &o), MDPM_SOLVER_FAST);
+    assert_int_equal(mdpm_compile_solver(r16, &o), MDPM_SOLVER_PI);
+    assert_int_equal(mdpm_compile_solver(r17, &o), MDPM_SOLVER_FAST);
+    assert_int_equal(mdpm_compile_solver(wide, &o), MDPM_SOLVER_FAST);
+    /* value iteration's count to the stopping rule: 104 at 0.86, 96 at 0.85 */
+    o.gamma = 0.86;
+    assert_int_equal(mdpm_compile_solver(chain, &o), MDPM_SOLVER_PI);
+    o.gamma = 0.85;
+    assert_int_equal(mdpm_compile_solver(chain, &o), MDPM_SOLVER_FAST);
+    o.gamma = 0.99;
+    assert_int_equal(mdpm_compile_solver(chain, &o), MDPM_SOLVER_PI);
+    o.gamma = 1; /* pi may refuse it (test_undiscounted) */
+    assert_int_equal(mdpm_compile_solver(chain, &o), MDPM_SOLVER_FAST);
+    o.gamma = 0;
+    assert_int_equal(mdpm_compile_solver(chain, &o), MDPM_SOLVER_FAST);
+    o.gamma = 0.9, o.tol = 1e-2; /* 65 */
+    assert_int_equal(mdpm_compile_solver(chain, &o), MDPM_SOLVER_FAST);
+    o.tol = 0; /* until the change is 0: --max-iter */
+    assert_int_equal(mdpm_compile_solver(chain, &o), MDPM_SOLVER_PI);
+    o.max_iter = 99;
+    assert_int_equal(mdpm_compile_solver(chain, &o), MDPM_SOLVER_FAST);
+    o.max_iter = 100;
+    assert_int_equal(mdpm_compile_solver(chain, &o), MDPM_SOLVER_PI);
+    o.tol = 1e-6, o.max_iter = 0;
+    assert_int_equal(mdpm_compile_solver(chain, &o), MDPM_SOLVER_FAST);
+    o.max_iter = 1000;
+    for (int s = MDPM_SOLVER_REFERENCE; s <= MDPM_SOLVER_PI; s++) { /* asked for: as asked */
+        o.solver = s;
+        assert_int_equal(mdpm_compile_solver(two, &o), s);
+    }
+
+    mdpm_metric *a = auto_is(chain, MDPM_SOLVER_PI);
+    mdpm_metric *f = run(chain, MDPM_SOLVER_FAST, 0.9, 0, 1e-6, 0);
+    double eps = a->bound + f->bound + 1e-13;
+    for (size_t k = 0; k < 40 * 39 / 2; k++)
+        if (!(fabs(a->d[k] - f->d[k]) <= eps))
+            fail_msg("d* entry %zu: auto (pi) %.17g, fast %.17g (bounds %.3g + %.3g)", k, a->d[k], f->d[k],
+                     a->bound, f->bound);
+    for (size_t k = 0; k < 40 * 39 / 2; k++) /* one action: as many pairs as states; gamma-Lipschitz */
+        assert_true(fabs(a->D[k] - f->D[k]) <= 0.9 * eps + 1e-13);
+    mdpm_metric_free(ctx, f);
+    mdpm_metric_free(ctx, a);
+    mdpm_metric_free(ctx, auto_is(two, MDPM_SOLVER_FAST));
+    mdpm_metric_free(ctx, auto_is(narrow, MDPM_SOLVER_FAST));
+    mdpm_model_free(ctx, chain);
+    mdpm_model_free(ctx, two);
+    mdpm_model_free(ctx, narrow);
+    mdpm_model_free(ctx, r16);
+    mdpm_model_free(ctx, r17);
+    mdpm_model_free(ctx, wide);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -431,6 +539,7 @@ int main(void)
         cmocka_unit_test(test_actions),  cmocka_unit_test(test_clusters),
         cmocka_unit_test(test_threads),  cmocka_unit_test(test_refusals_and_flag),
         cmocka_unit_test(test_undiscounted), cmocka_unit_test(test_checkpoint_resume),
+        cmocka_unit_test(test_auto),
     };
     return cmocka_run_group_tests(tests, setup, teardown);
 }

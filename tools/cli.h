@@ -153,18 +153,21 @@ typedef struct compile_args {
     const char *model_path, *out_path, *ground;
     int quiet, precision, names, store;
     int gamma_given; /* --gamma given: the model's discount: is not the default */
+    int every_given; /* --checkpoint-every given: not the solver's default */
     int learner;     /* 1: choose the default learner and store it (--learner auto) */
     mdpm_compile_opts o;
     mdpm_parse_opts po;
 } compile_args;
 extern const char compile_options_help[];
-/* The options as --help prints them; mpi: mdpm-mpi's (no --solver pi, no learner). */
+/* The options as --help prints them; mpi: mdpm-mpi's (no --solver pi, auto
+ * is fast, no learner). */
 void compile_print_options(FILE *f, int mpi);
 /* Parse; --help prints head and the options and exits 0; a usage error
  * exits 2. */
 void compile_parse(compile_args *ca, int argc, char **argv, const char *head);
 /* Check the options, load the model (its discount: the default gamma, said
- * on stderr unless quiet) and the ground distance (*gm: free()); EXIT_OK,
+ * on stderr unless quiet) and the ground distance (*gm: free()), and set
+ * the checkpoint interval of a pi run that --solver auto picks; EXIT_OK,
  * or the exit status with the message on err. */
 int compile_load(mdpm_ctx *ctx, compile_args *ca, FILE *err, mdpm_model **model, double **gm);
 /* The warnings of a compile stopped by --max-iter. */

@@ -43,10 +43,18 @@ const char compile_options_help[] =
     "  --prob-tol T           allowed |row sum - 1| in the model (default 1e-5)\n"
     "  --ignore-observations  read a POMDP as its underlying MDP (observation-\n"
     "                         dependent rewards folded in as pomdp-solve does)\n"
-    "  --solver S             fast (default), reference (a fresh GLPK simplex per\n"
-    "                         LP: the ground truth) or pi (policy iteration: few\n"
-    "                         passes, for 1-action chains and gamma near 1;\n"
-    "                         docs/performance.md)\n"
+    "  --solver S             auto (default): pi for a model with one action (a\n"
+    "                         Markov chain) where it wins clearly: rows of at\n"
+    "                         most 16 states, at least half of the state pairs\n"
+    "                         with a transport LP (rows of 3+ states), and 100\n"
+    "                         or more iterations for value iteration to reach\n"
+    "                         T (G >= 0.86 at T = 1e-6) within --max-iter; else\n"
+    "                         fast.  fast: value iteration with bounds and\n"
+    "                         closed forms; reference: a fresh GLPK simplex per\n"
+    "                         LP (the ground truth); or pi (policy iteration:\n"
+    "                         few passes, for chains, G near 1 and G = 1).  The\n"
+    "                         summary line and inspect name the solver run\n"
+    "                         (docs/performance.md, \"The default solver\")\n"
     "  --threads N            worker threads (default: MDPM_THREADS, else one per\n"
     "                         CPU this process may use: affinity, cgroup quota,\n"
     "                         at most 64); the output is bit-identical for\n"
@@ -59,8 +67,9 @@ const char compile_options_help[] =
     "                         (classify then uses the paper's rule, Eqs. 5-6)\n"
     "  --checkpoint FILE      save the whole state to FILE every N iterations (not\n"
     "                         the model, a ground file or OUT: refused, exit 2)\n"
-    "  --checkpoint-every N   N for --checkpoint (default 10; with --solver pi,\n"
-    "                         passes, default 1: a pass costs about ten iterations)\n"
+    "  --checkpoint-every N   N for --checkpoint (default 10; when pi runs, also\n"
+    "                         picked by auto: passes, default 1: a pass costs\n"
+    "                         about ten iterations)\n"
     "  --resume               continue from --checkpoint FILE if it exists; the\n"
     "                         result is bit-identical to an uninterrupted run.\n"
     "                         FILE is removed once OUT is written\n"
@@ -78,9 +87,12 @@ const char compile_options_help[] =
 
 /* mdpm-mpi's differ in two: --solver (no pi) and --learner (no learner) */
 static const char mpi_solver_help[] =
-    "  --solver S             fast (default) or reference (a fresh GLPK simplex per\n"
-    "                         LP: the ground truth); pi does not run over ranks\n"
-    "                         (refused, exit 2: use mdpm compile)\n";
+    "  --solver S             auto (default) or fast, which auto is here, or\n"
+    "                         reference (a fresh GLPK simplex per LP: the ground\n"
+    "                         truth); pi does not run over ranks (refused, exit\n"
+    "                         2: use mdpm compile).  For a model with one action,\n"
+    "                         where mdpm compile's auto may pick pi, the file is\n"
+    "                         that of mdpm compile --solver fast\n";
 static const char mpi_learner_help[] =
     "  --learner L            accepted and ignored: mdpm-mpi writes the file of\n"
     "                         mdpm compile --learner paper (no learner section)\n";
@@ -261,14 +273,16 @@ void compile_parse(compile_args *ca, int argc, char **argv, const char *head)
                 cli_usage_error("compile", "--store must be pairs or states, got '%s'", v);
         } else if (cli_is(opt, "--solver", NULL)) {
             const char *v = cli_value(&a);
-            if (!strcmp(v, "fast"))
+            if (!strcmp(v, "auto"))
+                o.solver = MDPM_SOLVER_AUTO;
+            else if (!strcmp(v, "fast"))
                 o.solver = MDPM_SOLVER_FAST;
             else if (!strcmp(v, "reference"))
                 o.solver = MDPM_SOLVER_REFERENCE;
             else if (!strcmp(v, "pi"))
                 o.solver = MDPM_SOLVER_PI;
             else
-                cli_usage_error("compile", "--solver must be fast, reference or pi, got '%s'", v);
+                cli_usage_error("compile", "--solver must be auto, fast, reference or pi, got '%s'", v);
         } else if (cli_is(opt, "--threads", NULL)) {
             o.threads = cli_u32(&a, cli_value(&a));
             if (o.threads == 0 || o.threads > 256)
@@ -321,6 +335,7 @@ void compile_parse(compile_args *ca, int argc, char **argv, const char *head)
     ca->model_path = model_path, ca->out_path = out_path, ca->ground = ground;
     ca->quiet = quiet, ca->precision = precision, ca->names = names, ca->store = store;
     ca->gamma_given = gamma_given;
+    ca->every_given = every_given;
     ca->learner = learner;
     ca->o = o, ca->po = po;
 }
@@ -371,6 +386,11 @@ int compile_load(mdpm_ctx *ctx, compile_args *ca, FILE *err, mdpm_model **model,
         o->ground = MDPM_GROUND_FILE;
         o->ground_matrix = *gm;
     }
+    /* auto's pick is known once the model and gamma are: a pi run
+     * checkpoints every pass unless told otherwise, as --solver pi does */
+    if (o->solver == MDPM_SOLVER_AUTO && !ca->every_given &&
+        mdpm_compile_solver(*model, o) == MDPM_SOLVER_PI)
+        o->checkpoint_every = 1;
     return EXIT_OK;
 }
 
@@ -391,6 +411,15 @@ void compile_warn(const mdpm_metric *mt)
                     "last change %.3g (gamma = 1: no bound on |d - d*|)\n",
                     cli_prog, mt->iterations, mt->last_change);
     }
+}
+
+/* The solver that ran, by its --solver name: auto runs fast or pi, and
+ * only pi leaves a mark in the metric. */
+static const char *solver_name(int asked, const mdpm_metric *mt)
+{
+    if (mt->policy_iteration)
+        return "pi";
+    return asked == MDPM_SOLVER_REFERENCE ? "reference" : "fast";
 }
 
 static double cli_now(void)
@@ -491,12 +520,13 @@ int cmd_compile(int argc, char **argv)
         fprintf(stderr,
                 "mdpm compile: wrote %s (%zu byte%s): %u state%s, %u action%s, %u iteration%s, "
                 "last change %.3g, %s%.3g; %llu LP%s solved (%llu by a kept basis), %llu without an LP; "
-                "%u thread%s\n",
+                "solver %s%s; %u thread%s\n",
                 cli_esc(out_path), len, cli_s(len), mt->n_states, cli_s(mt->n_states), mt->n_actions,
                 cli_s(mt->n_actions), mt->iterations, cli_s(mt->iterations), mt->last_change,
                 mt->bound_valid ? "bound " : "no bound, change ", mt->bound_valid ? mt->bound : mt->last_change,
                 (unsigned long long)mt->lps_solved, cli_s(mt->lps_solved), (unsigned long long)mt->lps_warm,
-                (unsigned long long)mt->lps_skipped, mt->threads, cli_s(mt->threads));
+                (unsigned long long)mt->lps_skipped, solver_name(o.solver, mt),
+                o.solver == MDPM_SOLVER_AUTO ? " (auto)" : "", mt->threads, cli_s(mt->threads));
 
 done:
     if (got_signal) {

@@ -11,7 +11,9 @@ static const char inspect_help[] =
     "usage: mdpm inspect FILE [--json]\n"
     "\n"
     "Summarize a metric file: format version, counts, precision and its worst-case\n"
-    "quantization error, compile parameters, iterations and the bound |d - d*|;\n"
+    "quantization error, compile parameters, iterations and the bound |d - d*|,\n"
+    "the solver (pi, or value iteration: fast or reference, which the file does\n"
+    "not tell apart);\n"
     "for a states store (compile --store states) also the largest row support, the\n"
     "solver workspace and the bound on |D derived - D compiled| the file states.\n"
     "  --json     one JSON object on stdout instead of the human summary\n"
@@ -153,7 +155,9 @@ int cmd_inspect(int argc, char **argv)
             printf("null");
         printf(",\"converged\":%s,\"model_hash\":\"%016" PRIx64 "\",\"has_names\":%s",
                conv ? "true" : "false", hash, v.state_names ? "true" : "false");
-        printf(",\"policy_iteration\":%s", v.flags & MDPM_FLAG_POLICY_ITERATION ? "true" : "false");
+        int pi = (v.flags & MDPM_FLAG_POLICY_ITERATION) != 0;
+        printf(",\"policy_iteration\":%s,\"solver\":\"%s\"", pi ? "true" : "false",
+               pi ? "pi" : "fast-or-reference");
         printf(",\"store\":\"%s\"", si.states ? "states" : "pairs");
         if (si.states)
             printf(",\"max_support\":%u,\"successors\":%u,\"workspace_bytes\":%zu,\"prob_tv\":%.9g,"
@@ -257,8 +261,12 @@ int cmd_inspect(int argc, char **argv)
         printf("gamma:          %.9g\n", gamma);
         printf("iterations:     %u (%s), last change %.6g\n", v.iterations,
                conv ? "converged" : "stopped by --max-iter", chg);
+        /* flag bit 3 is all a file says of its solver: fast and reference
+         * write the same kind of file (and values within 1e-9) */
         printf("solver:         %s\n", v.flags & MDPM_FLAG_POLICY_ITERATION
-                                            ? "policy iteration (--solver pi)" : "value iteration");
+                                            ? "policy iteration (pi: --solver pi, or auto's pick)"
+                                            : "value iteration (fast: --solver fast, or auto's pick;\n"
+                                              "                or reference: the file does not tell those two apart)");
         if (bv)
             printf("bound:          |d - d*| <= %.6g (tolerance %.6g)\n", bound, tol);
         else if (v.iterations == 0)

@@ -64,7 +64,7 @@ int main(int argc, char **argv)
          * every feature the file uses */
         printf("mdpm %s (reads metric file formats %u.0-%u.%u; writes %u.%u with the default learner, "
                "compile's default (%u.%u for models of more than %u states: no goal table); without one "
-               "%u.%u for a states store or --solver pi, else %u.%u)\n",
+               "%u.%u for a states store or policy iteration (--solver pi, or auto's pick), else %u.%u)\n",
                MDPM_VERSION_STRING, MDPM_FORMAT_MAJOR, MDPM_FORMAT_MAJOR, MDPM_FORMAT_MINOR,
                MDPM_FORMAT_MAJOR, MDPM_FORMAT_MINOR_GOALS, MDPM_FORMAT_MAJOR, MDPM_FORMAT_MINOR_LEARNER,
                MDPM_GOALS_MAX_STATES, MDPM_FORMAT_MAJOR, MDPM_FORMAT_MINOR_STATES, MDPM_FORMAT_MAJOR,

@@ -238,12 +238,21 @@ typedef struct mdpm_progress {
 typedef int (*mdpm_progress_fn)(void *ud, const mdpm_progress *p);
 
 /* Solvers: all exact; the reference path is the ground truth (a fresh GLPK
- * simplex per LP), the fast path is the default.  MDPM_SOLVER_PI reaches
- * the same fixed point by policy iteration (docs/performance.md, "Policy
- * iteration"): fewer passes, each followed by a linear solve; its
- * checkpoints count passes (checkpoint_every of them; formats/checkpoint.md).
- * Its metric file carries MDPM_FLAG_POLICY_ITERATION. */
-enum mdpm_solver { MDPM_SOLVER_REFERENCE = 0, MDPM_SOLVER_FAST = 1, MDPM_SOLVER_PI = 2 };
+ * simplex per LP), the fast path is value iteration with bounds, anchors
+ * and closed forms.  MDPM_SOLVER_PI reaches the same fixed point by policy
+ * iteration (docs/performance.md, "Policy iteration"): fewer passes, each
+ * followed by a linear solve; its checkpoints count passes (checkpoint_every
+ * of them; formats/checkpoint.md).  Its metric file carries
+ * MDPM_FLAG_POLICY_ITERATION.  MDPM_SOLVER_AUTO, the default, is not a
+ * solver of its own: each compile runs FAST or PI, as mdpm_compile_solver()
+ * says.  (The values are those of the files and checkpoints written before
+ * AUTO existed: a checkpoint records the solver that ran, never AUTO.) */
+enum mdpm_solver {
+    MDPM_SOLVER_REFERENCE = 0,
+    MDPM_SOLVER_FAST = 1,
+    MDPM_SOLVER_PI = 2,
+    MDPM_SOLVER_AUTO = 3
+};
 
 typedef struct mdpm_compile_opts {
     double gamma;             /* default 0.9 */
@@ -254,7 +263,7 @@ typedef struct mdpm_compile_opts {
                                  (one pass over all pairs: the cost floor) */
     int ground;               /* enum mdpm_ground_kind, default HOPS */
     const double *ground_matrix; /* n*n, required when ground == FILE */
-    int solver;               /* enum mdpm_solver, default FAST */
+    int solver;               /* enum mdpm_solver, default AUTO (mdpm_compile_solver()) */
     unsigned threads;         /* worker threads; 0 = the default: MDPM_THREADS
                                  if set to 1..256, else one per CPU this process
                                  may use (affinity mask, cgroup CPU quota), at
@@ -262,7 +271,9 @@ typedef struct mdpm_compile_opts {
                                  every count. */
     const char *checkpoint_path; /* save the state here every checkpoint_every
                                     iterations (atomically); NULL = never */
-    uint32_t checkpoint_every;   /* default 10 */
+    uint32_t checkpoint_every;   /* default 10: iterations, or with the PI
+                                    solver passes (AUTO: of the solver
+                                    mdpm_compile_solver() names) */
     int resume;               /* start from checkpoint_path when it exists;
                                  the result is bit-identical to an
                                  uninterrupted run with the same options */
@@ -284,6 +295,31 @@ void mdpm_compile_opts_default(mdpm_compile_opts *o);
 /* Check an options struct; MDPM_ERR_INVAL with a diagnostic if bad. */
 int mdpm_compile_opts_check(mdpm_ctx *ctx, const mdpm_compile_opts *o);
 
+/*
+ * The solver mdpm_compile(ctx, m, o, ...) runs: o->solver, or for
+ * MDPM_SOLVER_AUTO the one it picks (o NULL: the defaults).  AUTO picks
+ * MDPM_SOLVER_PI where policy iteration was measured to win clearly and
+ * accepts the request (docs/performance.md, "The default solver"):
+ *
+ *   one action (a Markov chain); every transition row reaching at most 16
+ *   states; at least half of the state pairs needing a transport LP, i.e.
+ *   both rows reaching 2 or more states and one of them 3 or more (the
+ *   fast solver evaluates the others, a point mass on one side or 2 states
+ *   on each, as closed forms for a fraction of an LP's cost); and value
+ *   iteration needing at least 100 iterations: 0 < gamma < 1 and
+ *   min(max_iter, log(tol (1 - gamma) / gamma) / log(gamma)) >= 100
+ *   (152 at the defaults; gamma 0.86 or more at tol 1e-6);
+ *
+ * MDPM_SOLVER_FAST otherwise.  The pick depends on the model and the
+ * options only, never on the thread count or the machine: the file is the
+ * same for every thread count, and a resume picks what the interrupted
+ * compile picked.  mdpm_compile_part() always runs FAST for AUTO (policy
+ * iteration does not split into parts).  Returns MDPM_SOLVER_REFERENCE,
+ * MDPM_SOLVER_FAST or MDPM_SOLVER_PI, never AUTO; o is not checked
+ * (mdpm_compile_opts_check()).
+ */
+int mdpm_compile_solver(const mdpm_model *m, const mdpm_compile_opts *o);
+
 /* A compiled metric, in doubles.  Triangles as in the file format. */
 typedef struct mdpm_metric {
     uint32_t n_states, n_actions;
@@ -300,7 +336,8 @@ typedef struct mdpm_metric {
     uint64_t lps_bounded;     /* fast path: terms bounds showed could not matter */
     uint64_t pairs_anchored;  /* fast path: state-pair evaluations that looked only
                                  at an anchor's candidates (docs/performance.md) */
-    int policy_iteration;     /* 1: computed by MDPM_SOLVER_PI */
+    int policy_iteration;     /* 1: computed by MDPM_SOLVER_PI (also when
+                                 MDPM_SOLVER_AUTO picked it) */
     uint64_t matvecs;         /* pi: products with a policy's matrix, in all */
     unsigned threads;         /* the threads the compile ran on: opts.threads, or
                                  the default (MDPM_THREADS, else the CPUs this

@@ -9,7 +9,9 @@
  * result is made and its common fields filled here; the fixed point itself
  * is computed by the solver's wing, found in the table below (solver.h):
  * value iteration (vi.c, compile_int.h) for reference and fast, policy
- * iteration (pi.c, pi_int.h) for pi.
+ * iteration (pi.c, pi_int.h) for pi.  --solver auto, the default, is not a
+ * row: the front door turns it into fast or pi (mdpm_compile_solver(),
+ * below the table) before anything else reads the options.
  */
 #include <math.h>
 #include <string.h>
@@ -36,6 +38,86 @@ static const mdpm_solver_row *solver_of(int id)
     return NULL;
 }
 
+/*
+ * --solver auto (docs/performance.md, "The default solver", has the
+ * measurements and the commands): policy iteration only where it was
+ * measured to win clearly (2.3x to 33x in CPU time on chains of 100 to
+ * 1000 states; at 20 states both take milliseconds), and only for requests
+ * its row and its wing accept, so that auto never fails where fast would
+ * have run.  All of:
+ *
+ * - one action (a Markov chain).  With several, the Hausdorff max-min gives
+ *   the fast solver's bounds and anchors something to prune and makes
+ *   policy iteration a game (Hoffman-Karp, more passes): measured from
+ *   0.27x to 2.1x at gamma 0.9 and from 0.47x to 8.8x at 0.99-0.995,
+ *   model by model, with no simple property to tell them apart;
+ * - at least half of the state pairs have an LP that is no closed form:
+ *   both rows reach 2 or more states and one of them 3 or more.  The fast
+ *   solver evaluates the others (a point mass on one side, or 2 states on
+ *   each) in a few multiply-adds from its program store, while pi solves
+ *   each as a transport problem: chains of rows of 1 or 2 states measured
+ *   0.57x-0.93x at gamma 0.9 and 0.56x-4.7x at 0.99; with an LP for half
+ *   or more of the pairs, 2.8x and up at 0.9 (for fewer: 0.8x-2.2x);
+ * - no row reaches more than AUTO_MAX_ROW states: pi's memory grows with
+ *   the rows (its policy store holds 2 * row - 1 terms a pair) and its
+ *   lead shrinks (300-state chains, gamma 0.9, time and peak memory against
+ *   the fast solver's: rows of 16 states 2.8x and 2.2x the memory, 32
+ *   states 2.0x and 3.8x; 200 states, rows of 40 to 80: 1.3x and 4x);
+ * - value iteration would run at least AUTO_MIN_ITER iterations: the
+ *   contraction's count to the stopping rule, log(tol (1 - gamma) / gamma)
+ *   / log(gamma) (152 at the defaults gamma 0.9, tol 1e-6; 20 at gamma 0.5,
+ *   where pi measured 1.2x), or max_iter if fewer.  So also gamma < 1 (at
+ *   gamma = 1 pi refuses models with pairs at infinite distance or no
+ *   ground weight, the default 1 - gamma, which only its pre-pass can
+ *   tell) and max_iter > 0 (no iteration: both make the one pass D =
+ *   delta_{d0}).
+ *
+ * pi's row limits (max_actions, max_support) are then met.  The model and
+ * the options only: never the thread count or the machine, so that the
+ * file is the same for every thread count and a resume makes the
+ * interrupted compile's pick.  Parts never get here (compile_rows()).
+ */
+#define AUTO_MAX_ROW 16
+#define AUTO_MIN_ITER 100.0
+
+int mdpm_compile_solver(const mdpm_model *m, const mdpm_compile_opts *o)
+{
+    mdpm_compile_opts defaults;
+    if (!o) {
+        mdpm_compile_opts_default(&defaults);
+        o = &defaults;
+    }
+    if (o->solver != MDPM_SOLVER_AUTO)
+        return o->solver;
+    const mdpm_solver_row *pi = solver_of(MDPM_SOLVER_PI);
+    if (m->n_actions != 1 || m->n_states < 2 || !(o->gamma > 0.0 && o->gamma < 1.0) ||
+        (pi->max_actions && m->n_actions > pi->max_actions))
+        return MDPM_SOLVER_FAST;
+    double thr = o->tol * (1.0 - o->gamma) / o->gamma; /* compile_rows()'s threshold */
+    double iters = thr > 0 ? log(thr) / log(o->gamma) : INFINITY;
+    if (!(fmin(iters, (double)o->max_iter) >= AUTO_MIN_ITER))
+        return MDPM_SOLVER_FAST;
+    /* the rows' supports, as mdpm__dists_build() counts them: rows of 2
+     * states and of 3 or more */
+    uint32_t n = m->n_states, widest = 0;
+    uint64_t two = 0, more = 0;
+    for (uint32_t x = 0; x < n; x++) {
+        const double *row = m->P + (size_t)x * n;
+        uint32_t len = 0;
+        for (uint32_t t = 0; t < n; t++)
+            len += row[t] > 0;
+        widest = len > widest ? len : widest;
+        two += len == 2;
+        more += len >= 3;
+    }
+    if (widest > AUTO_MAX_ROW || (pi->max_support && widest > pi->max_support))
+        return MDPM_SOLVER_FAST;
+    /* state pairs with a transport LP: both rows of 3+, or one of 2 and one of 3+ */
+    uint64_t lp_pairs = (more ? more * (more - 1) / 2 : 0) + two * more;
+    uint64_t pairs = (uint64_t)n * (n - 1) / 2;
+    return lp_pairs >= pairs - lp_pairs ? MDPM_SOLVER_PI : MDPM_SOLVER_FAST;
+}
+
 void mdpm_compile_opts_default(mdpm_compile_opts *o)
 {
     memset(o, 0, sizeof *o);
@@ -45,7 +127,7 @@ void mdpm_compile_opts_default(mdpm_compile_opts *o)
     o->tol = 1e-6;
     o->max_iter = 1000;
     o->ground = MDPM_GROUND_HOPS;
-    o->solver = MDPM_SOLVER_FAST;
+    o->solver = MDPM_SOLVER_AUTO;
     o->progress_interval = 0.1;
     o->checkpoint_every = 10;
 }
@@ -89,7 +171,7 @@ int mdpm_compile_opts_check(mdpm_ctx *ctx, const mdpm_compile_opts *o)
         mdpm__diag(ctx, "", 0, 0, "ground kind 'file' needs a ground matrix");
         return MDPM_ERR_INVAL;
     }
-    if (!solver_of(o->solver)) {
+    if (o->solver != MDPM_SOLVER_AUTO && !solver_of(o->solver)) {
         mdpm__diag(ctx, "", 0, 0, "unknown solver %d", o->solver);
         return MDPM_ERR_INVAL;
     }
@@ -148,7 +230,7 @@ int mdpm__problem_ground(const mdpm_problem *pb, double *d0)
 static int compile_rows(mdpm_ctx *ctx, const mdpm_model *m, const mdpm_compile_opts *o, mdpm_part *part,
                         mdpm_metric **out)
 {
-    mdpm_compile_opts defaults;
+    mdpm_compile_opts defaults, picked;
     if (!o) {
         mdpm_compile_opts_default(&defaults);
         o = &defaults;
@@ -157,6 +239,13 @@ static int compile_rows(mdpm_ctx *ctx, const mdpm_model *m, const mdpm_compile_o
     int rc = mdpm_compile_opts_check(ctx, o);
     if (rc)
         return rc;
+    if (o->solver == MDPM_SOLVER_AUTO) {
+        /* the wings (and the checkpoints they write) see the solver that
+         * runs: a fast compile under auto is a fast compile, to the byte */
+        picked = *o;
+        picked.solver = part ? MDPM_SOLVER_FAST : mdpm_compile_solver(m, o);
+        o = &picked;
+    }
     const mdpm_solver_row *sv = solver_of(o->solver);
     if (part && !sv->parts) {
         mdpm__diag(ctx, "", 0, 0, "the %s solver compiles whole models only, not parts", sv->title);

@@ -54,7 +54,8 @@ _PRECISION_NAMES = {v: k for k, v in _PRECISIONS.items()}
 _GROUNDS = {"hops": _mdpm.GROUND_HOPS, "zero-one": _mdpm.GROUND_ZERO_ONE}
 _GROUND_NAMES = {_mdpm.GROUND_HOPS: "hops", _mdpm.GROUND_ZERO_ONE: "zero-one",
                  _mdpm.GROUND_FILE: "file"}
-_SOLVERS = {"fast": _mdpm.SOLVER_FAST, "reference": _mdpm.SOLVER_REFERENCE}
+_SOLVERS = {"auto": _mdpm.SOLVER_AUTO, "fast": _mdpm.SOLVER_FAST,
+            "reference": _mdpm.SOLVER_REFERENCE, "pi": _mdpm.SOLVER_PI}
 _DTYPES = {_mdpm.PREC_F32: np.dtype("<f4"), _mdpm.PREC_U16: np.dtype("<u2"),
            _mdpm.PREC_U8: np.dtype("u1")}
 
@@ -257,7 +258,7 @@ COMPILE_GAMMA = 0.9
 
 
 def compile(model, gamma=None, ground_weight=None, reward_weight=0.0, ground="hops", tol=1e-6,
-            precision="f32", threads=None, max_iter=1000, progress=None, solver="fast",
+            precision="f32", threads=None, max_iter=1000, progress=None, solver="auto",
             names=True, store="pairs", learner="auto"):
     """Compute the lax-bisimulation metric of ``model`` (docs/metric.md).
 
@@ -279,7 +280,14 @@ def compile(model, gamma=None, ground_weight=None, reward_weight=0.0, ground="ho
     * ``precision``: storage of the metric file, ``"f32"``, ``"u16"`` or ``"u8"``.
     * ``threads``: worker threads; None for ``MDPM_THREADS`` when set (1..256,
       else ValueError) or one per CPU the process may use (affinity, cgroup
-      quota); the result is bit-identical for every count.  ``solver``: ``"fast"`` or ``"reference"``.
+      quota); the result is bit-identical for every count.
+    * ``solver``: ``"auto"`` (``mdpm compile``'s default: ``"pi"`` for a
+      Markov chain where it wins clearly -- one action, rows of at most 16
+      states, at least half of the state pairs with a transport LP, and
+      value iteration needing 100 or more iterations -- else ``"fast"``;
+      docs/performance.md, "The default solver"), ``"fast"``,
+      ``"reference"`` or ``"pi"`` (policy iteration); ``info["solver"]``
+      says which ran.
     * ``progress``: None or ``f(iteration, change, bound)`` called after each
       iteration (bound None when gamma = 1); an exception it raises stops
       the compile and propagates.
@@ -312,7 +320,7 @@ def compile(model, gamma=None, ground_weight=None, reward_weight=0.0, ground="ho
     if store not in _STORE_CODES:
         raise ValueError(f"store must be pairs or states, got {store!r}")
     if solver not in _SOLVERS:
-        raise ValueError(f"solver must be fast or reference, got {solver!r}")
+        raise ValueError(f"solver must be auto, fast, reference or pi, got {solver!r}")
     if progress is not None and not callable(progress):
         raise TypeError("progress must be callable or None")
     if learner not in ("auto", "paper"):
@@ -327,6 +335,9 @@ def compile(model, gamma=None, ground_weight=None, reward_weight=0.0, ground="ho
     data, stats = _mdpm.compile(model._m, g, cg, cr, t, it, kind, gm, gpath, _SOLVERS[solver], th,
                                 _PRECISIONS[precision], _STORE_CODES[store], bool(names), progress,
                                 learner == "auto")
+    # the compile tells pi from value iteration; the request tells the rest
+    pi = stats.pop("policy_iteration")
+    stats["solver"] = "pi" if pi else "reference" if solver == "reference" else "fast"
     met = Metric(data, stats=stats)
     if stats["iterations"] == 0:
         warnings.warn("max_iter=0: no iteration; D = delta_{d0} and no bound on |d - d*|",
@@ -450,8 +461,11 @@ class Metric:
         """A dict: n_states, n_actions, precision, ground, gamma,
         ground_weight, reward_weight, tol, iterations, last_change, bound
         (None when not valid), converged, model_hash, bytes, state_scale,
-        pair_scale, store (``"pairs"`` or ``"states"``); for a states store
-        also max_support (K), successors, workspace_bytes (the solver's,
+        pair_scale, store (``"pairs"`` or ``"states"``), policy_iteration
+        and solver (``"pi"``, or ``"fast-or-reference"``: the file does not
+        tell those two apart; after :func:`compile` the one that ran,
+        ``"pi"``, ``"fast"`` or ``"reference"``); for a states store also
+        max_support (K), successors, workspace_bytes (the solver's,
         ``MDPM_RT_STATES_WORKSPACE(K)``), prob_tv (largest total variation
         of an encoded row from the model's) and d_error (|D derived - D
         compiled| <= d_error), as ``mdpm inspect --json``; after
@@ -471,7 +485,11 @@ class Metric:
             "model_hash": h["model_hash"], "bytes": h["bytes"],
             "state_scale": h["state_scale"], "pair_scale": h["pair_scale"],
             "store": "pairs" if h["states_store"] is None else "states",
+            "policy_iteration": bool(h["flags"] & _mdpm.FLAG_POLICY_ITERATION),
         }
+        out["solver"] = "pi" if out["policy_iteration"] else "fast-or-reference"
+        if self._stats and "solver" in self._stats:
+            out["solver"] = self._stats["solver"]
         if h["states_store"] is not None:
             out.update(h["states_store"])
         if self._stats:

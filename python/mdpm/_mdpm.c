@@ -206,6 +206,9 @@ PyMODINIT_FUNC PyInit__mdpm(void)
         PyModule_AddIntConstant(mod, "STORE_STATES", MDPM_STORE_STATES) ||
         PyModule_AddIntConstant(mod, "SOLVER_FAST", MDPM_SOLVER_FAST) ||
         PyModule_AddIntConstant(mod, "SOLVER_REFERENCE", MDPM_SOLVER_REFERENCE) ||
+        PyModule_AddIntConstant(mod, "SOLVER_PI", MDPM_SOLVER_PI) ||
+        PyModule_AddIntConstant(mod, "SOLVER_AUTO", MDPM_SOLVER_AUTO) ||
+        PyModule_AddIntConstant(mod, "FLAG_POLICY_ITERATION", MDPM_FLAG_POLICY_ITERATION) ||
         PyModule_AddIntConstant(mod, "FLAG_BOUND_VALID", MDPM_FLAG_BOUND_VALID) ||
         PyModule_AddIntConstant(mod, "FLAG_CONVERGED", MDPM_FLAG_CONVERGED) ||
         PyModule_AddIntConstant(mod, "SIGMA_GRID_LEN", MDPM_SIGMA_GRID_LEN) ||

@@ -347,7 +347,8 @@ static int on_iterate(void *ud, uint32_t k, const double *d_prev, const double *
 
 /* compile(model, gamma, ground_weight, reward_weight, tol, max_iter, ground,
  *         ground_matrix or None, ground_path or None, solver, threads,
- *         precision, store, names, progress or None, learner) -> (file bytes, stats dict);
+ *         precision, store, names, progress or None, learner) -> (file bytes, stats dict
+ *         with policy_iteration: whether pi ran, also as --solver auto's pick);
  * learner 1 appends the default learner as `mdpm compile` does (--learner auto) */
 PyObject *pymodel_compile(PyObject *Py_UNUSED(mod), PyObject *args)
 {
@@ -439,13 +440,14 @@ PyObject *pymodel_compile(PyObject *Py_UNUSED(mod), PyObject *args)
         goto done;
     }
     out = Py_BuildValue(
-        "(y#{s:I,s:d,s:O,s:O,s:K,s:K,s:K,s:K,s:K,s:n})", (const char *)buf, (Py_ssize_t)len,
+        "(y#{s:I,s:d,s:O,s:O,s:K,s:K,s:K,s:K,s:K,s:n,s:O})", (const char *)buf, (Py_ssize_t)len,
         "iterations", mt->iterations, "last_change", mt->last_change, "bound_valid",
         mt->bound_valid ? Py_True : Py_False, "converged", mt->converged ? Py_True : Py_False,
         "lps_solved", (unsigned long long)mt->lps_solved, "lps_skipped",
         (unsigned long long)mt->lps_skipped, "lps_warm", (unsigned long long)mt->lps_warm,
         "lps_bounded", (unsigned long long)mt->lps_bounded, "pairs_anchored",
-        (unsigned long long)mt->pairs_anchored, "memory_peak", (Py_ssize_t)mdpm_ctx_mem_peak(ctx));
+        (unsigned long long)mt->pairs_anchored, "memory_peak", (Py_ssize_t)mdpm_ctx_mem_peak(ctx),
+        "policy_iteration", mt->policy_iteration ? Py_True : Py_False);
 done:
     if (buf)
         mdpm_buffer_free(ctx, buf, len);

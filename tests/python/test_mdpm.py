@@ -147,6 +147,30 @@ def test_threads_bit_identical(rand8):
     assert np.max(np.abs(a.pairs - c.pairs)) < 1e-6
 
 
+def test_solver_auto(tmp_path, rand8):
+    """solver="auto" (the default, as mdpm compile's): pi on a chain whose
+    rows reach 3 or more states, fast on several actions; the CLI's bytes
+    either way, and info["solver"] names the solver that ran."""
+    chain = tmp_path / "chain.mdp"
+    cli("gen", "random", "--states", 40, "--actions", 1, "--branch", "0.08:0.15", "--seed", 3, "-o", chain)
+    for model, picked in ((str(chain), "pi"), (rand8, "fast")):
+        met = mdpm.compile(model, precision="u16")
+        assert met.info["solver"] == picked and met.info["policy_iteration"] == (picked == "pi")
+        assert met.data == mdpm.compile(model, precision="u16", solver=picked).data
+        out = tmp_path / "cli.mdpm"
+        cli("compile", model, "-o", out, "--quiet")
+        assert met.data == out.read_bytes()
+        j = json_of(cli("inspect", out, "--json").stdout)
+        assert j["solver"] == ("pi" if picked == "pi" else "fast-or-reference")
+        assert mdpm.Metric(out.read_bytes()).info["solver"] == j["solver"]
+    assert mdpm.compile(rand8, solver="reference").info["solver"] == "reference"
+
+
+def json_of(text):
+    import json
+    return json.loads(text)
+
+
 def test_threads_env(rand8, monkeypatch):
     """MDPM_THREADS is the default count (threads=None); anything but 1..256 is refused."""
     monkeypatch.setenv("MDPM_THREADS", "1")

@@ -41,7 +41,8 @@ static const char mpi_head[] =
     "OUT may not be the model or the ground file (refused, exit 2).\n"
     "--store states: rank 0 encodes d* and the model once every rank is done.\n"
     "--solver pi is refused (exit 2): policy iteration solves whole-model\n"
-    "systems and does not split; run it with mdpm compile.\n"
+    "systems and does not split; run it with mdpm compile.  --solver auto (the\n"
+    "default) runs fast here.\n"
     "--threads defaults to the CPUs of a node divided among its ranks.\n"
     "--checkpoint FILE keeps FILE.rR and FILE.rR.alt per rank R; --resume needs\n"
     "the same number of ranks.\n"
@@ -451,6 +452,10 @@ int main(int argc, char **argv)
                         "whole-model systems); use mdpm compile\n");
         return EXIT_USAGE;
     }
+    /* parts: auto is the fast solver (the library would run it anyway; said
+     * here so that compile_load() keeps the iterations' checkpoint interval) */
+    if (ca.o.solver == MDPM_SOLVER_AUTO)
+        ca.o.solver = MDPM_SOLVER_FAST;
     if (keep_out >= 0) {
         fflush(NULL);
         dup2(keep_out, 1), dup2(keep_err, 2);
