@@ -485,7 +485,10 @@ static void run_model(const bench_model *s, uint64_t seed)
     assert_true(o.tol == 1e-6);
     assert_int_equal(o.max_iter, 1000);
     assert_int_equal(o.ground, MDPM_GROUND_HOPS);
-    assert_int_equal(o.solver, MDPM_SOLVER_FAST);
+    /* --solver auto, whose pick on every benchmark model is the fast solver
+     * (several actions), which is what the benchmark runs */
+    assert_int_equal(o.solver, MDPM_SOLVER_AUTO);
+    assert_int_equal(mdpm_compile_solver(m, &o), MDPM_SOLVER_FAST);
 
     checker c;
     memset(&c, 0, sizeof c);
