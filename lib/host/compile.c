@@ -287,12 +287,16 @@ int mdpm__problem_alloc_D(mdpm_problem *pb, mdpm_metric *mt)
     mt->D = mdpm__setup_array(&pb->rep, pb->res, pb->nlp ? pb->nlp : 1, sizeof(double), &rc); /* the part's */
     if (mt->D || rc != MDPM_ERR_NOMEM)
         return rc;
-    mdpm_ctx *ctx = pb->ctx;
+    return mdpm__compile_nomem(pb->ctx, "D", pb->n, pb->na);
+}
+
+int mdpm__compile_nomem(mdpm_ctx *ctx, const char *what, uint32_t n, uint32_t na)
+{
     if (ctx->limit)
-        mdpm__diag(ctx, "", 0, 0, "out of memory for D of %u states x %u actions (the memory limit is %.3g GiB)",
-                   pb->n, pb->na, ctx->limit / 1073741824.0);
+        mdpm__diag(ctx, "", 0, 0, "out of memory for %s of %u states x %u actions (the memory limit is %.3g GiB)",
+                   what, n, na, ctx->limit / 1073741824.0);
     else
-        mdpm__diag(ctx, "", 0, 0, "out of memory for D of %u states x %u actions", pb->n, pb->na);
+        mdpm__diag(ctx, "", 0, 0, "out of memory for %s of %u states x %u actions", what, n, na);
     return MDPM_ERR_NOMEM;
 }
 
@@ -434,12 +438,7 @@ static int compile_rows(mdpm_ctx *ctx, const mdpm_model *m, const mdpm_compile_o
     goto done;
 
 nomem:
-    if (ctx->limit)
-        mdpm__diag(ctx, "", 0, 0, "out of memory for the metric of %u states x %u actions (the memory limit is %.3g GiB)",
-                   pb.n, pb.na, ctx->limit / 1073741824.0);
-    else
-        mdpm__diag(ctx, "", 0, 0, "out of memory for the metric of %u states x %u actions", pb.n, pb.na);
-    rc = MDPM_ERR_NOMEM;
+    rc = mdpm__compile_nomem(ctx, "the metric", pb.n, pb.na);
 fail:
 done:
     mdpm__pool_fini(&pb.pool);

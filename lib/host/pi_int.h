@@ -134,19 +134,6 @@ static inline void reduced(const pi_c *c, uint32_t i, uint32_t j, pw *w, uint32_
 
 static uint8_t *slot_of(const pi_c *c, size_t k) { return c->bas + k * c->slot * c->cell_bytes; }
 
-/* Basic cells as stored (transport.h); a 10,000-state chain has 50 M LPs:
- * a byte a cell is half a gigabyte less. */
-static inline mdpm_tp_cell cell_get(const pi_c *c, const uint8_t *st, uint32_t e)
-{
-    return mdpm__cell_get(c->cell_bytes, st, e);
-}
-
-static inline void cell_put(const pi_c *c, uint8_t *st, uint32_t e, mdpm_tp_cell cell)
-{
-    mdpm__cell_put(c->cell_bytes, st, e, cell);
-}
-
-
 /* pi_rows.c: one row x (or pair i, for JOB_FINAL; band, for JOB_SCATTER) of a job */
 static void rows_pass(pi_c *c, pw *w, uint32_t x);
 static void rows_apply(pi_c *c, pw *w, uint32_t x);

@@ -40,7 +40,7 @@ static int rows_lp_value(pi_c *c, pw *w, uint32_t i, uint32_t j, size_t k, const
     int warm = c->bok[k] && c->pass > 2; /* d0's bases are poor starts (as on the fast path) */
     if (warm)
         for (uint32_t e = 0; e < ncell; e++)
-            w->cells[e] = cell_get(c, st, e);
+            w->cells[e] = mdpm__cell_get(c->cell_bytes, st, e);
     int rc = mdpm__tp_solve(&w->tp, lm, ln, w->wa, w->wb, w->cells, warm, out, &piv);
     if (rc) {
         w->rc = rc;
@@ -50,7 +50,7 @@ static int rows_lp_value(pi_c *c, pw *w, uint32_t i, uint32_t j, size_t k, const
     w->solved++;
     w->warm += warm && piv == 0;
     for (uint32_t e = 0; e < ncell; e++)
-        cell_put(c, st, e, w->cells[e]);
+        mdpm__cell_put(c->cell_bytes, st, e, w->cells[e]);
     c->bok[k] = 1;
     if (*out < 0)
         *out = 0;
@@ -92,7 +92,7 @@ static double rows_lp_apply(const pi_c *c, pw *w, uint32_t i, uint32_t j, size_t
     memset(w->seen, 0, nodes);
     w->seen[0] = 1;
     for (uint32_t e = 0; e < ncell; e++) {
-        mdpm_tp_cell cell = cell_get(c, st, e);
+        mdpm_tp_cell cell = mdpm__cell_get(c->cell_bytes, st, e);
         uint32_t r = cell.i, col = cell.j;
         ci[e] = r, CJ[e] = col;
         uint32_t cn = lm + col, ch = w->seen[r] ? cn : r;

@@ -209,6 +209,11 @@ typedef struct mdpm_solver_row {
 #define POOL_TINY 4096
 #define PI_PAR_MIN 20000
 
+/* The out-of-memory diagnostic of a compile ("out of memory for WHAT of
+ * n states x m actions", and the context's limit when it has one);
+ * returns MDPM_ERR_NOMEM. */
+int mdpm__compile_nomem(mdpm_ctx *ctx, const char *what, uint32_t n, uint32_t na);
+
 /* mt->D (the part's pairs of pairs) in the result's arena, zeroed as the
  * set-up's arrays are; MDPM_ERR_NOMEM with the diagnostic set, or
  * MDPM_ERR_INTERRUPTED. */

@@ -283,12 +283,7 @@ int mdpm__vi_run(mdpm_problem *pb, mdpm_metric *mt)
     goto done;
 
 nomem:
-    if (ctx->limit)
-        mdpm__diag(ctx, "", 0, 0, "out of memory for the metric of %u states x %u actions (the memory limit is %.3g GiB)",
-                   c.n, c.na, ctx->limit / 1073741824.0);
-    else
-        mdpm__diag(ctx, "", 0, 0, "out of memory for the metric of %u states x %u actions", c.n, c.na);
-    rc = MDPM_ERR_NOMEM;
+    rc = mdpm__compile_nomem(ctx, "the metric", c.n, c.na);
 fail:
 done:
     mdpm__pool_stop(c.pool); /* the workers' GLPK parts go with them */
