@@ -218,14 +218,19 @@ typedef struct xp_run_opts {
     int ignore_observations; /* experiment "model": read a POMDP's underlying MDP */
     double fraction;        /* experiment "model": demonstrated fraction (default 0.5) */
     double eta;             /* experiment "model": label noise (<= 0: optimal) */
-    double gamma;           /* metric gamma (NaN = compiler default) */
+    double gamma;           /* metric gamma (NaN: experiment model takes the
+                               model's discount, as mdpm compile; else the
+                               compiler's default) */
     double ground_weight;   /* metric c_g (NaN = compiler default) */
     int ground;             /* metric ground (-1 = default hops) */
     FILE *tsv;              /* summary table (table1, model); NULL = stdout */
     const char *demo_path;  /* experiment "model": score this demonstration
                                (formats/demo.md) instead of running trials */
-    double sigma;           /* with demo_path: kernel bandwidth (NaN = auto,
-                               mdpm_sigma_choose) */
+    double sigma;           /* with demo_path and sigma_given: kernel bandwidth
+                               (NaN = auto, mdpm_sigma_choose) */
+    int sigma_given;        /* with demo_path: --sigma given, the paper's rule
+                               (as mdpm classify --sigma); else the file's
+                               default learner (as mdpm classify) */
 } xp_run_opts;
 
 void xp_run_opts_default(xp_run_opts *o);

@@ -64,7 +64,7 @@ static int df_trial(void *vcfg, uint32_t k, xpr_table *t)
     if (rc || !smp || !seen || !g)
         goto out;
     uint64_t rr = xp_trial_seed(o->seed, TAG_REWARD, k), rd = xp_trial_seed(o->seed, TAG_DEMO, k);
-    if ((rc = xpr_truth_make(&x, c->reward, NULL, &rr, &tr)))
+    if ((rc = xpr_truth_make(&x, c->reward, NULL, XP_SOLVE_GAMMA, &rr, &tr)))
         goto out;
     uint32_t cnt = xpr_frac_count(0.5, n);
     xpr_demo_make(&x, &tr, cnt, 0, &rd, smp, seen);

@@ -54,7 +54,7 @@ static int f4_trial(void *vcfg, uint32_t k, xpr_table *t)
     if (rc)
         goto out;
     uint64_t rr = xp_trial_seed(o->seed, TAG_REWARD, k);
-    if ((rc = xpr_truth_make(&x, c->reward, NULL, &rr, &tr)) || (rc = mdpm_demo_alloc(ctx, c->rt, &d)))
+    if ((rc = xpr_truth_make(&x, c->reward, NULL, XP_SOLVE_GAMMA, &rr, &tr)) || (rc = mdpm_demo_alloc(ctx, c->rt, &d)))
         goto out;
     for (uint32_t s = 0; s < F4_NSER; s++) {
         uint64_t rd = xp_trial_seed(o->seed, TAG_DEMO, k * 16u + s);

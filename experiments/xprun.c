@@ -172,7 +172,8 @@ void xpr_table_free(xpr_table *t)
 
 /* ------------------------------------------------------------- helpers */
 
-int xpr_truth_make(const xp_mdp *x, int kind, const double *given_rp, uint64_t *rng, xpr_truth *tr)
+int xpr_truth_make(const xp_mdp *x, int kind, const double *given_rp, double gamma, uint64_t *rng,
+                   xpr_truth *tr)
 {
     uint32_t n = x->n, m = x->m;
     size_t N = (size_t)n * m;
@@ -191,7 +192,7 @@ int xpr_truth_make(const xp_mdp *x, int kind, const double *given_rp, uint64_t *
         xp_reward_draw(kind, n, rng, tr->r);
         xp_reward_pairs(n, m, tr->r, rp);
     }
-    int rc = xp_solve(x, rp, XP_SOLVE_GAMMA, XP_SOLVE_TOL, 1000000, tr->V, tr->Q, NULL);
+    int rc = xp_solve(x, rp, gamma, XP_SOLVE_TOL, 1000000, tr->V, tr->Q, NULL);
     free(rp);
     if (rc)
         return rc;
@@ -213,7 +214,7 @@ int xpr_random_reward_baseline(const xp_mdp *x, int kind, uint64_t *rng, const u
 {
     xpr_truth b;
     memset(&b, 0, sizeof b);
-    int rc = xpr_truth_make(x, kind, NULL, rng, &b);
+    int rc = xpr_truth_make(x, kind, NULL, XP_SOLVE_GAMMA, rng, &b);
     uint32_t *pred = malloc(x->n * sizeof *pred);
     if (!rc && pred) {
         for (uint32_t s = 0; s < x->n; s++)

@@ -97,7 +97,8 @@ typedef struct xpr_truth {
     uint8_t *opt;
 } xpr_truth;
 
-int xpr_truth_make(const xp_mdp *x, int kind, const double *given_rp, uint64_t *rng, xpr_truth *tr);
+int xpr_truth_make(const xp_mdp *x, int kind, const double *given_rp, double gamma, uint64_t *rng,
+                   xpr_truth *tr);
 void xpr_truth_free(xpr_truth *tr);
 /* Accuracy of the optimal policy of an independently drawn reward of the same family. */
 int xpr_random_reward_baseline(const xp_mdp *x, int kind, uint64_t *rng, const uint8_t *opt,

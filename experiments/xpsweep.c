@@ -60,7 +60,7 @@ static int fs_trial(void *vcfg, uint32_t k, xpr_table *t)
         goto out;
     }
     uint64_t rr = xp_trial_seed(o->seed, TAG_REWARD, k);
-    if ((rc = xpr_truth_make(&x, c->reward, NULL, &rr, &tr)))
+    if ((rc = xpr_truth_make(&x, c->reward, NULL, XP_SOLVE_GAMMA, &rr, &tr)))
         goto out;
     for (uint32_t p = 0; p < c->npts; p++) {
         double f = c->sweep_eta ? o->fraction : c->xs[p];

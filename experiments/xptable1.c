@@ -42,6 +42,7 @@ typedef struct t1_cfg {
     const mdpm_model *user;
     const xp_dist *user_mdp;
     const double *user_rp;
+    double label_gamma; /* the labels' discount (XP_SOLVE_GAMMA; model: its own) */
 } t1_cfg;
 
 static int table1_trial(void *vcfg, uint32_t k, xpr_table *t)
@@ -80,7 +81,7 @@ static int table1_trial(void *vcfg, uint32_t k, xpr_table *t)
         goto out;
     uint64_t rr = xp_trial_seed(o->seed, TAG_REWARD, k), rd = xp_trial_seed(o->seed, TAG_DEMO, k);
     uint64_t rb = xp_trial_seed(o->seed, TAG_BASE, k);
-    if ((rc = xpr_truth_make(&x, c->reward, c->user_rp, &rr, &tr)))
+    if ((rc = xpr_truth_make(&x, c->reward, c->user_rp, c->label_gamma, &rr, &tr)))
         goto out;
     uint32_t cnt = xpr_frac_count(o->fraction, n);
     xpr_demo_make(&x, &tr, cnt, o->eta, &rd, smp, seen);
@@ -212,10 +213,12 @@ out:
  * `model --demo DEMO`: the user's own demonstration instead of trials.  The
  * metric goes through the f32 metric file and the runtime, so that the
  * numbers are those of `mdpm compile --precision f32` + `mdpm classify` +
- * `mdpm score` on the same metric and sigma (tests/cli_test.sh checks it).
+ * `mdpm score --demo` with the same --gamma and --sigma: without --sigma,
+ * the default learner that compile attaches and classify uses; the labels
+ * at the model's discount (tests/cli_test.sh checks it).
  */
 static int model_demo(const xp_run_opts *o, mdpm_ctx *ctx, const mdpm_model *mdl, const mdpm_metric *mt,
-                      const double *given_rp)
+                      const double *given_rp, double label_gamma)
 {
     uint32_t n = mdl->n_states, m = mdl->n_actions;
     uint8_t *buf = NULL;
@@ -227,10 +230,17 @@ static int model_demo(const xp_run_opts *o, mdpm_ctx *ctx, const mdpm_model *mdl
     xpr_truth tr;
     memset(&tr, 0, sizeof tr);
     uint8_t *seen = calloc(n ? n : 1, 1);
-    mdpm_real *nhat = malloc(2 * (size_t)m * sizeof *nhat);
+    mdpm_real *nhat = malloc(4 * (size_t)m * sizeof *nhat), *pi = nhat ? nhat + m : NULL; /* + 2m scratch */
+    mdpm_learner_why why;
+    memset(&why, 0, sizeof why);
+    /* as mdpm classify: the file's default learner (the one mdpm compile
+     * attaches) unless --sigma asks for the paper's rule */
+    int from_file = !o->sigma_given;
     int rc = seen && nhat ? MDPM_OK : MDPM_ERR_NOMEM;
     if (!rc)
         rc = mdpm_metric_encode(ctx, mt, mdl, MDPM_PREC_F32, &buf, &len);
+    if (!rc && from_file)
+        rc = mdpm_learner_add(ctx, mdl, mt, &buf, &len, NULL);
     if (!rc)
         rc = mdpm_rt_open(&rt, buf, len);
     if (!rc)
@@ -244,7 +254,15 @@ static int model_demo(const xp_run_opts *o, mdpm_ctx *ctx, const mdpm_model *mdl
         goto out;
     }
     double sigma = o->sigma;
-    if (isnan(sigma)) {
+    const char *learner = "paper";
+    if (from_file) {
+        if ((rc = mdpm_learner_pick(ctx, &rt, &d, &why))) {
+            fprintf(stderr, "mdpm experiment model: %s\n", mdpm_strerror(rc));
+            goto out;
+        }
+        sigma = (double)why.l.sigma;
+        learner = why.goals ? "goals" : why.l.member == MDPM_MEMBER_HOPS ? "hops" : "pairs";
+    } else if (isnan(sigma)) {
         mdpm_sigma_choice sc;
         if ((rc = mdpm_sigma_choose(ctx, &rt, &d, XP_ALPHA, &sc))) {
             fprintf(stderr, "mdpm experiment model: %s\n", mdpm_last_diag(ctx)->message);
@@ -253,7 +271,7 @@ static int model_demo(const xp_run_opts *o, mdpm_ctx *ctx, const mdpm_model *mdl
         sigma = sc.sigma;
     }
     uint64_t rr = xp_trial_seed(o->seed, TAG_REWARD, 0);
-    if ((rc = xp_mdp_init(&x, n, m, mdl->P)) || (rc = xpr_truth_make(&x, o->reward, given_rp, &rr, &tr))) {
+    if ((rc = xp_mdp_init(&x, n, m, mdl->P)) || (rc = xpr_truth_make(&x, o->reward, given_rp, label_gamma, &rr, &tr))) {
         fprintf(stderr, "mdpm experiment model: value iteration: %s\n", mdpm_strerror(rc));
         goto out;
     }
@@ -262,18 +280,20 @@ static int model_demo(const xp_run_opts *o, mdpm_ctx *ctx, const mdpm_model *mdl
         seen[d.samples[k].pair / m] = 1;
     for (uint32_t s = 0; s < n; s++) {
         shown += seen[s];
-        int b = mdpm_rt_classify(&rt, &d, (mdpm_real)sigma, (mdpm_real)XP_ALPHA, s, nhat, nhat + m);
+        int b = from_file ? mdpm_learner_classify(&rt, &d, &why, s, nhat, pi)
+                          : mdpm_rt_classify(&rt, &d, (mdpm_real)sigma, (mdpm_real)XP_ALPHA, s, nhat, pi);
         if (b < 0) {
             rc = b;
             fprintf(stderr, "mdpm experiment model: %s\n", mdpm_strerror(rc));
             goto out;
         }
         /* as `mdpm score`: every answer is right where every action is
-         * optimal; elsewhere a tie ('?', mdpm_decision) is no decision */
+         * optimal; elsewhere a tie ('?', the decision as `mdpm classify`
+         * prints it) is no decision */
         uint32_t k = 0;
         for (uint32_t a = 0; a < m; a++)
             k += tr.opt[(size_t)s * m + a];
-        b = mdpm_decision(&rt, s, nhat + m); /* as `mdpm classify` prints it */
+        b = from_file ? mdpm_learner_decision(&rt, &d, &why, s, pi, pi + m) : mdpm_decision(&rt, s, pi);
         int c = k == m || (b >= 0 && tr.opt[(size_t)s * m + (uint32_t)b]);
         ok += c;
         if (!seen[s])
@@ -291,16 +311,17 @@ static int model_demo(const xp_run_opts *o, mdpm_ctx *ctx, const mdpm_model *mdl
     xpr_out w;
     if ((rc = xpr_out_open(&w, o, "model", "_demo.csv")))
         goto out;
-    fprintf(w.f, "sigma,demonstrated,states,all,unseen\n%s,%u,%u,%.4f,", sg, shown, n, all);
+    fprintf(w.f, "sigma,demonstrated,states,all,unseen,learner\n%s,%u,%u,%.4f,", sg, shown, n, all);
     if (!isnan(unseen))
         fprintf(w.f, "%.4f", unseen);
-    fprintf(w.f, "\n");
+    fprintf(w.f, ",%s\n", learner);
     if ((rc = xpr_out_close(&w)))
         goto out;
     FILE *f = o->tsv ? o->tsv : stdout;
-    fprintf(f, "all\t%.4f\tundemonstrated\t%.4f\tsigma\t%s\tdemonstrated\t%u\tstates\t%u\n", all, unseen, sg,
-            shown, n);
+    fprintf(f, "all\t%.4f\tundemonstrated\t%.4f\tsigma\t%s\tdemonstrated\t%u\tstates\t%u\tlearner\t%s\n", all,
+            unseen, sg, shown, n, learner);
 out:
+    mdpm_learner_why_free(ctx, &why);
     xpr_truth_free(&tr);
     xp_mdp_free(&x);
     mdpm_demo_release(ctx, &d);
@@ -321,6 +342,7 @@ int xpr_run_table1(const xp_run_opts *o, const char *name)
     if (quick)
         c.shi = 30, c.ahi = 6;
     c.reward = o->reward >= 0 ? o->reward : XP_REWARD_GOAL;
+    c.label_gamma = XP_SOLVE_GAMMA;
     c.steps_ground = 0; /* == hops on these dense random MDPs; see `defaults` */
     uint32_t trials = o->trials ? o->trials : quick ? 8 : 50;
     if (!strcmp(name, "table1"))
@@ -356,6 +378,21 @@ int xpr_run_table1(const xp_run_opts *o, const char *name)
     xp_dist dm = {0};
     mdpm_compile_opts co;
     xpr_compile_opts(o, &co, 0);
+    /* One rule for gamma, as mdpm compile and mdpm score: the metric's is
+     * --gamma, else the model's discount; the labels' is the model's
+     * discount, else XP_SOLVE_GAMMA (value iteration needs < 1). */
+    if (mdl->has_discount) {
+        if (isnan(o->gamma))
+            co.gamma = mdl->discount;
+        if (!(mdl->discount < 1)) {
+            fprintf(stderr, "mdpm experiment model: %s has discount %g; its optimal labels need value "
+                            "iteration, which needs < 1\n", o->model_path, mdl->discount);
+            mdpm_model_free(ctx, mdl);
+            mdpm_ctx_free(ctx);
+            return MDPM_ERR_PARSE;
+        }
+        c.label_gamma = mdl->discount;
+    }
     double t0 = mdpm__now();
     const double *given_rp = has_reward && o->reward < 0 ? mdl->r : NULL;
     if (o->demo_path) {
@@ -364,7 +401,7 @@ int xpr_run_table1(const xp_run_opts *o, const char *name)
             fprintf(stderr, "mdpm experiment: compile failed: %s (%s)\n", mdpm_strerror(rc),
                     mdpm_last_diag(ctx)->message);
         else
-            rc = model_demo(o, ctx, mdl, mt, given_rp);
+            rc = model_demo(o, ctx, mdl, mt, given_rp, c.label_gamma);
         mdpm_metric_free(ctx, mt);
     } else if (!(rc = xpr_mdp_dist(ctx, mdl, &co, &dm))) {
         if (o->progress)

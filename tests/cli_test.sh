@@ -545,6 +545,44 @@ for c in "xd1 auto" "xd1 0.3" "$T/grid.demo 0.05" "xd2 0.001"; do
     fi
     [ -s "$T/xdo/model_demo.csv" ] && [ "$(ls "$T/xdo")" = model_demo.csv ] && ok "experiment --demo writes model_demo.csv alone" || bad "experiment --demo writes model_demo.csv alone"
 done
+# ... and with no --gamma and no --sigma: the model's discount (not the 0.95
+# labels or the 0.9 metric default) for the metric and the labels, and the
+# default learner of compile + classify; the TSV names it.  near-far.mdp's
+# optimal action at s1 is l at its discount 0.5 but r at 0.95 (a near
+# reward 1 or a far reward 3), so labels at 0.95 score its demonstration
+# 66.7 %, not classify | score's 50 %.
+sed 's/^discount: 0.95/discount: 0.8/' "$EX/grid.mdp" >"$T/g80.mdp"
+cat >"$T/near-far.mdp" <<'EOF'
+discount: 0.5
+values: reward
+states: s0 s1 s2 s3 s4 s5
+actions: l r
+T: * : s0 : s0 1
+T: * : s5 : s5 1
+T: l : s1 : s0 1
+T: l : s2 : s1 1
+T: l : s3 : s2 1
+T: l : s4 : s3 1
+T: r : s1 : s2 1
+T: r : s2 : s3 1
+T: r : s3 : s4 1
+T: r : s4 : s5 1
+R: * : s0 : * : * 1
+R: * : s5 : * : * 3
+EOF
+printf 's1 l\ns4 r\n' >"$T/nfd"
+for c in "g80 xd1" "g80 grid.demo" "g80 xd2" "near-far nfd"; do
+    md=$T/${c% *}.mdp dm=$T/${c#* }
+    "$MDPM" compile "$md" -o "$T/xdm.mdpm" --precision f32 --quiet
+    expect 0 "experiment model --demo ${c#* } on ${c% *}, the defaults" "$MDPM" experiment model --model "$md" \
+        --demo "$dm" --out "$T/xdd" --quiet
+    xp=$(awk -F'\t' '{ print $2, $4 }' "$T/out") xl=$(awk -F'\t' '{ print $12 }' "$T/out")
+    "$MDPM" classify "$T/xdm.mdpm" "$dm" 2>"$T/cerr" | "$MDPM" score "$md" - --demo "$dm" >"$T/sc" 2>/dev/null
+    want=$(awk -F'\t' 'NR <= 2 { printf "%s%.4f", (NR > 1 ? " " : ""), 100 * $2 }' "$T/sc")
+    [ "$xp" = "$want" ] && ok "experiment --demo defaults = classify | score ($want)" || bad "experiment --demo defaults $xp, classify | score $want"
+    cl=$(sed -n 's/^mdpm classify: learner = \([a-z]*\).*/\1/p' "$T/cerr")
+    [ "$xl" = "$cl" ] && ok "experiment --demo: classify's learner ($cl)" || bad "experiment --demo learner '$xl', classify's '$cl'"
+done
 printf 'r0c0 east\nr9c9 west\n' >"$T/xbad"
 expect 2 "experiment model --demo with an unknown state" "$MDPM" experiment model --model "$EX/grid.mdp" --demo "$T/xbad" --out "$T/xdbad" --quiet
 grep -q "xbad:2:1: " "$T/err" && ok "unknown state at file:line:col" || bad "unknown state at file:line:col"

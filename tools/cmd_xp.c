@@ -98,16 +98,18 @@ static const char experiment_help[] =
     "  --fraction F     demonstrated fraction for table1/model (default 0.5)\n"
     "  --eta E          Boltzmann labels for table1/model (default 0: optimal)\n"
     "  --gamma G, --ground-weight W, --ground KIND   the metric's parameters\n"
+    "                   (model: gamma defaults to the model's discount)\n"
     "  --demo DEMO      model only: instead of trials, score this demonstration\n"
-    "                   (formats/demo.md): classify every state from it (the metric\n"
-    "                   as an f32 file, alpha 1e-3) and count the states whose action\n"
-    "                   is optimal (gamma 0.95, the model's rewards or --reward's;\n"
-    "                   a tie is not correct).  Writes DIR/model_demo.csv\n"
-    "                   (sigma,demonstrated,states,all,unseen; percent) and prints\n"
-    "                   one TSV line: all P undemonstrated P sigma S demonstrated K\n"
-    "                   states N.  The same as 'mdpm compile --precision f32' (same\n"
-    "                   --gamma), 'mdpm classify', 'mdpm score --demo'.\n"
-    "  --sigma S|auto   with --demo: kernel bandwidth (default auto, as classify)\n"
+    "                   (formats/demo.md): classify every state from it as 'mdpm\n"
+    "                   compile --precision f32' (same --gamma, else the model's\n"
+    "                   discount) and 'mdpm classify' (same --sigma; without it the\n"
+    "                   default learner) do, and count the states whose action is\n"
+    "                   optimal as 'mdpm score --demo' does (the model's discount,\n"
+    "                   else 0.95; its rewards or --reward's; a tie is not\n"
+    "                   correct).  Writes DIR/model_demo.csv and prints one TSV\n"
+    "                   line: all P undemonstrated P sigma S demonstrated K\n"
+    "                   states N learner L.\n"
+    "  --sigma S|auto   with --demo: the paper's rule at this bandwidth (as classify)\n"
     "\n"
     "Example: mdpm experiment table1 --quick --trials 2\n"
     "\n"
@@ -535,7 +537,7 @@ int cmd_experiment(int argc, char **argv)
                 if (!(o.sigma > 0) || isinf(o.sigma))
                     cli_usage_error("experiment", "--sigma must be > 0 or 'auto', got '%s'", v);
             }
-            sigma_given = 1;
+            sigma_given = o.sigma_given = 1;
         } else if (cli_is(opt, "--reward", NULL)) {
             o.reward = arg_reward(&a, cli_value(&a));
         } else if (cli_is(opt, "--fraction", NULL)) {
