@@ -30,7 +30,7 @@ for size in "$@"; do
     k=0
     while [ $k -lt "$pairs" ]; do
         one() {
-            /usr/bin/time -f "%e %M" -o "$T/single.time" "$mdpm" compile "$model" -o "$T/single.mdpm" -q \
+            /usr/bin/time -f "%e %M" -o "$T/single.time" "$mdpm" compile "$model" -o "$T/single.mdpm" -q --learner paper \
                 --threads "$ranks"
         }
         two() {
