@@ -937,6 +937,19 @@ json_vs "demo --json = the text" "$T/d.txt" "$T/out" '
 rows = [l.split() for l in t if not l.startswith("#")]
 assert len(rows) == 6 and j["seed"] == 4 and j["labels"] == "optimal"
 assert rows == [[s["state_name"], s["action_name"]] for s in j["samples"]], (rows, j["samples"])'
+"$MDPM" compile "$EX/grid.mdp" -o "$T/dj-s.mdpm" --store states -q
+for c in "lrn --states" "lrn --pairs" "dj-s --states" "dj-s --pairs"; do
+    "$MDPM" dump "$T/${c% *}.mdpm" ${c#* } >"$T/dj.txt"
+    expect 0 "dump ${c#* } --json (${c% *})" "$MDPM" dump "$T/${c% *}.mdpm" ${c#* } --json
+    json_vs "dump ${c#* } --json = the TSV (${c% *})" "$T/dj.txt" "$T/out" '
+k, m = j["kind"], j["actions"]
+assert j["states"] == 16 and m == 4 and len(j["dist"]) == (16 if k == "states" else 64), (k, len(j["dist"]))
+rows = [l.split("	") for l in t[1:]]
+assert len(rows) == len(j["dist"]) ** 2
+for f in rows:
+    i, jj = (int(f[0]), int(f[1])) if k == "states" else (int(f[0]) * m + int(f[1]), int(f[2]) * m + int(f[3]))
+    assert float(f[-1]) == j["dist"][i][jj], (f, j["dist"][i][jj])'
+done
 "$MDPM" inspect "$T/lrn.mdpm" >"$T/i.txt"
 expect 0 "verify --json" "$MDPM" verify "$T/lrn.mdpm" --json
 json_vs "verify --json" "$T/i.txt" "$T/out" '
@@ -969,6 +982,25 @@ expect 2 "convert OUT = --model refused" "$MDPM" convert "$T/g.mdpm" -o "$T/g.li
 cmp -s "$T/g.mdp" "$EX/grid.mdp" && ok "... the model intact" || bad "... the model intact"
 expect 2 "classify - - refused" sh -c "\"$MDPM\" classify - - </dev/null"
 expect 2 "score MODEL - --demo - refused" sh -c "\"$MDPM\" score \"$T/g.mdp\" - --demo - <\"$T/g.pol\""
+# standard input named twice, whichever two arguments name it: refused, exit 2
+for c in "score - g.pol --demo -" "score - -" "compile - --ground - -o twice.mdpm" \
+    "experiment model --model - --demo - --out twice-xp" "convert - -o twice.mdpm --store states --model -" \
+    "query - -"; do
+    # shellcheck disable=SC2086
+    expect 2 "$c refused" sh -c "cd \"$T\" && \"$MDPM\" $c <g.mdp"
+    grep -q "standard input named twice" "$T/err" && ok "... says standard input named twice" || bad "... says standard input named twice"
+done
+[ ! -e "$T/twice.mdpm" ] && [ ! -e "$T/twice-xp" ] && ok "... no output written" || bad "... no output written"
+# an input read as - from a redirected file is an input too: never the output
+for c in "classify g.mdpm - --layout 4x4 --svg g.demo <g.demo|g.demo|$EX/grid.demo" \
+    "classify - g.demo --layout 4x4 --svg g.mdpm <g.mdpm|g.mdpm|g.keep" \
+    "score g.mdp - --layout 4x4 --svg g.pol <g.pol|g.pol|g.pol.keep" \
+    "compile - -o g.mdp -q <g.mdp|g.mdp|$EX/grid.mdp" "export-c - -o g.mdpm <g.mdpm|g.mdpm|g.keep" \
+    "convert - -o g.mdpm --store states --model g.mdp <g.mdpm|g.mdpm|g.keep"; do
+    cmd=${c%%|*} rest=${c#*|}
+    expect 2 "$cmd refused" sh -c "cd \"$T\" && \"$MDPM\" $cmd"
+    (cd "$T" && cmp -s "${rest%%|*}" "${rest#*|}") && ok "... ${rest%%|*} intact" || bad "... ${rest%%|*} intact"
+done
 
 # --- a progress line on a terminal (script(1) provides one)
 if command -v script >/dev/null 2>&1; then

@@ -24,6 +24,13 @@ trap 'rm -rf "$T"' EXIT
 fail=0
 bad() { echo "FAIL: $*"; fail=1; }
 
+# --- 0. the help pages: an Exit status section on both ---------------------
+for h in "--help" "compile --help"; do
+    # shellcheck disable=SC2086
+    "$MDPM_MPI" $h >"$T/help" 2>&1 && grep -q "^Exit status: " "$T/help" && grep -q "^Example: " "$T/help" \
+        || bad "mdpm-mpi $h: exit 0 with an Example and an Exit status section"
+done
+
 # --- 1. byte for byte ------------------------------------------------------
 "$MDPM" gen random --states 30 --actions 5 --branch 0.2:0.4 --seed 1 -o "$T/random-30x5.mdp"
 "$MDPM" gen random --states 50 --actions 10 --branch 0.2:0.4 --seed 2 -o "$T/random-50x10.mdp"

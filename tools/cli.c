@@ -201,17 +201,37 @@ static int same_file(const char *a, const char *b)
     return stat(da, &sa) == 0 && stat(db, &sb) == 0 && sa.st_dev == sb.st_dev && sa.st_ino == sb.st_ino;
 }
 
+/* "-" read from a redirected file (`< x`): that file is an input too */
+static int same_as_stdin(const char *out)
+{
+    struct stat so, si;
+    return stat(out, &so) == 0 && fstat(0, &si) == 0 && so.st_dev == si.st_dev && so.st_ino == si.st_ino;
+}
+
 void cli_refuse_same_file(const char *cmd, const char *out, int n, const char *const *inputs)
 {
     if (!out || !strcmp(out, "-"))
         return;
     for (int i = 0; i < n; i++) {
+        if (inputs[i] && !strcmp(inputs[i], "-") && same_as_stdin(out)) {
+            fprintf(stderr, "%s %s: %s is the file on standard input; refusing to overwrite it\n", cli_prog,
+                    cmd, cli_esc(out));
+            exit(EXIT_USAGE);
+        }
         if (!inputs[i] || !strcmp(inputs[i], "-") || !same_file(out, inputs[i]))
             continue;
         fprintf(stderr, "%s %s: %s is the same file as %s; refusing to overwrite it\n", cli_prog, cmd,
                 cli_esc(out), cli_esc(inputs[i]));
         exit(EXIT_USAGE);
     }
+}
+
+void cli_stdin_once(const char *cmd, int n, const char *const *inputs, const char *const *names)
+{
+    for (int i = 0; i < n; i++)
+        for (int j = i + 1; j < n; j++)
+            if (inputs[i] && inputs[j] && !strcmp(inputs[i], "-") && !strcmp(inputs[j], "-"))
+                cli_usage_error(cmd, "standard input named twice (%s and %s)", names[i], names[j]);
 }
 
 /* The directory part of `path` into dir ("." when it has none). */

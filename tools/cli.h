@@ -86,9 +86,18 @@ const char *cli_c_comment(const char *s);
  * file as any of the n `inputs`: the same device and inode when both
  * exist (a symlink, a hard link and ./x vs x all count), else the same name
  * in the same directory (two outputs that do not exist yet, such as a
- * checkpoint and the metric file).  "-" and NULL entries are never the same.
+ * checkpoint and the metric file).  NULL entries are never the same; a "-"
+ * entry is standard input, the same as `out` when stdin is redirected from
+ * that file (`< out`).
  */
 void cli_refuse_same_file(const char *cmd, const char *out, int n, const char *const *inputs);
+
+/*
+ * Standard input is read once: exit 2 with "mdpm CMD: standard input named
+ * twice (NAME_i and NAME_j)" when two of the n `inputs` are "-" (NULL
+ * entries are not given).  names[i] says which argument inputs[i] is.
+ */
+void cli_stdin_once(const char *cmd, int n, const char *const *inputs, const char *const *names);
 
 /*
  * An output path is checked right after the options are parsed, before any

@@ -374,6 +374,8 @@ void compile_parse(compile_args *ca, int argc, char **argv, const char *head)
     /* nothing the user gave is overwritten: not by OUT, not by the checkpoint */
     int file_ground = strcmp(ground, "hops") && strcmp(ground, "zero-one");
     const char *inputs[] = {model_path, file_ground ? ground : NULL, out_path};
+    static const char *const in_names[] = {"MODEL", "--ground"};
+    cli_stdin_once("compile", 2, inputs, in_names);
     cli_refuse_same_file("compile", out_path, 2, inputs);
     cli_refuse_same_file("compile", o.checkpoint_path, 3, inputs);
     /* before any work: a compile of hours must not fail at its end */

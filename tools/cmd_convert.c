@@ -74,6 +74,8 @@ int cmd_convert(int argc, char **argv)
     {
         /* nothing the user gave is overwritten: not IN, the model or the ground */
         const char *inputs[] = {in, model_path, ground};
+        static const char *const names[] = {"IN", "--model", "--ground"};
+        cli_stdin_once("convert", 3, inputs, names);
         cli_refuse_same_file("convert", out, 3, inputs);
         cli_check_output("convert", "-o", out);
     }

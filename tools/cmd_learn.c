@@ -224,11 +224,11 @@ static void parse_learn(const char *cmd, const char *help, int argc, char **argv
         uint32_t c, r;
         layout_parse(cmd, la->layout, 0, &c, &r);
     }
-    if (!strcmp(la->metric, "-") && !strcmp(la->demo, "-"))
-        cli_usage_error(cmd, "standard input named twice (METRIC and DEMO)");
     {
-        /* nothing the user gave is overwritten */
+        /* standard input read once; nothing the user gave is overwritten */
         const char *inputs[] = {la->metric, la->demo};
+        static const char *const names[] = {"METRIC", "DEMO"};
+        cli_stdin_once(cmd, 2, inputs, names);
         cli_refuse_same_file(cmd, la->svg, 2, inputs);
         cli_check_output(cmd, "--svg", la->svg);
     }

@@ -35,7 +35,7 @@ static const char verify_help[] =
     "Exit status: 0 valid, 1 unreadable or invalid file, 2 usage error.\n";
 
 static const char dump_help[] =
-    "usage: mdpm dump FILE (--states | --pairs)\n"
+    "usage: mdpm dump FILE (--states | --pairs) [--json]\n"
     "\n"
     "Print distances as tab-separated values with a header line, 0-based indices,\n"
     "every ordered pair including the diagonal, values as %.9g (round-trips f32):\n"
@@ -43,6 +43,8 @@ static const char dump_help[] =
     "  --pairs    x<TAB>a<TAB>y<TAB>b<TAB>dist  D((x,a),(y,b)), (n*m)^2 lines in\n"
     "             lexicographic order of (x,a,y,b); from a states store D is\n"
     "             derived on the fly (docs/runtime.md)\n"
+    "  --json     one JSON object instead: file, kind (states|pairs), states,\n"
+    "             actions, dist: the matrix as rows (pairs: index x*m+a)\n"
     "\n"
     "Example: mdpm dump grid.mdpm --states\n"
     "\n"
@@ -318,8 +320,8 @@ int cmd_verify(int argc, char **argv)
 int cmd_dump(int argc, char **argv)
 {
     cli_args a;
-    static const char *const flags[] = {"--states", "--pairs", NULL};
-    int set[2] = {0, 0};
+    static const char *const flags[] = {"--states", "--pairs", "--json", NULL};
+    int set[3] = {0, 0, 0};
     cli_init(&a, "dump", argc, argv);
     const char *path = one_file(&a, dump_help, flags, set);
     if (set[0] + set[1] != 1)
@@ -330,7 +332,22 @@ int cmd_dump(int argc, char **argv)
     const mdpm_rt_metric v = cm.v;
     static char obuf[1 << 16];
     setvbuf(stdout, obuf, _IOFBF, sizeof obuf);
-    if (set[0]) {
+    if (set[2]) {
+        /* the same values as the text, as rows of a matrix */
+        uint32_t k = set[0] ? v.n_states : v.n_pairs;
+        printf("{\"file\":");
+        cli_json_str(path);
+        printf(",\"kind\":\"%s\",\"states\":%u,\"actions\":%u,\"dist\":[", set[0] ? "states" : "pairs",
+               v.n_states, v.n_actions);
+        for (uint32_t i = 0; i < k; i++) {
+            printf("%s[", i ? "," : "");
+            for (uint32_t j = 0; j < k; j++)
+                printf("%s%.9g", j ? "," : "",
+                       set[0] ? (double)mdpm_rt_state_dist(&v, i, j) : (double)mdpm_rt_pair_dist(&v, i, j));
+            putchar(']');
+        }
+        printf("]}\n");
+    } else if (set[0]) {
         printf("x\ty\tdist\n");
         for (uint32_t x = 0; x < v.n_states; x++)
             for (uint32_t y = 0; y < v.n_states; y++)

@@ -219,10 +219,10 @@ int cmd_score(int argc, char **argv)
     uint32_t cols = 0, rows = 0;
     if (layout)
         layout_parse("score", layout, 0, &cols, &rows);
-    if (!strcmp(policy, "-") && demo && !strcmp(demo, "-"))
-        cli_usage_error("score", "standard input named twice (POLICY and --demo)");
     {
         const char *inputs[] = {model, policy, demo};
+        static const char *const names[] = {"MODEL", "POLICY", "--demo"};
+        cli_stdin_once("score", 3, inputs, names);
         cli_refuse_same_file("score", svg, 3, inputs);
         cli_check_output("score", "--svg", svg);
     }

@@ -577,6 +577,11 @@ int cmd_experiment(int argc, char **argv)
         cli_usage_error("experiment", "--sigma needs --demo DEMO");
     if (!o.out_dir)
         o.out_dir = "mdpm-experiments";
+    {
+        const char *const in[] = {o.model_path, o.demo_path};
+        static const char *const names[] = {"--model", "--demo"};
+        cli_stdin_once("experiment", 2, in, names);
+    }
     if (o.model_path && !strcmp(name, "model")) {
         /* the files `model` writes must not replace the model or the demonstration */
         static const char *const ext[] = {".csv", "_trials.csv", "_bars.dat", ".gp", ".png", "_demo.csv"};

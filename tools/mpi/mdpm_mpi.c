@@ -422,7 +422,10 @@ int main(int argc, char **argv)
     if (argc < 2 || strcmp(argv[1], "compile") != 0) {
         int help = argc >= 2 && (!strcmp(argv[1], "--help") || !strcmp(argv[1], "-h"));
         fputs(mpi_head, help ? stdout : stderr);
-        fputs("Run 'mdpm-mpi compile --help' for the options.\n", help ? stdout : stderr);
+        fputs("Run 'mdpm-mpi compile --help' for the options.\n\n"
+              "Exit status: 0 written (or this help); 1 failure (I/O, LP); 2 usage error (no\n"
+              "command compile, an output that cannot be written, a malformed model);\n"
+              "130/143 interrupted (SIGINT/SIGTERM).\n", help ? stdout : stderr);
         return help ? EXIT_OK : EXIT_USAGE;
     }
     /* Usage errors and --help: the same on every rank, said by rank 0, and
