@@ -8,6 +8,8 @@ MDPM=${MDPM:?set MDPM to the mdpm binary}
 EX=${MDPM_EXAMPLES:?set MDPM_EXAMPLES}
 T=$(mktemp -d)
 trap 'rm -rf "$T"' EXIT
+PY=/usr/bin/python3
+[ -x "$PY" ] || PY=python3
 pass=0
 fail=0
 ok() { pass=$((pass + 1)); echo "ok   $1"; }
@@ -97,6 +99,18 @@ for c in demo solve; do
     else expect 0 "$c of a model without rewards" "$MDPM" solve "$T/norew.mdp"; fi
     grep -q "gamma 0.5 (the model's discount)" "$T/err" && grep -q "has no rewards (every R is 0): solving for a drawn reward" "$T/err" \
         && ok "$c: the model's discount, the drawn reward said" || bad "$c: the model's discount, the drawn reward said ($(cat "$T/err"))"
+    grep -q "^# reward drawn: uniform, seed 1 (the model has none)$" "$T/out" && ok "$c: the output's header names the drawn reward" \
+        || bad "$c: the output's header names the drawn reward"
+    if [ $c = demo ]; then "$MDPM" demo "$T/norew.mdp" --count 2 --json --reward goal --seed 3 >"$T/out" 2>/dev/null
+    else "$MDPM" solve "$T/norew.mdp" --json --reward goal --seed 3 >"$T/out" 2>/dev/null; fi
+    "$PY" -c 'import json, sys; assert json.load(open(sys.argv[1]))["reward"] == {"drawn": "goal", "seed": 3}' "$T/out" \
+        && ok "$c --json: the drawn reward" || bad "$c --json: the drawn reward"
+done
+for c in "demo --count 2" solve; do
+    # shellcheck disable=SC2086
+    "$MDPM" $c "$EX/grid.mdp" --json >"$T/out" 2>/dev/null
+    "$PY" -c 'import json, sys; assert json.load(open(sys.argv[1]))["reward"] == "model"' "$T/out" && ! "$MDPM" $c "$EX/grid.mdp" 2>/dev/null | grep -q "reward drawn" \
+        && ok "$c: the model's reward, nothing said drawn" || bad "$c: the model's reward, nothing said drawn"
 done
 # --version: the formats it reads and writes (formats/mdpm-metric.md)
 "$MDPM" --version >"$T/out" 2>&1
@@ -891,8 +905,6 @@ grep -q "outvoted" "$T/w2" && ok "warns about outvoted demonstrated states" || b
 grep -q "warning" "$T/w3" && bad "no warning on the README's demonstration" || ok "no warning on the README's demonstration"
 
 # --- --json: one JSON document on stdout, the same numbers as the text
-PY=/usr/bin/python3
-[ -x "$PY" ] || PY=python3
 json_vs() { # json_vs NAME TEXTFILE JSONFILE PYTHON-CHECK (t: text lines, j: the document)
     name=$1
     if "$PY" -c 'import json, sys

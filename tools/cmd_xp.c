@@ -31,7 +31,9 @@ static const char solve_help[] =
     "                 checked before the solve; '*' where every action is optimal)\n"
     "  --reward KIND  ignore the model's rewards and draw one with --seed: uniform\n"
     "                 (r(x) ~ U[0,1)), goal (r = 1 at one state) or sparse (n/10\n"
-    "                 states U[0,1)); the default when the model has no reward\n"
+    "                 states U[0,1)); the default when the model has no reward.\n"
+    "                 A drawn reward is named on the output's first line\n"
+    "                 (# reward drawn: KIND, seed S) and in --json's \"reward\"\n"
     "  --seed S       seed of a drawn reward (default 1)\n"
     "  --ignore-observations  read a POMDP as its underlying MDP, observation-\n"
     "                 dependent rewards folded in as pomdp-solve does\n"
@@ -49,7 +51,7 @@ static const char demo_help[] =
     "Print a demonstration (formats/demo.md) sampled from MODEL's optimal policy\n"
     "(value iteration at gamma = the model's discount: line, else 0.95, as solve\n"
     "and score; a model without rewards is solved for a drawn reward, and stderr\n"
-    "says so): states uniformly without replacement,\n"
+    "and the output's header say so): states uniformly without replacement,\n"
     "labelled with an optimal action (uniform among ties) or, with --eta E > 0, by\n"
     "the Boltzmann rule of Eq. (2), P(a|x) ~ exp(E (Q(x,a) - max_b Q(x,b))).\n"
     "\n"
@@ -135,12 +137,22 @@ static int arg_reward(cli_args *a, const char *v)
     return k;
 }
 
+/* --json's "reward": "model", or {"drawn": KIND, "seed": S} */
+static void json_reward(const char *drawn, uint64_t seed)
+{
+    if (drawn)
+        printf(",\"reward\":{\"drawn\":\"%s\",\"seed\":%llu}", drawn, (unsigned long long)seed);
+    else
+        printf(",\"reward\":\"model\"");
+}
+
 /* the model and the reward to solve it with (pairs) */
 static int load_truth(const char *cmd, mdpm_ctx *ctx, const char *path, const mdpm_parse_opts *po,
                       int reward, uint64_t seed, double gamma, int gamma_given, int use_discount,
-                      double tol, double tie, const char *layout, double *gamma_used,
+                      double tol, double tie, const char *layout, double *gamma_used, const char **drawn,
                       mdpm_model **mdl, xp_mdp *x, double **Q, double **V, uint8_t **opt)
 {
+    *drawn = NULL; /* the model's own rewards */
     int rc = mdpm_model_load(ctx, path, po, mdl);
     if (rc) {
         mdpm_diag_print(ctx, stderr);
@@ -183,6 +195,7 @@ static int load_truth(const char *cmd, mdpm_ctx *ctx, const char *path, const md
             fprintf(stderr, "mdpm %s: %s has no rewards (every R is 0): solving for a drawn reward "
                     "(--reward uniform, seed %llu); give --reward to choose the kind\n", cmd, cli_esc(path),
                     (unsigned long long)seed);
+        *drawn = xp_reward_name(reward < 0 ? XP_REWARD_UNIFORM : reward);
         xp_reward_draw(reward < 0 ? XP_REWARD_UNIFORM : reward, n, &s, r);
         xp_reward_pairs(n, m, r, rp);
     }
@@ -316,10 +329,11 @@ static int cmd_solve_demo(int demo, int argc, char **argv)
     memset(&x, 0, sizeof x);
     double *Q = NULL, *V = NULL;
     uint8_t *opt_set = NULL;
+    const char *drawn = NULL; /* the kind of a drawn reward, said in every output */
     /* one rule for gamma in solve, demo, score and compile: --gamma, else
      * the model's discount: line, else 0.95 (issue 24) */
-    int rc = load_truth(cmd, ctx, path, &po, reward, seed, gamma, gamma_given, 1, tol, tie, layout, &gamma, &mdl, &x,
-                        &Q, &V, &opt_set);
+    int rc = load_truth(cmd, ctx, path, &po, reward, seed, gamma, gamma_given, 1, tol, tie, layout, &gamma, &drawn, &mdl,
+                        &x, &Q, &V, &opt_set);
     if (!rc) {
         uint32_t n = mdl->n_states, m = mdl->n_actions;
         if (!demo && layout) {
@@ -343,6 +357,7 @@ static int cmd_solve_demo(int demo, int argc, char **argv)
             cli_json_num(gamma);
             printf(",\"tol\":");
             cli_json_num(tol);
+            json_reward(drawn, seed);
             printf(",\"actions\":[");
             for (uint32_t b = 0; b < m; b++) {
                 if (b)
@@ -366,6 +381,9 @@ static int cmd_solve_demo(int demo, int argc, char **argv)
             }
             printf("]}\n");
         } else if (!demo) {
+            if (drawn) /* the task is invented: the output says so, not only stderr */
+                printf("# reward drawn: %s, seed %llu (%s)\n", drawn, (unsigned long long)seed,
+                       reward < 0 ? "the model has none" : "--reward");
             print_solution(mdl, V, Q, opt_set);
         } else {
             char b1[16], b2[16];
@@ -389,6 +407,7 @@ static int cmd_solve_demo(int demo, int argc, char **argv)
                     cli_json_str(path);
                     printf(",\"seed\":%llu,\"eta\":", (unsigned long long)seed);
                     cli_json_num(eta);
+                    json_reward(drawn, seed);
                     printf(",\"labels\":\"%s\",\"samples\":[", eta > 0 ? "boltzmann" : "optimal");
                     for (uint32_t i = 0; i < k; i++) {
                         printf("%s{\"state\":%u,\"state_name\":", i ? "," : "", st[i]);
@@ -401,6 +420,9 @@ static int cmd_solve_demo(int demo, int argc, char **argv)
                 } else {
                     printf("# mdpm demo %s: %u state%s, %s, seed %llu\n", cli_esc(path), k, cli_s(k),
                            eta > 0 ? "Boltzmann labels" : "optimal labels", (unsigned long long)seed);
+                    if (drawn)
+                        printf("# reward drawn: %s, seed %llu (%s)\n", drawn, (unsigned long long)seed,
+                               reward < 0 ? "the model has none" : "--reward");
                     if (eta > 0)
                         printf("# eta %g\n", eta);
                     for (uint32_t i = 0; i < k; i++)
