@@ -62,6 +62,12 @@ static double row_dot(const xp_mdp *x, size_t p, const double *V)
 int xp_solve(const xp_mdp *x, const double *rp, double gamma, double tol, uint32_t max_iter,
              double *V, double *Q, uint32_t *iters)
 {
+    return xp_solve_cb(x, rp, gamma, tol, max_iter, V, Q, iters, NULL, NULL);
+}
+
+int xp_solve_cb(const xp_mdp *x, const double *rp, double gamma, double tol, uint32_t max_iter,
+                double *V, double *Q, uint32_t *iters, int (*stop)(void *), void *ud)
+{
     uint32_t n = x->n, m = x->m;
     double thr = gamma > 0 && gamma < 1 ? tol * (1 - gamma) / gamma : tol;
     double *Vn = malloc((size_t)n * sizeof *Vn);
@@ -90,6 +96,12 @@ int xp_solve(const xp_mdp *x, const double *rp, double gamma, double tol, uint32
         if (change <= thr) {
             rc = MDPM_OK;
             break;
+        }
+        if (stop && stop(ud)) {
+            free(Vn);
+            if (iters)
+                *iters = it;
+            return MDPM_ERR_INTERRUPTED;
         }
     }
     /* Q consistent with the final V */

@@ -48,6 +48,13 @@ void xp_mdp_free(xp_mdp *x);
 int xp_solve(const xp_mdp *x, const double *rp, double gamma, double tol, uint32_t max_iter,
              double *V, double *Q, uint32_t *iters);
 
+/* xp_solve() asking stop(ud) after every sweep that did not converge (the
+ * Python binding's Ctrl-C check); a nonzero answer returns
+ * MDPM_ERR_INTERRUPTED at once (V the last sweep's, Q unspecified).  stop
+ * NULL is xp_solve(), sweep for sweep. */
+int xp_solve_cb(const xp_mdp *x, const double *rp, double gamma, double tol, uint32_t max_iter,
+                double *V, double *Q, uint32_t *iters, int (*stop)(void *), void *ud);
+
 /* The set of optimal actions: opt[p] = 1 iff Q(x,a) >= max_b Q(x,b) - tie.
  * Returns the mean size of the set. */
 double xp_optimal_set(uint32_t n, uint32_t m, const double *Q, double tie, uint8_t *opt);

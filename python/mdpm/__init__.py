@@ -18,19 +18,29 @@ malformed text, :class:`Error` (a ``ValueError``) for everything else the
 library refuses, ``OSError`` for I/O, ``KeyboardInterrupt`` on Ctrl-C.
 """
 
+from __future__ import annotations
+
 import math
 import os
 import warnings
+from typing import Any, Callable, NamedTuple, Optional, Sequence, Union
 
 import numpy as np
+import numpy.typing as npt
 
 from . import _mdpm
 from ._mdpm import ConvergenceWarning, Error, ParseError
 
+#: argument types (PEP 484 aliases)
+PathLike = Union[str, bytes, "os.PathLike[str]"]
+ModelLike = Union["Model", PathLike]
+Demo = Union[npt.ArrayLike, Sequence[tuple[Union[int, str], Union[int, str]]]]
+Sigma = Union[None, float, str]
+
 __version__ = _mdpm.version
-__all__ = ["Model", "Metric", "compile", "load", "solve", "ground_distance", "Error",
-           "ParseError", "ConvergenceWarning", "PROB_TOL", "SIGMA_GRID", "STRATEGIES",
-           "QUERY_DEFAULT", "STORES"]
+__all__ = ["Model", "Metric", "compile_metric", "load", "solve", "Solution", "ground_distance", "gen",
+           "demo", "read_demo", "parse_demo", "score", "Error", "ParseError", "ConvergenceWarning",
+           "PROB_TOL", "SIGMA_GRID", "STRATEGIES", "QUERY_DEFAULT", "STORES", "REWARDS"]
 
 #: |row sum - 1| a model may have (the CLI's ``--prob-tol`` default); rows
 #: are renormalized to sum to 1 after the check.
@@ -110,7 +120,14 @@ class Model:
     (formats/cassandra-mdp.md).  Arrays are read-only numpy views.
     """
 
-    def __init__(self, P, R=None, states=None, actions=None, discount=None):
+    def __init__(self, P: Any, R: Optional[npt.ArrayLike] = None, states: Optional[Sequence[str]] = None,
+                 actions: Optional[Sequence[str]] = None, discount: Optional[float] = None) -> None:
+        if _is_sparse(P) or (isinstance(P, (list, tuple)) and P and all(map(_is_sparse, P))):
+            self._m = Model._sparse_core(P, R, None, states, actions)
+            if discount is not None:
+                self._m.set_discount(_real(discount, "discount"))
+            self._load()
+            return
         P = _floats(P, "P")
         if P.ndim != 3 or P.shape[0] != P.shape[2] or P.shape[0] == 0 or P.shape[1] == 0:
             raise ValueError(f"P must have shape (n, m, n) with n, m >= 1, got {P.shape}")
@@ -170,7 +187,7 @@ class Model:
         self.source_hash = info["source_hash"]
 
     @classmethod
-    def read(cls, path, prob_tol=PROB_TOL, ignore_observations=False):
+    def read(cls, path: PathLike, prob_tol: float = PROB_TOL, ignore_observations: bool = False) -> Model:
         """Read a model file in Cassandra's format (formats/cassandra-mdp.md).
 
         ``prob_tol``: allowed |row sum - 1| (``--prob-tol``).
@@ -183,7 +200,8 @@ class Model:
                                           bool(ignore_observations)))
 
     @classmethod
-    def parse(cls, text, filename="<string>", prob_tol=PROB_TOL, ignore_observations=False):
+    def parse(cls, text: Union[str, bytes], filename: str = "<string>", prob_tol: float = PROB_TOL,
+              ignore_observations: bool = False) -> Model:
         """Parse Cassandra-format text (str or bytes); ``filename`` is used
         in error messages only.  Otherwise as :meth:`read`."""
         if isinstance(text, str):
@@ -192,21 +210,273 @@ class Model:
                                            _real(prob_tol, "prob_tol"), bool(ignore_observations)))
 
     @property
-    def shape(self):
+    def shape(self) -> tuple[int, int]:
         """(n_states, n_actions)"""
         return (self.n_states, self.n_actions)
 
-    def to_string(self):
+    def to_string(self) -> str:
         """The model in Cassandra format (values with 17 significant digits,
         so that they read back exactly)."""
         return self._m.write().decode("utf-8")
 
-    def write(self, path):
+    def write(self, path: PathLike) -> None:
         """Write the model in Cassandra format to ``path``, atomically."""
         _mdpm.write_atomic(os.fspath(path), self._m.write())
 
     def __repr__(self):
         return f"<mdpm.Model: {self.n_states} states, {self.n_actions} actions>"
+
+    # ------------------------------------------------ sparse input (issue 25)
+
+    @classmethod
+    def from_sparse(cls, P: Any, R: Any = None, shape: Optional[tuple[int, int]] = None,
+                    states: Optional[Sequence[str]] = None, actions: Optional[Sequence[str]] = None,
+                    discount: Optional[float] = None) -> Model:
+        """A model from sparse transitions, without a dense (n, m, n) array.
+
+        ``P`` is one of
+
+        * a ``scipy.sparse`` matrix of shape (n*m, n): row ``s*m + a`` is
+          P(s, a, .), the layout of ``P.reshape(n*m, n)`` for a dense P
+          (``n_actions`` is then rows / columns);
+        * a sequence of m ``scipy.sparse`` (n, n) matrices, ``P[a][s, t]``
+          (the per-action layout of pymdptoolbox);
+        * a triple ``(rows, cols, probs)`` of equal-length arrays, rows
+          ``s*m + a`` and cols ``t`` (scipy's COO form), with
+          ``shape=(n, m)``; or a 4-tuple ``(rows, cols, probs, rewards)``
+          with a reward per entry.
+
+        Duplicate entries are summed (as scipy does).  ``R``: None, (n, m),
+        (n,), or (sparse input only) a sparse matrix in P's layout giving
+        R[s, a, t] at P's entries.  Per-entry rewards of duplicates become
+        their probability-weighted mean, so ``r[s, a]`` is the expected
+        reward.  Rows must sum to 1 within :data:`PROB_TOL`, as for
+        :class:`Model`.
+
+        Only the caller's side is sparse: the C model (and the metric
+        compiler) stores P and R densely, n*m*n doubles each (a sparse C
+        model is issue 28's), so memory is bounded by that, not by the
+        number of entries.
+        """
+        self = cls.__new__(cls)
+        self._m = cls._sparse_core(P, R, shape, states, actions)
+        if discount is not None:
+            self._m.set_discount(_real(discount, "discount"))
+        self._load()
+        return self
+
+    @staticmethod
+    def _sparse_core(P, R, shape, states, actions):
+        rewards = None
+        if _is_sparse(P) or isinstance(P, (list, tuple)) and P and all(map(_is_sparse, P)):
+            if _is_sparse(P):
+                n_rows, n = P.shape
+                if n == 0 or n_rows % n or n_rows == 0:
+                    raise ValueError(f"a sparse P has shape (n*m, n), got {P.shape}")
+                m = n_rows // n
+                c = P.tocoo()
+                rows, cols, probs = c.row, c.col, c.data
+            else:
+                m = len(P)
+                n = P[0].shape[0]
+                parts = []
+                for a, Pa in enumerate(P):
+                    if Pa.shape != (n, n):
+                        raise ValueError(f"P[{a}] has shape {Pa.shape}; every action's matrix is "
+                                         f"(n, n) = {(n, n)}")
+                    c = Pa.tocoo()
+                    parts.append((c.row.astype(np.int64) * m + a, c.col, c.data))
+                rows = np.concatenate([q[0] for q in parts])
+                cols = np.concatenate([q[1] for q in parts])
+                probs = np.concatenate([q[2] for q in parts])
+            if shape is not None and tuple(shape) != (n, m):
+                raise ValueError(f"shape={tuple(shape)} but P's shape gives (n, m) = {(n, m)}")
+            if _is_sparse(R) or isinstance(R, (list, tuple)) and R and all(map(_is_sparse, R)):
+                Rm = R if _is_sparse(R) else None
+                if Rm is None:  # per action: stack to P's (n*m, n) rows
+                    if len(R) != m:
+                        raise ValueError(f"R has {len(R)} matrices for {m} actions")
+                    rr = [Ra.tocsr() for Ra in R]
+                    rewards = np.array([rr[int(r) % m][int(r) // m, int(t)] for r, t in zip(rows, cols)],
+                                       dtype=np.float64)
+                else:
+                    if Rm.shape != (n * m, n):
+                        raise ValueError(f"a sparse R has P's shape {(n * m, n)}, got {Rm.shape}")
+                    rewards = np.asarray(Rm.tocsr()[rows, cols], dtype=np.float64).ravel()
+                R = None
+        else:
+            if not isinstance(P, tuple) or len(P) not in (3, 4):
+                raise TypeError("P must be a scipy.sparse matrix, a sequence of them, or a tuple "
+                                "(rows, cols, probs[, rewards])")
+            if shape is None:
+                raise ValueError("the (rows, cols, probs) form needs shape=(n_states, n_actions)")
+            n = _count(shape[0], "shape[0]", 1)
+            m = _count(shape[1], "shape[1]", 1)
+            rows, cols, probs = P[0], P[1], P[2]
+            if len(P) == 4:
+                rewards = P[3]
+        rows = np.asarray(rows)
+        cols = np.asarray(cols)
+        for v, what in ((rows, "rows"), (cols, "cols")):
+            if v.dtype.kind not in "iu":
+                raise TypeError(f"{what} must hold integers, got dtype {v.dtype}")
+        rows = np.ascontiguousarray(rows, dtype=np.int64).ravel()
+        cols = np.ascontiguousarray(cols, dtype=np.int64).ravel()
+        probs = _floats(probs, "probs").ravel()
+        if not (rows.size == cols.size == probs.size):
+            raise ValueError(f"rows, cols and probs differ in length ({rows.size}, {cols.size}, "
+                             f"{probs.size})")
+        for v, hi, what in ((rows, n * m, "rows"), (cols, n, "cols")):
+            bad = np.flatnonzero((v < 0) | (v >= hi))
+            if bad.size:
+                i = int(bad[0])
+                raise ValueError(f"{what}[{i}] = {v[i]} is out of range 0..{hi - 1}")
+        bad = np.flatnonzero(~((probs >= 0) & (probs <= 1)))
+        if bad.size:
+            i = int(bad[0])
+            raise ValueError(f"probs[{i}] = {probs[i]} is not a probability in [0, 1]")
+        if rewards is not None:
+            rewards = _floats(rewards, "rewards").ravel()
+            if rewards.size != probs.size:
+                raise ValueError(f"rewards has {rewards.size} entries for {probs.size} transitions")
+            bad = np.flatnonzero(~np.isfinite(rewards))
+            if bad.size:
+                i = int(bad[0])
+                raise ValueError(f"rewards[{i}] = {rewards[i]} is not finite")
+        full = None
+        if R is not None:
+            R = _floats(R, "R")
+            if R.shape == (n, m):
+                full = np.repeat(R[:, :, None], n, axis=2)
+            elif R.shape == (n,):
+                full = np.broadcast_to(R[:, None, None], (n, m, n))
+            else:
+                raise ValueError(f"R must have shape (n, m) = {(n, m)} or (n,) = {(n,)} with sparse "
+                                 f"P (or be sparse in P's layout), got {R.shape}")
+            bad = np.argwhere(~np.isfinite(R))
+            if bad.size:
+                where = ", ".join(str(int(i)) for i in bad[0])
+                raise ValueError(f"R[{where}] = {R[tuple(bad[0])]} is not finite")
+            full = np.ascontiguousarray(full, dtype=np.float64)
+        for names, what in ((states, "states"), (actions, "actions")):
+            if isinstance(names, (str, bytes)):
+                raise TypeError(f"{what} must be a sequence of names, not a single string")
+        return _mdpm.model_new_sparse(n, m, rows, cols, probs, rewards, full, states, actions)
+
+    @classmethod
+    def from_gymnasium(cls, P: Any, discount: Optional[float] = None) -> Model:
+        """A model from a Gymnasium toy-text transition dict (``env.unwrapped.P``).
+
+        ``P[s][a]`` is a list of ``(p, s2, r, terminated)`` for states
+        ``s = 0..n-1`` and actions ``a = 0..m-1`` (the same actions in every
+        state); gymnasium itself is not imported.
+
+        * Entries with the same successor are summed, and their rewards
+          become the probability-weighted mean, so ``r[s, a] = sum p r``
+          (the expected reward) and ``R[s, a, t]`` is the mean reward of
+          reaching t.
+        * Every ``terminated`` entry goes to one absorbing **sink** state
+          appended at the end, index n (with its reward; the sink loops to
+          itself with reward 0 under every action), so that value iteration
+          gives the episodic values Gymnasium's semantics imply (no value
+          after termination).  The sink is added only when some entry
+          terminates: the model has n + 1 states then, else n.
+          (FrozenLake's holes and goal, which Gymnasium makes terminal
+          self-loops, therefore lead to the sink.)
+
+        ``discount``: stored as the model's ``discount:`` (None: none).
+        Probabilities must be in [0, 1] and sum to 1 per (s, a) within
+        :data:`PROB_TOL`.
+        """
+        try:
+            n = len(P)
+        except TypeError:
+            raise TypeError(f"P must be a dict (or list) of states, not {type(P).__name__}") from None
+        if n == 0:
+            raise ValueError("P has no states")
+
+        def state(s):
+            try:
+                return P[s]
+            except (KeyError, IndexError):
+                raise ValueError(f"P has {n} entries but no state {s} (states are 0..{n - 1})") from None
+
+        m = len(state(0))
+        if m == 0:
+            raise ValueError("P[0] has no actions")
+        rows, cols, probs, rews, term = [], [], [], [], False
+        for s in range(n):
+            Ps = state(s)
+            if len(Ps) != m:
+                raise ValueError(f"P[{s}] has {len(Ps)} actions, P[0] has {m}: every state needs the same")
+            for a in range(m):
+                try:
+                    outs = Ps[a]
+                except (KeyError, IndexError):
+                    raise ValueError(f"P[{s}] has no action {a} (actions are 0..{m - 1})") from None
+                if len(outs) == 0:
+                    raise ValueError(f"P[{s}][{a}] is empty: an action needs a successor")
+                for j, e in enumerate(outs):
+                    try:
+                        p, t, r, done = e
+                    except (TypeError, ValueError):
+                        raise ValueError(f"P[{s}][{a}][{j}] = {e!r}: expected (p, next_state, reward, "
+                                         "terminated)") from None
+                    if isinstance(t, (bool, np.bool_)) or not isinstance(t, (int, np.integer)) \
+                            or not 0 <= t < n:
+                        raise ValueError(f"P[{s}][{a}][{j}]: next state {t!r} is not a state 0..{n - 1}")
+                    p = _real(p, f"P[{s}][{a}][{j}] probability")
+                    r = _real(r, f"P[{s}][{a}][{j}] reward")
+                    if not 0 <= p <= 1:
+                        raise ValueError(f"P[{s}][{a}][{j}]: probability {p} is not in [0, 1]")
+                    if not math.isfinite(r):
+                        raise ValueError(f"P[{s}][{a}][{j}]: reward {r} is not finite")
+                    done = bool(done)
+                    term |= done
+                    rows.append(s * m + a)
+                    cols.append(n if done else int(t))
+                    probs.append(p)
+                    rews.append(r)
+        size = n + 1 if term else n
+        rows = np.array(rows, dtype=np.int64)
+        if term:  # the sink's rows follow (row s*m + a does not depend on n)
+            rows = np.concatenate([rows, np.arange(n * m, n * m + m, dtype=np.int64)])
+            cols = cols + [n] * m
+            probs = probs + [1.0] * m
+            rews = rews + [0.0] * m
+        self = cls.__new__(cls)
+        self._m = cls._sparse_core((rows, np.array(cols, dtype=np.int64), np.array(probs),
+                                    np.array(rews)), None, (size, m), None, None)
+        if discount is not None:
+            self._m.set_discount(_real(discount, "discount"))
+        self._load()
+        return self
+
+    # ---------------------------------------------- pickling (issue 25)
+
+    def __reduce__(self):
+        # The Cassandra text carries names, discount, start and the cost
+        # flag; the tables and the hash go along exactly (re-parsing would
+        # renormalize P's rows and hash the text instead).
+        return (_model_restore, (self._m.write(), self.P.tobytes(), self.R.tobytes(),
+                                 self.r.tobytes(), self.source_hash, self.values_cost))
+
+    def read_demo(self, path: PathLike) -> np.ndarray:
+        """A demonstration file (formats/demo.md) read against this model's
+        names and counts: :func:`read_demo`."""
+        return read_demo(path, self)
+
+
+def _is_sparse(x):
+    """A scipy.sparse matrix or array (without importing scipy)."""
+    return hasattr(x, "tocoo") and hasattr(x, "nnz") and getattr(x, "ndim", 2) == 2
+
+
+def _model_restore(text, P, R, r, source_hash, values_cost):
+    """Unpickle a :class:`Model` (:meth:`Model.__reduce__`)."""
+    core = _mdpm.model_parse(bytes(text), "<pickle>", 1e-3, False)
+    core.restore(P, R, r, source_hash, values_cost)
+    return Model._wrap(core)
 
 
 def _model_of(model):
@@ -240,7 +510,7 @@ def _ground_matrix(g, n):
     return d
 
 
-def ground_distance(model, kind="hops"):
+def ground_distance(model: ModelLike, kind: str = "hops") -> np.ndarray:
     """The ground distance d0 the compiler starts from, (n, n):
     ``"hops"`` (shortest path in the undirected support graph over its
     largest finite value; unreachable pairs 1) or ``"zero-one"``."""
@@ -257,9 +527,12 @@ def ground_distance(model, kind="hops"):
 COMPILE_GAMMA = 0.9
 
 
-def compile(model, gamma=None, ground_weight=None, reward_weight=0.0, ground="hops", tol=1e-6,
-            precision="f32", threads=None, max_iter=1000, progress=None, solver="auto",
-            names=True, store="pairs", learner="auto"):
+def compile(model: ModelLike, gamma: Optional[float] = None, ground_weight: Optional[float] = None,
+            reward_weight: float = 0.0, ground: Any = "hops", tol: float = 1e-6, precision: str = "f32",
+            threads: Optional[int] = None, max_iter: int = 1000,
+            progress: Optional[Callable[[int, float, Optional[float]], object]] = None,
+            solver: str = "auto", names: bool = True, store: str = "pairs",
+            learner: str = "auto") -> Metric:
     """Compute the lax-bisimulation metric of ``model`` (docs/metric.md).
 
     The same computation as ``mdpm compile`` with the same options::
@@ -374,7 +647,8 @@ class Metric:
     several threads take turns (the solver writes its workspace).
     """
 
-    def __init__(self, data, stats=None, name=""):
+    def __init__(self, data: Union[bytes, bytearray, memoryview], stats: Optional[dict] = None,
+                 name: str = "") -> None:
         if isinstance(data, (bytearray, memoryview)):
             data = bytes(data)
         if not isinstance(data, bytes):
@@ -385,9 +659,10 @@ class Metric:
         self.n_states, self.n_actions = self._h["n_states"], self._h["n_actions"]
         self.state_names, self.action_names = self._f.names()
         self._states = self._pairs = None
+        self._name = str(name)
 
     @classmethod
-    def load(cls, path):
+    def load(cls, path: PathLike) -> Metric:
         """Read and validate a metric file.  ``mdpm.Error`` (with the
         runtime's reason: checksum, truncation, ...) when it is not valid."""
         p = os.fspath(path)
@@ -404,7 +679,7 @@ class Metric:
         """The file's bytes (the same object as :attr:`data`)."""
         return self._f.data
 
-    def save(self, path):
+    def save(self, path: PathLike) -> None:
         """Write the metric file to ``path`` atomically (temporary file,
         fsync, rename: an error never leaves a partial file)."""
         _mdpm.write_atomic(os.fspath(path), self._f.data)
@@ -567,7 +842,7 @@ class Metric:
         kernel (docs/runtime.md, "The goal member")."""
         return self._f.learner()
 
-    def classify(self, demo, sigma=None, alpha=None):
+    def classify(self, demo: Demo, sigma: Sigma = None, alpha: Optional[float] = None) -> np.ndarray:
         """Generalize a demonstration to every state, as ``mdpm classify``.
 
         ``sigma=None`` (the default): the file's default learner
@@ -592,7 +867,7 @@ class Metric:
         pi = self._f.classify(self._demo(demo), self._sigma(sigma), self._alpha(alpha))[0]
         return np.frombuffer(pi, dtype=np.float64).reshape(self.n_states, self.n_actions).copy()
 
-    def policy(self, demo, sigma=None, alpha=None):
+    def policy(self, demo: Demo, sigma: Sigma = None, alpha: Optional[float] = None) -> np.ndarray:
         """The action column of ``mdpm classify``: per state the action of
         largest pi, or -1 where two or more actions share it within 1e-12
         and differ in effect (the CLI's ``?``: no decision, e.g. no
@@ -602,7 +877,7 @@ class Metric:
         act = self._f.classify(self._demo(demo), self._sigma(sigma), self._alpha(alpha))[1]
         return np.frombuffer(act, dtype=np.int64).copy()
 
-    def sigma_auto(self, demo, alpha=1e-3, details=False):
+    def sigma_auto(self, demo: Demo, alpha: float = 1e-3, details: bool = False) -> Any:
         """The bandwidth ``sigma="auto"`` picks for ``demo`` (docs/runtime.md)
         and the leave-one-out log-likelihood of the grid choice:
         ``(sigma, loglik)``.  An empty or one-state demonstration gets the
@@ -613,7 +888,9 @@ class Metric:
         c = self._f.sigma_auto(self._demo(demo), self._alpha(alpha))
         return c if details else (c["sigma"], c["loo_loglik"])
 
-    def query(self, demo, strategy=None, top=None, scores=False, sigma=None, alpha=None, seed=1):
+    def query(self, demo: Demo, strategy: Optional[str] = None, top: Optional[int] = None,
+              scores: bool = False, sigma: Sigma = None, alpha: Optional[float] = None,
+              seed: int = 1) -> Any:
         """The state to demonstrate next (Section 4.1), as ``mdpm query``.
 
         ``strategy``: None for the library's default (:data:`QUERY_DEFAULT`,
@@ -654,12 +931,86 @@ class Metric:
             return got[0] if scores else got[0][0]
         return got if scores else [x for x, _ in got]
 
+    def __reduce__(self):
+        # the file's bytes (and a compile's statistics): pickle, deepcopy,
+        # multiprocessing and joblib get an equal Metric
+        return (Metric, (self._f.data, self._stats))
+
+    def read_demo(self, path: PathLike) -> np.ndarray:
+        """A demonstration file (formats/demo.md) read against this metric's
+        names and counts, as ``mdpm classify`` reads one: :func:`read_demo`."""
+        return read_demo(path, self)
+
+    def export_c(self, name: Optional[str] = None, source: Optional[PathLike] = None) -> str:
+        """The C header ``mdpm export-c`` prints for this file (the bytes as
+        an 8-byte aligned static array ``name`` and ``NAME_LEN``), as a str.
+
+        ``name``: a C identifier that is not a keyword and not reserved
+        (ValueError otherwise); None derives it from ``source`` as the CLI
+        derives it from the path.  ``source``: the file name the comment
+        names (default: the name the Metric was loaded from, else
+        ``"metric"``).  Equal, byte for byte, to ``mdpm export-c SOURCE
+        [--name NAME]`` on the saved file."""
+        src = self._name if source is None else os.fspath(source)
+        if not src:
+            src = "metric"
+        if name is None:
+            base = os.fsencode(src).rsplit(b"/", 1)[-1]
+            ident = ""
+            for byte in base:  # byte by byte, as the CLI
+                if byte == 0x2E or len(ident) + 1 >= 96:
+                    break
+                ch = chr(byte)
+                ident += ch if ch.isascii() and ch.isalnum() else "_"
+            if _bad_ident(ident):
+                ident = "m_" + ident
+        else:
+            if not isinstance(name, str):
+                raise TypeError(f"name must be a str, not {type(name).__name__}")
+            why = _bad_ident(name)
+            if why:
+                raise ValueError(f"name must be a C identifier that is not a keyword or reserved, got "
+                                 f"{name!r} ({why})")
+            ident = name
+        up = ident.upper()
+        data = self._f.data
+        n, m = self.n_states, self.n_actions
+        states = ""
+        if self._h["states_store"] is not None:
+            states = (f"/* States store: open with mdpm_rt_open_states(&metric, {ident}.bytes, {up}_LEN,\n"
+                      f" * work, sizeof work), work {up}_WORKSPACE bytes aligned for a pointer\n"
+                      f" * (docs/runtime.md); mdpm_rt_open refuses it (MDPM_ERR_STORE). */\n"
+                      f"#define {up}_MAX_SUPPORT {self._h['states_store']['max_support']}u\n"
+                      f"#define {up}_WORKSPACE MDPM_RT_STATES_WORKSPACE({up}_MAX_SUPPORT)\n\n")
+        s_ = lambda k: "" if k == 1 else "s"
+        comment = _mdpm.escape(src).replace("*/", "* /")
+        out = [f"/* Generated by mdpm export-c from {comment}: {n} state{s_(n)}, {m} action{s_(m)}, "
+               f"{self.info['precision']},\n"
+               f" * metric file format {_mdpm.FORMAT_MAJOR}.  Open with\n"
+               f" *     mdpm_rt_open(&metric, {ident}.bytes, {up}_LEN);\n"
+               " * The union keeps the bytes 8-byte aligned.  A header: the array is\n"
+               " * static, so every .c file that includes it may use it (a file that\n"
+               " * does not costs nothing; one that does, its own copy). */\n"
+               f"#ifndef MDPM_EXPORT_{up}_H\n#define MDPM_EXPORT_{up}_H\n\n"
+               "#include <stdint.h>\n\n"
+               "#ifndef MDPM_EXPORT_UNUSED\n"
+               "#if defined(__GNUC__) || defined(__clang__)\n"
+               "#define MDPM_EXPORT_UNUSED __attribute__((unused))\n"
+               "#else\n#define MDPM_EXPORT_UNUSED\n#endif\n#endif\n\n"
+               f"#define {up}_LEN {len(data)}u\n\n{states}"
+               f"static const union {{\n    uint8_t bytes[{len(data)}];\n    uint64_t align_;\n}} {ident} "
+               "MDPM_EXPORT_UNUSED = {{"]
+        for i, b in enumerate(data):
+            out.append(f"{' ' if i % 12 else chr(10) + '    '}0x{b:02x}{',' if i + 1 < len(data) else ''}")
+        out.append(f"\n}}}};\n\n#endif /* MDPM_EXPORT_{up}_H */\n")
+        return "".join(out)
+
     def __repr__(self):
         return (f"<mdpm.Metric: {self.n_states} states, {self.n_actions} actions, "
                 f"{self.info['precision']}, {self._h['iterations']} iterations>")
 
 
-def load(path):
+def load(path: PathLike) -> Metric:
     """Read and validate a metric file: :meth:`Metric.load`."""
     return Metric.load(path)
 
@@ -669,28 +1020,287 @@ def load(path):
 #: gamma of :func:`solve` when the model has no ``discount:`` line
 SOLVE_GAMMA = 0.95
 
+#: The rewards ``reward=`` may draw (``mdpm solve --reward``): r(x) ~ U[0,1)
+#: at every state, 1 at one state, or U[0,1) at max(1, round(n/10)) states.
+REWARDS = ("uniform", "goal", "sparse")
 
-def solve(model, gamma=None, tol=1e-10, max_iter=10_000_000):
-    """Optimal Q values by value iteration (the solver of ``mdpm solve``).
+#: Actions within this of the best Q are optimal (``mdpm solve --tie``'s default).
+TIE_TOL = 1e-7
 
-    ``Q[s, a] = r[s, a] + gamma sum_t P[s, a, t] V(t)``, ``V = Q.max(1)``,
-    iterated until |V - V*| <= ``tol``.  ``gamma``: None for the model's
-    ``discount:`` when it has one (as ``mdpm solve``; a discount of 1 is
-    refused, value iteration needs gamma < 1), else 0.95.  Rewards are the model's own (all zero gives Q = 0).
-    Returns Q, (n, m) float64.
-    """
-    model = _model_of(model)
+#: What :func:`solve` returns with ``details=True``: Q (n, m), V (n,),
+#: sweeps (value-iteration sweeps done), optimal (n, m) bool (actions within
+#: ``tie`` of the best, the CLI's ``optimal`` column), gamma (used).
+class Solution(NamedTuple):
+    Q: np.ndarray
+    V: np.ndarray
+    sweeps: int
+    optimal: np.ndarray
+    gamma: float
+
+
+def _solve_gamma(model, gamma, what="gamma"):
     if gamma is None:
         d = model.discount
         if d is not None and not d < 1:
             raise ValueError(f"the model has discount: {d:g}; value iteration needs a discount "
                              "below 1: give gamma")
         gamma = d if d is not None else SOLVE_GAMMA
-    g = _real(gamma, "gamma")
+    g = _real(gamma, what)
     if not 0 <= g < 1:
         raise ValueError(f"gamma must be in [0, 1) for value iteration, got {g}")
+    return g
+
+
+def _reward_code(reward):
+    if reward is None:
+        return -1
+    if reward not in REWARDS:
+        raise ValueError(f"reward must be None or one of {', '.join(REWARDS)}, got {reward!r}")
+    return REWARDS.index(reward)
+
+
+def _truth(model, gamma, tol, max_iter, reward, seed, tie):
+    Q, V, it, opt, drew = _mdpm.solve(model._m, gamma, tol, max_iter, reward, seed, tie)
+    n, m = model.n_states, model.n_actions
+    return (np.frombuffer(Q, dtype=np.float64).reshape(n, m).copy(),
+            np.frombuffer(V, dtype=np.float64).copy(), it,
+            np.frombuffer(opt, dtype=np.uint8).reshape(n, m).astype(bool), drew)
+
+
+def solve(model: ModelLike, gamma: Optional[float] = None, tol: float = 1e-10, max_iter: int = 10_000_000,
+          details: bool = False, reward: Optional[str] = None, seed: int = 1,
+          tie: float = TIE_TOL) -> Union[np.ndarray, Solution]:
+    """Optimal Q values by value iteration (the solver of ``mdpm solve``).
+
+    ``Q[s, a] = r[s, a] + gamma sum_t P[s, a, t] V(t)``, ``V = Q.max(1)``,
+    iterated until |V - V*| <= ``tol``.  ``gamma``: None for the model's
+    ``discount:`` when it has one (as ``mdpm solve``; a discount of 1 is
+    refused, value iteration needs gamma < 1), else 0.95.  Rewards are the
+    model's own (all zero gives Q = 0); ``reward`` one of :data:`REWARDS`
+    draws one with ``seed`` instead (``mdpm solve --reward KIND --seed S``).
+    Returns Q, (n, m) float64; ``details=True`` a :data:`Solution` (Q, V,
+    sweeps, optimal, gamma) with ``optimal`` the actions within ``tie`` of
+    the best (``mdpm solve``'s last column).  Ctrl-C raises
+    ``KeyboardInterrupt`` between sweeps.
+    """
+    model = _model_of(model)
+    g = _solve_gamma(model, gamma)
     t = _real(tol, "tol")
     if not (t > 0 and math.isfinite(t)):
         raise ValueError(f"tol must be > 0, got {t}")
-    Q, _V, _it = _mdpm.solve(model._m, g, t, _count(max_iter, "max_iter", 1))
-    return np.frombuffer(Q, dtype=np.float64).reshape(model.n_states, model.n_actions).copy()
+    tie = _real(tie, "tie")
+    if not tie >= 0:
+        raise ValueError(f"tie must be >= 0, got {tie}")
+    Q, V, it, opt, _ = _truth(model, g, t, _count(max_iter, "max_iter", 1), _reward_code(reward),
+                              _count(seed, "seed", 0, 2**64 - 1), tie)
+    return Solution(Q, V, it, opt, g) if details else Q
+
+
+# ------------------------------------------- generators and demonstrations
+
+def _range(v, what, conv):
+    if isinstance(v, tuple):
+        if len(v) != 2:
+            raise ValueError(f"{what} must be a number or a (lo, hi) pair, got {v!r}")
+        lo, hi = conv(v[0], what), conv(v[1], what)
+    else:
+        lo = hi = conv(v, what)
+    if lo > hi:
+        raise ValueError(f"{what} range {v!r} is empty")
+    return lo, hi
+
+
+def gen(kind: str, states: Union[int, tuple[int, int]] = (20, 60), actions: Union[int, tuple[int, int]] = (4, 10),
+        branch: Union[float, tuple[float, float]] = (0.2, 0.4), seed: int = 1, width: Optional[int] = None,
+        height: Optional[int] = None, slip: float = 0.0, link: float = 0.3) -> Model:
+    """A seeded model from ``mdpm gen`` (docs/generators.md), the same model
+    as reading the file ``mdpm gen`` writes (the text, the tables and the
+    hash are equal).
+
+    * ``gen("random", states=, actions=, branch=, seed=)``: the paper's random
+      MDPs; each of states, actions, branch is a number or a (lo, hi) range
+      drawn from with the seed (``--states 20:60`` is ``states=(20, 60)``).
+    * ``gen("grid", width=W, height=H, slip=P)``: a W x H grid world.
+    * ``gen("clusters", link=P)``: eight 3x3 clusters joined by doors.
+    """
+    if kind not in ("random", "grid", "clusters"):
+        raise ValueError(f"kind must be random, grid or clusters, got {kind!r}")
+    slo, shi = _range(states, "states", lambda x, w: _count(x, w))
+    alo, ahi = _range(actions, "actions", lambda x, w: _count(x, w))
+    blo, bhi = _range(branch, "branch", _real)
+    seed = _count(seed, "seed")
+    w = h = 0
+    if kind == "grid":
+        if width is None or height is None:
+            raise ValueError("gen('grid') needs width and height (>= 1)")
+        w, h = _count(width, "width", 1), _count(height, "height", 1)
+    core = _mdpm.gen(("random", "grid", "clusters").index(kind), slo, shi, alo, ahi, blo, bhi, seed,
+                     w, h, _real(slip, "slip"), _real(link, "link"))
+    # the file `mdpm gen` writes, read back: its text hash, as the CLI's
+    return Model.parse(core.write(), filename=f"<mdpm gen {kind}>")
+
+
+def demo(model: ModelLike, count: Optional[int] = None, fraction: Optional[float] = None, eta: float = 0.0,
+         seed: int = 1, reward: Optional[str] = None, gamma: Optional[float] = None) -> np.ndarray:
+    """A demonstration sampled from the model's optimal policy, as ``mdpm demo``.
+
+    Exactly one of ``count`` (states to demonstrate; above n gives every
+    state once, with a warning) and ``fraction`` (round(F n) states, F in
+    (0, 1]).  States are drawn uniformly without replacement, each labelled
+    with an optimal action (uniform among ties) or, with ``eta`` > 0, by the
+    Boltzmann rule of Eq. (2).  The policy is value iteration at ``gamma``
+    (None: the model's ``discount:``, else 0.95) on the model's rewards; a
+    model without rewards is solved for a drawn one (``reward``, default
+    ``"uniform"``, with ``seed``) with a warning, as the CLI.  Returns a
+    (k, 2) int64 array of (state, action) rows in the CLI's order.
+    """
+    model = _model_of(model)
+    n, m = model.n_states, model.n_actions
+    if (count is None) == (fraction is None):
+        raise ValueError("give exactly one of count and fraction")
+    if count is not None:
+        c = _count(count, "count", 1, 2**64 - 1)
+        if c > n:
+            warnings.warn(f"count {c} is more than the model's {n} states: each is demonstrated once",
+                          UserWarning, stacklevel=2)
+        k = min(c, n)
+    else:
+        f = _real(fraction, "fraction")
+        if not 0 < f <= 1:
+            raise ValueError(f"fraction must be in (0, 1], got {f}")
+        k = max(1, int(math.floor(f * n + 0.5)))  # lround
+    e = _real(eta, "eta")
+    if not e >= 0:
+        raise ValueError(f"eta must be >= 0, got {e}")
+    g = _solve_gamma(model, gamma)
+    seed = _count(seed, "seed", 0, 2**64 - 1)
+    code = -2 if reward is None else _reward_code(reward)
+    Q, _V, _it, opt, drew = _truth(model, g, 1e-10, 10_000_000, code, seed, TIE_TOL)
+    if drew and reward is None:
+        warnings.warn("the model has no rewards (every R is 0): solving for a drawn reward "
+                      f"(reward='uniform', seed {seed}); give reward= to choose the kind",
+                      UserWarning, stacklevel=2)
+    st, ac = _mdpm.demo_sample(n, m, k, Q.tobytes(), opt.astype(np.uint8).tobytes(), e, seed)
+    return np.stack([np.frombuffer(st, dtype=np.uint32), np.frombuffer(ac, dtype=np.uint32)],
+                    axis=1).astype(np.int64)
+
+
+def _names_of(like):
+    if isinstance(like, Model):
+        return like.n_states, like.n_actions, like.states, like.actions
+    if isinstance(like, Metric):
+        return like.n_states, like.n_actions, like.state_names, like.action_names
+    raise TypeError(f"the demonstration's names come from an mdpm.Model or mdpm.Metric, not "
+                    f"{type(like).__name__}")
+
+
+def _demo_rows(pairs, counts, m):
+    p = np.frombuffer(pairs, dtype=np.uint32).astype(np.int64)
+    c = np.frombuffer(counts, dtype=np.uint32).astype(np.int64)
+    p = np.repeat(p, c)
+    return np.stack([p // m, p % m], axis=1)
+
+
+def read_demo(path: PathLike, like: Union[Model, Metric]) -> np.ndarray:
+    """Read a demonstration file (formats/demo.md: ``state action`` per
+    line, names or indices, ``#`` comments) with the library's reader, as
+    ``mdpm classify`` and ``mdpm score --demo`` read one, against the names
+    and counts of ``like`` (a :class:`Model` or :class:`Metric`).
+
+    Returns a (k, 2) int64 array of (state, action) rows, each distinct pair
+    in the order it first appears, repeated as often as the file shows it
+    (what :meth:`Metric.classify` counts).  :class:`ParseError` with file,
+    line and column for a malformed line; ``OSError`` when unreadable."""
+    n, m, sn, an = _names_of(like)
+    pairs, counts = _mdpm.demo_read(os.fspath(path), None, "", n, m, sn, an)
+    return _demo_rows(pairs, counts, m)
+
+
+def parse_demo(text: Union[str, bytes], like: Union[Model, Metric], filename: str = "<string>") -> np.ndarray:
+    """:func:`read_demo` on text (str or bytes); ``filename`` for messages."""
+    if isinstance(text, str):
+        text = text.encode("utf-8")
+    n, m, sn, an = _names_of(like)
+    pairs, counts = _mdpm.demo_read(None, bytes(text), str(filename), n, m, sn, an)
+    return _demo_rows(pairs, counts, m)
+
+
+def score(model: ModelLike, policy: npt.ArrayLike, demo: Optional[Demo] = None,
+          gamma: Optional[float] = None) -> dict[str, Any]:
+    """Score a policy against the model's optimal policy, as ``mdpm score --json``.
+
+    ``policy``: (n,) actions, -1 for a tie (:meth:`Metric.policy`'s output,
+    the ``?`` of ``mdpm classify``).  ``demo``: None, or the demonstration
+    ((k, 2) rows or pairs) whose states are left out of ``undemonstrated``
+    and the two baselines.  The model is solved with its own rewards at
+    ``gamma`` (None: its ``discount:``, else 0.95), |V - V*| <= 1e-10; a
+    state is correct when its action is optimal (within 1e-7 of the best Q),
+    and where every action is optimal every answer is, -1 included.
+
+    Returns a dict: states, undemonstrated_states, all, undemonstrated (nan
+    without a demo or when it shows every state), best_constant and
+    best_constant_action (the best single action over the undemonstrated
+    states, lowest index among equals; None when there are none),
+    uniform_random (the expected rate of a uniformly random action), gamma.
+    """
+    model = _model_of(model)
+    n, m = model.n_states, model.n_actions
+    if not np.any(model.r != 0):
+        raise Error("the model has no rewards (every R is 0): nothing to score against")
+    g = _solve_gamma(model, gamma)
+    act = np.asarray(policy)
+    if act.dtype.kind not in "iu" or act.shape != (n,):
+        raise ValueError(f"policy must be (n,) = ({n},) integer actions (-1 for a tie), got "
+                         f"{act.dtype} {act.shape}")
+    act = act.astype(np.int64)
+    if np.any((act < -1) | (act >= m)):
+        i = int(np.flatnonzero((act < -1) | (act >= m))[0])
+        raise ValueError(f"policy[{i}] = {act[i]} is not an action 0..{m - 1} or -1")
+    mark = np.zeros(n, dtype=bool)
+    if demo is not None:
+        rows = np.asarray(demo, dtype=np.int64).reshape(-1, 2) if len(demo) else np.zeros((0, 2), np.int64)
+        if np.any((rows[:, 0] < 0) | (rows[:, 0] >= n)):
+            raise ValueError("demo names a state outside the model")
+        mark[rows[:, 0]] = True
+    _Q, _V, _it, opt, _ = _truth(model, g, 1e-10, 10_000_000, -1, 1, TIE_TOL)
+    k = opt.sum(axis=1)
+    correct = (k == m) | ((act >= 0) & opt[np.arange(n), np.maximum(act, 0)])
+    un = ~mark
+    nu = int(un.sum())
+    hits = opt[un].sum(axis=0)
+    top = int(np.argmax(hits)) if m else 0
+    nan = float("nan")
+    return {
+        "states": n, "undemonstrated_states": nu, "gamma": g,
+        "all": float(correct.sum()) / n if n else 0.0,
+        "undemonstrated": float(correct[un].sum()) / nu if demo is not None and nu else nan,
+        "best_constant": float(hits[top]) / nu if nu else nan,
+        "best_constant_action": top if nu else None,
+        "uniform_random": float(k[un].sum()) / (nu * m) if nu else nan,
+    }
+
+
+_C_KEYWORDS = frozenset(
+    "auto break case char const continue default do double else enum extern float for goto if "
+    "inline int long register restrict return short signed sizeof static struct switch typedef "
+    "union unsigned void volatile while _Alignas _Alignof _Atomic _Bool _Complex _Generic "
+    "_Imaginary _Noreturn _Static_assert _Thread_local".split())
+
+
+def _bad_ident(s):
+    """Why ``s`` cannot name an exported array (None: it can), as the CLI."""
+    if not s or len(s) >= 100 or s[0].isdigit():
+        return "not a C identifier"
+    if any(not ((c.isascii() and c.isalnum()) or c == "_") for c in s):
+        return "not a C identifier"
+    if s in _C_KEYWORDS:
+        return "a C keyword"
+    if s[0] == "_":
+        return "reserved: an identifier that begins with '_' is the implementation's at file scope"
+    return None
+
+
+#: :func:`compile` under a name that does not shadow the builtin
+#: ``compile``: ``from mdpm import *`` exports this one (``mdpm.compile``
+#: is the same function).
+compile_metric = compile

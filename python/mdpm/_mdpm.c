@@ -94,6 +94,22 @@ PyObject *pyext_doubles(const double *v, size_t count)
     return PyBytes_FromStringAndSize((const char *)v, (Py_ssize_t)(count * sizeof *v));
 }
 
+#include <time.h>
+
+int pyext_poll_signals(pyext_poll *p, PyThreadState **save)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    double now = (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+    if (now < p->next)
+        return 0;
+    p->next = now + 0.05;
+    PyEval_RestoreThread(*save);
+    int hit = PyErr_CheckSignals() < 0;
+    *save = PyEval_SaveThread();
+    return hit;
+}
+
 /* ----------------------------------------------------------------- module */
 
 static PyObject *py_strategy(PyObject *Py_UNUSED(mod), PyObject *arg)
@@ -121,6 +137,27 @@ static PyObject *py_strerror(PyObject *Py_UNUSED(mod), PyObject *arg)
     if (c == -1 && PyErr_Occurred())
         return NULL;
     return PyUnicode_FromString(mdpm_strerror((int)c));
+}
+
+/* escape(bytes or str) -> str: mdpm_escape, as the tools print names and paths */
+static PyObject *py_escape(PyObject *Py_UNUSED(mod), PyObject *arg)
+{
+    PyObject *b = NULL;
+    if (!PyUnicode_FSConverter(arg, &b))
+        return NULL;
+    const char *s = PyBytes_AS_STRING(b);
+    size_t n = (size_t)PyBytes_GET_SIZE(b), need = mdpm_escape(NULL, 0, s, n);
+    char *buf = malloc(need + 1);
+    PyObject *out = NULL;
+    if (!buf) {
+        PyErr_NoMemory();
+    } else {
+        size_t w = mdpm_escape(buf, need + 1, s, n);
+        out = PyUnicode_DecodeUTF8(buf, (Py_ssize_t)w, "backslashreplace");
+        free(buf);
+    }
+    Py_DECREF(b);
+    return out;
 }
 
 /* write_atomic(path, data): the library's atomic writer (temp + rename). */
@@ -156,9 +193,15 @@ static PyMethodDef module_methods[] = {
     {"compile", pymodel_compile, METH_VARARGS, "compile(model, ...) -> (file bytes, stats)"},
     {"ground", pymodel_ground, METH_VARARGS, "ground(model, kind) -> n*n float64 bytes"},
     {"solve", pymodel_solve, METH_VARARGS, "solve(model, gamma, tol, max_iter) -> (Q, V, sweeps)"},
+    {"model_new_sparse", pymodel_new_sparse, METH_VARARGS,
+     "model_new_sparse(n, m, rows, cols, probs, rewards, R, states, actions)"},
+    {"gen", pymodel_gen, METH_VARARGS, "gen(kind, slo, shi, alo, ahi, blo, bhi, seed, w, h, slip, link)"},
+    {"demo_sample", pymodel_demo_sample, METH_VARARGS, "demo_sample(n, m, count, Q, opt, eta, seed)"},
+    {"demo_read", pymodel_demo_read, METH_VARARGS, "demo_read(path, text, n, m, snames, anames)"},
     {"strategy", py_strategy, METH_O, "query strategy number for a name, -1 if unknown"},
     {"strategies", py_strategies, METH_NOARGS, "the query strategy names, in number order"},
     {"strerror", py_strerror, METH_O, "mdpm_strerror"},
+    {"escape", py_escape, METH_O, "mdpm_escape of a str or bytes"},
     {"write_atomic", py_write_atomic, METH_VARARGS, "write_atomic(path, data)"},
     {NULL, NULL, 0, NULL}};
 
@@ -212,6 +255,7 @@ PyMODINIT_FUNC PyInit__mdpm(void)
         PyModule_AddIntConstant(mod, "FLAG_BOUND_VALID", MDPM_FLAG_BOUND_VALID) ||
         PyModule_AddIntConstant(mod, "FLAG_CONVERGED", MDPM_FLAG_CONVERGED) ||
         PyModule_AddIntConstant(mod, "SIGMA_GRID_LEN", MDPM_SIGMA_GRID_LEN) ||
+        PyModule_AddIntConstant(mod, "FORMAT_MAJOR", MDPM_FORMAT_MAJOR) ||
         /* what `mdpm query` does without --strategy (tools/cmd_learn.c) */
         PyModule_AddIntConstant(mod, "QUERY_DEFAULT", MDPM_QUERY_DEFAULT)) {
         Py_DECREF(mod);

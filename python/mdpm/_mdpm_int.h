@@ -43,6 +43,16 @@ mdpm_ctx *pyext_new_ctx(void);
 /* count doubles as bytes. */
 PyObject *pyext_doubles(const double *v, size_t count);
 
+/* Ctrl-C from a loop that runs without the GIL: each call reads the clock,
+ * and every 50 ms takes the GIL back (from *save, the thread state saved by
+ * PyEval_SaveThread / Py_BEGIN_ALLOW_THREADS) to run Python's signal
+ * handlers.  Returns 1 when one raised (the exception is set: stop, clean
+ * up, return NULL), else 0.  Zero-initialize the struct before the loop. */
+typedef struct {
+    double next; /* CLOCK_MONOTONIC seconds of the next check */
+} pyext_poll;
+int pyext_poll_signals(pyext_poll *p, PyThreadState **save);
+
 /* _mdpm_model.c: the type and the module functions on models */
 extern PyTypeObject pymodel_Type;
 PyObject *pymodel_read(PyObject *mod, PyObject *args);
@@ -51,6 +61,11 @@ PyObject *pymodel_new(PyObject *mod, PyObject *args);
 PyObject *pymodel_compile(PyObject *mod, PyObject *args);
 PyObject *pymodel_ground(PyObject *mod, PyObject *args);
 PyObject *pymodel_solve(PyObject *mod, PyObject *args);
+/* issue 25: sparse input, generators, demonstrations sampled from the optimal policy */
+PyObject *pymodel_new_sparse(PyObject *mod, PyObject *args);
+PyObject *pymodel_gen(PyObject *mod, PyObject *args);
+PyObject *pymodel_demo_sample(PyObject *mod, PyObject *args);
+PyObject *pymodel_demo_read(PyObject *mod, PyObject *args);
 
 /* _mdpm_metric.c */
 extern PyTypeObject pymetric_Type;

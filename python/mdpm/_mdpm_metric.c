@@ -230,9 +230,11 @@ static PyObject *decode(MetricObject *self, int pairs)
     if (!out)
         return NULL;
     double *d = (double *)PyBytes_AS_STRING(out);
+    int stopped = 0;
+    pyext_poll pl = {0}; /* Ctrl-C between rows: a states store solves an LP per entry */
     Py_BEGIN_ALLOW_THREADS
     view_acquire(self);
-    for (uint32_t i = 0; i < k; i++) {
+    for (uint32_t i = 0; i < k && !(stopped = pyext_poll_signals(&pl, &_save)); i++) {
         d[(size_t)i * k + i] = 0;
         for (uint32_t j = i + 1; j < k; j++) {
             double x = pairs ? (double)mdpm_rt_pair_dist(v, i, j) : (double)mdpm_rt_state_dist(v, i, j);
@@ -241,6 +243,8 @@ static PyObject *decode(MetricObject *self, int pairs)
     }
     view_release(self);
     Py_END_ALLOW_THREADS
+    if (stopped)
+        Py_CLEAR(out);
     return out;
 }
 
@@ -300,6 +304,8 @@ typedef struct {
     mdpm_learner_why why; /* with the file's learner (from_file) */
     int from_file;
 } learn;
+
+typedef struct query_job query_job;
 
 static void learn_end(learn *l)
 {
@@ -408,9 +414,14 @@ static PyObject *Metric_classify(MetricObject *self, PyObject *args)
         int64_t *best = malloc(n * sizeof *best);
         mdpm_real *nhat = malloc(4 * na * sizeof *nhat);
         int rc = pi && best && nhat ? 0 : MDPM_ERR_NOMEM;
+        pyext_poll pl = {0};
         Py_BEGIN_ALLOW_THREADS
         view_acquire(self);
         for (uint32_t x = 0; !rc && x < n; x++) {
+            if (pyext_poll_signals(&pl, &_save)) {
+                rc = MDPM_ERR_INTERRUPTED;
+                break;
+            }
             int b = l.from_file ? mdpm_learner_classify(v, &l.d, &l.why, x, nhat, nhat + na)
                                 : mdpm_rt_classify_with(v, &l.d, &l.rl, x, nhat, nhat + na);
             if (b < 0) {
@@ -428,6 +439,8 @@ static PyObject *Metric_classify(MetricObject *self, PyObject *args)
         Py_END_ALLOW_THREADS
         if (rc == MDPM_ERR_NOMEM)
             PyErr_NoMemory();
+        else if (rc == MDPM_ERR_INTERRUPTED)
+            ; /* the signal handler's exception is set */
         else if (rc)
             PyErr_Format(pyext_Error, "classify: %s", mdpm_strerror(rc));
         else
@@ -458,6 +471,110 @@ static PyObject *Metric_sigma_auto(MetricObject *self, PyObject *args)
     return out;
 }
 
+/* ------------------------------------------- interruptible query (issue 25)
+ *
+ * The library's query loops (eer is O((n m)^2) kernels) have no cancel
+ * hook, so a query runs on a thread of its own while the caller waits
+ * without the GIL, taking it back every 50 ms for Python's signal
+ * handlers.  Ctrl-C then raises KeyboardInterrupt at once; the abandoned
+ * query finishes in the background (it cannot be stopped from outside)
+ * and the last of the two to let go of the job frees it.  The job owns the
+ * learn state, the result arrays and a reference to the MetricObject. */
+struct query_job {
+    MetricObject *self;
+    learn l;
+    int strategy;
+    uint64_t seed;
+    uint32_t k, *xs;
+    double *sc;
+    int got;
+    PyThread_type_lock done; /* held until the worker has its answer */
+    int refs;                /* the caller's and the worker's */
+};
+
+static int query_compute(query_job *j)
+{
+    MetricObject *self = j->self;
+    learn *l = &j->l;
+    view_acquire(self);
+    /* the default strategy with the goal member, as `mdpm query` */
+    int got = l->from_file && l->why.goals && j->strategy == MDPM_QUERY_EER
+                  ? (j->k ? mdpm_query_top_goals(&self->v, &l->d, &l->why, j->k, j->xs, j->sc) : 0)
+                  : mdpm_query_top_with(l->ctx, &self->v, &l->d, j->strategy, &l->rl, j->seed, j->k, j->xs,
+                                        j->sc);
+    view_release(self);
+    return got;
+}
+
+/* Let go of a job (NULL: none); the last one frees it.  Either thread. */
+static void query_job_drop(query_job *j)
+{
+    if (!j || __atomic_sub_fetch(&j->refs, 1, __ATOMIC_ACQ_REL))
+        return;
+    PyGILState_STATE g = PyGILState_Ensure();
+    Py_DECREF(j->self);
+    PyGILState_Release(g);
+    learn_end(&j->l);
+    free(j->xs);
+    free(j->sc);
+    PyThread_free_lock(j->done);
+    free(j);
+}
+
+static void query_worker(void *arg)
+{
+    query_job *j = arg;
+    j->got = query_compute(j);
+    PyThread_release_lock(j->done);
+    query_job_drop(j);
+}
+
+/* The query of Metric_query: its answer (>= 0 states, or an MDPM_ERR_*;
+ * MDPM_ERR_INTERRUPTED with the exception set).  With a worker started,
+ * *l, *xs and *sc move into *job (l zeroed, the arrays NULL; read the
+ * answer from (*job)->xs, ->sc, ->l and query_job_drop() it). */
+static int query_run(MetricObject *self, learn *l, int strategy, uint64_t seed, uint32_t k, uint32_t **xs,
+                     double **sc, query_job **job)
+{
+    query_job *j = calloc(1, sizeof *j);
+    if (j && !(j->done = PyThread_allocate_lock())) {
+        free(j);
+        j = NULL;
+    }
+    if (!j)
+        return MDPM_ERR_NOMEM;
+    Py_INCREF(self);
+    *j = (query_job){self, *l, strategy, seed, k, *xs, *sc, 0, j->done, 2};
+    PyThread_acquire_lock(j->done, WAIT_LOCK);
+    if (PyThread_start_new_thread(query_worker, j) == PYTHREAD_INVALID_THREAD_ID) {
+        /* no thread: run here, uninterruptible as before */
+        j->refs = 1;
+        Py_BEGIN_ALLOW_THREADS
+        j->got = query_compute(j);
+        Py_END_ALLOW_THREADS
+    } else {
+        int stop = 0;
+        pyext_poll pl = {0};
+        Py_BEGIN_ALLOW_THREADS
+        while (PyThread_acquire_lock_timed(j->done, 20000, 0) != PY_LOCK_ACQUIRED)
+            if ((stop = pyext_poll_signals(&pl, &_save)))
+                break;
+        Py_END_ALLOW_THREADS
+        if (stop) { /* the worker still owns got, xs and sc */
+            memset(l, 0, sizeof *l);
+            *xs = NULL;
+            *sc = NULL;
+            *job = j;
+            return MDPM_ERR_INTERRUPTED;
+        }
+    }
+    memset(l, 0, sizeof *l);
+    *xs = NULL;
+    *sc = NULL;
+    *job = j;
+    return j->got;
+}
+
 /* query(demo, strategy, sigma, alpha, seed, k) -> (list of (state, score),
  * sigma): mdpm_query_top, best first; fewer than k when fewer states are
  * eligible (the runtime strategy names one). */
@@ -478,19 +595,12 @@ static PyObject *Metric_query(MetricObject *self, PyObject *args)
         uint32_t *xs = malloc((k ? k : 1) * sizeof *xs);
         double *sc = malloc((k ? k : 1) * sizeof *sc);
         int got = MDPM_ERR_NOMEM;
-        if (xs && sc) {
-            Py_BEGIN_ALLOW_THREADS
-            view_acquire(self);
-            /* the default strategy with the goal member, as `mdpm query` */
-            got = l.from_file && l.why.goals && strategy == MDPM_QUERY_EER
-                      ? (k ? mdpm_query_top_goals(&self->v, &l.d, &l.why, k, xs, sc) : 0)
-                      : mdpm_query_top_with(l.ctx, &self->v, &l.d, strategy, &l.rl, seed, k, xs, sc);
-            view_release(self);
-            Py_END_ALLOW_THREADS
-        }
+        query_job *job = NULL;
+        if (xs && sc)
+            got = query_run(self, &l, strategy, seed, k, &xs, &sc, &job);
         PyObject *list = got >= 0 ? PyList_New(got) : NULL;
         for (int i = 0; list && i < got; i++) {
-            PyObject *t = Py_BuildValue("(Id)", xs[i], sc[i]);
+            PyObject *t = Py_BuildValue("(Id)", job->xs[i], job->sc[i]);
             if (!t)
                 Py_CLEAR(list);
             else
@@ -498,10 +608,13 @@ static PyObject *Metric_query(MetricObject *self, PyObject *args)
         }
         if (got == MDPM_ERR_NOMEM)
             PyErr_NoMemory();
+        else if (got == MDPM_ERR_INTERRUPTED)
+            ; /* the signal handler's exception is set */
         else if (got < 0)
             PyErr_Format(pyext_Error, "query: %s", mdpm_strerror(got));
         else if (list)
-            out = Py_BuildValue("(Nd)", list, l.sigma);
+            out = Py_BuildValue("(Nd)", list, job ? job->l.sigma : l.sigma);
+        query_job_drop(job);
         free(xs);
         free(sc);
     }

@@ -110,12 +110,17 @@ static PyObject *Model_set_discount(ModelObject *self, PyObject *arg)
     Py_RETURN_NONE;
 }
 
+static PyObject *Model_restore(ModelObject *self, PyObject *args);
+static int names_in(PyObject *seq, uint32_t count, const char *what, char ***out);
+static void names_free(char **v);
+
 static PyMethodDef Model_methods[] = {
     {"info", (PyCFunction)Model_info, METH_NOARGS, "counts, discount, flags and hash"},
     {"names", (PyCFunction)Model_names, METH_NOARGS, "(state names, action names), None for counts"},
     {"arrays", (PyCFunction)Model_arrays, METH_NOARGS, "(P, R, r, start) as bytes of float64"},
     {"write", (PyCFunction)Model_write, METH_NOARGS, "the model in Cassandra format (bytes)"},
     {"set_discount", (PyCFunction)Model_set_discount, METH_O, "set the discount"},
+    {"restore", (PyCFunction)Model_restore, METH_VARARGS, "restore(P, R, r, hash, cost): a pickled model's tables"},
     {NULL, NULL, 0, NULL}};
 
 PyTypeObject pymodel_Type = {
@@ -485,37 +490,380 @@ PyObject *pymodel_ground(PyObject *Py_UNUSED(mod), PyObject *args)
 
 /* ------------------------------------------------------------------ solve */
 
-/* solve(model, gamma, tol, max_iter) -> (Q bytes, V bytes, sweeps), by the
- * value iteration of `mdpm solve` (experiments/libxp.c). */
+typedef struct {
+    PyThreadState *ts;
+    pyext_poll poll;
+} solve_poll;
+
+static int solve_stop(void *ud)
+{
+    solve_poll *sp = ud;
+    return pyext_poll_signals(&sp->poll, &sp->ts);
+}
+
+/* solve(model, gamma, tol, max_iter, reward, seed, tie) -> (Q bytes, V bytes,
+ * sweeps, optimal-set bytes, drew), by the value iteration of `mdpm solve`
+ * (experiments/libxp.c; tools/cmd_xp.c load_truth): reward -1 the model's
+ * own r, -2 the model's own unless every r is 0 (then uniform, as `mdpm
+ * demo`), else an XP_REWARD_* kind drawn with seed; drew says whether a
+ * reward was drawn.  The optimal set is xp_optimal_set at tie.  Ctrl-C is
+ * checked between sweeps. */
 PyObject *pymodel_solve(PyObject *Py_UNUSED(mod), PyObject *args)
 {
     ModelObject *mo;
-    double gamma, tol;
+    double gamma, tol, tie;
     unsigned max_iter;
-    if (!PyArg_ParseTuple(args, "O!ddI", &pymodel_Type, &mo, &gamma, &tol, &max_iter))
+    int reward;
+    unsigned long long seed;
+    if (!PyArg_ParseTuple(args, "O!ddIiKd", &pymodel_Type, &mo, &gamma, &tol, &max_iter, &reward,
+                          &seed, &tie))
         return NULL;
     const mdpm_model *m = mo->m;
-    size_t N = (size_t)m->n_states * m->n_actions;
-    double *Q = malloc(N * sizeof *Q), *V = calloc(m->n_states, sizeof *V);
+    uint32_t n = m->n_states, na = m->n_actions;
+    size_t N = (size_t)n * na;
+    double *Q = malloc(N * sizeof *Q), *V = calloc(n, sizeof *V), *rp = malloc(N * sizeof *rp),
+           *r = malloc(n * sizeof *r);
+    uint8_t *opt = malloc(N);
     xp_mdp x;
     memset(&x, 0, sizeof x);
-    int rc = Q && V ? xp_mdp_init(&x, m->n_states, m->n_actions, m->P) : MDPM_ERR_NOMEM;
+    int rc = Q && V && rp && r && opt ? xp_mdp_init(&x, n, na, m->P) : MDPM_ERR_NOMEM;
+    int has = 0, drew = 0;
+    for (size_t p = 0; p < N; p++)
+        has |= m->r[p] != 0;
     uint32_t it = 0;
     if (!rc) {
-        Py_BEGIN_ALLOW_THREADS
-        rc = xp_solve(&x, m->r, gamma, tol, max_iter, V, Q, &it);
-        Py_END_ALLOW_THREADS
+        if (reward == -1 || (reward == -2 && has)) {
+            memcpy(rp, m->r, N * sizeof *rp);
+        } else {
+            uint64_t st = seed;
+            xp_reward_draw(reward < 0 ? XP_REWARD_UNIFORM : reward, n, &st, r);
+            xp_reward_pairs(n, na, r, rp);
+            drew = 1;
+        }
+        solve_poll sp = {PyEval_SaveThread(), {0}};
+        rc = xp_solve_cb(&x, rp, gamma, tol, max_iter, V, Q, &it, solve_stop, &sp);
+        if (!rc)
+            xp_optimal_set(n, na, Q, tie, opt);
+        PyEval_RestoreThread(sp.ts);
     }
     PyObject *out = NULL;
-    if (rc == MDPM_ERR_LIMIT)
+    if (rc == MDPM_ERR_INTERRUPTED)
+        ; /* the signal handler's exception is set */
+    else if (rc == MDPM_ERR_LIMIT)
         PyErr_Format(pyext_Error, "value iteration did not reach |V - V*| <= %g in %u sweeps", tol,
                      max_iter);
     else if (rc)
         PyErr_NoMemory();
     else
-        out = Py_BuildValue("(NNI)", pyext_doubles(Q, N), pyext_doubles(V, m->n_states), it);
+        out = Py_BuildValue("(NNIy#O)", pyext_doubles(Q, N), pyext_doubles(V, n), it, (const char *)opt,
+                            (Py_ssize_t)N, drew ? Py_True : Py_False);
     xp_mdp_free(&x);
     free(Q);
     free(V);
+    free(rp);
+    free(r);
+    free(opt);
+    return out;
+}
+
+/* ------------------------------------------ sparse input, generators, demos
+ * (issue 25) */
+
+/* model_new_sparse(n, m, rows, cols, probs, rewards, R, states, actions):
+ * rows (s*m + a) and cols (t) int64, probs float64, k entries each;
+ * duplicates are summed.  rewards: None or k float64, the reward of each
+ * entry: R[s, a, t] becomes the probability-weighted mean of the entries
+ * at (s, a, t), so that r = sum_t P R is the expectation.  R: None or n*m*n
+ * float64 (the dense constructor's table; given with rewards it is the
+ * base the entries' means replace where an entry lands).  The C model is
+ * dense (mdpm_model_new): only the caller's side is sparse. */
+PyObject *pymodel_new_sparse(PyObject *Py_UNUSED(mod), PyObject *args)
+{
+    unsigned n, na;
+    Py_buffer rows, cols, probs, rew = {0}, Rd = {0};
+    PyObject *rew_obj, *R_obj, *sn_obj, *an_obj;
+    if (!PyArg_ParseTuple(args, "IIy*y*y*OOOO", &n, &na, &rows, &cols, &probs, &rew_obj, &R_obj, &sn_obj,
+                          &an_obj))
+        return NULL;
+    PyObject *out = NULL;
+    char **sn = NULL, **an = NULL;
+    double *P = NULL, *R = NULL, *W = NULL;
+    uint8_t *how = NULL;
+    size_t k = (size_t)probs.len / sizeof(double), N = (size_t)n * na, cells = N * n;
+    if (rew_obj != Py_None && PyObject_GetBuffer(rew_obj, &rew, PyBUF_SIMPLE))
+        goto done;
+    if (R_obj != Py_None && PyObject_GetBuffer(R_obj, &Rd, PyBUF_SIMPLE))
+        goto done;
+    if ((size_t)rows.len != k * sizeof(int64_t) || (size_t)cols.len != k * sizeof(int64_t) ||
+        (rew.obj && (size_t)rew.len != k * sizeof(double)) || (Rd.obj && (size_t)Rd.len != cells * sizeof(double))) {
+        PyErr_SetString(PyExc_ValueError, "model_new_sparse: buffer sizes do not match");
+        goto done;
+    }
+    if (names_in(sn_obj, n, "state", &sn) || names_in(an_obj, na, "action", &an))
+        goto done;
+    if (!n || !na || (double)cells * 2 * sizeof(double) > 4294967296.0) {
+        PyErr_Format(PyExc_ValueError,
+                     "%u states and %u actions: the C model stores P and R densely (n*m*n doubles each), "
+                     "limit 4 GiB",
+                     n, na);
+        goto done;
+    }
+    P = calloc(cells ? cells : 1, sizeof *P);
+    R = rew.obj || Rd.obj ? calloc(cells ? cells : 1, sizeof *R) : NULL;
+    /* per-entry rewards: W the sum of p r, how[c] 1 while every entry at c
+     * had one reward (R[c] it, exactly: (p r) / p need not be r), 2 mixed */
+    W = rew.obj ? calloc(cells ? cells : 1, sizeof *W) : NULL;
+    how = rew.obj ? calloc(cells ? cells : 1, 1) : NULL;
+    if (!P || ((rew.obj || Rd.obj) && !R) || (rew.obj && (!W || !how))) {
+        PyErr_NoMemory();
+        goto done;
+    }
+    const int64_t *ro = rows.buf, *co = cols.buf;
+    const double *pr = probs.buf, *rw = rew.obj ? rew.buf : NULL;
+    for (size_t i = 0; i < k; i++) {
+        /* the Python layer checked; never index outside the tables */
+        if (ro[i] < 0 || (uint64_t)ro[i] >= N || co[i] < 0 || (uint64_t)co[i] >= n) {
+            PyErr_Format(PyExc_ValueError, "entry %zu: (row %lld, column %lld) is outside (%zu, %u)", i,
+                         (long long)ro[i], (long long)co[i], N, n);
+            goto done;
+        }
+        size_t c = (size_t)ro[i] * n + (size_t)co[i];
+        P[c] += pr[i];
+        if (rw) {
+            W[c] += pr[i] * rw[i];
+            if (!how[c])
+                how[c] = 1, R[c] = rw[i];
+            else if (R[c] != rw[i])
+                how[c] = 2;
+        }
+    }
+    for (size_t c = 0; (rw || Rd.obj) && c < cells; c++) {
+        double base = Rd.obj ? ((const double *)Rd.buf)[c] : 0;
+        if (!rw || !how[c] || !(P[c] > 0))
+            R[c] = base;
+        else if (how[c] == 2)
+            R[c] = W[c] / P[c];
+    }
+    mdpm_ctx *ctx = pyext_new_ctx();
+    if (!ctx)
+        goto done;
+    mdpm_model *m = NULL;
+    int rc;
+    Py_BEGIN_ALLOW_THREADS
+    rc = mdpm_model_new(ctx, n, na, P, R, (const char *const *)sn, (const char *const *)an, &m);
+    Py_END_ALLOW_THREADS
+    if (rc) {
+        pyext_raise_rc(ctx, rc, 0);
+        mdpm_ctx_free(ctx);
+    } else {
+        out = wrap_model(ctx, m);
+    }
+done:
+    free(P);
+    free(R);
+    free(W);
+    free(how);
+    names_free(sn);
+    names_free(an);
+    PyBuffer_Release(&rows);
+    PyBuffer_Release(&cols);
+    PyBuffer_Release(&probs);
+    if (rew.obj)
+        PyBuffer_Release(&rew);
+    if (Rd.obj)
+        PyBuffer_Release(&Rd);
+    return out;
+}
+
+/* Model.restore(P, R, r, source_hash, values_cost): put back the exact
+ * tables, hash and cost flag a pickled model had (its text, re-parsed, gives the names, discount, start
+ * and cost flag; re-parsing renormalizes P rows and hashes the text). */
+static PyObject *Model_restore(ModelObject *self, PyObject *args)
+{
+    Py_buffer P, R, r;
+    unsigned long long hash;
+    int cost;
+    if (!PyArg_ParseTuple(args, "y*y*y*Kp", &P, &R, &r, &hash, &cost))
+        return NULL;
+    mdpm_model *m = self->m;
+    size_t N = (size_t)m->n_states * m->n_actions, cells = N * m->n_states;
+    int ok = m->R && (size_t)P.len == cells * sizeof(double) && (size_t)R.len == cells * sizeof(double) &&
+             (size_t)r.len == N * sizeof(double);
+    if (ok) {
+        memcpy(m->P, P.buf, (size_t)P.len);
+        memcpy(m->R, R.buf, (size_t)R.len);
+        memcpy(m->r, r.buf, (size_t)r.len);
+        m->source_hash = hash;
+        m->values_cost = cost;
+    } else {
+        PyErr_SetString(PyExc_ValueError, "Model.restore: table sizes do not match the model");
+    }
+    PyBuffer_Release(&P);
+    PyBuffer_Release(&R);
+    PyBuffer_Release(&r);
+    if (!ok)
+        return NULL;
+    Py_RETURN_NONE;
+}
+
+/* gen(kind, slo, shi, alo, ahi, blo, bhi, seed, w, h, slip, link): `mdpm gen`
+ * (tools/cmd_gen.c): kind 0 random (the counts drawn from their ranges with
+ * the CLI's stream), 1 grid, 2 clusters. */
+PyObject *pymodel_gen(PyObject *Py_UNUSED(mod), PyObject *args)
+{
+    int kind;
+    unsigned slo, shi, alo, ahi, w, h;
+    double blo, bhi, slip, link;
+    unsigned long long seed;
+    if (!PyArg_ParseTuple(args, "iIIIIddKIIdd", &kind, &slo, &shi, &alo, &ahi, &blo, &bhi, &seed, &w, &h,
+                          &slip, &link))
+        return NULL;
+    mdpm_ctx *ctx = pyext_new_ctx();
+    if (!ctx)
+        return NULL;
+    mdpm_model *m = NULL;
+    int rc;
+    Py_BEGIN_ALLOW_THREADS
+    if (kind == 0) {
+        uint64_t s = seed ^ 0xA5A5A5A5DEADBEEFull;
+        uint32_t n = slo + mdpm_rng_below(&s, shi - slo + 1);
+        uint32_t na = alo + mdpm_rng_below(&s, ahi - alo + 1);
+        rc = mdpm_gen_random(ctx, n, na, blo, bhi, seed, &m);
+    } else if (kind == 1) {
+        rc = mdpm_gen_grid(ctx, w, h, slip, &m);
+    } else {
+        rc = mdpm_gen_clusters(ctx, link, &m);
+    }
+    Py_END_ALLOW_THREADS
+    if (rc) {
+        pyext_raise_rc(ctx, rc, 0);
+        mdpm_ctx_free(ctx);
+        return NULL;
+    }
+    return wrap_model(ctx, m);
+}
+
+/* demo_sample(n, m, count, Q, opt, eta, seed) -> (states, actions) as
+ * uint32 bytes: `mdpm demo`'s draw (tools/cmd_xp.c: the label stream is
+ * seed ^ 0x5DEECE66D advanced once, then xp_demo_sample). */
+PyObject *pymodel_demo_sample(PyObject *Py_UNUSED(mod), PyObject *args)
+{
+    unsigned n, na, k;
+    Py_buffer Q, opt;
+    double eta;
+    unsigned long long seed;
+    if (!PyArg_ParseTuple(args, "IIIy*y*dK", &n, &na, &k, &Q, &opt, &eta, &seed))
+        return NULL;
+    PyObject *out = NULL;
+    size_t N = (size_t)n * na;
+    uint32_t *st = malloc((k ? k : 1) * sizeof *st), *ac = malloc((k ? k : 1) * sizeof *ac);
+    if ((size_t)Q.len != N * sizeof(double) || (size_t)opt.len != N || k > n) {
+        PyErr_SetString(PyExc_ValueError, "demo_sample: sizes do not match");
+    } else if (!st || !ac) {
+        PyErr_NoMemory();
+    } else {
+        uint64_t s = seed ^ 0x5DEECE66Dull;
+        mdpm_rng_next(&s);
+        xp_demo_sample(n, na, k, Q.buf, opt.buf, eta, &s, st, ac);
+        out = Py_BuildValue("(y#y#)", (const char *)st, (Py_ssize_t)(k * sizeof *st), (const char *)ac,
+                            (Py_ssize_t)(k * sizeof *ac));
+    }
+    free(st);
+    free(ac);
+    PyBuffer_Release(&Q);
+    PyBuffer_Release(&opt);
+    return out;
+}
+
+/* NUL-separated names (the runtime's layout), or NULL for None. */
+static char *names_blob(PyObject *seq, uint32_t count, uint32_t *len, int *bad)
+{
+    char **v;
+    *len = 0;
+    *bad = 0;
+    if (names_in(seq, count, "name", &v)) {
+        *bad = 1;
+        return NULL;
+    }
+    if (!v)
+        return NULL;
+    size_t total = 0;
+    for (uint32_t i = 0; i < count; i++)
+        total += strlen(v[i]) + 1;
+    char *b = malloc(total ? total : 1), *p = b;
+    for (uint32_t i = 0; b && i < count; i++) {
+        size_t k = strlen(v[i]) + 1;
+        memcpy(p, v[i], k);
+        p += k;
+    }
+    names_free(v);
+    if (!b) {
+        PyErr_NoMemory();
+        *bad = 1;
+    }
+    *len = (uint32_t)total;
+    return b;
+}
+
+/* demo_read(path or None, text or None, filename, n, m, state names or None,
+ * action names or None) -> (pairs as uint32 bytes, counts as uint32 bytes):
+ * a demonstration file read by the library (mdpm_demo_load / _parse, as
+ * `mdpm classify` and `mdpm score --demo`) against these counts and names
+ * (a metric's or a model's: the view cmd_score.c builds for --demo). */
+PyObject *pymodel_demo_read(PyObject *Py_UNUSED(mod), PyObject *args)
+{
+    PyObject *path_obj, *text_obj, *sn_obj, *an_obj, *path = NULL;
+    const char *fname;
+    unsigned n, na;
+    if (!PyArg_ParseTuple(args, "OOsIIOO", &path_obj, &text_obj, &fname, &n, &na, &sn_obj, &an_obj))
+        return NULL;
+    mdpm_rt_metric v;
+    memset(&v, 0, sizeof v);
+    v.n_states = n, v.n_actions = na, v.n_pairs = n * na;
+    int bad;
+    char *sb = names_blob(sn_obj, n, &v.state_names_len, &bad);
+    char *ab = bad ? NULL : names_blob(an_obj, na, &v.action_names_len, &bad);
+    v.state_names = sb, v.action_names = ab;
+    PyObject *out = NULL;
+    mdpm_ctx *ctx = NULL;
+    mdpm_rt_demo d = {0};
+    if (bad || (path_obj != Py_None && !PyUnicode_FSConverter(path_obj, &path)) || !(ctx = pyext_new_ctx()))
+        goto done;
+    int rc = mdpm_demo_alloc(ctx, &v, &d), err = 0;
+    if (!rc) {
+        if (path) {
+            errno = 0;
+            rc = mdpm_demo_load(ctx, PyBytes_AS_STRING(path), &v, &d);
+            err = errno;
+        } else {
+            Py_buffer t;
+            if (PyObject_GetBuffer(text_obj, &t, PyBUF_SIMPLE))
+                goto done;
+            rc = mdpm_demo_parse(ctx, t.buf, (size_t)t.len, fname, &v, &d);
+            PyBuffer_Release(&t);
+        }
+    }
+    if (rc) {
+        pyext_raise_rc(ctx, rc, err);
+        goto done;
+    }
+    PyObject *pb = PyBytes_FromStringAndSize(NULL, (Py_ssize_t)(d.len * sizeof(uint32_t)));
+    PyObject *cb = PyBytes_FromStringAndSize(NULL, (Py_ssize_t)(d.len * sizeof(uint32_t)));
+    if (pb && cb) {
+        uint32_t *pp = (uint32_t *)PyBytes_AS_STRING(pb), *cc = (uint32_t *)PyBytes_AS_STRING(cb);
+        for (uint32_t i = 0; i < d.len; i++)
+            pp[i] = d.samples[i].pair, cc[i] = d.samples[i].count;
+        out = PyTuple_Pack(2, pb, cb);
+    }
+    Py_XDECREF(pb);
+    Py_XDECREF(cb);
+done:
+    if (ctx) {
+        mdpm_demo_release(ctx, &d);
+        mdpm_ctx_free(ctx);
+    }
+    Py_XDECREF(path);
+    free(sb);
+    free(ab);
     return out;
 }

@@ -33,9 +33,13 @@ py_ext = py_inst.extension_module('_mdpm', files('_mdpm.c', '_mdpm_model.c', '_m
   install : true,
   kwargs : py_install_kw)
 configure_file(input : '__init__.py', output : '__init__.py', copy : true)
+# types (PEP 561): the C core's stub and the marker
+foreach f : ['_mdpm.pyi', 'py.typed']
+  configure_file(input : f, output : f, copy : true)
+endforeach
 # with the extension (platlib): the package is one directory, wherever it goes
 if 'install_dir' in py_install_kw
-  install_data(files('__init__.py'), install_dir : py_install_kw['install_dir'])
+  install_data(files('__init__.py', '_mdpm.pyi', 'py.typed'), install_dir : py_install_kw['install_dir'])
 else
-  py_inst.install_sources(files('__init__.py'), pure : false, subdir : 'mdpm')
+  py_inst.install_sources(files('__init__.py', '_mdpm.pyi', 'py.typed'), pure : false, subdir : 'mdpm')
 endif
