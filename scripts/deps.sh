@@ -10,6 +10,9 @@ if [ "${1:-build}" = test ]; then
     # the Python package as pip and build make it (tests/pip_test.sh; patchelf
     # is what meson-python asks python3 -m build for)
     want="$want python3-venv python3-pip python3-mesonpy python3-build patchelf"
+    # the Python walk-through's plot (examples/walkthrough.py); scikit-learn
+    # and joblib for MetricClassifier's and pickling's tests
+    want="$want python3-matplotlib python3-sklearn"
     # the manual pages' test renders them (tests/man_test.sh)
     want="$want groff-base bsdextrautils"
     # mdpm-mpi and its test (docs/distributed.md); MPICH runs as root

@@ -39,7 +39,7 @@ Sigma = Union[None, float, str]
 
 __version__ = _mdpm.version
 __all__ = ["Model", "Metric", "compile_metric", "load", "solve", "Solution", "ground_distance", "gen",
-           "demo", "read_demo", "parse_demo", "score", "Error", "ParseError", "ConvergenceWarning",
+           "demo", "read_demo", "parse_demo", "score", "MetricClassifier", "Error", "ParseError", "ConvergenceWarning",
            "PROB_TOL", "SIGMA_GRID", "STRATEGIES", "QUERY_DEFAULT", "STORES", "REWARDS"]
 
 #: |row sum - 1| a model may have (the CLI's ``--prob-tol`` default); rows
@@ -941,6 +941,37 @@ class Metric:
         names and counts, as ``mdpm classify`` reads one: :func:`read_demo`."""
         return read_demo(path, self)
 
+    def convert(self, store: str, model: Optional[ModelLike] = None, ground: Any = None,
+                precision: Optional[str] = None) -> Metric:
+        """This metric in the other store, as ``mdpm convert IN --store S``.
+
+        ``store="pairs"``: D for every pair of pairs (from a states store,
+        derived by the runtime's solver; Ctrl-C is checked while it runs).
+        ``store="states"``: d*, d0, rewards and transition rows; needs
+        ``model``, the model the metric was compiled from (counts and hash
+        must match: :class:`Error` otherwise), and for a metric with a user
+        ground distance ``ground`` (an (n, n) array or a ground-distance
+        file).  ``precision``: ``"f32"``, ``"u16"`` or ``"u8"`` (None: the
+        file's); values are re-encoded from what this file stores.  Like the
+        CLI, the result has no learner section.  Byte-equal to the CLI's
+        output."""
+        if store not in _STORE_CODES:
+            raise ValueError(f"store must be pairs or states, got {store!r}")
+        if precision is not None and precision not in _PRECISIONS:
+            raise ValueError(f"precision must be f32, u16 or u8, got {precision!r}")
+        core = None if model is None else _model_of(model)._m
+        gm = None
+        if ground is not None and store == "states":
+            if model is None:
+                raise ValueError("ground= needs model=")
+            if isinstance(ground, (str, bytes, os.PathLike)):
+                gm = _mdpm.ground_read(core, os.fspath(ground))
+            else:
+                gm = _ground_matrix(ground, self.n_states)
+        data = self._f.convert(_STORE_CODES[store], 0 if precision is None else _PRECISIONS[precision],
+                               core, gm)
+        return Metric(data)
+
     def export_c(self, name: Optional[str] = None, source: Optional[PathLike] = None) -> str:
         """The C header ``mdpm export-c`` prints for this file (the bytes as
         an 8-byte aligned static array ``name`` and ``NAME_LEN``), as a str.
@@ -1298,6 +1329,77 @@ def _bad_ident(s):
     if s[0] == "_":
         return "reserved: an identifier that begins with '_' is the implementation's at file scope"
     return None
+
+
+# ----------------------------------------------- scikit-learn style adapter
+
+class MetricClassifier:
+    """The learner of a compiled metric as a scikit-learn classifier over
+    states (docs/python.md, "scikit-learn"): ``X`` holds state indices
+    ((k,) or (k, 1)), ``y`` the demonstrated actions.
+
+    ``fit(X, y)`` keeps the demonstration; ``predict_proba(X)`` is
+    :meth:`Metric.classify` at those states (columns :attr:`classes_`, every
+    action of the metric); ``predict(X)`` is :meth:`Metric.policy` -- the
+    CLI's decision, -1 for a tie, which never equals a label, so ``score``
+    counts it wrong.  ``sigma`` and ``alpha`` as in :meth:`Metric.classify`
+    (None: the file's learner), so ``GridSearchCV(MetricClassifier(met),
+    {"sigma": [...]})`` chooses a bandwidth by cross-validation.  No
+    scikit-learn import: ``get_params``/``set_params`` follow its estimator
+    protocol (``clone`` deep-copies the metric through its bytes).
+    """
+
+    _estimator_type = "classifier"  # scikit-learn's is_classifier (stratified folds)
+
+    def __init__(self, metric: Optional[Metric] = None, sigma: Sigma = None,
+                 alpha: Optional[float] = None) -> None:
+        self.metric = metric
+        self.sigma = sigma
+        self.alpha = alpha
+
+    def get_params(self, deep: bool = True) -> dict[str, Any]:
+        return {"metric": self.metric, "sigma": self.sigma, "alpha": self.alpha}
+
+    def set_params(self, **params: Any) -> MetricClassifier:
+        for k, v in params.items():
+            if k not in ("metric", "sigma", "alpha"):
+                raise ValueError(f"MetricClassifier has no parameter {k!r}")
+            setattr(self, k, v)
+        return self
+
+    def _states(self, X: npt.ArrayLike) -> np.ndarray:
+        if not isinstance(self.metric, Metric):
+            raise TypeError("MetricClassifier needs metric=, an mdpm.Metric")
+        x = np.asarray(X)
+        if x.ndim == 2 and x.shape[1] == 1:
+            x = x[:, 0]
+        if x.ndim != 1 or (x.size and x.dtype.kind not in "iuf"):
+            raise ValueError(f"X must be state indices, shape (k,) or (k, 1), got {x.shape}")
+        xi = x.astype(np.int64)
+        if x.size and (np.any(xi != x) or xi.min() < 0 or xi.max() >= self.metric.n_states):
+            raise ValueError(f"X must hold state indices 0..{self.metric.n_states - 1}")
+        return xi
+
+    def fit(self, X: npt.ArrayLike, y: npt.ArrayLike) -> MetricClassifier:
+        xs = self._states(X)
+        ys = np.asarray(y)
+        if ys.shape != xs.shape:
+            raise ValueError(f"y must have one action per state, {xs.shape}, got {ys.shape}")
+        self.demo_ = np.stack([xs, ys.astype(np.int64)], axis=1) if xs.size else np.zeros((0, 2), np.int64)
+        self.classes_ = np.arange(self.metric.n_actions)
+        return self
+
+    def predict_proba(self, X: npt.ArrayLike) -> np.ndarray:
+        return self.metric.classify(self.demo_, self.sigma, self.alpha)[self._states(X)]
+
+    def predict(self, X: npt.ArrayLike) -> np.ndarray:
+        return self.metric.policy(self.demo_, self.sigma, self.alpha)[self._states(X)]
+
+    def score(self, X: npt.ArrayLike, y: npt.ArrayLike) -> float:
+        return float(np.mean(self.predict(X) == np.asarray(y)))
+
+    def __repr__(self) -> str:
+        return f"MetricClassifier(metric={self.metric!r}, sigma={self.sigma!r}, alpha={self.alpha!r})"
 
 
 #: :func:`compile` under a name that does not shadow the builtin

@@ -197,6 +197,7 @@ static PyMethodDef module_methods[] = {
      "model_new_sparse(n, m, rows, cols, probs, rewards, R, states, actions)"},
     {"gen", pymodel_gen, METH_VARARGS, "gen(kind, slo, shi, alo, ahi, blo, bhi, seed, w, h, slip, link)"},
     {"demo_sample", pymodel_demo_sample, METH_VARARGS, "demo_sample(n, m, count, Q, opt, eta, seed)"},
+    {"ground_read", pymodel_ground_read, METH_VARARGS, "ground_read(model, path) -> n*n float64 bytes"},
     {"demo_read", pymodel_demo_read, METH_VARARGS, "demo_read(path, text, n, m, snames, anames)"},
     {"strategy", py_strategy, METH_O, "query strategy number for a name, -1 if unknown"},
     {"strategies", py_strategies, METH_NOARGS, "the query strategy names, in number order"},

@@ -66,6 +66,9 @@ PyObject *pymodel_new_sparse(PyObject *mod, PyObject *args);
 PyObject *pymodel_gen(PyObject *mod, PyObject *args);
 PyObject *pymodel_demo_sample(PyObject *mod, PyObject *args);
 PyObject *pymodel_demo_read(PyObject *mod, PyObject *args);
+PyObject *pymodel_ground_read(PyObject *mod, PyObject *args);
+/* The library model of a _mdpm.Model (o must be one). */
+const mdpm_model *pymodel_get(PyObject *o);
 
 /* _mdpm_metric.c */
 extern PyTypeObject pymetric_Type;

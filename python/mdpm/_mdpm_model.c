@@ -132,6 +132,8 @@ PyTypeObject pymodel_Type = {
     .tp_methods = Model_methods,
 };
 
+const mdpm_model *pymodel_get(PyObject *o) { return ((ModelObject *)o)->m; }
+
 static PyObject *wrap_model(mdpm_ctx *ctx, mdpm_model *m)
 {
     ModelObject *o = PyObject_New(ModelObject, &pymodel_Type);
@@ -865,5 +867,36 @@ done:
     Py_XDECREF(path);
     free(sb);
     free(ab);
+    return out;
+}
+
+/* ground_read(model, path) -> n*n float64 bytes: a ground-distance file
+ * (formats/ground-distance.md) read against the model by mdpm_ground_load,
+ * as `mdpm compile --ground FILE` and `mdpm convert --ground FILE`. */
+PyObject *pymodel_ground_read(PyObject *Py_UNUSED(mod), PyObject *args)
+{
+    ModelObject *mo;
+    PyObject *path;
+    if (!PyArg_ParseTuple(args, "O!O&", &pymodel_Type, &mo, PyUnicode_FSConverter, &path))
+        return NULL;
+    size_t nn = (size_t)mo->m->n_states * mo->m->n_states;
+    PyObject *out = PyBytes_FromStringAndSize(NULL, (Py_ssize_t)(nn * sizeof(double)));
+    mdpm_ctx *ctx = out ? pyext_new_ctx() : NULL;
+    if (ctx) {
+        int rc, err;
+        Py_BEGIN_ALLOW_THREADS
+        errno = 0;
+        rc = mdpm_ground_load(ctx, PyBytes_AS_STRING(path), mo->m, (double *)PyBytes_AS_STRING(out));
+        err = errno;
+        Py_END_ALLOW_THREADS
+        if (rc) {
+            pyext_raise_rc(ctx, rc, err);
+            Py_CLEAR(out);
+        }
+        mdpm_ctx_free(ctx);
+    } else {
+        Py_CLEAR(out);
+    }
+    Py_DECREF(path);
     return out;
 }

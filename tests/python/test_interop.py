@@ -518,3 +518,84 @@ def test_stub_matches_extension():
         if inspect.isfunction(obj):
             assert "return" in obj.__annotations__, name
     assert os.path.exists(os.path.join(pkg, "py.typed")), "py.typed is not built with the package"
+
+
+# ----------------------------------------------------------------- convert
+
+def test_convert_as_cli(tmp_path):
+    model = mdpm.Model.read(GRID)
+    met = mdpm.compile(model, precision="f32")
+    src = _save(met, tmp_path)
+    cli("convert", src, "-o", tmp_path / "s.mdpm", "--store", "states", "--model", GRID)
+    states = met.convert("states", model=model)
+    assert states.data == (tmp_path / "s.mdpm").read_bytes() and states.info["store"] == "states"
+    cli("convert", tmp_path / "s.mdpm", "-o", tmp_path / "p.mdpm", "--store", "pairs", "--precision", "u8")
+    assert states.convert("pairs", precision="u8").data == (tmp_path / "p.mdpm").read_bytes()
+    # a user ground distance goes along (as a file or an array)
+    n = model.n_states
+    g = np.random.default_rng(2).random((n, n))
+    g = np.round((g + g.T) / 2, 6)
+    np.fill_diagonal(g, 0)
+    gf = tmp_path / "g.tsv"
+    gf.write_text("".join(f"{x} {y} {g[x, y]!r}\n" for x in range(n) for y in range(x + 1, n)))
+    mg = mdpm.compile(model, ground=g)
+    gsrc = os.path.join(tmp_path, "g.mdpm")
+    mg.save(gsrc)
+    cli("convert", gsrc, "-o", tmp_path / "gs.mdpm", "--store", "states", "--model", GRID, "--ground", gf)
+    ref = (tmp_path / "gs.mdpm").read_bytes()
+    assert mg.convert("states", model=model, ground=gf).data == ref
+    assert mg.convert("states", model=model, ground=g).data == ref
+    with pytest.raises(ValueError, match="user ground"):
+        mg.convert("states", model=model)
+    with pytest.raises(mdpm.Error, match="hash differs"):
+        met.convert("states", model=mdpm.Model(model.P, model.R))
+    with pytest.raises(ValueError, match="needs the model"):
+        met.convert("states")
+
+
+# ------------------------------------------------------- scikit-learn, joblib
+
+def test_metric_classifier_sklearn():
+    from sklearn.base import clone, is_classifier
+    from sklearn.model_selection import GridSearchCV, cross_val_score
+    model = mdpm.Model.read(GRID)
+    met = mdpm.compile(model)
+    sol = mdpm.solve(model, details=True)
+    X = np.arange(model.n_states).reshape(-1, 1)
+    y = sol.Q.argmax(axis=1)
+    demo = np.array([[0, y[0]], [5, y[5]], [10, y[10]], [15, y[15]]])
+    clf = mdpm.MetricClassifier(met, sigma=0.2).fit(demo[:, :1], demo[:, 1])
+    # the adapter is Metric.classify / policy, nothing else
+    assert np.array_equal(clf.predict_proba(X), met.classify(demo, sigma=0.2))
+    assert np.array_equal(clf.predict(X), met.policy(demo, sigma=0.2))
+    assert clf.classes_.tolist() == list(range(model.n_actions)) and is_classifier(clf)
+    c2 = clone(clf)
+    assert c2.get_params()["sigma"] == 0.2 and c2.metric.data == met.data and c2.metric is not met
+    # cross-validation by hand, against sklearn's: the same folds, the same scores
+    from sklearn.model_selection import KFold
+    folds = KFold(4, shuffle=True, random_state=0)
+    scores = cross_val_score(mdpm.MetricClassifier(met, sigma=0.2), X, y, cv=folds)
+    mine = []
+    for tr, te in folds.split(X, y):
+        pol = met.policy(np.stack([tr, y[tr]], axis=1), sigma=0.2)
+        mine.append(np.mean(pol[te] == y[te]))
+    assert np.allclose(scores, mine)
+    gs = GridSearchCV(mdpm.MetricClassifier(met), {"sigma": [0.01, 0.2, 1.0]}, cv=folds).fit(X, y)
+    assert gs.best_params_["sigma"] in (0.01, 0.2, 1.0)
+    with pytest.raises(ValueError, match="state indices"):
+        clf.predict([[16]])
+
+
+def _metric_bytes(met):
+    return met.data
+
+
+def test_joblib_processes():
+    import joblib
+    model = mdpm.Model.read(GRID)
+    mets = [mdpm.compile(model, gamma=g) for g in (0.5, 0.8)]
+    got = joblib.Parallel(n_jobs=2, backend="loky")(joblib.delayed(_metric_bytes)(m) for m in mets)
+    assert got == [m.data for m in mets]
+    got = joblib.Parallel(n_jobs=2, backend="loky")(
+        joblib.delayed(mdpm.compile)(model, gamma=g) for g in (0.5, 0.8))
+    assert [m.data for m in got] == [m.data for m in mets]
