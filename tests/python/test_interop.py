@@ -474,9 +474,19 @@ def test_score_as_cli(tmp_path):
                 assert (a is None and b is None) or (np.isnan(a) and b is None) or a == pytest.approx(b), k
             assert mine["best_constant_action"] == ref["best_constant_action"]
             assert mine["undemonstrated_states"] == ref["undemonstrated_states"]
-    # a hand-checked case: the optimal policy scores 1, a wrong one 0
+    # a hand-checked case: the optimal policy scores 1
     sol = mdpm.solve(model, details=True)
     assert mdpm.score(model, sol.Q.argmax(1))["all"] == 1.0
+    # all ties ('?'): right only where every action is optimal; the worst
+    # action everywhere: right only there too
+    n = model.n_states
+    every = int(np.sum(sol.optimal.all(axis=1)))
+    for pol, text in ((np.full(n, -1), "?"), (sol.Q.argmin(1), None)):
+        tsv = "state\taction\n" + "".join(
+            f"{x}\t{text if text else model.actions[pol[x]]}\n" for x in range(n))
+        ref = json.loads(cli("score", GRID, "-", "--json", stdin=tsv).stdout)
+        mine = mdpm.score(model, pol)
+        assert mine["all"] == pytest.approx(ref["all"]) == pytest.approx(every / n)
 
 
 @pytest.mark.parametrize("store", ["pairs", "states"])
@@ -569,6 +579,10 @@ def test_metric_classifier_sklearn():
     assert np.array_equal(clf.predict_proba(X), met.classify(demo, sigma=0.2))
     assert np.array_equal(clf.predict(X), met.policy(demo, sigma=0.2))
     assert clf.classes_.tolist() == list(range(model.n_actions)) and is_classifier(clf)
+    # a bandwidth too small to reach: ties (-1) where argmax would guess
+    tied = mdpm.MetricClassifier(met, sigma=1e-4).fit(demo[:, :1], demo[:, 1])
+    assert np.array_equal(tied.predict(X), met.policy(demo, sigma=1e-4))
+    assert -1 in tied.predict(X)
     c2 = clone(clf)
     assert c2.get_params()["sigma"] == 0.2 and c2.metric.data == met.data and c2.metric is not met
     # cross-validation by hand, against sklearn's: the same folds, the same scores
