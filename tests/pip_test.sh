@@ -67,6 +67,8 @@ def check(what, good, detail=""):
 here = os.path.realpath(mdpm.__file__)
 check("mdpm imported from the venv", here.startswith(os.path.realpath(venv) + os.sep), here)
 check("mdpm.__version__ == " + want, mdpm.__version__ == want, mdpm.__version__)
+typed = [f for f in ("py.typed", "_mdpm.pyi") if not os.path.exists(os.path.join(os.path.dirname(here), f))]
+check("py.typed and _mdpm.pyi installed (PEP 561)", not typed, "missing " + " ".join(typed))
 v = importlib.metadata.version("mdpm")
 check("importlib.metadata.version('mdpm') == " + want, v == want, v)
 met = mdpm.compile(mdpm.Model.read(grid), precision="f32")

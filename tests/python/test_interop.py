@@ -613,3 +613,19 @@ def test_joblib_processes():
     got = joblib.Parallel(n_jobs=2, backend="loky")(
         joblib.delayed(mdpm.compile)(model, gamma=g) for g in (0.5, 0.8))
     assert [m.data for m in got] == [m.data for m in mets]
+
+
+def test_sparse_rewards_per_action_list():
+    n, m = 5, 3
+    P, _ = random_dense(11, n, m, branch=0.6)
+    Rfull = np.random.default_rng(5).uniform(-2, 2, (n, m, n)) * (P > 0)
+    dense = mdpm.Model(P, Rfull)
+    per_action = mdpm.Model([sp.csr_matrix(P[:, a, :]) for a in range(m)],
+                            [sp.coo_matrix(Rfull[:, a, :]) for a in range(m)])
+    assert np.array_equal(per_action.R, dense.R) and np.array_equal(per_action.P, dense.P)
+    # a sparse R with a zero where P has an entry: reward 0 there
+    Rhole = Rfull.copy()
+    s, a, t = map(int, np.argwhere(P > 0)[0])
+    Rhole[s, a, t] = 0
+    got = mdpm.Model(sp.csr_matrix(P.reshape(n * m, n)), sp.csr_matrix(Rhole.reshape(n * m, n)))
+    assert got.R[s, a, t] == 0 and np.array_equal(got.R, mdpm.Model(P, Rhole).R)
