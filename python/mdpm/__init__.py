@@ -346,10 +346,10 @@ class Model:
         full = None
         if R is not None:
             R = _floats(R, "R")
-            if R.shape == (n, m):
-                full = np.repeat(R[:, :, None], n, axis=2)
+            if R.shape == (n, m):  # expanded over t in C
+                full = R
             elif R.shape == (n,):
-                full = np.broadcast_to(R[:, None, None], (n, m, n))
+                full = np.broadcast_to(R[:, None], (n, m))
             else:
                 raise ValueError(f"R must have shape (n, m) = {(n, m)} or (n,) = {(n,)} with sparse "
                                  f"P (or be sparse in P's layout), got {R.shape}")

@@ -575,9 +575,10 @@ PyObject *pymodel_solve(PyObject *Py_UNUSED(mod), PyObject *args)
  * rows (s*m + a) and cols (t) int64, probs float64, k entries each;
  * duplicates are summed.  rewards: None or k float64, the reward of each
  * entry: R[s, a, t] becomes the probability-weighted mean of the entries
- * at (s, a, t), so that r = sum_t P R is the expectation.  R: None or n*m*n
+ * at (s, a, t), so that r = sum_t P R is the expectation.  R: None, n*m*n
  * float64 (the dense constructor's table; given with rewards it is the
- * base the entries' means replace where an entry lands).  The C model is
+ * base the entries' means replace where an entry lands) or n*m float64
+ * (R[s, a], the same for every t: one table less than expanding it first).  The C model is
  * dense (mdpm_model_new): only the caller's side is sparse. */
 PyObject *pymodel_new_sparse(PyObject *Py_UNUSED(mod), PyObject *args)
 {
@@ -597,7 +598,8 @@ PyObject *pymodel_new_sparse(PyObject *Py_UNUSED(mod), PyObject *args)
     if (R_obj != Py_None && PyObject_GetBuffer(R_obj, &Rd, PyBUF_SIMPLE))
         goto done;
     if ((size_t)rows.len != k * sizeof(int64_t) || (size_t)cols.len != k * sizeof(int64_t) ||
-        (rew.obj && (size_t)rew.len != k * sizeof(double)) || (Rd.obj && (size_t)Rd.len != cells * sizeof(double))) {
+        (rew.obj && (size_t)rew.len != k * sizeof(double)) ||
+        (Rd.obj && (size_t)Rd.len != cells * sizeof(double) && (size_t)Rd.len != N * sizeof(double))) {
         PyErr_SetString(PyExc_ValueError, "model_new_sparse: buffer sizes do not match");
         goto done;
     }
@@ -639,8 +641,10 @@ PyObject *pymodel_new_sparse(PyObject *Py_UNUSED(mod), PyObject *args)
                 how[c] = 2;
         }
     }
+    /* R given per (s, a) is the same for every t: expanded here, not by the caller */
+    int per_pair = Rd.obj && (size_t)Rd.len == N * sizeof(double);
     for (size_t c = 0; (rw || Rd.obj) && c < cells; c++) {
-        double base = Rd.obj ? ((const double *)Rd.buf)[c] : 0;
+        double base = Rd.obj ? ((const double *)Rd.buf)[per_pair ? c / n : c] : 0;
         if (!rw || !how[c] || !(P[c] > 0))
             R[c] = base;
         else if (how[c] == 2)

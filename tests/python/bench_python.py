@@ -3,6 +3,7 @@
 
     PYTHONPATH=build/python /usr/bin/python3 tests/python/bench_python.py cli [--runs 5] [--threads N]
     PYTHONPATH=build/python /usr/bin/python3 tests/python/bench_python.py rl   # apt-get install python3-pot
+    PYTHONPATH=build/python /usr/bin/python3 tests/python/bench_python.py sparse
 
 cli: `mdpm compile` against mdpm.compile() on `mdpm gen random --states 50
      --actions 10 --seed 3`, paired runs alternating in one script, wall
@@ -12,6 +13,10 @@ rl:  the lax bisimulation metric of rl_metrics_aaai2021 written in its style
      (a Python loop calling POT's ot.emd2 for every (s, a, t, b) on every
      sweep, from d = 0) against mdpm.compile(ground_weight=0,
      reward_weight=1), on random 10- and 25-state models with rewards.
+sparse: peak memory (ru_maxrss, each side in a fresh child process) of a
+     1500-state, 4-action model with 10 successors per row and R (n, m)
+     built from a scipy csr_matrix against building the dense array and
+     calling Model(P, R), in units of one n*m*n float64 table.
 """
 
 import argparse
@@ -126,12 +131,48 @@ def bench_rl():
               f"{t_pot / t_mdpm:.0f}x{agree}", flush=True)
 
 
+SPARSE_CHILD = """
+import resource, sys, time
+import numpy as np, scipy.sparse as sp
+import mdpm
+n, m, k = 1500, 4, 10
+rng = np.random.default_rng(0)
+rows = np.repeat(np.arange(n * m), k)
+cols = rng.integers(0, n, rows.size)
+probs = np.full(rows.size, 1.0 / k)
+R = rng.random((n, m))
+base = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+t = time.perf_counter()
+if sys.argv[1] == "sparse":
+    mo = mdpm.Model(sp.csr_matrix((probs, (rows, cols)), shape=(n * m, n)), R)
+else:
+    P = np.zeros((n * m, n))
+    np.add.at(P, (rows, cols), probs)
+    mo = mdpm.Model(P.reshape(n, m, n), R)
+dt = time.perf_counter() - t
+print((resource.getrusage(resource.RUSAGE_SELF).ru_maxrss - base) * 1024 / (n * m * n * 8), dt)
+"""
+
+
+def bench_sparse():
+    got = {}
+    for side in ("sparse", "dense"):
+        r = subprocess.run([sys.executable, "-c", SPARSE_CHILD, side], capture_output=True, text=True,
+                           check=True)
+        tables, secs = map(float, r.stdout.split())
+        got[side] = tables
+        print(f"{side}: peak {tables:.1f} tables of n*m*n doubles (69 MB each), {secs:.2f} s", flush=True)
+    print(f"dense / sparse peak: {got['dense'] / got['sparse']:.2f}")
+
+
 def main():
     ap = argparse.ArgumentParser()
-    ap.add_argument("what", choices=["cli", "rl"])
+    ap.add_argument("what", choices=["cli", "rl", "sparse"])
     ap.add_argument("--runs", type=int, default=5)
     ap.add_argument("--threads", type=int, default=0, help="0: the default (one per CPU)")
     a = ap.parse_args()
+    if a.what == "sparse":
+        return bench_sparse()
     bench_cli(a.runs, a.threads) if a.what == "cli" else bench_rl()
 
 
