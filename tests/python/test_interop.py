@@ -351,11 +351,10 @@ def test_ctrl_c(what, slow_states_metric):
             print("finished", time.perf_counter() - t0)
         except KeyboardInterrupt:
             print("interrupted", time.perf_counter() - t0)
-        os._exit(0)  # an abandoned query may still run in the background
-    """)
+    """)  # and exit normally, an abandoned query still running: exit status 0
     r = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
                        env=dict(os.environ), timeout=300)
-    assert r.stdout.count(" ") == 1, r.stdout + r.stderr
+    assert r.returncode == 0 and r.stdout.count(" ") == 1, r.stdout + r.stderr
     word, secs = r.stdout.split()
     assert word == "interrupted", r.stdout + r.stderr
     # 0.3 s to the signal, then one 50 ms poll and the unwinding; each of
