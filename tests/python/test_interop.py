@@ -357,9 +357,11 @@ def test_ctrl_c(what, slow_states_metric):
     assert r.returncode == 0 and r.stdout.count(" ") == 1, r.stdout + r.stderr
     word, secs = r.stdout.split()
     assert word == "interrupted", r.stdout + r.stderr
-    # 0.3 s to the signal, then one 50 ms poll and the unwinding; each of
-    # these runs for 5 s or more uninterrupted (the fixture's docstring)
-    assert float(secs) < 1.5, secs
+    # 0.3 s to the signal, then one 50 ms poll after the current unit of
+    # work (a sweep, a state, a row) and the unwinding; each of these runs
+    # for 6 s or more uninterrupted (the fixture's docstring).  Under ASan
+    # (MDPM_PY_ASAN) a state's classify alone takes about 0.5 s.
+    assert float(secs) < (5.0 if os.environ.get("MDPM_PY_ASAN") else 2.0), secs
 
 
 # ----------------------------------------------------------- CLI parity
