@@ -24,7 +24,18 @@
 #include "mdpm/mdpm_rt.h"
 #include "rt_internal.h"
 
+
+
+
+
+
 #define UNSET 0xFFFFFFFFu
+#ifdef STATS
+unsigned long long st_prob, st_piv, st_deg;
+#define STAT(x) x
+#else
+#define STAT(x)
+#endif
 /* Keep one copy of a helper that has two callers (flash, docs/targets.md). */
 #if defined(__GNUC__)
 #define NOINLINE __attribute__((noinline))
@@ -121,28 +132,6 @@ HOT static NOINLINE uint32_t price(const int32_t *cm, const int32_t *pot, uint32
     return cell;
 }
 
-/* Potentials u_i + v_j = cost on every tree edge, 0 at the root, and every
- * node's depth: walk up to a node already done, then fill the path down;
- * each node once. */
-static NOINLINE void potentials(const uint32_t *par, const int32_t *ec, int32_t *pot, uint32_t *dep,
-                                uint32_t *stk, uint32_t nn, uint32_t root)
-{
-    uint32_t x, y, h;
-    for (x = 0; x < nn; x++)
-        dep[x] = UNSET;
-    dep[root] = 0;
-    pot[root] = 0;
-    for (x = 0; x < nn; x++) {
-        for (y = x, h = 0; dep[y] == UNSET; y = par[y])
-            stk[h++] = y;
-        while (h) {
-            y = stk[--h];
-            pot[y] = ec[y] - pot[par[y]];
-            dep[y] = dep[par[y]] + 1;
-        }
-    }
-}
-
 /*
  * The optimal transport between rows p and q as sum(flow x cost code): the
  * transportation simplex.  Nodes are the k1 rows (0..k1-1) and the k2
@@ -171,9 +160,10 @@ static NOINLINE void potentials(const uint32_t *par, const int32_t *ec, int32_t 
 static uint64_t transport(const mdpm_rt_metric *m, const st_desc *s, uint32_t p, uint32_t q)
 {
     uint32_t K2 = 2u * s->k_max, *ws = (uint32_t *)((uint8_t *)m->states + FIXED_BYTES);
-    uint32_t *par = ws, *fl = ws + K2, *dep = ws + 2 * K2, *stk = ws + 3 * K2, *rem = ws + 4 * K2;
+    uint32_t *par = ws, *fl = ws + K2, *dep = ws + 2 * K2, *ord = ws + 3 * K2, *rem = ws + 4 * K2;
+    uint32_t *mk = rem, *tmp = ws + 7 * K2, *stk = ord;
     int32_t *ec = (int32_t *)(ws + 5 * K2), *pot = (int32_t *)(ws + 6 * K2);
-    int32_t *cm = (int32_t *)(ws + 7 * K2); /* k1 x k2 cost codes */
+    int32_t *cm = (int32_t *)(ws + 8 * K2); /* k1 x k2 cost codes */
     uint32_t wo = s->w_o, wi = s->w_i, wm = s->w_m, n = m->n_states, i, j, x;
     uint32_t a0 = ldw(s->rows + p * wo, wo), k1 = ldw(s->rows + (p + 1) * wo, wo) - a0;
     uint32_t b0 = ldw(s->rows + q * wo, wo), k2 = ldw(s->rows + (q + 1) * wo, wo) - b0, nn = k1 + k2;
@@ -222,17 +212,28 @@ static uint64_t transport(const mdpm_rt_metric *m, const st_desc *s, uint32_t p,
         par[out] = keep;
         fl[out] = f;
         ec[out] = best;
+        ord[nn - step] = out;
         root = keep;
     }
     par[root] = UNSET;
+    /* A line closes below one still open: the reverse closing order is a
+     * topological one (parents first), in which one pass sets potentials
+     * and depths. */
+    ord[0] = root;
+    pot[root] = 0;
+    dep[root] = 0;
+    mk[root] = 0;
+    for (x = 1; x < nn; x++) {
+        uint32_t y = ord[x], py = par[y];
+        pot[y] = ec[y] - pot[py];
+        dep[y] = dep[py] + 1;
+        mk[y] = 0;
+    }
 
     /* Terminates: a pivot that moves flow lowers the (integer) cost, so
      * there are finitely many; a run of degenerate ones turns into Bland's
      * rule, under which no basis repeats, so every run ends. */
-    for (uint32_t degenerate = 0;;) {
-        /* Potentials u_i + v_j = cost on every tree edge, 0 at the root:
-         * walk up to a node already done, then fill the path down. */
-        potentials(par, ec, pot, dep, stk, nn, root);
+    for (uint32_t degenerate = 0, st = 0;;) {
         /* Entering cell: the most negative reduced cost, or under Bland's
          * rule the first negative one (cost - v_j < best + u_i, in
          * row-major order). */
@@ -273,9 +274,27 @@ static uint64_t transport(const mdpm_rt_metric *m, const st_desc *s, uint32_t p,
             }
         }
         degenerate = theta ? 0 : degenerate + 1;
+        STAT(st_piv++; st_deg += !theta;)
+        /* w's subtree T (stamp st in mk) leaves ord in order, the rest
+         * closes up: a node after w is in T when its parent is. */
+        st += 2;
+        for (x = 0; ord[x] != w; x++)
+            ;
+        uint32_t o = x, nt = 0;
+        for (mk[w] = st, tmp[nt++] = w; ++x < nn;) {
+            uint32_t y = ord[x];
+            if (mk[par[y]] == st) {
+                mk[y] = st;
+                tmp[nt++] = y;
+            } else {
+                ord[o++] = y;
+            }
+        }
         /* Re-hang: from the entering end on w's side up to w, each node
          * becomes the child of the one before it (the first of the other
-         * end), taking that edge's flow and cost. */
+         * end), taking that edge's flow and cost; T then follows in ord,
+         * this path first (stamp st + 1), and gets its potentials and
+         * depths anew. */
         uint32_t y = side ? c : r, z = side ? r : c, f = theta;
         int32_t cost = cm[r * k2 + (c - k1)];
         for (;;) {
@@ -284,6 +303,10 @@ static uint64_t transport(const mdpm_rt_metric *m, const st_desc *s, uint32_t p,
             par[y] = z;
             fl[y] = f;
             ec[y] = cost;
+            pot[y] = cost - pot[z];
+            dep[y] = dep[z] + 1;
+            mk[y] = st + 1;
+            ord[o++] = y;
             if (y == w)
                 break;
             z = y;
@@ -291,7 +314,16 @@ static uint64_t transport(const mdpm_rt_metric *m, const st_desc *s, uint32_t p,
             f = fy;
             cost = cy;
         }
+        for (x = 0; x < nt; x++) {
+            y = tmp[x];
+            if (mk[y] == st) {
+                pot[y] = ec[y] - pot[par[y]];
+                dep[y] = dep[par[y]] + 1;
+                ord[o++] = y;
+            }
+        }
     }
+    STAT(st_prob++;)
     uint64_t total = 0;
     for (x = 0; x < nn; x++)
         if (x != root)
