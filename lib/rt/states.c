@@ -105,7 +105,13 @@ static int32_t code_at(const mdpm_rt_metric *m, const st_desc *s, uint32_t k)
 }
 
 /* d*(u, v) for u < v is code number tri_off(u) + v (mod 2^32). */
-static uint32_t tri_off(uint32_t n, uint32_t u) { return mdpm_tri_index(n, u, u + 1u) - u - 1u; }
+static uint32_t tri_off(uint32_t n, uint32_t u)
+{
+    /* u (2n - u - 1) / 2 <= n (n - 1) / 2 < 2^32, halving the even factor
+     * first: 32-bit arithmetic throughout */
+    uint32_t h = 2u * n - u - 1u;
+    return (u & 1u ? u * (h >> 1) : (u >> 1) * h) - u - 1u;
+}
 
 /* The entering cell of a pivot, as i * k2 + j, or UNSET when the basis is
  * optimal: the most negative reduced cost cm - u_i - v_j (tested as
@@ -174,41 +180,46 @@ static uint64_t transport(const mdpm_rt_metric *m, const st_desc *s, uint32_t p,
         dep[j] = tri_off(n, v);
         rem[k1 + j] = ldw(s->mass + (b0 + j) * wm, wm);
     }
+    /* The columns' states increase: those below u take code dep[j] + u,
+     * u itself 0, those above uo + v; u8 codes are read in line. */
+    const uint8_t *b = m->state_values;
+    uint32_t u8 = m->precision == MDPM_PREC_U8;
     for (i = 0; i < k1; i++) {
         uint32_t u = ldw(s->succ + (a0 + i) * wi, wi), uo = tri_off(n, u);
+        int32_t *row = cm + i * k2;
         rem[i] = ldw(s->mass + (a0 + i) * wm, wm);
-        for (j = 0; j < k2; j++) {
-            uint32_t v = stk[j];
-            cm[i * k2 + j] = u == v ? 0 : code_at(m, s, u < v ? uo + v : dep[j] + u);
-        }
+        for (j = 0; j < k2 && stk[j] < u; j++)
+            row[j] = u8 ? b[dep[j] + u] : code_at(m, s, dep[j] + u);
+        if (j < k2 && stk[j] == u)
+            row[j++] = 0;
+        for (; j < k2; j++)
+            row[j] = u8 ? b[uo + stk[j]] : code_at(m, s, uo + stk[j]);
     }
 
-    /* Row-minimum start; dep[x] != 0 while line x is open, rows close in
-     * order. */
-    uint32_t rows = k1, cols = k2, root = 0, r = 0;
-    for (x = 0; x < nn; x++)
-        dep[x] = 1;
+    /* Row-minimum start: rows close in order, the open columns are listed
+     * in tmp (a closed one gives its place to the last). */
+    uint32_t rows = k1, cols = k2, root = 0, r = 0, *oc = tmp;
+    for (j = 0; j < k2; j++)
+        oc[j] = j;
     for (uint32_t step = 1; step < nn; step++) {
-        uint32_t c = 0;
-        int32_t best = 0x7FFFFFFF;
-        while (!dep[r])
-            r++;
-        for (j = 0; j < k2; j++)
-            if (dep[k1 + j] && cm[r * k2 + j] < best) {
-                best = cm[r * k2 + j];
-                c = k1 + j;
+        const int32_t *row = cm + r * k2;
+        uint32_t t, ct = 0;
+        int32_t best = row[oc[0]];
+        for (t = 1; t < cols; t++)
+            if (row[oc[t]] < best) {
+                best = row[oc[t]];
+                ct = t;
             }
-        uint32_t f = rem[r] < rem[c] ? rem[r] : rem[c], out = c, keep = r;
+        uint32_t c = k1 + oc[ct], f = rem[r] < rem[c] ? rem[r] : rem[c], out = c, keep = r;
         rem[r] -= f;
         rem[c] -= f;
         if ((rem[r] == 0 && rows > 1) || cols == 1) {
-            out = r;
+            out = r++;
             keep = c;
             rows--;
         } else {
-            cols--;
+            oc[ct] = oc[--cols];
         }
-        dep[out] = 0;
         par[out] = keep;
         fl[out] = f;
         ec[out] = best;
