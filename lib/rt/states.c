@@ -170,6 +170,7 @@ static uint64_t transport(const mdpm_rt_metric *m, const st_desc *s, uint32_t p,
     uint32_t *mk = rem, *tmp = ws + 7 * K2, *stk = ord;
     int32_t *ec = (int32_t *)(ws + 5 * K2), *pot = (int32_t *)(ws + 6 * K2);
     int32_t *cm = (int32_t *)(ws + 8 * K2); /* k1 x k2 cost codes */
+    uint32_t *ro = (uint32_t *)pot; /* the start's order of rows */
     uint32_t wo = s->w_o, wi = s->w_i, wm = s->w_m, n = m->n_states, i, j, x;
     uint32_t a0 = ldw(s->rows + p * wo, wo), k1 = ldw(s->rows + (p + 1) * wo, wo) - a0;
     uint32_t b0 = ldw(s->rows + q * wo, wo), k2 = ldw(s->rows + (q + 1) * wo, wo) - b0, nn = k1 + k2;
@@ -194,11 +195,24 @@ static uint64_t transport(const mdpm_rt_metric *m, const st_desc *s, uint32_t p,
             row[j++] = 0;
         for (; j < k2; j++)
             row[j] = u8 ? b[uo + stk[j]] : code_at(m, s, uo + stk[j]);
+        /* The start takes the rows by Vogel's difference (second cheapest
+         * minus cheapest cost), largest first, in pot; the keys (minus the
+         * difference) in ec, until the start writes it. */
+        int32_t b1 = row[0], b2 = 0x3FFFFFFF;
+        for (j = 1; j < k2; j++)
+            if (row[j] < b2) {
+                b2 = row[j] < b1 ? b1 : row[j];
+                b1 = row[j] < b1 ? row[j] : b1;
+            }
+        ec[i] = b1 - b2;
+        for (j = i; j && ec[ro[j - 1]] > ec[i]; j--)
+            ro[j] = ro[j - 1];
+        ro[j] = i;
     }
 
-    /* Row-minimum start: rows close in order, the open columns are listed
-     * in tmp (a closed one gives its place to the last). */
-    uint32_t rows = k1, cols = k2, root = 0, r = 0, *oc = tmp;
+    /* Row-minimum start: rows close in the order of ro, the open columns
+     * are listed in tmp (a closed one gives its place to the last). */
+    uint32_t rows = k1, cols = k2, root = 0, *oc = tmp, ri = 0, r = ro[0];
     for (j = 0; j < k2; j++)
         oc[j] = j;
     for (uint32_t step = 1; step < nn; step++) {
@@ -214,7 +228,8 @@ static uint64_t transport(const mdpm_rt_metric *m, const st_desc *s, uint32_t p,
         rem[r] -= f;
         rem[c] -= f;
         if ((rem[r] == 0 && rows > 1) || cols == 1) {
-            out = r++;
+            out = r;
+            r = ro[++ri < k1 ? ri : 0];
             keep = c;
             rows--;
         } else {
