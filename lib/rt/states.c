@@ -138,6 +138,34 @@ HOT static NOINLINE uint32_t price(const int32_t *cm, const int32_t *pot, uint32
     return cell;
 }
 
+/* Vogel's difference of open row i: the columns of its cheapest and second
+ * cheapest open cells in a1[i] and a2[i], their cost difference in d[i]
+ * (large when one column is open: that row goes first). */
+static NOINLINE void vogel_row(const int32_t *row, const uint32_t *oc, uint32_t cols, int32_t *d, uint32_t *a1,
+                               uint32_t *a2, uint32_t i)
+{
+    int32_t b1 = 0x3FFFFFFF, b2 = 0x3FFFFFFF;
+    uint32_t j1 = 0, j2 = 0;
+    for (uint32_t t = 0; t < cols; t++) {
+        uint32_t j = oc[t];
+        int32_t c = row[j];
+        if (c < b2) {
+            if (c < b1) {
+                b2 = b1;
+                j2 = j1;
+                b1 = c;
+                j1 = j;
+            } else {
+                b2 = c;
+                j2 = j;
+            }
+        }
+    }
+    d[i] = b2 - b1;
+    a1[i] = j1;
+    a2[i] = j2;
+}
+
 /*
  * The optimal transport between rows p and q as sum(flow x cost code): the
  * transportation simplex.  Nodes are the k1 rows (0..k1-1) and the k2
@@ -170,7 +198,6 @@ static uint64_t transport(const mdpm_rt_metric *m, const st_desc *s, uint32_t p,
     uint32_t *mk = rem, *tmp = ws + 7 * K2, *stk = ord;
     int32_t *ec = (int32_t *)(ws + 5 * K2), *pot = (int32_t *)(ws + 6 * K2);
     int32_t *cm = (int32_t *)(ws + 8 * K2); /* k1 x k2 cost codes */
-    uint32_t *ro = (uint32_t *)pot; /* the start's order of rows */
     uint32_t wo = s->w_o, wi = s->w_i, wm = s->w_m, n = m->n_states, i, j, x;
     uint32_t a0 = ldw(s->rows + p * wo, wo), k1 = ldw(s->rows + (p + 1) * wo, wo) - a0;
     uint32_t b0 = ldw(s->rows + q * wo, wo), k2 = ldw(s->rows + (q + 1) * wo, wo) - b0, nn = k1 + k2;
@@ -195,45 +222,47 @@ static uint64_t transport(const mdpm_rt_metric *m, const st_desc *s, uint32_t p,
             row[j++] = 0;
         for (; j < k2; j++)
             row[j] = u8 ? b[uo + stk[j]] : code_at(m, s, uo + stk[j]);
-        /* The start takes the rows by Vogel's difference (second cheapest
-         * minus cheapest cost), largest first, in pot; the keys (minus the
-         * difference) in ec, until the start writes it. */
-        int32_t b1 = row[0], b2 = 0x3FFFFFFF;
-        for (j = 1; j < k2; j++)
-            if (row[j] < b2) {
-                b2 = row[j] < b1 ? b1 : row[j];
-                b1 = row[j] < b1 ? row[j] : b1;
-            }
-        ec[i] = b1 - b2;
-        for (j = i; j && ec[ro[j - 1]] > ec[i]; j--)
-            ro[j] = ro[j - 1];
-        ro[j] = i;
     }
 
-    /* Row-minimum start: rows close in the order of ro, the open columns
-     * are listed in tmp (a closed one gives its place to the last). */
-    uint32_t rows = k1, cols = k2, root = 0, *oc = tmp, ri = 0, r = ro[0];
+    /* Start: Vogel's rule on the rows.  The open rows are listed in pot,
+     * the open columns in tmp (a closed line gives its place to the last);
+     * an open row keeps the columns of its cheapest and second cheapest
+     * open cells (in par and fl) and their difference (ec): free until it
+     * closes.  The open row of the largest difference (the first listed on
+     * a tie) takes as much as it can in its cheapest cell, and exactly one
+     * line of that cell closes (the row when it is exhausted and another
+     * row is open, else the column), a child of the other; rows that had a
+     * closed column among their two look again. */
+    uint32_t rows = k1, cols = k2, root = 0, *oc = tmp, *orow = (uint32_t *)pot, r, t;
     for (j = 0; j < k2; j++)
         oc[j] = j;
+    for (i = 0; i < k1; i++) {
+        orow[i] = i;
+        vogel_row(cm + i * k2, oc, k2, ec, par, fl, i);
+    }
     for (uint32_t step = 1; step < nn; step++) {
-        const int32_t *row = cm + r * k2;
-        uint32_t t, ct = 0;
-        int32_t best = row[oc[0]];
-        for (t = 1; t < cols; t++)
-            if (row[oc[t]] < best) {
-                best = row[oc[t]];
-                ct = t;
+        uint32_t rt = 0, ct = 0;
+        r = orow[0];
+        for (t = 1; t < rows; t++)
+            if (ec[orow[t]] > ec[r]) {
+                r = orow[t];
+                rt = t;
             }
+        while (oc[ct] != par[r])
+            ct++;
+        int32_t best = cm[r * k2 + oc[ct]];
         uint32_t c = k1 + oc[ct], f = rem[r] < rem[c] ? rem[r] : rem[c], out = c, keep = r;
         rem[r] -= f;
         rem[c] -= f;
         if ((rem[r] == 0 && rows > 1) || cols == 1) {
             out = r;
-            r = ro[++ri < k1 ? ri : 0];
             keep = c;
-            rows--;
+            orow[rt] = orow[--rows];
         } else {
             oc[ct] = oc[--cols];
+            for (t = 0; t < rows; t++)
+                if (par[orow[t]] == c - k1 || fl[orow[t]] == c - k1)
+                    vogel_row(cm + orow[t] * k2, oc, cols, ec, par, fl, orow[t]);
         }
         par[out] = keep;
         fl[out] = f;
