@@ -138,11 +138,11 @@ HOT static NOINLINE uint32_t price(const int32_t *cm, const int32_t *pot, uint32
     return cell;
 }
 
-/* Vogel's difference of open row i: the columns of its cheapest and second
- * cheapest open cells in a1[i] and a2[i], their cost difference in d[i]
+/* Vogel's difference of an open row: the columns of its cheapest and
+ * second cheapest open cells in *a1 and *a2, their cost difference in *d
  * (large when one column is open: that row goes first). */
-static NOINLINE void vogel_row(const int32_t *row, const uint32_t *oc, uint32_t cols, int32_t *d, uint32_t *a1,
-                               uint32_t *a2, uint32_t i)
+static NOINLINE void vogel_row(const int32_t *row, const uint32_t *oc, uint32_t cols, uint32_t *d, uint32_t *a1,
+                               uint32_t *a2)
 {
     int32_t b1 = 0x3FFFFFFF, b2 = 0x3FFFFFFF;
     uint32_t j1 = 0, j2 = 0;
@@ -161,9 +161,9 @@ static NOINLINE void vogel_row(const int32_t *row, const uint32_t *oc, uint32_t 
             }
         }
     }
-    d[i] = b2 - b1;
-    a1[i] = j1;
-    a2[i] = j2;
+    *d = (uint32_t)(b2 - b1);
+    *a1 = j1;
+    *a2 = j2;
 }
 
 /*
@@ -224,30 +224,30 @@ static uint64_t transport(const mdpm_rt_metric *m, const st_desc *s, uint32_t p,
             row[j] = u8 ? b[uo + stk[j]] : code_at(m, s, uo + stk[j]);
     }
 
-    /* Start: Vogel's rule on the rows.  The open rows are listed in pot,
-     * the open columns in tmp (a closed line gives its place to the last);
-     * an open row keeps the columns of its cheapest and second cheapest
-     * open cells (in par and fl) and their difference (ec): free until it
-     * closes.  The open row of the largest difference (the first listed on
-     * a tie) takes as much as it can in its cheapest cell, and exactly one
-     * line of that cell closes (the row when it is exhausted and another
-     * row is open, else the column), a child of the other; rows that had a
-     * closed column among their two look again. */
+    /* Start: Vogel's rule on the rows.  The open rows are listed in pot
+     * with their differences in dep, the open columns in tmp (a closed
+     * line gives its place to the last); an open row keeps the columns of
+     * its cheapest and second cheapest open cells in par and fl, free until
+     * it closes.  The open row of the largest difference (the first listed
+     * on a tie) takes as much as it can in its cheapest cell, and exactly
+     * one line of that cell closes (the row when it is exhausted and
+     * another row is open, else the column), a child of the other; rows
+     * that had a closed column among their two look again. */
     uint32_t rows = k1, cols = k2, root = 0, *oc = tmp, *orow = (uint32_t *)pot, r, t;
     for (j = 0; j < k2; j++)
         oc[j] = j;
     for (i = 0; i < k1; i++) {
         orow[i] = i;
-        vogel_row(cm + i * k2, oc, k2, ec, par, fl, i);
+        vogel_row(cm + i * k2, oc, k2, dep + i, par + i, fl + i);
     }
     for (uint32_t step = 1; step < nn; step++) {
-        uint32_t rt = 0, ct = 0;
-        r = orow[0];
+        uint32_t rt = 0, ct = 0, d = dep[0];
         for (t = 1; t < rows; t++)
-            if (ec[orow[t]] > ec[r]) {
-                r = orow[t];
+            if (dep[t] > d) {
+                d = dep[t];
                 rt = t;
             }
+        r = orow[rt];
         while (oc[ct] != par[r])
             ct++;
         int32_t best = cm[r * k2 + oc[ct]];
@@ -258,11 +258,14 @@ static uint64_t transport(const mdpm_rt_metric *m, const st_desc *s, uint32_t p,
             out = r;
             keep = c;
             orow[rt] = orow[--rows];
+            dep[rt] = dep[rows];
         } else {
             oc[ct] = oc[--cols];
-            for (t = 0; t < rows; t++)
-                if (par[orow[t]] == c - k1 || fl[orow[t]] == c - k1)
-                    vogel_row(cm + orow[t] * k2, oc, cols, ec, par, fl, orow[t]);
+            for (t = 0; t < rows; t++) {
+                i = orow[t];
+                if (par[i] == c - k1 || fl[i] == c - k1)
+                    vogel_row(cm + i * k2, oc, cols, dep + t, par + i, fl + i);
+            }
         }
         par[out] = keep;
         fl[out] = f;
