@@ -226,30 +226,29 @@ static uint64_t transport(const mdpm_rt_metric *m, const st_desc *s, uint32_t p,
 
     /* Start: Vogel's rule on the rows.  The open rows are listed in pot
      * with their differences in dep, the open columns in tmp (a closed
-     * line gives its place to the last); an open row keeps the columns of
-     * its cheapest and second cheapest open cells in par and fl, free until
-     * it closes.  The open row of the largest difference (the first listed
+     * line gives its place to the last), with their places in ec; an open
+     * row keeps the columns of its cheapest and second cheapest open cells
+     * in par and fl (par, fl and ec are free until the line closes).  The open row of the largest difference (the first listed
      * on a tie) takes as much as it can in its cheapest cell, and exactly
      * one line of that cell closes (the row when it is exhausted and
      * another row is open, else the column), a child of the other; rows
      * that had a closed column among their two look again. */
     uint32_t rows = k1, cols = k2, root = 0, *oc = tmp, *orow = (uint32_t *)pot, r, t;
     for (j = 0; j < k2; j++)
-        oc[j] = j;
+        oc[j] = j, ec[k1 + j] = (int32_t)j;
     for (i = 0; i < k1; i++) {
         orow[i] = i;
         vogel_row(cm + i * k2, oc, k2, dep + i, par + i, fl + i);
     }
     for (uint32_t step = 1; step < nn; step++) {
-        uint32_t rt = 0, ct = 0, d = dep[0];
+        uint32_t rt = 0, ct, d = dep[0];
         for (t = 1; t < rows; t++)
             if (dep[t] > d) {
                 d = dep[t];
                 rt = t;
             }
         r = orow[rt];
-        while (oc[ct] != par[r])
-            ct++;
+        ct = (uint32_t)ec[k1 + par[r]];
         int32_t best = cm[r * k2 + oc[ct]];
         uint32_t c = k1 + oc[ct], f = rem[r] < rem[c] ? rem[r] : rem[c], out = c, keep = r;
         rem[r] -= f;
@@ -261,6 +260,7 @@ static uint64_t transport(const mdpm_rt_metric *m, const st_desc *s, uint32_t p,
             dep[rt] = dep[rows];
         } else {
             oc[ct] = oc[--cols];
+            ec[k1 + oc[ct]] = (int32_t)ct;
             for (t = 0; t < rows; t++) {
                 i = orow[t];
                 if (par[i] == c - k1 || fl[i] == c - k1)
