@@ -166,6 +166,33 @@ static NOINLINE void vogel_row(const int32_t *row, const uint32_t *oc, uint32_t 
     *a2 = j2;
 }
 
+/* Row u's cost codes against the columns' states vs (increasing), whose
+ * code offsets are vo: those below u take code vo[j] + u, u itself 0,
+ * those above uo + v.  A function of its own, u8 codes read in line: the
+ * loops keep everything in registers. */
+static NOINLINE void cost_row(const mdpm_rt_metric *m, const st_desc *s, int32_t *row, const uint32_t *vs,
+                              const uint32_t *vo, uint32_t k2, uint32_t u, uint32_t uo)
+{
+    const uint8_t *b = m->state_values;
+    uint32_t j = 0;
+    if (m->precision == MDPM_PREC_U8) {
+        for (; j < k2 && vs[j] < u; j++)
+            row[j] = b[vo[j] + u];
+    } else {
+        for (; j < k2 && vs[j] < u; j++)
+            row[j] = code_at(m, s, vo[j] + u);
+    }
+    if (j < k2 && vs[j] == u)
+        row[j++] = 0;
+    if (m->precision == MDPM_PREC_U8) {
+        for (; j < k2; j++)
+            row[j] = b[uo + vs[j]];
+    } else {
+        for (; j < k2; j++)
+            row[j] = code_at(m, s, uo + vs[j]);
+    }
+}
+
 /*
  * The optimal transport between rows p and q as sum(flow x cost code): the
  * transportation simplex.  Nodes are the k1 rows (0..k1-1) and the k2
@@ -208,20 +235,10 @@ static uint64_t transport(const mdpm_rt_metric *m, const st_desc *s, uint32_t p,
         dep[j] = tri_off(n, v);
         rem[k1 + j] = ldw(s->mass + (b0 + j) * wm, wm);
     }
-    /* The columns' states increase: those below u take code dep[j] + u,
-     * u itself 0, those above uo + v; u8 codes are read in line. */
-    const uint8_t *b = m->state_values;
-    uint32_t u8 = m->precision == MDPM_PREC_U8;
     for (i = 0; i < k1; i++) {
-        uint32_t u = ldw(s->succ + (a0 + i) * wi, wi), uo = tri_off(n, u);
-        int32_t *row = cm + i * k2;
+        uint32_t u = ldw(s->succ + (a0 + i) * wi, wi);
         rem[i] = ldw(s->mass + (a0 + i) * wm, wm);
-        for (j = 0; j < k2 && stk[j] < u; j++)
-            row[j] = u8 ? b[dep[j] + u] : code_at(m, s, dep[j] + u);
-        if (j < k2 && stk[j] == u)
-            row[j++] = 0;
-        for (; j < k2; j++)
-            row[j] = u8 ? b[uo + stk[j]] : code_at(m, s, uo + stk[j]);
+        cost_row(m, s, cm + i * k2, stk, dep, k2, u, tri_off(n, u));
     }
 
     /* Start: Vogel's rule on the rows.  The open rows are listed in pot
