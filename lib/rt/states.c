@@ -119,23 +119,26 @@ static uint32_t tri_off(uint32_t n, uint32_t u)
  * Bland's rule the first negative one. */
 HOT static NOINLINE uint32_t price(const int32_t *cm, const int32_t *pot, uint32_t k1, uint32_t k2, uint32_t bland)
 {
-    const int32_t *v = pot + k1;
-    uint32_t cell = UNSET;
+    const int32_t *v = pot + k1, *ve = v + k2, *c = cm, *at = cm;
     int32_t best = 0;
-    for (uint32_t i = 0; i < k1; i++, cm += k2) {
+    for (uint32_t i = 0; i < k1; i++) {
         int32_t ui = pot[i], lim = best + ui;
-        for (uint32_t j = 0; j < k2; j++) {
-            int32_t t = cm[j] - v[j];
+        /* post-increment pointers, the end test on one of them: 7
+         * instructions a cell on Cortex-M (at is one past the cell) */
+        for (const int32_t *vj = v; vj != ve;) {
+            int32_t t = *c++ - *vj++;
             if (t < lim) {
                 lim = t;
                 best = t - ui;
-                cell = i * k2 + j;
+                at = c;
                 if (bland)
-                    return cell;
+                    break;
             }
         }
+        if (bland && at != cm)
+            break;
     }
-    return cell;
+    return at != cm ? (uint32_t)(at - cm) - 1u : UNSET;
 }
 
 /* Vogel's difference of an open row: the columns of its cheapest and
