@@ -144,7 +144,7 @@ HOT static NOINLINE uint32_t price(const int32_t *cm, const int32_t *pot, uint32
 /* Vogel's difference of an open row: the columns of its cheapest and
  * second cheapest open cells in *a1 and *a2, their cost difference in *d
  * (large when one column is open: that row goes first). */
-static NOINLINE void vogel_row(const int32_t *row, const uint32_t *oc, uint32_t cols, uint32_t *d, uint32_t *a1,
+HOT static NOINLINE void vogel_row(const int32_t *row, const uint32_t *oc, uint32_t cols, uint32_t *d, uint32_t *a1,
                                uint32_t *a2)
 {
     int32_t b1 = 0x3FFFFFFF, b2 = 0x3FFFFFFF;
