@@ -55,6 +55,8 @@ unsigned long long st_prob, st_piv, st_deg;
 static uint32_t ldw(const uint8_t *p, uint32_t w)
 {
     uint32_t v = 0;
+    if (w == 1)
+        return *p;
     while (w--)
         v = v << 8 | p[w];
     return v;
