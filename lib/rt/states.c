@@ -24,26 +24,16 @@
 #include "mdpm/mdpm_rt.h"
 #include "rt_internal.h"
 
-
-
-
-
-
 #define UNSET 0xFFFFFFFFu
-#ifdef STATS
-unsigned long long st_prob, st_piv, st_deg;
-#define STAT(x) x
-#else
-#define STAT(x)
-#endif
 /* Keep one copy of a helper that has two callers (flash, docs/targets.md). */
 #if defined(__GNUC__)
 #define NOINLINE __attribute__((noinline))
 #else
 #define NOINLINE
 #endif
-/* The pricing loop is most of the solver's time: GCC's -O2 code for it is
- * 10 % fewer instructions in all for 24 bytes (docs/targets.md). */
+/* The pricing loop and Vogel's row scan are most of the solver's time:
+ * GCC's -O2 code for them is fewer instructions for a few bytes
+ * (docs/targets.md). */
 #if defined(__GNUC__) && !defined(__clang__)
 #define HOT __attribute__((optimize("O2")))
 #else
@@ -51,7 +41,8 @@ unsigned long long st_prob, st_piv, st_deg;
 #endif
 #define FIXED_BYTES 128u /* the descriptor's share of MDPM_RT_STATES_WORKSPACE */
 
-/* Little-endian unsigned of w = 1..4 bytes: one loop serves every width. */
+/* Little-endian unsigned of w = 1..4 bytes: one loop serves every width
+ * (one byte, the common case for indices and masses, read at once). */
 static uint32_t ldw(const uint8_t *p, uint32_t w)
 {
     uint32_t v = 0;
@@ -205,13 +196,16 @@ static NOINLINE void cost_row(const mdpm_rt_metric *m, const st_desc *s, int32_t
  * parent and the flow and cost of its edge to the parent (the root has
  * none).
  *
- * Start, the row-minimum rule: the cheapest open cell of the first open row
- * takes as much as it can and exactly one of its lines closes (the row
- * when it is exhausted and another row is open, else the column); the line
+ * Start, Vogel's rule on the rows: the open row whose two cheapest open
+ * cells differ most (the first listed on a tie) takes as much as it can in
+ * its cheapest one, and exactly one line of that cell closes (the row when
+ * it is exhausted and another row is open, else the column); the line
  * that closes becomes a child of the other, the last line open the root.
- * (On the 200 x 8 model of docs/targets.md: 9.2 pivots a problem, against
- * 20.8 from the north-west corner; the least-cost and Vogel starts save
- * pivots but cost more than they save.)
+ * On the 200 x 8 model of docs/targets.md: 5.6 pivots a problem, against
+ * 9.2 from the row-minimum rule in row order (7.7 with the rows taken once
+ * by their first difference) and 20.8 from the north-west corner; Vogel's
+ * full rule (columns' differences too) takes 4.7 but costs more than the
+ * pivots it saves.
  * Pivots: the entering cell is the one with the most negative reduced cost
  * (Dantzig); after k1 + k2 degenerate pivots in a row, Bland's rule until
  * flow moves again (the first such cell in row-major order enters; among
@@ -219,9 +213,11 @@ static NOINLINE void cost_row(const mdpm_rt_metric *m, const st_desc *s, int32_t
  * cannot cycle.  The cycle is the tree path between the entering cell's
  * row and column, both ends walked up to their common ancestor by depth;
  * the path from the end below the leaving edge up to it is re-hung below
- * the other end, and potentials and depths are recomputed from the parents,
- * each node once.  One side a single point (point masses included): the
- * start is the only plan, and pricing finds nothing to improve.
+ * the other end.  The nodes are kept in a topological order (parents
+ * first), so that the leaving edge's subtree, the only nodes whose
+ * potentials and depths change, is found in one pass and set again alone.
+ * One side a single point (point masses included): the start is the only
+ * plan, and pricing finds nothing to improve.
  */
 static uint64_t transport(const mdpm_rt_metric *m, const st_desc *s, uint32_t p, uint32_t q)
 {
@@ -250,11 +246,12 @@ static uint64_t transport(const mdpm_rt_metric *m, const st_desc *s, uint32_t p,
      * with their differences in dep, the open columns in tmp (a closed
      * line gives its place to the last), with their places in ec; an open
      * row keeps the columns of its cheapest and second cheapest open cells
-     * in par and fl (par, fl and ec are free until the line closes).  The open row of the largest difference (the first listed
-     * on a tie) takes as much as it can in its cheapest cell, and exactly
-     * one line of that cell closes (the row when it is exhausted and
-     * another row is open, else the column), a child of the other; rows
-     * that had a closed column among their two look again. */
+     * in par and fl (par, fl and ec are free until the line closes).  The
+     * open row of the largest difference (the first listed on a tie) takes
+     * as much as it can in its cheapest cell, and exactly one line of that
+     * cell closes (the row when it is exhausted and another row is open,
+     * else the column), a child of the other; rows that had a closed
+     * column among their two look again. */
     uint32_t rows = k1, cols = k2, root = 0, *oc = tmp, *orow = (uint32_t *)pot, r, t;
     for (j = 0; j < k2; j++)
         oc[j] = j, ec[k1 + j] = (int32_t)j;
@@ -354,7 +351,6 @@ static uint64_t transport(const mdpm_rt_metric *m, const st_desc *s, uint32_t p,
             }
         }
         degenerate = theta ? 0 : degenerate + 1;
-        STAT(st_piv++; st_deg += !theta;)
         /* w's subtree T (stamp st in mk) leaves ord in order, the rest
          * closes up: a node after w is in T when its parent is. */
         st += 2;
@@ -403,7 +399,6 @@ static uint64_t transport(const mdpm_rt_metric *m, const st_desc *s, uint32_t p,
             }
         }
     }
-    STAT(st_prob++;)
     uint64_t total = 0;
     for (x = 0; x < nn; x++)
         if (x != root)
