@@ -24,7 +24,7 @@
 # (goals.c, linked by mdpm_rt_goals_*).
 # Budgets: every target 0 bytes of .data and .bss (no global mutable state);
 # cortex-m4f at most 4096 bytes of flash for the pairs-only objects
-# (.text + .rodata), at most 3264 more for states.c, 2048 more for goals.c,
+# (.text + .rodata), at most 3904 more for states.c, 2048 more for goals.c,
 # and 256 bytes of stack
 # for the worst pairs-only public call chain.  The solver is reached through
 # a function pointer that no call graph shows: its chain (mdpm_rt_classify >
@@ -51,8 +51,9 @@ esac
 
 FLASH_BUDGET=4096 # cortex-m4f, bytes of .text + .rodata, pairs-only objects (the reader, the
                   # default learner's kernels and table: 3072 before the learner section)
-STATES_BUDGET=3264 # cortex-m4f, bytes of .text + .rodata of states.c (3072 before issue 27's
-                   # faster solver: docs/targets.md, "Time to classify")
+STATES_BUDGET=3904 # cortex-m4f, bytes of .text + .rodata of states.c (3072, then 3264 for
+                   # issue 27's first faster solver, 3904 for its second: docs/targets.md,
+                   # "Time to classify")
 GOALS_BUDGET=2048  # cortex-m4f, bytes of .text + .rodata of goals.c (the goal member, format 1.3)
 STACK_BUDGET=256  # cortex-m4f, bytes, worst public call chain
 errors=0
