@@ -10,6 +10,7 @@ unit_tests = {
   'model' : files('test_model.c'),
   'ground' : files('test_ground.c'),
   'format' : files('test_format.c'),
+  'states_bland' : files('test_states_bland.c'),
   'kantorovich' : files('test_kantorovich.c'),
   'transport' : files('test_transport.c'),
   'metric' : files('test_metric.c'),

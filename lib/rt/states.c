@@ -39,6 +39,11 @@
 #else
 #define HOT
 #endif
+/* Bland's rule after more than this many degenerate pivots in a row
+ * (tests/test_states_bland.c builds the solver with 0: Bland throughout). */
+#ifndef BLAND_AFTER
+#define BLAND_AFTER(nn) (nn)
+#endif
 #define FIXED_BYTES 128u /* the descriptor's share of MDPM_RT_STATES_WORKSPACE */
 
 /* Little-endian unsigned of w = 1..4 bytes: one loop serves every width
@@ -315,7 +320,7 @@ static uint64_t transport(const mdpm_rt_metric *m, const st_desc *s, uint32_t p,
          * rule the first negative one (cost - v_j < best + u_i, in
          * row-major order). */
         uint32_t c;
-        r = price(cm, pot, k1, k2, degenerate > nn);
+        r = price(cm, pot, k1, k2, degenerate > BLAND_AFTER(nn));
         if (r == UNSET)
             break;
         c = k1 + r % k2;
