@@ -31,19 +31,28 @@
 #else
 #define NOINLINE
 #endif
-/* The pricing loop is most of the solver's time: GCC's -O2 code for it is
- * 10 % fewer instructions in all for 24 bytes (docs/targets.md). */
+/* The pricing loop and Vogel's row scan are most of the solver's time:
+ * GCC's -O2 code for them is fewer instructions for a few bytes
+ * (docs/targets.md). */
 #if defined(__GNUC__) && !defined(__clang__)
 #define HOT __attribute__((optimize("O2")))
 #else
 #define HOT
 #endif
+/* Bland's rule after more than this many degenerate pivots in a row
+ * (tests/test_states_bland.c builds the solver with 0: Bland throughout). */
+#ifndef BLAND_AFTER
+#define BLAND_AFTER(nn) (nn)
+#endif
 #define FIXED_BYTES 128u /* the descriptor's share of MDPM_RT_STATES_WORKSPACE */
 
-/* Little-endian unsigned of w = 1..4 bytes: one loop serves every width. */
+/* Little-endian unsigned of w = 1..4 bytes: one loop serves every width
+ * (one byte, the common case for indices and masses, read at once). */
 static uint32_t ldw(const uint8_t *p, uint32_t w)
 {
     uint32_t v = 0;
+    if (w == 1)
+        return *p;
     while (w--)
         v = v << 8 | p[w];
     return v;
@@ -94,7 +103,13 @@ static int32_t code_at(const mdpm_rt_metric *m, const st_desc *s, uint32_t k)
 }
 
 /* d*(u, v) for u < v is code number tri_off(u) + v (mod 2^32). */
-static uint32_t tri_off(uint32_t n, uint32_t u) { return mdpm_tri_index(n, u, u + 1u) - u - 1u; }
+static uint32_t tri_off(uint32_t n, uint32_t u)
+{
+    /* u (2n - u - 1) / 2 <= n (n - 1) / 2 < 2^32, halving the even factor
+     * first: 32-bit arithmetic throughout */
+    uint32_t h = 2u * n - u - 1u;
+    return (u & 1u ? u * (h >> 1) : (u >> 1) * h) - u - 1u;
+}
 
 /* The entering cell of a pivot, as i * k2 + j, or UNSET when the basis is
  * optimal: the most negative reduced cost cm - u_i - v_j (tested as
@@ -102,44 +117,80 @@ static uint32_t tri_off(uint32_t n, uint32_t u) { return mdpm_tri_index(n, u, u 
  * Bland's rule the first negative one. */
 HOT static NOINLINE uint32_t price(const int32_t *cm, const int32_t *pot, uint32_t k1, uint32_t k2, uint32_t bland)
 {
-    const int32_t *v = pot + k1;
-    uint32_t cell = UNSET;
+    const int32_t *v = pot + k1, *ve = v + k2, *c = cm, *at = cm;
     int32_t best = 0;
-    for (uint32_t i = 0; i < k1; i++, cm += k2) {
+    for (uint32_t i = 0; i < k1; i++) {
         int32_t ui = pot[i], lim = best + ui;
-        for (uint32_t j = 0; j < k2; j++) {
-            int32_t t = cm[j] - v[j];
+        /* post-increment pointers, the end test on one of them: 7
+         * instructions a cell on Cortex-M (at is one past the cell) */
+        for (const int32_t *vj = v; vj != ve;) {
+            int32_t t = *c++ - *vj++;
             if (t < lim) {
                 lim = t;
                 best = t - ui;
-                cell = i * k2 + j;
+                at = c;
                 if (bland)
-                    return cell;
+                    break;
+            }
+        }
+        if (bland && at != cm)
+            break;
+    }
+    return at != cm ? (uint32_t)(at - cm) - 1u : UNSET;
+}
+
+/* Vogel's difference of an open row: the columns of its cheapest and
+ * second cheapest open cells in *a1 and *a2, their cost difference in *d
+ * (large when one column is open: that row goes first). */
+HOT static NOINLINE void vogel_row(const int32_t *row, const uint32_t *oc, uint32_t cols, uint32_t *d, uint32_t *a1,
+                               uint32_t *a2)
+{
+    int32_t b1 = 0x3FFFFFFF, b2 = 0x3FFFFFFF;
+    uint32_t j1 = 0, j2 = 0;
+    for (uint32_t t = 0; t < cols; t++) {
+        uint32_t j = oc[t];
+        int32_t c = row[j];
+        if (c < b2) {
+            if (c < b1) {
+                b2 = b1;
+                j2 = j1;
+                b1 = c;
+                j1 = j;
+            } else {
+                b2 = c;
+                j2 = j;
             }
         }
     }
-    return cell;
+    *d = (uint32_t)(b2 - b1);
+    *a1 = j1;
+    *a2 = j2;
 }
 
-/* Potentials u_i + v_j = cost on every tree edge, 0 at the root, and every
- * node's depth: walk up to a node already done, then fill the path down;
- * each node once. */
-static NOINLINE void potentials(const uint32_t *par, const int32_t *ec, int32_t *pot, uint32_t *dep,
-                                uint32_t *stk, uint32_t nn, uint32_t root)
+/* Row u's cost codes against the columns' states vs (increasing), whose
+ * code offsets are vo: those below u take code vo[j] + u, u itself 0,
+ * those above uo + v.  A function of its own, u8 codes read in line: the
+ * loops keep everything in registers. */
+static NOINLINE void cost_row(const mdpm_rt_metric *m, const st_desc *s, int32_t *row, const uint32_t *vs,
+                              const uint32_t *vo, uint32_t k2, uint32_t u, uint32_t uo)
 {
-    uint32_t x, y, h;
-    for (x = 0; x < nn; x++)
-        dep[x] = UNSET;
-    dep[root] = 0;
-    pot[root] = 0;
-    for (x = 0; x < nn; x++) {
-        for (y = x, h = 0; dep[y] == UNSET; y = par[y])
-            stk[h++] = y;
-        while (h) {
-            y = stk[--h];
-            pot[y] = ec[y] - pot[par[y]];
-            dep[y] = dep[par[y]] + 1;
-        }
+    const uint8_t *b = m->state_values;
+    uint32_t j = 0;
+    if (m->precision == MDPM_PREC_U8) {
+        for (; j < k2 && vs[j] < u; j++)
+            row[j] = b[vo[j] + u];
+    } else {
+        for (; j < k2 && vs[j] < u; j++)
+            row[j] = code_at(m, s, vo[j] + u);
+    }
+    if (j < k2 && vs[j] == u)
+        row[j++] = 0;
+    if (m->precision == MDPM_PREC_U8) {
+        for (; j < k2; j++)
+            row[j] = b[uo + vs[j]];
+    } else {
+        for (; j < k2; j++)
+            row[j] = code_at(m, s, uo + vs[j]);
     }
 }
 
@@ -150,13 +201,16 @@ static NOINLINE void potentials(const uint32_t *par, const int32_t *ec, int32_t 
  * parent and the flow and cost of its edge to the parent (the root has
  * none).
  *
- * Start, the row-minimum rule: the cheapest open cell of the first open row
- * takes as much as it can and exactly one of its lines closes (the row
- * when it is exhausted and another row is open, else the column); the line
+ * Start, Vogel's rule on the rows: the open row whose two cheapest open
+ * cells differ most (the first listed on a tie) takes as much as it can in
+ * its cheapest one, and exactly one line of that cell closes (the row when
+ * it is exhausted and another row is open, else the column); the line
  * that closes becomes a child of the other, the last line open the root.
- * (On the 200 x 8 model of docs/targets.md: 9.2 pivots a problem, against
- * 20.8 from the north-west corner; the least-cost and Vogel starts save
- * pivots but cost more than they save.)
+ * On the 200 x 8 model of docs/targets.md: 5.6 pivots a problem, against
+ * 9.2 from the row-minimum rule in row order (7.7 with the rows taken once
+ * by their first difference) and 20.8 from the north-west corner; Vogel's
+ * full rule (columns' differences too) takes 4.7 but costs more than the
+ * pivots it saves.
  * Pivots: the entering cell is the one with the most negative reduced cost
  * (Dantzig); after k1 + k2 degenerate pivots in a row, Bland's rule until
  * flow moves again (the first such cell in row-major order enters; among
@@ -164,16 +218,19 @@ static NOINLINE void potentials(const uint32_t *par, const int32_t *ec, int32_t 
  * cannot cycle.  The cycle is the tree path between the entering cell's
  * row and column, both ends walked up to their common ancestor by depth;
  * the path from the end below the leaving edge up to it is re-hung below
- * the other end, and potentials and depths are recomputed from the parents,
- * each node once.  One side a single point (point masses included): the
- * start is the only plan, and pricing finds nothing to improve.
+ * the other end.  The nodes are kept in a topological order (parents
+ * first), so that the leaving edge's subtree, the only nodes whose
+ * potentials and depths change, is found in one pass and set again alone.
+ * One side a single point (point masses included): the start is the only
+ * plan, and pricing finds nothing to improve.
  */
 static uint64_t transport(const mdpm_rt_metric *m, const st_desc *s, uint32_t p, uint32_t q)
 {
     uint32_t K2 = 2u * s->k_max, *ws = (uint32_t *)((uint8_t *)m->states + FIXED_BYTES);
-    uint32_t *par = ws, *fl = ws + K2, *dep = ws + 2 * K2, *stk = ws + 3 * K2, *rem = ws + 4 * K2;
+    uint32_t *par = ws, *fl = ws + K2, *dep = ws + 2 * K2, *ord = ws + 3 * K2, *rem = ws + 4 * K2;
+    uint32_t *mk = rem, *tmp = ws + 7 * K2, *stk = ord;
     int32_t *ec = (int32_t *)(ws + 5 * K2), *pot = (int32_t *)(ws + 6 * K2);
-    int32_t *cm = (int32_t *)(ws + 7 * K2); /* k1 x k2 cost codes */
+    int32_t *cm = (int32_t *)(ws + 8 * K2); /* k1 x k2 cost codes */
     uint32_t wo = s->w_o, wi = s->w_i, wm = s->w_m, n = m->n_states, i, j, x;
     uint32_t a0 = ldw(s->rows + p * wo, wo), k1 = ldw(s->rows + (p + 1) * wo, wo) - a0;
     uint32_t b0 = ldw(s->rows + q * wo, wo), k2 = ldw(s->rows + (q + 1) * wo, wo) - b0, nn = k1 + k2;
@@ -185,59 +242,85 @@ static uint64_t transport(const mdpm_rt_metric *m, const st_desc *s, uint32_t p,
         rem[k1 + j] = ldw(s->mass + (b0 + j) * wm, wm);
     }
     for (i = 0; i < k1; i++) {
-        uint32_t u = ldw(s->succ + (a0 + i) * wi, wi), uo = tri_off(n, u);
+        uint32_t u = ldw(s->succ + (a0 + i) * wi, wi);
         rem[i] = ldw(s->mass + (a0 + i) * wm, wm);
-        for (j = 0; j < k2; j++) {
-            uint32_t v = stk[j];
-            cm[i * k2 + j] = u == v ? 0 : code_at(m, s, u < v ? uo + v : dep[j] + u);
-        }
+        cost_row(m, s, cm + i * k2, stk, dep, k2, u, tri_off(n, u));
     }
 
-    /* Row-minimum start; dep[x] != 0 while line x is open, rows close in
-     * order. */
-    uint32_t rows = k1, cols = k2, root = 0, r = 0;
-    for (x = 0; x < nn; x++)
-        dep[x] = 1;
+    /* Start: Vogel's rule on the rows.  The open rows are listed in pot
+     * with their differences in dep, the open columns in tmp (a closed
+     * line gives its place to the last), with their places in ec; an open
+     * row keeps the columns of its cheapest and second cheapest open cells
+     * in par and fl (par, fl and ec are free until the line closes).  The
+     * open row of the largest difference (the first listed on a tie) takes
+     * as much as it can in its cheapest cell, and exactly one line of that
+     * cell closes (the row when it is exhausted and another row is open,
+     * else the column), a child of the other; rows that had a closed
+     * column among their two look again. */
+    uint32_t rows = k1, cols = k2, root = 0, *oc = tmp, *orow = (uint32_t *)pot, r, t;
+    for (j = 0; j < k2; j++)
+        oc[j] = j, ec[k1 + j] = (int32_t)j;
+    for (i = 0; i < k1; i++) {
+        orow[i] = i;
+        vogel_row(cm + i * k2, oc, k2, dep + i, par + i, fl + i);
+    }
     for (uint32_t step = 1; step < nn; step++) {
-        uint32_t c = 0;
-        int32_t best = 0x7FFFFFFF;
-        while (!dep[r])
-            r++;
-        for (j = 0; j < k2; j++)
-            if (dep[k1 + j] && cm[r * k2 + j] < best) {
-                best = cm[r * k2 + j];
-                c = k1 + j;
+        uint32_t rt = 0, ct, d = dep[0];
+        for (t = 1; t < rows; t++)
+            if (dep[t] > d) {
+                d = dep[t];
+                rt = t;
             }
-        uint32_t f = rem[r] < rem[c] ? rem[r] : rem[c], out = c, keep = r;
+        r = orow[rt];
+        ct = (uint32_t)ec[k1 + par[r]];
+        int32_t best = cm[r * k2 + oc[ct]];
+        uint32_t c = k1 + oc[ct], f = rem[r] < rem[c] ? rem[r] : rem[c], out = c, keep = r;
         rem[r] -= f;
         rem[c] -= f;
         if ((rem[r] == 0 && rows > 1) || cols == 1) {
             out = r;
             keep = c;
-            rows--;
+            orow[rt] = orow[--rows];
+            dep[rt] = dep[rows];
         } else {
-            cols--;
+            oc[ct] = oc[--cols];
+            ec[k1 + oc[ct]] = (int32_t)ct;
+            for (t = 0; t < rows; t++) {
+                i = orow[t];
+                if (par[i] == c - k1 || fl[i] == c - k1)
+                    vogel_row(cm + i * k2, oc, cols, dep + t, par + i, fl + i);
+            }
         }
-        dep[out] = 0;
         par[out] = keep;
         fl[out] = f;
         ec[out] = best;
+        ord[nn - step] = out;
         root = keep;
     }
     par[root] = UNSET;
+    /* A line closes below one still open: the reverse closing order is a
+     * topological one (parents first), in which one pass sets potentials
+     * and depths. */
+    ord[0] = root;
+    pot[root] = 0;
+    dep[root] = 0;
+    mk[root] = 0;
+    for (x = 1; x < nn; x++) {
+        uint32_t y = ord[x], py = par[y];
+        pot[y] = ec[y] - pot[py];
+        dep[y] = dep[py] + 1;
+        mk[y] = 0;
+    }
 
     /* Terminates: a pivot that moves flow lowers the (integer) cost, so
      * there are finitely many; a run of degenerate ones turns into Bland's
      * rule, under which no basis repeats, so every run ends. */
-    for (uint32_t degenerate = 0;;) {
-        /* Potentials u_i + v_j = cost on every tree edge, 0 at the root:
-         * walk up to a node already done, then fill the path down. */
-        potentials(par, ec, pot, dep, stk, nn, root);
+    for (uint32_t degenerate = 0, st = 0;;) {
         /* Entering cell: the most negative reduced cost, or under Bland's
          * rule the first negative one (cost - v_j < best + u_i, in
          * row-major order). */
         uint32_t c;
-        r = price(cm, pot, k1, k2, degenerate > nn);
+        r = price(cm, pot, k1, k2, degenerate > BLAND_AFTER(nn));
         if (r == UNSET)
             break;
         c = k1 + r % k2;
@@ -273,9 +356,26 @@ static uint64_t transport(const mdpm_rt_metric *m, const st_desc *s, uint32_t p,
             }
         }
         degenerate = theta ? 0 : degenerate + 1;
+        /* w's subtree T (stamp st in mk) leaves ord in order, the rest
+         * closes up: a node after w is in T when its parent is. */
+        st += 2;
+        for (x = 0; ord[x] != w; x++)
+            ;
+        uint32_t o = x, nt = 0;
+        for (mk[w] = st, tmp[nt++] = w; ++x < nn;) {
+            uint32_t y = ord[x];
+            if (mk[par[y]] == st) {
+                mk[y] = st;
+                tmp[nt++] = y;
+            } else {
+                ord[o++] = y;
+            }
+        }
         /* Re-hang: from the entering end on w's side up to w, each node
          * becomes the child of the one before it (the first of the other
-         * end), taking that edge's flow and cost. */
+         * end), taking that edge's flow and cost; T then follows in ord,
+         * this path first (stamp st + 1), and gets its potentials and
+         * depths anew. */
         uint32_t y = side ? c : r, z = side ? r : c, f = theta;
         int32_t cost = cm[r * k2 + (c - k1)];
         for (;;) {
@@ -284,12 +384,24 @@ static uint64_t transport(const mdpm_rt_metric *m, const st_desc *s, uint32_t p,
             par[y] = z;
             fl[y] = f;
             ec[y] = cost;
+            pot[y] = cost - pot[z];
+            dep[y] = dep[z] + 1;
+            mk[y] = st + 1;
+            ord[o++] = y;
             if (y == w)
                 break;
             z = y;
             y = py;
             f = fy;
             cost = cy;
+        }
+        for (x = 0; x < nt; x++) {
+            y = tmp[x];
+            if (mk[y] == st) {
+                pot[y] = ec[y] - pot[par[y]];
+                dep[y] = dep[par[y]] + 1;
+                ord[o++] = y;
+            }
         }
     }
     uint64_t total = 0;
