@@ -9,13 +9,30 @@ project('mdpm', 'c',
 cc = meson.get_compiler('c')
 inc = include_directories('include')
 
+# As a subproject (docs/building.md, "As a Meson subproject"), mdpm builds what
+# the parent asks for and no more: the runtime, the host library unless
+# runtime_only, and tests, tools, Python or MPI only when the parent enables
+# them ('auto' means no there).  A bare-metal host (host_machine system
+# 'none', as in cross/*.ini) has no libc for the host library: runtime only,
+# and float unless rt_real says otherwise.  These are derived here rather
+# than set in the cross files, whose [project options] would apply to a
+# consumer's project, which has no such options.
+mdpm_sub = meson.is_subproject()
+mdpm_bare = host_machine.system() == 'none'
+mdpm_runtime_only = get_option('runtime_only') or mdpm_bare
+mdpm_rt_real = get_option('rt_real')
+if mdpm_rt_real == 'auto'
+  mdpm_rt_real = mdpm_bare ? 'float' : 'double'
+endif
+mdpm_tools = get_option('tools') == 'true' or (get_option('tools') == 'auto' and not mdpm_sub)
+
 # ---------------------------------------------------------------- runtime
 # The runtime depends on nothing: no GLPK, no libc allocation, no stdio.
 rt_args = cc.get_supported_arguments('-ffreestanding')
 # The runtime's arithmetic type (mdpm_real): double on hosts, float for
 # microcontrollers without a double-precision FPU.  The define is part of the
 # API, so it travels with the dependency and the pkg-config file.
-rt_defs = get_option('rt_real') == 'double' ? ['-DMDPM_RT_DOUBLE=1'] : []
+rt_defs = mdpm_rt_real == 'double' ? ['-DMDPM_RT_DOUBLE=1'] : []
 add_project_arguments(rt_defs, language : 'c')
 subdir('include/mdpm')
 # Shared libraries (default_library=shared or both) export the API only,
@@ -34,8 +51,10 @@ if get_option('default_library') != 'static'
 endif
 subdir('lib/rt')
 
+# Consumers: dependency('mdpm_rt') / dependency('mdpm') with the subproject as
+# fallback, or a .wrap whose [provide] names them (docs/building.md).
 mdpm_rt_dep = declare_dependency(link_with : mdpm_rt_lib, include_directories : inc,
-  compile_args : rt_defs)
+  compile_args : rt_defs, version : meson.project_version())
 meson.override_dependency('mdpm_rt', mdpm_rt_dep)
 
 pkg = import('pkgconfig')
@@ -49,9 +68,14 @@ if get_option('install_c')
 endif
 
 # The on-target test image (cross builds only; docs/targets.md).
-subdir('cross')
+if not mdpm_sub
+  subdir('cross')
+endif
+# The CMake package (find_package(mdpm)); lib/rt/CMakeLists.txt is the other
+# CMake route, add_subdirectory of the runtime's sources.
+subdir('cmake')
 
-if get_option('runtime_only')
+if mdpm_runtime_only
   subdir_done()
 endif
 
@@ -72,13 +96,16 @@ thread_dep = dependency('threads', required : false)
 subdir('lib/host')
 
 mdpm_dep = declare_dependency(link_with : [mdpm_lib, mdpm_rt_lib], include_directories : inc,
-  compile_args : rt_defs)
+  compile_args : rt_defs, version : meson.project_version())
 meson.override_dependency('mdpm', mdpm_dep)
 
 # The experiment harness's library (the Python package links it too); the
 # programs only with -Dtools=true (the default; the wheel says false).
-subdir('experiments')
-if get_option('tools')
+py_feature = get_option('python').disable_auto_if(mdpm_sub)
+if mdpm_tools or not py_feature.disabled()
+  subdir('experiments')
+endif
+if mdpm_tools
   subdir('tools')
   subdir('tools/mpi')
   subdir('bench')
@@ -90,7 +117,6 @@ endif
 # The Python package (docs/python.md).  Prefer the Python Meson runs under
 # (Debian's /usr/bin/python3, where apt puts numpy), then python3 on PATH; a
 # Python without numpy or without headers is not one we can build for.
-py_feature = get_option('python')
 py_ok = false
 if not py_feature.disabled()
   pymod = import('python')
@@ -124,7 +150,7 @@ endif
 # and otherwise says so and leaves it out, so that a plain `meson setup
 # build` works on a machine without the test tools; 'enabled' (scripts/test,
 # CI) makes a missing tool an error.
-tests_opt = get_option('tests')
+tests_opt = get_option('tests').disable_auto_if(mdpm_sub)
 cmocka_dep = dependency('cmocka', required : false)
 if not cmocka_dep.found() and not tests_opt.disabled()
   cmocka_lib = cc.find_library('cmocka', required : false)
@@ -135,7 +161,7 @@ if not cmocka_dep.found() and not tests_opt.disabled()
 endif
 if tests_opt.disabled()
   message('tests: not built (-Dtests=disabled)')
-elif not get_option('tools')
+elif not mdpm_tools
   message('tests: not built (-Dtools=false: they run the mdpm command)')
 elif not cmocka_dep.found()
   if tests_opt.enabled()

@@ -4,7 +4,7 @@ xp_lib = static_library('mdpm_xp', files('libxp.c', 'xprun.c', 'xpout.c', 'xptab
   include_directories : inc,
   dependencies : [glpk_dep, m_dep, thread_dep],
   link_with : [mdpm_int_lib, mdpm_rt_int_lib])
-if get_option('tools')
+if mdpm_tools
   test('xp-unit', executable('test_xp', files('test_xp.c'),
       include_directories : inc,
       dependencies : [glpk_dep, m_dep, thread_dep],

@@ -117,9 +117,16 @@ pip_env.set('MDPM', mdpm_exe.full_path())
 test('pip', sh, args : [files('pip_test.sh'), meson.project_source_root(), meson.project_version(), '--build'],
   env : pip_env, suite : 'install', timeout : 300, is_parallel : false)
 
-# mdpm as a subproject and as an installed library (pkg-config).
+# mdpm as a subproject and as an installed library (pkg-config, and the
+# CMake package: consumer_test.sh), and the runtime in firmware builds: a
+# Meson subproject through a .wrap's [provide], CMake's add_subdirectory of
+# lib/rt and find_package of a runtime-only install, native and Cortex-M4F
+# (firmware_test.sh; exit 77 without arm-none-eabi-gcc or cmake).
 test('consumer', sh, args : [files('consumer/consumer_test.sh'), meson.project_source_root()],
-  timeout : 300, is_parallel : false)
+  suite : 'consumer', timeout : 300, is_parallel : false)
+test('firmware-consumer', sh, args : [files('consumer/firmware_test.sh'), meson.project_source_root(),
+    mdpm_exe],
+  suite : 'consumer', timeout : 300, is_parallel : false)
 
 # The runtime on emulated microcontrollers, compared with the host, and the
 # size budgets (docs/targets.md).  'auto' registers them when every tool is

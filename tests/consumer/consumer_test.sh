@@ -79,5 +79,45 @@ if sh "$src/tests/symbols_test.sh" "$T/root/usr/include" "$libdir"/libmdpm_rt.so
 else
     bad "installed shared libraries' symbols"; grep FAIL "$T/symbols.log"
 fi
+# the installed CMake package: find_package(mdpm) from a tiny CMake project,
+# the shared libraries (the default of a both install) and the static ones
+if command -v cmake >/dev/null; then
+    cfg=$(find "$T/root" -name mdpmConfig.cmake | head -n 1)
+    [ -n "$cfg" ] && [ -f "$(dirname "$cfg")/mdpmConfigVersion.cmake" ] && ok "CMake package installed" ||
+        bad "CMake package installed"
+    mkdir -p "$T/capp"
+    cp "$src/tests/consumer/firmware/app.c" "$src/tests/consumer/firmware/board_host.c" \
+        "$src/examples/firmware/board.h" "$T/capp/"
+    "$T/root/usr/bin/mdpm" compile "$src/examples/fig1.mdp" -o "$T/fig1.mdpm" -q 2>/dev/null &&
+        "$T/root/usr/bin/mdpm" export-c "$T/fig1.mdpm" --name fig1_metric -o "$T/capp/fig1_metric.h" 2>/dev/null ||
+        bad "the installed tool compiles and exports examples/fig1.mdp"
+    for how in shared static; do
+        st=OFF
+        [ $how = static ] && st=ON
+        d=$T/cmake-$how
+        if cmake -S "$src/tests/cmake" -B "$d" -DMDPM_FIND=ON -DMDPM_WANT_HOST=ON -DAPP_DIR="$T/capp" \
+                -DMDPM_USE_STATIC_LIBS=$st -DCMAKE_PREFIX_PATH="$T/root/usr" >"$d.log" 2>&1 &&
+            cmake --build "$d" -j 2 >>"$d.log" 2>&1 &&
+            LD_LIBRARY_PATH="$libdir" "$d/host_app" "$src/examples/fig1.mdp" "$T/fig1.mdpm" >"$d.out" 2>&1 &&
+            LD_LIBRARY_PATH="$libdir" "$d/app" >>"$d.out" 2>&1 &&
+            grep -q "^host: .*: ok$" "$d.out" && grep -q "^fig1: d12 0.050 d13 1.000 double ok$" "$d.out"; then
+            ok "find_package(mdpm), $how: mdpm::mdpm and mdpm::mdpm_rt build, run and give fig1's d*"
+            # the kind asked for is the kind linked
+            if [ $how = shared ]; then
+                readelf -d "$d/host_app" | grep -q "NEEDED.*\[libmdpm\.so\.0\]" &&
+                    ok "find_package(mdpm), shared: host_app needs libmdpm.so.0" ||
+                    bad "find_package(mdpm), shared: host_app does not need libmdpm.so.0"
+            else
+                readelf -d "$d/host_app" | grep -q "NEEDED.*libmdpm" &&
+                    bad "find_package(mdpm), MDPM_USE_STATIC_LIBS: host_app needs a libmdpm .so" ||
+                    ok "find_package(mdpm), MDPM_USE_STATIC_LIBS: host_app links the archives"
+            fi
+        else
+            bad "find_package(mdpm), $how"; tail -20 "$d.log"; cat "$d.out" 2>/dev/null
+        fi
+    done
+else
+    echo "(cmake not installed: the CMake package is not tested)"
+fi
 echo "$pass passed, $fail failed"
 [ "$fail" -eq 0 ]
