@@ -117,6 +117,12 @@ pip_env.set('MDPM', mdpm_exe.full_path())
 test('pip', sh, args : [files('pip_test.sh'), meson.project_source_root(), meson.project_version(), '--build'],
   env : pip_env, suite : 'install', timeout : 300, is_parallel : false)
 
+# docs/api.md is the C API as the headers document it: every public
+# declaration with its Doxygen comment, @param for each parameter and
+# @return for a value (scripts/api_doc.py --write regenerates the page).
+test('api-doc', py, args : [files('../scripts/api_doc.py'), '--check', meson.project_source_root()],
+  suite : 'docs', timeout : 30)
+
 # mdpm as a subproject and as an installed library (pkg-config, and the
 # CMake package: consumer_test.sh), and the runtime in firmware builds: a
 # Meson subproject through a .wrap's [provide], CMake's add_subdirectory of
