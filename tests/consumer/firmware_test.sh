@@ -8,8 +8,10 @@
 #      options the consumer's project lacks);
 #   2. a CMake project that add_subdirectory()s lib/rt (MDPM_RT_REAL);
 #   3. a CMake project that find_package()s a runtime-only cross install of
-#      mdpm (meson install --destdir), the installed CMake package.
-# Each builds tests/consumer/firmware/app.c, which checks the metric of
+#      mdpm (meson install --destdir), the installed CMake package;
+# and, configured only, a Meson project that asks for the host library (no
+# tools, tests or Python may come with it).  Each build compiles
+# tests/consumer/firmware/app.c, which checks the metric of
 # examples/fig1.mdp (compiled here by MDPM, the host tool) against the
 # paper's hand-worked distances.  Prints "N passed, M failed"; exit 77
 # (skipped) only when arm-none-eabi-gcc or cmake are missing.
@@ -67,6 +69,26 @@ if [ -f "$T/m-native/build.ninja" ] && ! grep -q glpk "$T/m-native/build.ninja" 
     ok "meson subproject builds the runtime only (no GLPK, tools or tests)"
 else
     bad "meson subproject builds more than the runtime"
+fi
+# with the host library (configured only: the parent asks for dependency('mdpm')):
+# the library and GLPK, still no tools, tests, Python, MPI or benchmarks
+mkdir -p "$T/host/subprojects"
+cp "$fw/mdpm.wrap" "$T/host/subprojects/"
+ln -s "$src" "$T/host/subprojects/mdpm"
+cp "$src/tests/cmake/host.c" "$T/host/"
+printf '%s\n' "project('host-consumer', 'c', default_options : ['c_std=c99'])" \
+    "executable('host_app', 'host.c', dependencies : [dependency('mdpm'), meson.get_compiler('c').find_library('m')])" \
+    >"$T/host/meson.build"
+if meson setup "$T/h" "$T/host" >"$T/h.log" 2>&1; then
+    if grep -q "^build subprojects/mdpm/lib/host/libmdpm.a:" "$T/h/build.ninja" &&
+        ! grep -Eq "^build subprojects/mdpm/(tools|tests|bench|python|experiments)/" "$T/h/build.ninja"; then
+        ok "meson subproject with the host library: libmdpm, and no tools, tests, Python or benchmarks"
+    else
+        bad "meson subproject with the host library builds more than the libraries"
+        grep -E "^build subprojects/mdpm/(tools|tests|bench|python|experiments)/" "$T/h/build.ninja" | head -5
+    fi
+else
+    bad "meson subproject with the host library: configure"; tail -20 "$T/h.log"
 fi
 if meson setup "$T/m-m4f" "$T/app" --cross-file "$src/cross/cortex-m4f.ini" >"$T/m-m4f.log" 2>&1 &&
     meson compile -C "$T/m-m4f" >>"$T/m-m4f.log" 2>&1 && [ -f "$T/m-m4f/app.elf" ]; then
