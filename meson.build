@@ -100,7 +100,8 @@ mdpm_dep = declare_dependency(link_with : [mdpm_lib, mdpm_rt_lib], include_direc
 meson.override_dependency('mdpm', mdpm_dep)
 
 # The experiment harness's library (the Python package links it too); the
-# programs only with -Dtools=true (the default; the wheel says false).
+# programs only with the tools (-Dtools=auto, the default, builds them
+# except in a subproject; the wheel says false).
 py_feature = get_option('python').disable_auto_if(mdpm_sub)
 if mdpm_tools or not py_feature.disabled()
   subdir('experiments')
