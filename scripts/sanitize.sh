@@ -38,9 +38,10 @@ if [ -z "${SANITIZE_SKIP_ASAN:-}" ]; then
     ASAN_OPTIONS=detect_leaks=1:abort_on_error=1:halt_on_error=1:strict_string_checks=1:detect_stack_use_after_return=1:check_initialization_order=1
     UBSAN_OPTIONS=halt_on_error=1:abort_on_error=1:print_stacktrace=1
     export ASAN_OPTIONS UBSAN_OPTIONS
-    # Every test but 'consumer' and 'pip' (they configure and build mdpm
-    # afresh, as a subproject, from pkg-config, with pip: packaging, not
-    # instrumented code),
+    # Every test but 'consumer', 'firmware-consumer' and 'pip' (they
+    # configure and build mdpm afresh, as a subproject, with CMake, from
+    # pkg-config, with pip: packaging, not instrumented code), 'api-doc' (a
+    # script reading the headers),
     # 'text' (11,000 runs of the tool: what it checks is the bytes printed,
     # and the fuzzers below put hostile bytes through every reader under
     # ASan), 'python' (the interpreter would need the ASan runtime preloaded)
@@ -53,7 +54,7 @@ if [ -z "${SANITIZE_SKIP_ASAN:-}" ]; then
     if [ $# -eq 0 ]; then
         # shellcheck disable=SC2046 # test names are single words
         set -- $(meson test -C build-asan --list 2>/dev/null | sed -n 's|^.* / ||p' |
-            grep -vxE 'consumer|pip|cross|size|text|python|mpi')
+            grep -vxE 'consumer|firmware-consumer|api-doc|pip|cross|size|text|python|mpi')
     fi
     MDPM_TEST_MODELS=random-30x5,clusters-72x5 \
         meson test -C build-asan --print-errorlogs --timeout-multiplier 3 "$@" || asan_failed=1
