@@ -2,8 +2,9 @@
 /*
  * xprun_int.h -- the plumbing shared by the experiments (not installed).
  *
+ *   xpmain.c     xp_experiment(): the dispatch to the families below
  *   xprun.c      the trial runner, a trial's ground truth and demonstration,
- *                the metric helpers, and xp_experiment()'s dispatch
+ *                the metric helpers
  *   xpout.c      result files: CSV, per-trial CSV, gnuplot scripts, plots
  *   xptable1.c   table1 and model (Table 1 of the paper, on random MDPs or
  *                on the user's model)
@@ -23,9 +24,7 @@
 
 #include "xp.h"
 
-/* The library's monotonic clock (lib/host/ctx.c), seconds. */
-double mdpm__now(void);
-unsigned mdpm__cpu_count(void); /* lib/host/internal.h */
+#include "base/internal.h" /* mdpm__now(), mdpm__cpu_count(): the library's own */
 
 /* Streams of one trial (xp_trial_seed's tag). */
 enum { TAG_MODEL = 1, TAG_REWARD, TAG_DEMO, TAG_BASE, TAG_GIRL, TAG_QUERY };

@@ -65,6 +65,8 @@ if is_variable('mdpm_man')
 endif
 # every hostile byte in every input of every command: nothing raw on a terminal
 test('text', find_program('python3'), args : [files('text_test.py')], env : test_env, timeout : 900)
+test('structure', find_program('/usr/bin/python3', 'python3'), args : [files('structure_test.py'), meson.project_source_root(), '--self-test'],
+  timeout : 60)
 
 # mdpm-mpi against mdpm compile on 1, 2 and 3 ranks, faults and resume
 # (tests/mpi_test.sh); skipped, and saying so, without MPI.

@@ -16,7 +16,7 @@
 
 #include "mdpm/mdpm.h"
 #include "mdpm/mdpm_format.h"
-#include "transport.h" /* lib/host: the compiler's own exact transportation simplex */
+#include "metric/transport.h" /* lib/host: the compiler's own exact transportation simplex */
 
 static uint64_t rng = 12345;
 static double urand(void)

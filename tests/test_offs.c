@@ -13,7 +13,7 @@
 
 #include <cmocka.h>
 
-#include "offs.h"
+#include "metric/offs.h"
 
 static uint64_t rng_next(uint64_t *s)
 {

@@ -18,7 +18,7 @@
 #include <string.h>
 
 #include "mdpm/mdpm.h"
-#include "solver.h" /* mdpm__ground_is_metric(), the pool, the reporter */
+#include "metric/solver.h" /* mdpm__ground_is_metric(), the pool, the reporter */
 
 static mdpm_ctx *ctx;
 

@@ -24,8 +24,8 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "kantorovich.h"
-#include "transport.h"
+#include "metric/lp.h"
+#include "metric/transport.h"
 
 #define MAXD 8 /* largest m, n here */
 
