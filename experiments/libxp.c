@@ -7,6 +7,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "base/internal.h" /* mdpm__kernel() */
 #include "xp.h"
 
 /* ------------------------------------------------------------------ model */
@@ -369,7 +370,7 @@ uint32_t xp_classify(const xp_dist *d, const xp_sample *s, uint32_t len, double 
         for (uint32_t j = 0; j < len; j++) {
             double c = (double)s[j].count - ((long)j == skip ? 1.0 : 0.0);
             if (c > 0)
-                v += exp(-row[s[j].pair] / sigma) * c;
+                v += mdpm__kernel(row[s[j].pair], sigma) * c;
         }
         v += alpha;
         if (nhat)

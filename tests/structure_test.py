@@ -61,8 +61,6 @@ ROOMS = [
 # matches anything fails the test, so the list only shrinks.
 KNOWN = [
     "experiments/libxp.c:",
-    "lib/host/learn/learn.c:",
-    "lib/host/learn/learner.c:",
     "lib/host/metric/pi/pi.c:",
     "lib/host/metric/vi/vi.c:",
     "tools/cmd_convert.c:",

@@ -37,7 +37,7 @@ mdpm_src = files(
   'metric/transport.c', 'metric/part.c', 'metric/ckpt_io.c',
   'metric/vi/vi_all.c', 'metric/pi/pi_all.c',
   'file/encode.c', 'file/states_store.c', 'file/atomic.c', 'file/writer.c', 'file/read.c',
-  'learn/learn.c', 'learn/learner.c')
+  'learn/demo.c', 'learn/sigma.c', 'learn/learn.c', 'learn/learner.c', 'learn/learner_file.c')
 # As lib/rt/meson.build: a static build is one static library, as always;
 # shared or both, an internal static library of position-independent
 # objects for the project's own programs (tools, tests, experiments and

@@ -3,6 +3,7 @@
 #ifndef MDPM_INTERNAL_H
 #define MDPM_INTERNAL_H
 
+#include <math.h>
 #include <stdarg.h>
 #include <stddef.h>
 #include <stdint.h>
@@ -72,6 +73,12 @@ void mdpm__diag(mdpm_ctx *ctx, const char *file, unsigned line, unsigned col, co
     __attribute__((format(printf, 5, 6)))
 #endif
     ;
+
+/* The learner's kernel on the host, exp(-d / sigma) in double: one
+ * expression for the query strategies, the learner's choice and the
+ * experiments' classifier (the runtime's, in mdpm_real, is
+ * mdpm_rt_kernel()). */
+static inline double mdpm__kernel(double d, double sigma) { return exp(-d / sigma); }
 
 /* Monotonic seconds. */
 double mdpm__now(void);

@@ -1,8 +1,8 @@
 /* SPDX-License-Identifier: MIT */
 /*
- * learn.c -- host-side learning helpers around the runtime: reading
- * demonstration files (formats/demo.md), choosing the kernel bandwidth by
- * leave-one-out likelihood, and the query strategies the paper compares.
+ * learn.c -- the query strategies the paper compares and the learners'
+ * picks on the host, around the runtime; demonstrations are read by
+ * demo.c, the bandwidth chosen by sigma.c.
  */
 #include <ctype.h>
 #include <errno.h>
@@ -12,446 +12,9 @@
 
 #include "base/scan.h"
 
-const double mdpm_sigma_grid[MDPM_SIGMA_GRID_LEN] = {1e-3, 2e-3, 5e-3, 1e-2, 2e-2, 5e-2, 0.1,
-                                                     0.2,  0.5,  1,    2,    5,    10};
-
-int mdpm_demo_alloc(mdpm_ctx *ctx, const mdpm_rt_metric *m, mdpm_rt_demo *d)
-{
-    mdpm_rt_sample *s = mdpm__alloc(ctx, mdpm__mul(m->n_pairs, sizeof *s));
-    if (!s || !mdpm__mul(m->n_pairs, sizeof *s)) {
-        mdpm__free(ctx, s, 1);
-        mdpm__diag(ctx, "", 0, 0, "out of memory for a demonstration of %u pairs", m->n_pairs);
-        return MDPM_ERR_NOMEM;
-    }
-    mdpm_rt_demo_init(d, s, m->n_pairs);
-    return MDPM_OK;
-}
-
-void mdpm_demo_release(mdpm_ctx *ctx, mdpm_rt_demo *d)
-{
-    if (d->samples)
-        mdpm__free(ctx, d->samples, (size_t)d->capacity * sizeof *d->samples);
-    d->samples = NULL;
-    d->capacity = d->len = d->total = 0;
-}
-
-/* Name lookup: the names of one list, sorted, for binary search (a linear
- * walk per token would make a demonstration O(lines * n^2): the runtime
- * finds name k by walking k names). */
-typedef struct name_index {
-    const char **names; /* sorted */
-    uint32_t *index;    /* original position of names[k] */
-    uint32_t count;
-    size_t bytes;
-} name_index;
-
-static int by_name(const void *a, const void *b)
-{
-    return strcmp(*(const char *const *)a, *(const char *const *)b);
-}
-
-static int index_build(mdpm_ctx *ctx, name_index *ix, const char *names, uint32_t len, uint32_t count)
-{
-    memset(ix, 0, sizeof *ix);
-    if (!names)
-        return MDPM_OK;
-    ix->bytes = (size_t)count * (sizeof(char *) + sizeof(uint32_t) + sizeof(char *));
-    const char **tmp = mdpm__alloc(ctx, ix->bytes);
-    if (!tmp)
-        return MDPM_ERR_NOMEM;
-    ix->names = tmp;
-    ix->index = (uint32_t *)(void *)(tmp + 2 * (size_t)count);
-    const char **pairs = tmp + count; /* scratch: name pointers in file order */
-    uint32_t k = 0, start = 0;
-    for (uint32_t i = 0; i < len && k < count; i++)
-        if (names[i] == 0) {
-            pairs[k++] = names + start;
-            start = i + 1;
-        }
-    /* sort pointers; recover positions by pointer order in the original list */
-    memcpy(ix->names, pairs, (size_t)count * sizeof *pairs);
-    qsort(ix->names, count, sizeof *ix->names, by_name);
-    for (uint32_t j = 0; j < count; j++) {
-        /* names are back to back in file order, so a pointer's rank in
-         * `pairs` is its index; find it by binary search on addresses */
-        uint32_t lo = 0, hi = count;
-        while (lo + 1 < hi) {
-            uint32_t mid = (lo + hi) / 2;
-            if (pairs[mid] <= ix->names[j])
-                lo = mid;
-            else
-                hi = mid;
-        }
-        ix->index[j] = lo;
-    }
-    ix->count = count;
-    return MDPM_OK;
-}
-
-static void index_free(mdpm_ctx *ctx, name_index *ix)
-{
-    if (ix->names)
-        mdpm__free(ctx, (void *)ix->names, ix->bytes);
-    ix->names = NULL;
-}
-
-/* State or action by name (when the file has names) or 0-based index:
- * the index, -1 unknown, -2 out of range. */
-static long lookup(const char *tok, size_t len, uint32_t count, const name_index *ix)
-{
-    if (len && isdigit((unsigned char)tok[0])) {
-        unsigned long long v = 0;
-        for (size_t i = 0; i < len; i++) {
-            if (!isdigit((unsigned char)tok[i]))
-                return -1;
-            v = v * 10 + (unsigned)(tok[i] - '0');
-            if (v > 0xFFFFFFFFull)
-                return -2;
-        }
-        return v < count ? (long)v : -2;
-    }
-    uint32_t lo = 0, hi = ix->count;
-    while (lo < hi) {
-        uint32_t mid = lo + (hi - lo) / 2;
-        const char *s = ix->names[mid];
-        int c = strncmp(s, tok, len);
-        if (c == 0 && s[len] != 0)
-            c = 1; /* s is longer: it sorts after tok */
-        if (c == 0)
-            return (long)ix->index[mid];
-        if (c < 0)
-            lo = mid + 1;
-        else
-            hi = mid;
-    }
-    return -1;
-}
-
-/* "; did you mean 'x'?" from a metric file's name list, in file order. */
-static const char *suggest(const char *names, uint32_t len, uint32_t count, const char *tok,
-                           size_t tlen, char buf[MDPM__SHOW + 24])
-{
-    mdpm__near nr;
-    mdpm__near_init(&nr, tok, tlen);
-    for (uint32_t i = 0, k = 0; i < len && k < count; k++) {
-        const char *z = memchr(names + i, 0, len - i);
-        size_t l = z ? (size_t)(z - (names + i)) : len - i;
-        mdpm__near_try(&nr, names + i, l);
-        i += (uint32_t)l + 1;
-    }
-    return mdpm__near_text(&nr, buf);
-}
-
-int mdpm_demo_parse(mdpm_ctx *ctx, const char *text, size_t len, const char *filename,
-                    const mdpm_rt_metric *m, mdpm_rt_demo *d)
-{
-    unsigned line = 1;
-    size_t pos = 0;
-    int rc = MDPM_OK;
-    char nb[MDPM__SHOW + 24];
-    mdpm__diag_clear(ctx);
-    if ((rc = mdpm__not_metric(ctx, text, len, filename, "a demonstration")))
-        return rc;
-    name_index sx, ax;
-    if (index_build(ctx, &sx, m->state_names, m->state_names_len, m->n_states) ||
-        index_build(ctx, &ax, m->action_names, m->action_names_len, m->n_actions)) {
-        index_free(ctx, &sx);
-        mdpm__diag(ctx, filename, 0, 0, "out of memory indexing the metric file's names");
-        return MDPM_ERR_NOMEM;
-    }
-    while (pos < len) {
-        size_t eol = pos;
-        while (eol < len && text[eol] != '\n')
-            eol++;
-        const char *tok[3];
-        size_t tlen[3];
-        unsigned tcol[3];
-        int nt = 0;
-        for (size_t i = pos; i < eol;) {
-            unsigned char c = (unsigned char)text[i];
-            if (c == '#')
-                break;
-            if (c == ' ' || c == '\t' || c == '\r') {
-                i++;
-                continue;
-            }
-            size_t j = i;
-            while (j < eol && text[j] != ' ' && text[j] != '\t' && text[j] != '\r' && text[j] != '#')
-                j++;
-            /* Control bytes (NUL included) and invalid UTF-8 never reach a
-             * lookup or a message unescaped. */
-            if ((rc = mdpm__name_text(ctx, filename, line, (unsigned)(i - pos + 1), text + i, j - i)))
-                goto out;
-            if (nt == 2) {
-                mdpm__diag(ctx, filename, line, (unsigned)(i - pos + 1),
-                           "expected 'state action', found a third field");
-                { rc = MDPM_ERR_PARSE; goto out; }
-            }
-            tok[nt] = text + i;
-            tlen[nt] = j - i;
-            tcol[nt] = (unsigned)(i - pos + 1);
-            nt++;
-            i = j;
-        }
-        if (nt == 1) {
-            mdpm__diag(ctx, filename, line, (unsigned)(eol - pos + 1), "expected an action after the state");
-            { rc = MDPM_ERR_PARSE; goto out; }
-        }
-        if (nt == 2) {
-            long s = lookup(tok[0], tlen[0], m->n_states, &sx);
-            long a = lookup(tok[1], tlen[1], m->n_actions, &ax);
-            if (s < 0) {
-                if (s == -2)
-                    mdpm__diag(ctx, filename, line, tcol[0], "state index '%.*s' out of range (0..%u)",
-                               (int)(tlen[0] > 64 ? 64 : tlen[0]), tok[0], m->n_states - 1);
-                else
-                    mdpm__diag(ctx, filename, line, tcol[0], "unknown state '%.*s'%s",
-                               (int)(tlen[0] > 64 ? 64 : tlen[0]), tok[0],
-                               m->state_names ? suggest(m->state_names, m->state_names_len, m->n_states,
-                                                        tok[0], tlen[0], nb)
-                                              : " (the metric file has no names: use indices)");
-                { rc = MDPM_ERR_PARSE; goto out; }
-            }
-            if (a < 0) {
-                if (a == -2)
-                    mdpm__diag(ctx, filename, line, tcol[1], "action index '%.*s' out of range (0..%u)",
-                               (int)(tlen[1] > 64 ? 64 : tlen[1]), tok[1], m->n_actions - 1);
-                else
-                    mdpm__diag(ctx, filename, line, tcol[1], "unknown action '%.*s'%s",
-                               (int)(tlen[1] > 64 ? 64 : tlen[1]), tok[1],
-                               m->action_names ? suggest(m->action_names, m->action_names_len,
-                                                         m->n_actions, tok[1], tlen[1], nb)
-                                               : " (the metric file has no names: use indices)");
-                { rc = MDPM_ERR_PARSE; goto out; }
-            }
-            int arc = mdpm_rt_demo_add(d, m, (uint32_t)s, (uint32_t)a);
-            if (arc) {
-                mdpm__diag(ctx, filename, line, tcol[0], "demonstration too large: %s", mdpm_strerror(arc));
-                { rc = MDPM_ERR_LIMIT; goto out; }
-            }
-        }
-        pos = eol + 1;
-        line++;
-    }
-out:
-    index_free(ctx, &sx);
-    index_free(ctx, &ax);
-    return rc;
-}
-
-typedef struct load_args {
-    const mdpm_rt_metric *m;
-    mdpm_rt_demo *d;
-} load_args;
-
-static int parse_loaded(mdpm_ctx *ctx, const char *text, size_t len, const char *file, void *arg)
-{
-    load_args *la = arg;
-    return mdpm_demo_parse(ctx, text, len, file, la->m, la->d);
-}
-
-int mdpm_demo_load(mdpm_ctx *ctx, const char *path, const mdpm_rt_metric *m, mdpm_rt_demo *d)
-{
-    load_args la = {m, d};
-    return mdpm__load_text(ctx, path, parse_loaded, &la);
-}
-
-/* ---------------------------------------------------------- bandwidth */
-
-int mdpm_loo_loglik(mdpm_ctx *ctx, const mdpm_rt_metric *m, mdpm_rt_demo *d, double sigma,
-                    double alpha, double *ll)
-{
-    size_t bytes = (size_t)m->n_actions * 2 * sizeof(mdpm_real);
-    mdpm_real *nhat = mdpm__alloc(ctx, bytes), *pi = nhat ? nhat + m->n_actions : NULL;
-    if (!nhat)
-        return MDPM_ERR_NOMEM;
-    double sum = 0;
-    int rc = MDPM_OK;
-    /* Leave out one occurrence at a time; all occurrences of one pair are
-     * alike, so each pair contributes count * log pi_{-1}. */
-    uint32_t len = d->len;
-    mdpm_rt_sample *copy = mdpm__alloc(ctx, (size_t)(len ? len : 1) * sizeof *copy);
-    if (!copy) {
-        mdpm__free(ctx, nhat, bytes);
-        return MDPM_ERR_NOMEM;
-    }
-    memcpy(copy, d->samples, (size_t)len * sizeof *copy);
-    for (uint32_t k = 0; k < len && rc == MDPM_OK; k++) {
-        uint32_t x = copy[k].pair / m->n_actions, a = copy[k].pair % m->n_actions;
-        mdpm_rt_demo_remove(d, m, x, a);
-        int r = mdpm_rt_classify(m, d, (mdpm_real)sigma, (mdpm_real)alpha, x, nhat, pi);
-        mdpm_rt_demo_add(d, m, x, a);
-        if (r < 0) {
-            rc = r;
-            break;
-        }
-        sum += copy[k].count * log(pi[a] > 0 ? (double)pi[a] : 1e-300);
-    }
-    /* remove/add may reorder samples; restore the caller's order */
-    memcpy(d->samples, copy, (size_t)len * sizeof *copy);
-    mdpm__free(ctx, copy, (size_t)(len ? len : 1) * sizeof *copy);
-    mdpm__free(ctx, nhat, bytes);
-    *ll = sum;
-    return rc;
-}
-
-/* Spacing of the demonstrated states: twice the mean, over the distinct
- * demonstrated states, of the d* distance to the nearest other one (0 with
- * fewer than two).  O(k^2) look-ups for k distinct states. */
-static int demo_spacing(mdpm_ctx *ctx, const mdpm_rt_metric *m, const mdpm_rt_demo *d, double *out)
-{
-    size_t bytes = (size_t)(d->len ? d->len : 1) * sizeof(uint32_t);
-    uint32_t *st = mdpm__alloc(ctx, bytes), k = 0;
-    if (!st)
-        return MDPM_ERR_NOMEM;
-    for (uint32_t i = 0; i < d->len; i++) {
-        uint32_t x = d->samples[i].pair / m->n_actions, j = 0;
-        while (j < k && st[j] != x)
-            j++;
-        if (j == k)
-            st[k++] = x;
-    }
-    double sum = 0;
-    for (uint32_t i = 0; i < k; i++) {
-        double nn = INFINITY;
-        for (uint32_t j = 0; j < k; j++) {
-            double v = j == i ? INFINITY : (double)mdpm_rt_state_dist(m, st[i], st[j]);
-            if (v < nn)
-                nn = v;
-        }
-        sum += nn;
-    }
-    *out = k >= 2 ? 2 * sum / k : 0;
-    mdpm__free(ctx, st, bytes);
-    return MDPM_OK;
-}
-
-/* Does every demonstrated state with a strict majority label come out of
- * the classifier at `sigma` with that label among its top actions (not
- * outvoted)?  *keeps is 1 or 0.  O(k |A| len) kernels for k distinct states. */
-static int keeps_labels(mdpm_ctx *ctx, const mdpm_rt_metric *m, const mdpm_rt_demo *d, double sigma,
-                        double alpha, int *keeps)
-{
-    uint32_t na = m->n_actions;
-    size_t bytes = 2 * (size_t)na * sizeof(mdpm_real) + (size_t)na * sizeof(uint32_t);
-    mdpm_real *nhat = mdpm__alloc(ctx, bytes), *pi = nhat ? nhat + na : NULL;
-    if (!nhat)
-        return MDPM_ERR_NOMEM;
-    uint32_t *cnt = (uint32_t *)(void *)(pi + na);
-    int rc = MDPM_OK;
-    uint32_t states = 0, kept = 0;
-    for (uint32_t i = 0; i < d->len && rc == MDPM_OK; i++) {
-        uint32_t x = d->samples[i].pair / na, best = 0, j = 0;
-        while (j < i && d->samples[j].pair / na != x)
-            j++;
-        if (j < i)
-            continue; /* this state was checked at its first sample */
-        memset(cnt, 0, na * sizeof *cnt);
-        for (j = i; j < d->len; j++)
-            if (d->samples[j].pair / na == x)
-                cnt[d->samples[j].pair % na] += d->samples[j].count;
-        int strict = 1;
-        for (uint32_t a = 1; a < na; a++)
-            if (cnt[a] > cnt[best])
-                best = a, strict = 1;
-            else if (cnt[a] == cnt[best])
-                strict = 0;
-        if (!strict)
-            continue;
-        int r = mdpm_rt_classify(m, d, (mdpm_real)sigma, (mdpm_real)alpha, x, nhat, pi);
-        if (r < 0)
-            rc = r;
-        else
-            /* among the top: a tie with an action the metric cannot tell
-             * apart (D = 0 at this state) stays a tie at every sigma */
-            kept += pi[best] >= pi[r] + (mdpm_real)(-MDPM_RT_TIE_TOL);
-        states++;
-    }
-    *keeps = kept == states;
-    mdpm__free(ctx, nhat, bytes);
-    return rc;
-}
-
-int mdpm_sigma_choose(mdpm_ctx *ctx, const mdpm_rt_metric *m, mdpm_rt_demo *d, double alpha,
-                      mdpm_sigma_choice *c)
-{
-    double best = -INFINITY, bs = mdpm_sigma_grid[MDPM_SIGMA_GRID_LEN - 1];
-    if (!(alpha > 0)) {
-        mdpm__diag(ctx, "", 0, 0, "--sigma auto needs alpha > 0 (the likelihood is -inf otherwise)");
-        return MDPM_ERR_INVAL;
-    }
-    for (int i = 0; i < MDPM_SIGMA_GRID_LEN; i++) {
-        double ll;
-        int rc = mdpm_loo_loglik(ctx, m, d, mdpm_sigma_grid[i], alpha, &ll);
-        if (rc)
-            return rc;
-        /* >= : among equal likelihoods prefer the larger, smoother sigma */
-        if (ll >= best) {
-            best = ll;
-            bs = mdpm_sigma_grid[i];
-        }
-    }
-    c->loo_sigma = bs;
-    c->loo_ll = best;
-    int rc = demo_spacing(ctx, m, d, &c->floor);
-    if (rc)
-        return rc;
-    /* With few samples the likelihood is maximised by a sigma so small that
-     * each label covers only its own pair (every left-out sample is far from
-     * the rest, so any sigma explains it equally badly, and the smallest
-     * wins by a rounding hair).  The floor keeps every demonstrated label
-     * reaching at least its typical neighbour.  When most states are
-     * demonstrated the opposite risk dominates: the spacing is small, but
-     * neighbours still outvote a state's own label.  Then sigma is halved
-     * (from the larger of the two, down to the grid's smallest value) until
-     * every demonstrated state with a strict majority label keeps it. */
-    uint32_t k = 0;
-    for (uint32_t i = 0; i < d->len; i++) {
-        uint32_t j = 0;
-        while (j < i && d->samples[j].pair / m->n_actions != d->samples[i].pair / m->n_actions)
-            j++;
-        k += j == i;
-    }
-    int dense = 2 * (uint64_t)k >= m->n_states;
-    c->halved = 0;
-    c->sigma = bs;
-    for (double f = c->floor > bs ? c->floor : bs; f > mdpm_sigma_grid[0]; f /= 2, c->halved++) {
-        int keeps = 1;
-        if (dense && (rc = keeps_labels(ctx, m, d, f, alpha, &keeps)))
-            return rc;
-        if (keeps) {
-            c->sigma = f;
-            break;
-        }
-    }
-    c->floored = c->sigma != bs;
-    return MDPM_OK;
-}
-
-int mdpm_sigma_auto(mdpm_ctx *ctx, const mdpm_rt_metric *m, mdpm_rt_demo *d, double alpha,
-                    double *sigma, double *best_ll)
-{
-    mdpm_sigma_choice c;
-    int rc = mdpm_sigma_choose(ctx, m, d, alpha, &c);
-    if (rc)
-        return rc;
-    *sigma = c.sigma;
-    if (best_ll)
-        *best_ll = c.loo_ll;
-    return MDPM_OK;
-}
-
 /* ---------------------------------------------------------- strategies */
 
-static uint64_t splitmix(uint64_t *s)
-{
-    uint64_t z = (*s += 0x9E3779B97F4A7C15ull);
-    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-    return z ^ (z >> 31);
-}
-
-static double unif(uint64_t *s) { return (double)(splitmix(s) >> 11) / 9007199254740992.0; }
+/* Random choices draw from the one seeded generator (mdpm_rng_next(), gen.c). */
 
 /* indexed by enum mdpm_query_strategy */
 static const char *const strategy_names[] = {"variance", "random", "biased", "permutation", "eer", "runtime"};
@@ -500,9 +63,9 @@ static void eligible(const mdpm_rt_metric *m, const mdpm_rt_demo *d, uint8_t *ok
 static double kernel(const mdpm_rt_metric *m, const mdpm_rt_learner *l, uint32_t i, uint32_t j)
 {
     if (l->member == MDPM_MEMBER_PAIRS)
-        return exp(-(double)mdpm_rt_pair_dist(m, i, j) / (double)l->sigma);
+        return mdpm__kernel((double)mdpm_rt_pair_dist(m, i, j), (double)l->sigma);
     uint32_t na = m->n_actions;
-    return i % na == j % na ? exp(-(double)mdpm_rt_hops(m, i / na, j / na) / (double)l->sigma) : 0;
+    return i % na == j % na ? mdpm__kernel((double)mdpm_rt_hops(m, i / na, j / na), (double)l->sigma) : 0;
 }
 
 /* One-step expected error reduction: the model's expected number of
@@ -639,7 +202,7 @@ int mdpm_query_top_with(mdpm_ctx *ctx, const mdpm_rt_metric *m, const mdpm_rt_de
         for (uint32_t i = 0; i < n; i++)
             perm[i] = i;
         for (uint32_t i = n; i > 1; i--) {
-            uint32_t j = (uint32_t)(unif(&rs) * i), t = perm[i - 1];
+            uint32_t j = (uint32_t)(mdpm_rng_uniform(&rs) * i), t = perm[i - 1];
             perm[i - 1] = perm[j];
             perm[j] = t;
         }
@@ -656,7 +219,7 @@ int mdpm_query_top_with(mdpm_ctx *ctx, const mdpm_rt_metric *m, const mdpm_rt_de
                 /* weight 1 / sum_y exp(-d*(x,y)/sigma): few near neighbours first */
                 double dens = 0;
                 for (uint32_t y = 0; y < n; y++)
-                    dens += exp(-(double)mdpm_rt_state_dist(m, x, y) / sigma);
+                    dens += mdpm__kernel((double)mdpm_rt_state_dist(m, x, y), sigma);
                 w[x] = 1 / dens;
             } else {
                 mdpm_real *nhat = work;
@@ -679,7 +242,7 @@ int mdpm_query_top_with(mdpm_ctx *ctx, const mdpm_rt_metric *m, const mdpm_rt_de
                 total += w[x] > 0 ? w[x] : 0;
             if (!(total > 0))
                 break;
-            double u = unif(&rs) * total;
+            double u = mdpm_rng_uniform(&rs) * total;
             for (uint32_t x = 0; x < n; x++) {
                 if (!(w[x] > 0))
                     continue;

@@ -1,8 +1,10 @@
 /* SPDX-License-Identifier: MIT */
 /*
  * learner.c -- the compiler's choice of the default learner (docs/runtime.md,
- * "The default learner") and the learner section it appends to a metric
- * file (formats/mdpm-metric.md, format 1.2).
+ * "The default learner"): goal tasks simulated on the model, every
+ * candidate kernel scored (run_tasks()), the member and bandwidths picked
+ * (pick_rows()), the goal table (goal_table()).  The file section it
+ * becomes is learner_file.c's.
  *
  * Why simulate: which kernel generalizes a demonstration is a property of
  * the model (do action labels mean the same thing in neighbouring states,
@@ -215,12 +217,12 @@ static void eval_state(const sim *s, uint32_t x, const uint32_t *dx, const uint3
     for (uint32_t i = 0; i < k; i++) {
         double h = hop_of(s, x, dx[i]);
         for (uint32_t c = 0; c < N_SIG; c++)
-            nh[c * na + db[i]] += exp(-h / hops_sigmas[c]);
+            nh[c * na + db[i]] += mdpm__kernel(h, hops_sigmas[c]);
         uint32_t j = dx[i] * na + db[i];
         for (uint32_t a = 0; a < na; a++) {
             double D = mdpm_metric_pair(s->mt, x * na + a, j) / s->scale;
             for (uint32_t c = 0; c < N_SIG; c++)
-                nh[(N_SIG + c) * na + a] += exp(-D / pairs_sigmas[c]);
+                nh[(N_SIG + c) * na + a] += mdpm__kernel(D, pairs_sigmas[c]);
         }
     }
     for (uint32_t c = 0; c < N_CAND; c++) {
@@ -260,91 +262,32 @@ static void eval_state(const sim *s, uint32_t x, const uint32_t *dx, const uint3
     }
 }
 
-int mdpm_learner_choose(mdpm_ctx *ctx, const mdpm_model *md, const mdpm_metric *mt,
-                        const mdpm_learner_opts *o, mdpm_learner *out)
+/* The simulated tasks: each a goal, demonstrations of each size drawn from
+ * its optimal actions, every candidate kernel scored on the states left
+ * (ty->acc, ty->per, ty->seen_t, ty->evals). */
+typedef struct tally {
+    uint32_t ks[5], R;        /* demonstration sizes */
+    double acc[5][N_CAND];    /* hits per size and candidate, then rates */
+    double evals[5];
+    double *per;              /* per task, size and candidate: the hit rate */
+    unsigned char *seen_t;    /* per task and size: scored */
+} tally;
+
+typedef struct scratch {
+    uint32_t *perm, *dx, *db, *optl;
+    double *prior, *nh;
+} scratch;
+
+static void run_tasks(sim *s, const mdpm_learner_opts *o, const uint32_t *live, uint32_t L, scratch *w,
+                      tally *ty)
 {
-    mdpm_learner_opts def;
-    if (!o) {
-        mdpm_learner_opts_default(&def);
-        o = &def;
-    }
-    memset(out, 0, sizeof *out);
-    uint32_t n = md->n_states, na = md->n_actions;
-    if (!mt->D || n != mt->n_states || na != mt->n_actions || o->tasks == 0 || o->eval_max == 0) {
-        mdpm__diag(ctx, NULL, 0, 0, "learner: the metric does not match the model (or no tasks)");
-        return MDPM_ERR_INVAL;
-    }
-    size_t T = (size_t)n * (n - 1) / 2, N = (size_t)n * na;
-    sim s = {md, mt, NULL, n, na, 0, 1, NULL, NULL, NULL, NULL, NULL, NULL};
-    s.gamma = mt->gamma < 0.5 ? 0.5 : mt->gamma > 0.95 ? 0.95 : mt->gamma;
-    size_t nnz = 0;
-    for (size_t i = 0; i < N * n; i++)
-        nnz += md->P[i] > 0;
-    uint32_t *hops = mdpm__alloc(ctx, mdpm__mul(T + 1, sizeof *hops));
-    uint32_t *live = mdpm__alloc(ctx, mdpm__mul(n, sizeof *live)), *perm = mdpm__alloc(ctx, mdpm__mul(n, sizeof *perm));
-    uint32_t *dx = mdpm__alloc(ctx, mdpm__mul(n, sizeof *dx)), *db = mdpm__alloc(ctx, mdpm__mul(n, sizeof *db));
-    uint32_t *optl = mdpm__alloc(ctx, mdpm__mul(na, sizeof *optl));
-    s.rs = mdpm__alloc(ctx, mdpm__mul(N + 1, sizeof *s.rs));
-    s.succ = mdpm__alloc(ctx, mdpm__mul(nnz + 1, sizeof *s.succ));
-    s.prob = mdpm__alloc(ctx, mdpm__mul(nnz + 1, sizeof *s.prob));
-    s.V = mdpm__alloc(ctx, mdpm__mul(n, sizeof *s.V));
-    s.Q = mdpm__alloc(ctx, mdpm__mul(N, sizeof *s.Q));
-    s.opt = mdpm__alloc(ctx, N ? N : 1);
-    double *nh = mdpm__alloc(ctx, mdpm__mul((size_t)N_CAND * na, sizeof *nh));
-    double *prior = mdpm__alloc(ctx, mdpm__mul(na, sizeof *prior));
-    size_t nper = (size_t)(o->tasks ? o->tasks : 1) * 5;
-    double *per = mdpm__alloc(ctx, mdpm__mul(nper * N_CAND, sizeof *per));
-    unsigned char *seen_t = mdpm__alloc(ctx, nper);
-    double acc[5][N_CAND];
-    int rc = MDPM_OK;
-    if (!hops || !live || !perm || !dx || !db || !optl || !s.rs || !s.succ || !s.prob || !s.V || !s.Q ||
-        !s.opt || !nh || !prior || !per || !seen_t) {
-        rc = MDPM_ERR_NOMEM;
-        goto out;
-    }
-    memset(seen_t, 0, nper); /* a row a task skips (too few states) has no score */
-    memset(per, 0, nper * N_CAND * sizeof *per);
-    if ((rc = hops_compute(ctx, md, hops, &out->hop_max)))
-        goto out;
-    s.hops = hops;
-    s.scale = dstar_median(ctx, mt);
-    {
-        size_t e = 0;
-        for (size_t p = 0; p < N; p++) {
-            s.rs[p] = (uint32_t)e;
-            for (uint32_t y = 0; y < n; y++)
-                if (md->P[p * n + y] > 0) {
-                    s.succ[e] = y;
-                    s.prob[e++] = md->P[p * n + y];
-                }
-        }
-        s.rs[N] = (uint32_t)e;
-    }
-    /* live states first (some action leaves with positive probability),
-     * then the absorbing ones: live[L..n) */
-    uint32_t L = 0, A = n;
-    for (uint32_t x = 0; x < n; x++) {
-        int absorbing = 1;
-        for (uint32_t a = 0; a < na && absorbing; a++)
-            absorbing = md->P[((size_t)x * na + a) * n + x] == 1.0;
-        if (!absorbing)
-            live[L++] = x;
-        else
-            live[--A] = x;
-    }
-    /* demonstration sizes */
-    uint32_t ks[5], R = 0;
-    for (uint32_t r = 0; r < 5 && L >= 2; r++) {
-        double v = row_fracs[r] * L;
-        uint32_t k = v < 1 ? 1 : (uint32_t)(v + 0.5);
-        if (k > L - 1)
-            k = L - 1;
-        if (!R || k > ks[R - 1])
-            ks[R++] = k;
-    }
-    memset(acc, 0, sizeof acc);
+    uint32_t n = s->n, na = s->na, R = ty->R;
+    const uint32_t *ks = ty->ks;
+    uint32_t *perm = w->perm, *dx = w->dx, *db = w->db, *optl = w->optl;
+    double *prior = w->prior, *nh = w->nh, *evals = ty->evals, *per = ty->per;
+    unsigned char *seen_t = ty->seen_t;
+    double (*acc)[N_CAND] = ty->acc;
     uint64_t rng = o->seed;
-    double evals[5] = {0};
     /* absorbing states: where the model's episodes end, the natural goals */
     uint32_t nab = n - L;
     for (uint32_t t = 0; t < o->tasks && R; t++) {
@@ -353,7 +296,7 @@ int mdpm_learner_choose(mdpm_ctx *ctx, const mdpm_model *md, const mdpm_metric *
          * for the task */
         uint32_t g = nab && mdpm_rng_uniform(&rng) < 0.5 ? live[L + mdpm_rng_below(&rng, nab)]
                                                          : mdpm_rng_below(&rng, n);
-        solve_goal(&s, g, 1);
+        solve_goal(s, g, 1);
         /* the live states other than the goal: demonstrated or scored */
         uint32_t Lg = 0;
         for (uint32_t i = 0; i < L; i++)
@@ -373,7 +316,7 @@ int mdpm_learner_choose(mdpm_ctx *ctx, const mdpm_model *md, const mdpm_metric *
             for (uint32_t i = 0; i < k; i++) {
                 uint32_t x = perm[i], c = 0;
                 for (uint32_t a = 0; a < na; a++)
-                    if (s.opt[(size_t)x * na + a])
+                    if (s->opt[(size_t)x * na + a])
                         optl[c++] = a;
                 dx[i] = x;
                 db[i] = optl[mdpm_rng_below(&rng, c)];
@@ -384,7 +327,7 @@ int mdpm_learner_choose(mdpm_ctx *ctx, const mdpm_model *md, const mdpm_metric *
             uint32_t ev = Lg - k < o->eval_max ? Lg - k : o->eval_max;
             double hit[N_CAND] = {0};
             for (uint32_t i = 0; i < ev; i++)
-                eval_state(&s, perm[k + i], dx, db, k, prior, nh, hit);
+                eval_state(s, perm[k + i], dx, db, k, prior, nh, hit);
             for (uint32_t c = 0; c < N_CAND; c++) {
                 acc[r][c] += hit[c];
                 per[((size_t)t * 5 + r) * N_CAND + c] = hit[c] / ev;
@@ -393,6 +336,17 @@ int mdpm_learner_choose(mdpm_ctx *ctx, const mdpm_model *md, const mdpm_metric *
             seen_t[(size_t)t * 5 + r] = 1;
         }
     }
+}
+
+/* The member (hops or pairs) and each size's bandwidths from the tally,
+ * into out's rows. */
+static void pick_rows(const sim *s, const mdpm_learner_opts *o, tally *ty, mdpm_learner *out)
+{
+    uint32_t n = s->n, R = ty->R;
+    const uint32_t *ks = ty->ks;
+    const double *evals = ty->evals, *per = ty->per;
+    const unsigned char *seen_t = ty->seen_t;
+    double (*acc)[N_CAND] = ty->acc;
     /* the family by its best bandwidths pooled over every size: the member
      * is a property of the model, and pooling keeps one noisy size from
      * deciding it; then each size's bandwidth within the family */
@@ -461,7 +415,7 @@ int mdpm_learner_choose(mdpm_ctx *ctx, const mdpm_model *md, const mdpm_metric *
          * at any size, 0.3-28 points below the better of these two, while
          * the simulation favours it on random MDPs (docs/results.md) */
         uint32_t bq = acc[r][2 * N_SIG - 1] > acc[r][N_SIG + 1] ? 2 * N_SIG - 1 : N_SIG + 1;
-        w->sigma_pairs = pairs_sigmas[bq - N_SIG] * s.scale;
+        w->sigma_pairs = pairs_sigmas[bq - N_SIG] * s->scale;
         w->score_hops = acc[r][bh[r]];
         w->score_pairs = acc[r][bp[r]];
         w->k_max = r + 1 < R ? (uint32_t)floor(sqrt((double)ks[r] * ks[r + 1])) : UINT32_MAX;
@@ -469,23 +423,28 @@ int mdpm_learner_choose(mdpm_ctx *ctx, const mdpm_model *md, const mdpm_metric *
     if (!R) { /* fewer than two live states: nothing to learn from a simulation */
         out->row[0].member = MDPM_MEMBER_PAIRS;
         out->row[0].sigma_hops = 1;
-        out->row[0].sigma_pairs = s.scale;
+        out->row[0].sigma_pairs = s->scale;
         out->row[0].k_max = UINT32_MAX;
     }
-    /* the goal table: every state's "reward 1 there" task, solved once
-     * here so that a demonstration only has to say which (docs/runtime.md) */
-    if (R && n <= MDPM_GOALS_MAX_STATES) {
+}
+
+/* The goal table: every state's "reward 1 there" task, solved once here
+ * so that a demonstration only has to say which (docs/runtime.md). */
+static int goal_table(mdpm_ctx *ctx, sim *s, mdpm_learner *out)
+{
+    uint32_t n = s->n, na = s->na;
+    size_t N = (size_t)n * na;
+    {
         size_t gb = ((size_t)n * n * na + 7) / 8;
         uint8_t *gt = mdpm__alloc(ctx, gb);
         if (!gt) {
-            rc = MDPM_ERR_NOMEM;
-            goto out;
+            return MDPM_ERR_NOMEM;
         }
         memset(gt, 0, gb);
         for (uint32_t g = 0; g < n; g++) {
-            solve_goal(&s, g, 0);
+            solve_goal(s, g, 0);
             for (size_t i = 0; i < N; i++)
-                if (s.opt[i]) {
+                if (s->opt[i]) {
                     size_t b = (size_t)g * N + i;
                     gt[b >> 3] |= (uint8_t)(1u << (b & 7));
                 }
@@ -495,6 +454,98 @@ int mdpm_learner_choose(mdpm_ctx *ctx, const mdpm_model *md, const mdpm_metric *
         out->goal_bytes = gb;
         out->goal_eps = GOAL_EPS;
     }
+    return MDPM_OK;
+}
+
+int mdpm_learner_choose(mdpm_ctx *ctx, const mdpm_model *md, const mdpm_metric *mt,
+                        const mdpm_learner_opts *o, mdpm_learner *out)
+{
+    mdpm_learner_opts def;
+    if (!o) {
+        mdpm_learner_opts_default(&def);
+        o = &def;
+    }
+    memset(out, 0, sizeof *out);
+    uint32_t n = md->n_states, na = md->n_actions;
+    if (!mt->D || n != mt->n_states || na != mt->n_actions || o->tasks == 0 || o->eval_max == 0) {
+        mdpm__diag(ctx, NULL, 0, 0, "learner: the metric does not match the model (or no tasks)");
+        return MDPM_ERR_INVAL;
+    }
+    size_t T = (size_t)n * (n - 1) / 2, N = (size_t)n * na;
+    sim s = {md, mt, NULL, n, na, 0, 1, NULL, NULL, NULL, NULL, NULL, NULL};
+    s.gamma = mt->gamma < 0.5 ? 0.5 : mt->gamma > 0.95 ? 0.95 : mt->gamma;
+    size_t nnz = 0;
+    for (size_t i = 0; i < N * n; i++)
+        nnz += md->P[i] > 0;
+    uint32_t *hops = mdpm__alloc(ctx, mdpm__mul(T + 1, sizeof *hops));
+    uint32_t *live = mdpm__alloc(ctx, mdpm__mul(n, sizeof *live)), *perm = mdpm__alloc(ctx, mdpm__mul(n, sizeof *perm));
+    uint32_t *dx = mdpm__alloc(ctx, mdpm__mul(n, sizeof *dx)), *db = mdpm__alloc(ctx, mdpm__mul(n, sizeof *db));
+    uint32_t *optl = mdpm__alloc(ctx, mdpm__mul(na, sizeof *optl));
+    s.rs = mdpm__alloc(ctx, mdpm__mul(N + 1, sizeof *s.rs));
+    s.succ = mdpm__alloc(ctx, mdpm__mul(nnz + 1, sizeof *s.succ));
+    s.prob = mdpm__alloc(ctx, mdpm__mul(nnz + 1, sizeof *s.prob));
+    s.V = mdpm__alloc(ctx, mdpm__mul(n, sizeof *s.V));
+    s.Q = mdpm__alloc(ctx, mdpm__mul(N, sizeof *s.Q));
+    s.opt = mdpm__alloc(ctx, N ? N : 1);
+    double *nh = mdpm__alloc(ctx, mdpm__mul((size_t)N_CAND * na, sizeof *nh));
+    double *prior = mdpm__alloc(ctx, mdpm__mul(na, sizeof *prior));
+    size_t nper = (size_t)(o->tasks ? o->tasks : 1) * 5;
+    double *per = mdpm__alloc(ctx, mdpm__mul(nper * N_CAND, sizeof *per));
+    unsigned char *seen_t = mdpm__alloc(ctx, nper);
+    int rc = MDPM_OK;
+    if (!hops || !live || !perm || !dx || !db || !optl || !s.rs || !s.succ || !s.prob || !s.V || !s.Q ||
+        !s.opt || !nh || !prior || !per || !seen_t) {
+        rc = MDPM_ERR_NOMEM;
+        goto out;
+    }
+    memset(seen_t, 0, nper); /* a row a task skips (too few states) has no score */
+    memset(per, 0, nper * N_CAND * sizeof *per);
+    if ((rc = hops_compute(ctx, md, hops, &out->hop_max)))
+        goto out;
+    s.hops = hops;
+    s.scale = dstar_median(ctx, mt);
+    {
+        size_t e = 0;
+        for (size_t p = 0; p < N; p++) {
+            s.rs[p] = (uint32_t)e;
+            for (uint32_t y = 0; y < n; y++)
+                if (md->P[p * n + y] > 0) {
+                    s.succ[e] = y;
+                    s.prob[e++] = md->P[p * n + y];
+                }
+        }
+        s.rs[N] = (uint32_t)e;
+    }
+    /* live states first (some action leaves with positive probability),
+     * then the absorbing ones: live[L..n) */
+    uint32_t L = 0, A = n;
+    for (uint32_t x = 0; x < n; x++) {
+        int absorbing = 1;
+        for (uint32_t a = 0; a < na && absorbing; a++)
+            absorbing = md->P[((size_t)x * na + a) * n + x] == 1.0;
+        if (!absorbing)
+            live[L++] = x;
+        else
+            live[--A] = x;
+    }
+    /* demonstration sizes */
+    tally ty = {{0}, 0, {{0}}, {0}, per, seen_t};
+    scratch w = {perm, dx, db, optl, prior, nh};
+    uint32_t *ks = ty.ks, R = 0;
+    for (uint32_t r = 0; r < 5 && L >= 2; r++) {
+        double v = row_fracs[r] * L;
+        uint32_t k = v < 1 ? 1 : (uint32_t)(v + 0.5);
+        if (k > L - 1)
+            k = L - 1;
+        if (!R || k > ks[R - 1])
+            ks[R++] = k;
+    }
+    ty.R = R;
+    memset(&ty.acc, 0, sizeof ty.acc);
+    run_tasks(&s, o, live, L, &w, &ty);
+    pick_rows(&s, o, &ty, out);
+    if (R && n <= MDPM_GOALS_MAX_STATES && (rc = goal_table(ctx, &s, out)))
+        goto out;
     out->hops = hops;
     hops = NULL;
 out:
@@ -529,181 +580,4 @@ void mdpm_learner_free(mdpm_ctx *ctx, mdpm_learner *l)
     if (l->goals)
         mdpm__free(ctx, l->goals, l->goal_bytes);
     l->goals = NULL;
-}
-
-static void st32(uint8_t *p, uint32_t v)
-{
-    p[0] = (uint8_t)v;
-    p[1] = (uint8_t)(v >> 8);
-    p[2] = (uint8_t)(v >> 16);
-    p[3] = (uint8_t)(v >> 24);
-}
-
-static uint32_t ld32h(const uint8_t *p)
-{
-    return (uint32_t)p[0] | (uint32_t)p[1] << 8 | (uint32_t)p[2] << 16 | (uint32_t)p[3] << 24;
-}
-
-static void stf32(uint8_t *p, double v)
-{
-    float f = (float)v;
-    uint32_t u;
-    memcpy(&u, &f, 4);
-    st32(p, u);
-}
-
-int mdpm_learner_attach(mdpm_ctx *ctx, const uint8_t *buf, size_t len, const mdpm_learner *l,
-                        uint8_t **out, size_t *out_len)
-{
-    if (len < MDPM_HEADER_BYTES_V1 || !l->hops || l->rows == 0 || l->rows > MDPM_LRN_ROWS_MAX) {
-        mdpm__diag(ctx, NULL, 0, 0, "learner: nothing to attach");
-        return MDPM_ERR_INVAL;
-    }
-    uint32_t flags = ld32h(buf + MDPM_OFF_FLAGS), hdr = ld32h(buf + MDPM_OFF_HEADER_BYTES);
-    uint32_t n = ld32h(buf + MDPM_OFF_N_STATES), size = ld32h(buf + MDPM_OFF_FILE_BYTES);
-    uint32_t want = flags & MDPM_FLAG_STATES ? MDPM_HEADER_BYTES_STATES : MDPM_HEADER_BYTES_V1;
-    if ((flags & MDPM_FLAG_LEARNER) || hdr != want || size != len || n != l->n_states) {
-        mdpm__diag(ctx, NULL, 0, 0, "learner: not a file this build wrote for that model");
-        return MDPM_ERR_INVAL;
-    }
-    uint32_t hb = l->hop_max <= 0xFFu ? 1 : l->hop_max <= 0xFFFFu ? 2 : 4;
-    uint64_t T = (uint64_t)n * (n - 1) / 2;
-    uint64_t body = len - hdr, lrn = MDPM_LRN_HEAD_BYTES + (uint64_t)MDPM_LRN_ROW_BYTES * l->rows + T * hb;
-    uint64_t lo = MDPM_HEADER_BYTES_LEARNER + ((body + 7) & ~(uint64_t)7);
-    uint64_t gat = lo + ((lrn + 7) & ~(uint64_t)7); /* the goal table, after every section */
-    uint64_t total = gat + (l->goals ? (MDPM_GOAL_HEAD_BYTES + l->goal_bytes + 7) & ~(uint64_t)7 : 0);
-    if (total > 0xFFFFFFFFu) {
-        mdpm__diag(ctx, NULL, 0, 0, "learner: the file would exceed 4 GiB");
-        return MDPM_ERR_LIMIT;
-    }
-    uint8_t *p = mdpm__alloc(ctx, (size_t)total);
-    if (!p) {
-        mdpm__diag(ctx, NULL, 0, 0, "learner: out of memory");
-        return MDPM_ERR_NOMEM;
-    }
-    memset(p, 0, (size_t)total);
-    memcpy(p, buf, MDPM_OFF_SECTIONS);
-    uint32_t delta = MDPM_HEADER_BYTES_LEARNER - hdr;
-    /* every present section moves by delta; an 8-byte multiple keeps them aligned */
-    for (uint32_t i = 0; i < MDPM_SECTION_COUNT_LEARNER; i++) {
-        uint8_t *e = p + MDPM_OFF_SECTIONS + i * MDPM_SECTION_ENTRY_BYTES;
-        st32(e + MDPM_SEC_KIND, i + 1);
-        if (i * MDPM_SECTION_ENTRY_BYTES + MDPM_OFF_SECTIONS < hdr) {
-            const uint8_t *o = buf + MDPM_OFF_SECTIONS + i * MDPM_SECTION_ENTRY_BYTES;
-            uint32_t so = ld32h(o + MDPM_SEC_OFFSET), sl = ld32h(o + MDPM_SEC_LENGTH);
-            st32(e + MDPM_SEC_OFFSET, sl ? so + delta : 0);
-            st32(e + MDPM_SEC_LENGTH, sl);
-        }
-    }
-    uint8_t *e = p + MDPM_OFF_SECTIONS + 10 * MDPM_SECTION_ENTRY_BYTES;
-    st32(e + MDPM_SEC_OFFSET, (uint32_t)lo);
-    st32(e + MDPM_SEC_LENGTH, (uint32_t)lrn);
-    memcpy(p + MDPM_HEADER_BYTES_LEARNER, buf + hdr, (size_t)body);
-    uint8_t *q = p + lo;
-    st32(q + MDPM_LRN_ROWS, l->rows);
-    st32(q + MDPM_LRN_HOP_MAX, l->hop_max);
-    q[MDPM_LRN_HOP_BYTES] = (uint8_t)hb;
-    q[MDPM_LRN_PRIOR] = (uint8_t)l->prior;
-    q[MDPM_LRN_TASKS] = (uint8_t)(l->tasks > 0xFFFF ? 0xFF : l->tasks);
-    q[MDPM_LRN_TASKS + 1] = (uint8_t)((l->tasks > 0xFFFF ? 0xFFFF : l->tasks) >> 8);
-    stf32(q + MDPM_LRN_ALPHA, l->alpha);
-    stf32(q + MDPM_LRN_SCORE_PAIRS, l->score_pairs);
-    stf32(q + MDPM_LRN_SCORE_HOPS, l->score_hops);
-    stf32(q + MDPM_LRN_SCORE_SE, l->score_se);
-    for (uint32_t r = 0; r < l->rows; r++) {
-        uint8_t *w = q + MDPM_LRN_HEAD_BYTES + MDPM_LRN_ROW_BYTES * r;
-        st32(w, l->row[r].k_max);
-        w[MDPM_LRN_ROW_MEMBER] = (uint8_t)l->row[r].member;
-        w[MDPM_LRN_ROW_FLAGS] = l->row[r].undecided ? MDPM_LRN_UNDECIDED : 0;
-        stf32(w + MDPM_LRN_ROW_SIGMA_HOPS, l->row[r].sigma_hops);
-        stf32(w + MDPM_LRN_ROW_SIGMA_PAIRS, l->row[r].sigma_pairs);
-    }
-    uint8_t *h = q + MDPM_LRN_HEAD_BYTES + MDPM_LRN_ROW_BYTES * l->rows;
-    for (uint64_t k = 0; k < T; k++) {
-        uint32_t v = l->hops[k];
-        for (uint32_t b = 0; b < hb; b++)
-            h[k * hb + b] = (uint8_t)(v >> (8 * b));
-    }
-    if (l->goals) {
-        st32(q + MDPM_LRN_GOALS, 1);
-        stf32(p + gat + MDPM_GOAL_EPS, l->goal_eps);
-        memcpy(p + gat + MDPM_GOAL_HEAD_BYTES, l->goals, l->goal_bytes);
-    }
-    p[MDPM_OFF_MINOR] = l->goals ? MDPM_FORMAT_MINOR_GOALS : MDPM_FORMAT_MINOR_LEARNER;
-    p[MDPM_OFF_MINOR + 1] = 0;
-    st32(p + MDPM_OFF_HEADER_BYTES, MDPM_HEADER_BYTES_LEARNER);
-    st32(p + MDPM_OFF_FLAGS, flags | MDPM_FLAG_LEARNER);
-    st32(p + MDPM_OFF_FILE_BYTES, (uint32_t)total);
-    uint32_t crc = mdpm_crc32(0, p, MDPM_OFF_CRC32);
-    crc = mdpm_crc32(crc, p + MDPM_OFF_CRC32 + 4, (size_t)total - (MDPM_OFF_CRC32 + 4));
-    st32(p + MDPM_OFF_CRC32, crc);
-    *out = p;
-    *out_len = (size_t)total;
-    return MDPM_OK;
-}
-
-int mdpm_learner_add(mdpm_ctx *ctx, const mdpm_model *model, const mdpm_metric *mt, uint8_t **buf,
-                     size_t *len, mdpm_learner *info)
-{
-    mdpm_learner l;
-    uint8_t *nb = NULL;
-    size_t nl = 0;
-    int rc = mdpm_learner_choose(ctx, model, mt, NULL, &l);
-    if (!rc)
-        rc = mdpm_learner_attach(ctx, *buf, *len, &l, &nb, &nl);
-    mdpm_learner_free(ctx, &l);
-    if (rc)
-        return rc;
-    mdpm_buffer_free(ctx, *buf, *len);
-    *buf = nb, *len = nl;
-    if (info)
-        *info = l; /* hops and goals already released: both NULL */
-    return MDPM_OK;
-}
-
-static float lf32(const uint8_t *p)
-{
-    uint32_t u = ld32h(p);
-    float f;
-    memcpy(&f, &u, 4);
-    return f;
-}
-
-int mdpm_learner_read(const mdpm_rt_metric *m, mdpm_learner *out)
-{
-    const uint8_t *q = m->learner;
-    memset(out, 0, sizeof *out);
-    if (!q)
-        return MDPM_ERR_NO_LEARNER;
-    /* the reader validated the section (formats/mdpm-metric.md, check 11) */
-    out->rows = ld32h(q + MDPM_LRN_ROWS);
-    out->hop_max = ld32h(q + MDPM_LRN_HOP_MAX);
-    out->prior = q[MDPM_LRN_PRIOR];
-    out->tasks = (uint32_t)q[MDPM_LRN_TASKS] | (uint32_t)q[MDPM_LRN_TASKS + 1] << 8;
-    out->alpha = lf32(q + MDPM_LRN_ALPHA);
-    out->score_pairs = lf32(q + MDPM_LRN_SCORE_PAIRS);
-    out->score_hops = lf32(q + MDPM_LRN_SCORE_HOPS);
-    out->score_se = lf32(q + MDPM_LRN_SCORE_SE);
-    out->n_states = m->n_states;
-    out->has_goals = ld32h(q + MDPM_LRN_GOALS) != 0;
-    for (uint32_t r = 0; r < out->rows; r++) {
-        const uint8_t *w = q + MDPM_LRN_HEAD_BYTES + MDPM_LRN_ROW_BYTES * r;
-        mdpm_learner_row *o = &out->row[r];
-        o->k_max = ld32h(w);
-        o->member = w[MDPM_LRN_ROW_MEMBER];
-        o->undecided = (w[MDPM_LRN_ROW_FLAGS] & MDPM_LRN_UNDECIDED) != 0;
-        o->sigma_hops = lf32(w + MDPM_LRN_ROW_SIGMA_HOPS);
-        o->sigma_pairs = lf32(w + MDPM_LRN_ROW_SIGMA_PAIRS);
-        /* per-row scores are the compiler's, not stored */
-        o->score_hops = o->score_pairs = NAN;
-    }
-    return MDPM_OK;
-}
-
-const mdpm_learner_row *mdpm_learner_row_for(const mdpm_learner *l, uint32_t states)
-{
-    uint32_t r = 0;
-    while (r + 1 < l->rows && l->row[r].k_max < states)
-        r++;
-    return &l->row[r];
 }
