@@ -364,35 +364,22 @@ static void free_works(void)
         free(works[--n_works]);
 }
 
-static uint32_t rd32(const uint8_t *p)
-{
-    return (uint32_t)p[0] | (uint32_t)p[1] << 8 | (uint32_t)p[2] << 16 | (uint32_t)p[3] << 24;
-}
-
-/* Open either store.  A states store gets the workspace its largest row
- * support K needs, read from its parameters before they are validated
- * (mdpm_rt_open_states then checks that every row fits that K); anything
- * implausible falls back to K = n, which always suffices. */
+/* Open either store (mdpm_metric_open()); a states store's workspace is
+ * kept until the process exits. */
 static int open_any(mdpm_rt_metric *view, const uint8_t *buf, size_t len)
 {
-    int rc = mdpm_rt_open(view, buf, len);
-    if (rc != MDPM_ERR_STORE)
+    void *w;
+    int rc = mdpm_metric_open(view, buf, len, &w);
+    if (rc || !w)
         return rc;
-    uint32_t n = rd32(buf + MDPM_OFF_N_STATES), k = n;
-    uint32_t po = rd32(buf + MDPM_OFF_SECTIONS + 4 * MDPM_SECTION_ENTRY_BYTES + MDPM_SEC_OFFSET);
-    if (len >= MDPM_HEADER_BYTES_STATES && po >= MDPM_HEADER_BYTES_STATES && (size_t)po + MDPM_PARAMS_BYTES <= len) {
-        uint32_t kk = rd32(buf + po + MDPM_PAR_MAX_SUPPORT);
-        if (kk >= 1 && kk <= n)
-            k = kk;
-    }
-    size_t wl = MDPM_RT_STATES_WORKSPACE(k);
-    void *w = n_works < sizeof works / sizeof works[0] ? malloc(wl) : NULL;
-    if (!w)
+    if (n_works == sizeof works / sizeof works[0]) {
+        free(w);
         return MDPM_ERR_NOMEM;
+    }
     if (n_works == 0)
         atexit(free_works);
     works[n_works++] = w;
-    return mdpm_rt_open_states(view, buf, len, w, wl);
+    return MDPM_OK;
 }
 
 int cli_open_metric(mdpm_ctx *ctx, const char *path, uint8_t **buf, size_t *len,
@@ -436,14 +423,6 @@ void cli_metric_close(cli_metric *cm)
         mdpm_ctx_free(cm->ctx);
     }
     cm->ctx = NULL;
-}
-
-double cli_param(const mdpm_rt_metric *v, uint32_t off)
-{
-    uint64_t bits = mdpm_rt_param_bits(v, off);
-    double d;
-    memcpy(&d, &bits, sizeof d);
-    return d;
 }
 
 const char *cli_ground_name(uint32_t kind)

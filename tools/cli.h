@@ -122,7 +122,6 @@ typedef struct cli_metric {
 int cli_metric_load(cli_metric *cm, const char *path);
 void cli_metric_close(cli_metric *cm);
 
-double cli_param(const mdpm_rt_metric *v, uint32_t off);
 const char *cli_ground_name(uint32_t kind);
 const char *cli_precision_name(uint32_t prec);
 

@@ -102,17 +102,19 @@ int cmd_convert(int argc, char **argv)
     mt.n_actions = na;
     mt.d = d;
     mt.D = D;
-    mt.gamma = cli_param(v, MDPM_OFF_GAMMA);
-    mt.ground_weight = cli_param(v, MDPM_OFF_GROUND_WEIGHT);
-    mt.reward_weight = cli_param(v, MDPM_OFF_REWARD_WEIGHT);
-    mt.tol = cli_param(v, MDPM_OFF_TOL);
-    mt.last_change = cli_param(v, MDPM_OFF_LAST_CHANGE);
-    mt.bound = cli_param(v, MDPM_OFF_BOUND);
+    mdpm_file_params fp;
+    mdpm_file_params_get(v, &fp);
+    mt.gamma = fp.gamma;
+    mt.ground_weight = fp.ground_weight;
+    mt.reward_weight = fp.reward_weight;
+    mt.tol = fp.tol;
+    mt.last_change = fp.last_change;
+    mt.bound = fp.bound;
     mt.ground = (int)v->ground_kind;
     mt.iterations = v->iterations;
     mt.bound_valid = (v->flags & MDPM_FLAG_BOUND_VALID) != 0;
     mt.converged = (v->flags & MDPM_FLAG_CONVERGED) != 0;
-    mt.model_hash = mdpm_rt_param_bits(v, MDPM_OFF_MODEL_HASH);
+    mt.model_hash = fp.model_hash;
     for (uint32_t x = 0, k = 0; x < n; x++)
         for (uint32_t y = x + 1; y < n; y++)
             d[k++] = (double)mdpm_rt_state_dist(v, x, y);

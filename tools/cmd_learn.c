@@ -261,8 +261,10 @@ static int load_learn(const char *cmd, mdpm_ctx *ctx, learn_args *la, uint8_t **
             return EXIT_USAGE;
         }
         from_file = 0;
+        mdpm_file_params fp;
+        mdpm_file_params_get(v, &fp);
         fprintf(stderr, "mdpm %s: %s has no learner section (format 1.%u): the paper's rule, Eqs. (5)-(6)\n",
-                cmd, cli_esc(la->metric), (unsigned)(v->base[MDPM_OFF_MINOR] | v->base[MDPM_OFF_MINOR + 1] << 8));
+                cmd, cli_esc(la->metric), fp.format_minor);
     }
     if (from_file) {
         mdpm_learner_why why;

@@ -83,39 +83,6 @@ static double quant_error(uint32_t prec, float scale)
     return prec == MDPM_PREC_F32 ? 0.0 : scale / 2.0;
 }
 
-/* The store parameters of a states-store view (formats/mdpm-metric.md). */
-typedef struct store_info {
-    int states;
-    uint32_t max_support, successors;
-    double prob_tv, d_error;
-} store_info;
-
-static double rd_f64(const uint8_t *p)
-{
-    uint64_t u = 0;
-    for (int i = 7; i >= 0; i--)
-        u = u << 8 | p[i];
-    double d;
-    memcpy(&d, &u, sizeof d);
-    return d;
-}
-
-static uint32_t rd_u32(const uint8_t *p) { return p[0] | p[1] << 8 | p[2] << 16 | (uint32_t)p[3] << 24; }
-
-static store_info store_of(const mdpm_rt_metric *v)
-{
-    store_info si = {0, 0, 0, 0, 0};
-    if (!(v->flags & MDPM_FLAG_STATES))
-        return si;
-    const uint8_t *q = v->base + rd_u32(v->base + MDPM_OFF_SECTIONS + 4 * MDPM_SECTION_ENTRY_BYTES + MDPM_SEC_OFFSET);
-    si.states = 1;
-    si.max_support = rd_u32(q + MDPM_PAR_MAX_SUPPORT);
-    si.successors = rd_u32(q + MDPM_PAR_SUCCESSORS);
-    si.prob_tv = rd_f64(q + MDPM_PAR_PROB_TV);
-    si.d_error = rd_f64(q + MDPM_PAR_D_ERROR);
-    return si;
-}
-
 static void json_str(const char *s) { cli_json_str(s); }
 
 int cmd_inspect(int argc, char **argv)
@@ -129,14 +96,13 @@ int cmd_inspect(int argc, char **argv)
     if (!cli_metric_load(&cm, path))
         return EXIT_FAIL;
     const mdpm_rt_metric v = cm.v;
-    double gamma = cli_param(&v, MDPM_OFF_GAMMA), cg = cli_param(&v, MDPM_OFF_GROUND_WEIGHT),
-           cr = cli_param(&v, MDPM_OFF_REWARD_WEIGHT), tol = cli_param(&v, MDPM_OFF_TOL),
-           chg = cli_param(&v, MDPM_OFF_LAST_CHANGE), bound = cli_param(&v, MDPM_OFF_BOUND);
-    uint64_t hash = mdpm_rt_param_bits(&v, MDPM_OFF_MODEL_HASH);
-    unsigned major = v.base[MDPM_OFF_MAJOR] | v.base[MDPM_OFF_MAJOR + 1] << 8;
-    unsigned minor = v.base[MDPM_OFF_MINOR] | v.base[MDPM_OFF_MINOR + 1] << 8;
-    int bv = (v.flags & MDPM_FLAG_BOUND_VALID) != 0, conv = (v.flags & MDPM_FLAG_CONVERGED) != 0;
-    store_info si = store_of(&v);
+    mdpm_file_params si; /* the header's parameters and the states store's */
+    mdpm_file_params_get(&v, &si);
+    double gamma = si.gamma, cg = si.ground_weight, cr = si.reward_weight, tol = si.tol,
+           chg = si.last_change, bound = si.bound;
+    uint64_t hash = si.model_hash;
+    unsigned major = si.format_major, minor = si.format_minor;
+    int bv = si.bound_valid, conv = si.converged;
     if (set[0]) {
         printf("{\"file\":");
         json_str(path);
@@ -298,13 +264,14 @@ int cmd_verify(int argc, char **argv)
     if (!cli_metric_load(&cm, path))
         return EXIT_FAIL;
     const mdpm_rt_metric v = cm.v;
+    mdpm_file_params fp;
+    mdpm_file_params_get(&v, &fp);
     if (set[0]) {
         printf("{\"file\":");
         cli_json_str(path);
         printf(",\"valid\":true,\"format_major\":%u,\"format_minor\":%u,\"states\":%u,\"actions\":%u,"
                "\"precision\":\"%s\",\"store\":\"%s\"}\n",
-               (unsigned)(v.base[MDPM_OFF_MAJOR] | v.base[MDPM_OFF_MAJOR + 1] << 8),
-               (unsigned)(v.base[MDPM_OFF_MINOR] | v.base[MDPM_OFF_MINOR + 1] << 8), v.n_states, v.n_actions,
+               fp.format_major, fp.format_minor, v.n_states, v.n_actions,
                cli_precision_name(v.precision), v.states ? "states" : "pairs");
         cli_metric_close(&cm);
         return EXIT_OK;

@@ -738,6 +738,36 @@ int mdpm_write_atomic(mdpm_ctx *ctx, const char *path, const void *buf, size_t l
 /* Read a whole file into memory from the context's allocator. */
 int mdpm_read_file(mdpm_ctx *ctx, const char *path, uint8_t **buf, size_t *len);
 
+/*
+ * Open a metric file of either store (formats/mdpm-metric.md): a pairs
+ * store with mdpm_rt_open() (*work = NULL), a states store with
+ * mdpm_rt_open_states() and a workspace of MDPM_RT_STATES_WORKSPACE(K)
+ * bytes from malloc() in *work, K the store's largest row support read
+ * from its parameters before they are validated (n when that K is out of
+ * 1..n: n always suffices, and the open then checks every row against the
+ * K stored).  The caller free()s *work once the view is done with (the
+ * view outlives any context, so the workspace is not a context's).
+ * The runtime's error codes; MDPM_ERR_NOMEM when malloc() fails; on any
+ * error *work is NULL.
+ */
+int mdpm_metric_open(mdpm_rt_metric *v, const uint8_t *buf, size_t len, void **work);
+
+/* A metric file's parameters, decoded from its header (and, for a states
+ * store, from its store parameters) once, for every reader above the
+ * runtime: the compile's doubles, the model hash, the format version. */
+typedef struct mdpm_file_params {
+    unsigned format_major, format_minor;
+    double gamma, ground_weight, reward_weight, tol, last_change, bound;
+    uint64_t model_hash;
+    int bound_valid, converged; /* MDPM_FLAG_BOUND_VALID, MDPM_FLAG_CONVERGED */
+    int states;                 /* a states store: the fields below are its */
+    uint32_t max_support, successors;
+    double prob_tv, d_error;    /* the masses' rounding, D's error bound */
+} mdpm_file_params;
+
+/* Decode the parameters of the file an open view v reads. */
+void mdpm_file_params_get(const mdpm_rt_metric *v, mdpm_file_params *p);
+
 #ifdef __cplusplus
 }
 #endif

@@ -40,48 +40,11 @@ static void view_release(MetricObject *self)
         PyThread_release_lock(self->lock);
 }
 
-/* Little-endian unsigned of w bytes (the file's byte order). */
-static uint64_t le(const uint8_t *p, unsigned w)
-{
-    uint64_t u = 0;
-    while (w--)
-        u = u << 8 | p[w];
-    return u;
-}
-
-/* The store-parameters section of a states-store file, or NULL when the
- * directory does not place it inside the file. */
-static const uint8_t *store_params(const uint8_t *buf, size_t len)
-{
-    if (len < MDPM_HEADER_BYTES_STATES)
-        return NULL;
-    size_t off = (size_t)le(buf + MDPM_OFF_SECTIONS +
-                                (MDPM_SECTION_STORE_PARAMS - 1) * MDPM_SECTION_ENTRY_BYTES + MDPM_SEC_OFFSET,
-                            4);
-    return off >= MDPM_HEADER_BYTES_STATES && off + MDPM_PARAMS_BYTES <= len ? buf + off : NULL;
-}
-
-/* Open either store, as `mdpm` does (tools/cli.c): a states-store file gets
- * a workspace sized by its largest row support K (n when the file's K is
- * out of range: mdpm_rt_open_states() then refuses the file anyway). */
+/* Open either store (mdpm_metric_open(), as `mdpm` does): a states-store
+ * file gets its workspace in *work (malloc, freed with the MetricFile). */
 static int open_view(mdpm_rt_metric *v, const uint8_t *buf, size_t len, void **work)
 {
-    *work = NULL;
-    int rc = mdpm_rt_open(v, buf, len);
-    if (rc != MDPM_ERR_STORE)
-        return rc;
-    const uint8_t *q = store_params(buf, len);
-    uint32_t n = (uint32_t)le(buf + MDPM_OFF_N_STATES, 4), k = n;
-    if (q && le(q + MDPM_PAR_MAX_SUPPORT, 4) >= 1 && le(q + MDPM_PAR_MAX_SUPPORT, 4) <= n)
-        k = (uint32_t)le(q + MDPM_PAR_MAX_SUPPORT, 4);
-    size_t wl = MDPM_RT_STATES_WORKSPACE(k);
-    if (!(*work = malloc(wl)))
-        return MDPM_ERR_NOMEM;
-    if ((rc = mdpm_rt_open_states(v, buf, len, *work, wl))) {
-        free(*work);
-        *work = NULL;
-    }
-    return rc;
+    return mdpm_metric_open(v, buf, len, work);
 }
 
 /* MetricFile(data: bytes, name: str): validate the file once. */
@@ -134,14 +97,6 @@ static int closed(const MetricObject *self)
     return 1;
 }
 
-static double param(const mdpm_rt_metric *v, uint32_t off)
-{
-    uint64_t bits = mdpm_rt_param_bits(v, off);
-    double d;
-    memcpy(&d, &bits, sizeof d);
-    return d;
-}
-
 /* Offset of a section's values in the file, or -1 when it has none. */
 static Py_ssize_t offset_of(const MetricObject *self, const uint8_t *p)
 {
@@ -150,20 +105,15 @@ static Py_ssize_t offset_of(const MetricObject *self, const uint8_t *p)
 
 /* A states store's parameters (formats/mdpm-metric.md), as `mdpm inspect`
  * shows them; None for a pairs store. */
-static PyObject *store_info(const MetricObject *self)
+static PyObject *store_info(const MetricObject *self, const mdpm_file_params *fp)
 {
     const mdpm_rt_metric *v = &self->v;
-    const uint8_t *q = v->states ? store_params(v->base, v->size) : NULL;
-    if (!q)
+    if (!v->states || !fp->states)
         Py_RETURN_NONE;
-    uint64_t tv = le(q + MDPM_PAR_PROB_TV, 8), de = le(q + MDPM_PAR_D_ERROR, 8);
-    double prob_tv, d_error;
-    memcpy(&prob_tv, &tv, sizeof tv);
-    memcpy(&d_error, &de, sizeof de);
     uint32_t k = mdpm_rt_max_support(v);
     return Py_BuildValue("{s:I,s:K,s:n,s:d,s:d}", "max_support", k, "successors",
-                         (unsigned long long)le(q + MDPM_PAR_SUCCESSORS, 4), "workspace_bytes",
-                         (Py_ssize_t)MDPM_RT_STATES_WORKSPACE(k), "prob_tv", prob_tv, "d_error", d_error);
+                         (unsigned long long)fp->successors, "workspace_bytes",
+                         (Py_ssize_t)MDPM_RT_STATES_WORKSPACE(k), "prob_tv", fp->prob_tv, "d_error", fp->d_error);
 }
 
 static PyObject *Metric_header(MetricObject *self, PyObject *Py_UNUSED(ignored))
@@ -171,7 +121,9 @@ static PyObject *Metric_header(MetricObject *self, PyObject *Py_UNUSED(ignored))
     if (closed(self))
         return NULL;
     const mdpm_rt_metric *v = &self->v;
-    PyObject *si = store_info(self);
+    mdpm_file_params fp;
+    mdpm_file_params_get(v, &fp);
+    PyObject *si = store_info(self, &fp);
     if (!si)
         return NULL;
     return Py_BuildValue(
@@ -179,10 +131,8 @@ static PyObject *Metric_header(MetricObject *self, PyObject *Py_UNUSED(ignored))
         v->n_states, "n_actions", v->n_actions, "precision", v->precision, "flags", v->flags,
         "iterations", v->iterations, "ground_kind", v->ground_kind, "bytes", v->size, "state_scale",
         (double)v->state_scale, "pair_scale", (double)v->pair_scale, "gamma",
-        param(v, MDPM_OFF_GAMMA), "ground_weight", param(v, MDPM_OFF_GROUND_WEIGHT),
-        "reward_weight", param(v, MDPM_OFF_REWARD_WEIGHT), "tol", param(v, MDPM_OFF_TOL),
-        "last_change", param(v, MDPM_OFF_LAST_CHANGE), "bound", param(v, MDPM_OFF_BOUND),
-        "model_hash", (unsigned long long)mdpm_rt_param_bits(v, MDPM_OFF_MODEL_HASH),
+        fp.gamma, "ground_weight", fp.ground_weight, "reward_weight", fp.reward_weight, "tol", fp.tol,
+        "last_change", fp.last_change, "bound", fp.bound, "model_hash", (unsigned long long)fp.model_hash,
         "state_values_offset", offset_of(self, v->state_values), "pair_values_offset",
         v->states ? (Py_ssize_t)-1 : offset_of(self, v->pair_values), "states_store", si);
 }
