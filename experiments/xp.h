@@ -1,7 +1,8 @@
 /* SPDX-License-Identifier: MIT */
 /*
- * xp.h -- the experiment library of mdpm (docs/experiments.md): solving an
- * MDP, sampling demonstrations, the metrics the paper compares (zero-one,
+ * xp.h -- the experiment library of mdpm (docs/experiments.md), over the
+ * library's planning (plan/plan.h: solving an MDP, sampling
+ * demonstrations): the metrics the paper compares (zero-one,
  * transition distance, MDP metric) behind one kernel classifier (Eqs. 5-6),
  * bandwidth selection, baselines, gradient IRL (GIRL, Neu & Szepesvari 2007)
  * and the experiments of Melo & Lopes Section 5.
@@ -17,77 +18,33 @@
 #include <stdio.h>
 
 #include "mdpm/mdpm.h"
+#include "plan/plan.h"
 
 #ifdef __cplusplus
 extern "C" {
 #endif
 
-/* ------------------------------------------------------------------ model */
-
-/* A dense transition table plus its sparse rows (CSR over pairs p = x*m+a). */
-typedef struct xp_mdp {
-    uint32_t n, m;
-    const double *P;      /* n*m*n, not owned */
-    uint32_t *row;        /* n*m+1 offsets into col/pr */
-    uint32_t *col;
-    double *pr;
-} xp_mdp;
-
-int xp_mdp_init(xp_mdp *x, uint32_t n, uint32_t m, const double *P);
-void xp_mdp_free(xp_mdp *x);
-
-/* ------------------------------------------------------------------ solve */
-
-/*
- * Value iteration for Q(x,a) = rp[x*m+a] + gamma sum_y P(x,a,y) V(y),
- * V(x) = max_a Q(x,a), from the V given (warm start; zeros for a cold one).
- * Stops at the first sweep whose sup change is <= tol (1-gamma)/gamma, so
- * that |V - V*| <= tol, or after max_iter sweeps (returns MDPM_ERR_LIMIT then).
- * V: n values (in/out); Q: n*m values (out); *iters: sweeps done (may be NULL).
- */
-int xp_solve(const xp_mdp *x, const double *rp, double gamma, double tol, uint32_t max_iter,
-             double *V, double *Q, uint32_t *iters);
-
-/* The set of optimal actions: opt[p] = 1 iff Q(x,a) >= max_b Q(x,b) - tie.
- * Returns the mean size of the set. */
-double xp_optimal_set(uint32_t n, uint32_t m, const double *Q, double tie, uint8_t *opt);
-
-/* Greedy action of Q at x (ties to the lowest index). */
-uint32_t xp_greedy(uint32_t m, const double *Qx);
-
-/* Defaults used by every experiment (docs/experiments.md). */
-#define XP_SOLVE_GAMMA 0.95
-#define XP_SOLVE_TOL 1e-10
-#define XP_TIE_TOL 1e-7
-
-/* ---------------------------------------------------------------- rewards */
-
-enum xp_reward_kind {
-    XP_REWARD_UNIFORM = 0, /* r(x) ~ U[0,1) independently for every state */
-    XP_REWARD_GOAL = 1,    /* r = 1 at one uniformly chosen state, 0 elsewhere */
-    XP_REWARD_SPARSE = 2   /* max(1, round(n/10)) distinct states with U[0,1), others 0 */
-};
-int xp_reward_parse(const char *s); /* -1 when unknown */
-const char *xp_reward_name(int kind);
-void xp_reward_draw(int kind, uint32_t n, uint64_t *rng, double *r);
-/* rp[x*m+a] = r[x] */
-void xp_reward_pairs(uint32_t n, uint32_t m, const double *r, double *rp);
-
-/* ---------------------------------------------------------- demonstration */
-
-/*
- * Sample `count` distinct states uniformly without replacement (partial
- * Fisher-Yates on 0..n-1) and label each: eta <= 0 (or infinite) picks
- * uniformly among the optimal actions opt; eta > 0 samples the Boltzmann
- * rule of Eq. (2), P(a|x) proportional to exp(eta (Q(x,a) - max_b Q(x,b))).
- * state/action hold `count` values.
- */
-void xp_demo_sample(uint32_t n, uint32_t m, uint32_t count, const double *Q, const uint8_t *opt,
-                    double eta, uint64_t *rng, uint32_t *state, uint32_t *action);
-
-/* Label one given state the same way (used by active learning). */
-uint32_t xp_demo_label(uint32_t m, const double *Qx, const uint8_t *optx, double eta,
-                       uint64_t *rng);
+/* Planning (value iteration, optimal sets, rewards, demonstrations) is the
+ * library's (lib/host/plan/plan.h); the experiments use it under these
+ * names. */
+#define xp_mdp_init mdpm__plan_mdp_init
+#define xp_mdp_free mdpm__plan_mdp_free
+#define xp_solve mdpm__plan_solve
+#define xp_optimal_set mdpm__plan_optimal_set
+#define xp_greedy mdpm__plan_greedy
+#define xp_reward_parse mdpm__plan_reward_parse
+#define xp_reward_name mdpm__plan_reward_name
+#define xp_reward_draw mdpm__plan_reward_draw
+#define xp_reward_pairs mdpm__plan_reward_pairs
+#define xp_demo_label mdpm__plan_demo_label
+#define xp_demo_sample mdpm__plan_demo_sample
+#define XP_REWARD_UNIFORM MDPM__REWARD_UNIFORM
+#define XP_REWARD_GOAL MDPM__REWARD_GOAL
+#define XP_REWARD_SPARSE MDPM__REWARD_SPARSE
+#define XP_SOLVE_GAMMA MDPM__SOLVE_GAMMA
+#define XP_SOLVE_TOL MDPM__SOLVE_TOL
+#define XP_TIE_TOL MDPM__TIE_TOL
+typedef mdpm__plan_mdp xp_mdp;
 
 /* ---------------------------------------------------------------- metrics */
 
@@ -149,7 +106,8 @@ double xp_loo_loglik(const xp_dist *d, const xp_sample *s, uint32_t len, double 
 /* The bandwidth grid of the experiments: mdpm_sigma_grid extended by
  * 20, 50, 100 (the transition distance lives in 1..n+1). */
 #define XP_SIGMA_GRID_LEN (MDPM_SIGMA_GRID_LEN + 3)
-extern const double xp_sigma_grid[XP_SIGMA_GRID_LEN];
+/* Its i-th value: the library's own grid first, so there is one grid. */
+double xp_sigma_at(int i);
 
 /* Largest leave-one-out likelihood over the grid; ties to the larger sigma. */
 double xp_sigma_loo(const xp_dist *d, const xp_sample *s, uint32_t len, double alpha);

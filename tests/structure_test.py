@@ -48,8 +48,8 @@ ROOMS = [
     "lib/host/metric",
     "lib/host/metric/vi",
     "lib/host/metric/pi",
-    "lib/host/learn",
     "lib/host/plan",
+    "lib/host/learn",
     "lib/host",
     "experiments",
     "tools",
@@ -60,13 +60,11 @@ ROOMS = [
 # Every entry is a prefix of the problem's line; an entry that no longer
 # matches anything fails the test, so the list only shrinks.
 KNOWN = [
-    "experiments/libxp.c:",
     "lib/host/metric/pi/pi.c:",
     "lib/host/metric/vi/vi.c:",
     "tools/cmd_convert.c:",
     "tools/cmd_learn.c:",
     "tools/cmd_metric.c:",
-    "tools/cmd_score.c:",
     "tools/cmd_xp.c:",
     "tools/mpi/mdpm_mpi.c:",
 ]

@@ -8,7 +8,7 @@
 
 #include "cli.h"
 #include "layout.h"
-#include "xp.h"
+#include "plan/plan.h"
 
 static const char score_help[] =
     "usage: mdpm score MODEL POLICY [--demo DEMO] [--gamma G] [--ignore-observations]\n"
@@ -172,6 +172,115 @@ static int read_policy(mdpm_ctx *ctx, const char *path, const mdpm_model *mdl, i
     return status;
 }
 
+/* Mark the states demo demonstrates (names as the model's). */
+static int mark_demo(mdpm_ctx *ctx, const mdpm_model *mdl, const char *demo, uint8_t *mark)
+{
+    uint32_t n = mdl->n_states, m = mdl->n_actions;
+    size_t N = (size_t)n * m;
+    int rc, status = EXIT_OK;
+    mdpm_rt_metric v;
+    memset(&v, 0, sizeof v);
+    v.n_states = n, v.n_actions = m, v.n_pairs = (uint32_t)N;
+    char *sb = mdl->state_names ? names_blob(mdl->state_names, n, &v.state_names_len) : NULL;
+    char *ab = mdl->action_names ? names_blob(mdl->action_names, m, &v.action_names_len) : NULL;
+    v.state_names = sb, v.action_names = ab;
+    mdpm_rt_demo d = {0};
+    rc = (mdl->state_names && !sb) || (mdl->action_names && !ab) ? MDPM_ERR_NOMEM
+                                                                : mdpm_demo_alloc(ctx, &v, &d);
+    if (!rc)
+        rc = mdpm_demo_load(ctx, demo, &v, &d);
+    if (rc) {
+        mdpm_diag_print(ctx, stderr);
+        status = rc == MDPM_ERR_IO || rc == MDPM_ERR_NOMEM ? EXIT_FAIL : EXIT_USAGE;
+    }
+    for (uint32_t k = 0; k < d.len; k++)
+        mark[d.samples[k].pair / m] = 1;
+    mdpm_demo_release(ctx, &d);
+    free(sb);
+    free(ab);
+    return status;
+}
+
+/* The scores over every state (ok) and the undemonstrated ones (un, ok_u,
+ * hits per action, n_opt optimal actions), and one optimal action per
+ * state (best). */
+typedef struct scores {
+    uint32_t ok, ok_u, un, top_a;
+    size_t n_opt;
+} scores;
+
+static void score_all(uint32_t n, uint32_t m, const double *Q, const uint8_t *optset, const int32_t *act,
+                      const uint8_t *mark, uint32_t *hits, int32_t *best, scores *sc)
+{
+    /* un, ok_u, hits, n_opt: over the undemonstrated states, which
+     * are every state without --demo (mark stays 0) */
+    uint32_t ok = 0, ok_u = 0, un = 0, top_a = 0;
+    size_t n_opt = 0;
+    for (uint32_t s = 0; s < n; s++) {
+        const uint8_t *o = optset + (size_t)s * m;
+        uint32_t k = 0;
+        for (uint32_t b = 0; b < m; b++)
+            k += o[b];
+        /* every action optimal: any answer is, '?' included */
+        int c = k == m || (act[s] >= 0 && o[act[s]]);
+        ok += c;
+        if (!mark[s]) {
+            un++, ok_u += c, n_opt += k;
+            for (uint32_t b = 0; b < m; b++)
+                hits[b] += o[b];
+        }
+        best[s] = k == m && m > 1 ? LAYOUT_ALL : (int32_t)mdpm__plan_greedy(m, Q + (size_t)s * m);
+    }
+    for (uint32_t b = 1; b < m; b++)
+        if (hits[b] > hits[top_a])
+            top_a = b;
+    sc->ok = ok, sc->ok_u = ok_u, sc->un = un, sc->top_a = top_a, sc->n_opt = n_opt;
+}
+
+/* The scores, as JSON or as text lines. */
+static void print_scores(const char *model, const char *policy, const char *demo, double gamma, int json,
+                         const mdpm_model *mdl, const uint32_t *hits, const scores *sc)
+{
+    uint32_t n = mdl->n_states, m = mdl->n_actions, ok = sc->ok, ok_u = sc->ok_u, un = sc->un,
+             top_a = sc->top_a;
+    size_t n_opt = sc->n_opt;
+    char num[16];
+    snprintf(num, sizeof num, "%u", top_a);
+    if (json) {
+        printf("{\"model\":");
+        cli_json_str(model);
+        printf(",\"policy\":");
+        cli_json_str(policy);
+        printf(",\"demo\":");
+        cli_json_str(demo);
+        printf(",\"gamma\":");
+        cli_json_num(gamma);
+        printf(",\"states\":%u,\"undemonstrated_states\":%u,\"all\":", n, un);
+        cli_json_num(n ? (double)ok / n : 0);
+        printf(",\"undemonstrated\":");
+        cli_json_num(demo && un ? (double)ok_u / un : NAN);
+        printf(",\"best_constant\":");
+        cli_json_num(un ? (double)hits[top_a] / un : NAN);
+        printf(",\"best_constant_action\":");
+        if (un)
+            printf("%u", top_a);
+        else
+            printf("null");
+        printf(",\"best_constant_action_name\":");
+        cli_json_str(un && mdl->action_names ? mdl->action_names[top_a] : NULL);
+        printf(",\"uniform_random\":");
+        cli_json_num(un ? (double)n_opt / ((double)un * m) : NAN);
+        printf("}\n");
+    } else {
+        printf("all\t%.9g\n", n ? (double)ok / n : 0);
+        if (demo)
+            printf("undemonstrated\t%.9g\n", un ? (double)ok_u / un : NAN);
+        printf("best-constant\t%.9g\t%s\n", un ? (double)hits[top_a] / un : NAN,
+               !un ? "-" : mdl->action_names ? cli_esc(mdl->action_names[top_a]) : num);
+        printf("uniform-random\t%.9g\n", un ? (double)n_opt / ((double)un * m) : NAN);
+    }
+}
+
 int cmd_score(int argc, char **argv)
 {
     cli_args a;
@@ -248,23 +357,21 @@ int cmd_score(int argc, char **argv)
                         "to score against; add R: lines\n", model);
         status = EXIT_USAGE;
     }
+    int from_model = 0;
     if (status == EXIT_OK && isnan(gamma)) {
-        if (!mdl->has_discount) {
-            gamma = XP_SOLVE_GAMMA;
-            fprintf(stderr, "mdpm score: %s has no discount line; solving with gamma %g\n", model, gamma);
-        } else if (!(mdl->discount < 1)) {
+        if (mdpm__plan_gamma(mdl, &gamma, &from_model)) {
             fprintf(stderr, "mdpm score: %s has discount %g; value iteration needs < 1: give --gamma\n",
                     model, mdl->discount);
             status = EXIT_USAGE;
-        } else {
-            gamma = mdl->discount;
+        } else if (!from_model) {
+            fprintf(stderr, "mdpm score: %s has no discount line; solving with gamma %g\n", model, gamma);
         }
     }
     int32_t *act = malloc(n * sizeof *act), *best = malloc(n * sizeof *best);
     double *top = malloc(n * sizeof *top), *Q = malloc(N * sizeof *Q), *V = calloc(n, sizeof *V);
     uint8_t *optset = malloc(N ? N : 1), *mark = calloc(n ? n : 1, 1);
     uint32_t *hits = calloc(m ? m : 1, sizeof *hits);
-    xp_mdp x;
+    mdpm__plan_mdp x;
     memset(&x, 0, sizeof x);
     if (status == EXIT_OK && (!act || !best || !top || !Q || !V || !optset || !mark || !hits)) {
         fprintf(stderr, "mdpm score: out of memory\n");
@@ -272,95 +379,22 @@ int cmd_score(int argc, char **argv)
     }
     if (status == EXIT_OK)
         status = read_policy(ctx, policy, mdl, act, top);
-    if (status == EXIT_OK && demo) {
-        mdpm_rt_metric v;
-        memset(&v, 0, sizeof v);
-        v.n_states = n, v.n_actions = m, v.n_pairs = (uint32_t)N;
-        char *sb = mdl->state_names ? names_blob(mdl->state_names, n, &v.state_names_len) : NULL;
-        char *ab = mdl->action_names ? names_blob(mdl->action_names, m, &v.action_names_len) : NULL;
-        v.state_names = sb, v.action_names = ab;
-        mdpm_rt_demo d = {0};
-        rc = (mdl->state_names && !sb) || (mdl->action_names && !ab) ? MDPM_ERR_NOMEM
-                                                                    : mdpm_demo_alloc(ctx, &v, &d);
-        if (!rc)
-            rc = mdpm_demo_load(ctx, demo, &v, &d);
-        if (rc) {
-            mdpm_diag_print(ctx, stderr);
-            status = rc == MDPM_ERR_IO || rc == MDPM_ERR_NOMEM ? EXIT_FAIL : EXIT_USAGE;
-        }
-        for (uint32_t k = 0; k < d.len; k++)
-            mark[d.samples[k].pair / m] = 1;
-        mdpm_demo_release(ctx, &d);
-        free(sb);
-        free(ab);
-    }
+    if (status == EXIT_OK && demo)
+        status = mark_demo(ctx, mdl, demo, mark);
     if (status == EXIT_OK) {
         uint32_t it;
-        if (xp_mdp_init(&x, n, m, mdl->P) ||
-            xp_solve(&x, mdl->r, gamma, XP_SOLVE_TOL, 10000000, V, Q, &it)) {
+        if (mdpm__plan_mdp_init(&x, n, m, mdl->P) ||
+            mdpm__plan_solve(&x, mdl->r, gamma, MDPM__SOLVE_TOL, 10000000, V, Q, &it)) {
             fprintf(stderr, "mdpm score: value iteration did not converge\n");
             status = EXIT_FAIL;
         }
     }
     if (status == EXIT_OK) {
-        xp_optimal_set(n, m, Q, XP_TIE_TOL, optset);
-        /* un, ok_u, hits, n_opt: over the undemonstrated states, which
-         * are every state without --demo (mark stays 0) */
-        uint32_t ok = 0, ok_u = 0, un = 0, top_a = 0;
-        size_t n_opt = 0;
-        for (uint32_t s = 0; s < n; s++) {
-            const uint8_t *o = optset + (size_t)s * m;
-            uint32_t k = 0;
-            for (uint32_t b = 0; b < m; b++)
-                k += o[b];
-            /* every action optimal: any answer is, '?' included */
-            int c = k == m || (act[s] >= 0 && o[act[s]]);
-            ok += c;
-            if (!mark[s]) {
-                un++, ok_u += c, n_opt += k;
-                for (uint32_t b = 0; b < m; b++)
-                    hits[b] += o[b];
-            }
-            best[s] = k == m && m > 1 ? LAYOUT_ALL : (int32_t)xp_greedy(m, Q + (size_t)s * m);
-        }
-        for (uint32_t b = 1; b < m; b++)
-            if (hits[b] > hits[top_a])
-                top_a = b;
-        char num[16];
-        snprintf(num, sizeof num, "%u", top_a);
-        if (json) {
-            printf("{\"model\":");
-            cli_json_str(model);
-            printf(",\"policy\":");
-            cli_json_str(policy);
-            printf(",\"demo\":");
-            cli_json_str(demo);
-            printf(",\"gamma\":");
-            cli_json_num(gamma);
-            printf(",\"states\":%u,\"undemonstrated_states\":%u,\"all\":", n, un);
-            cli_json_num(n ? (double)ok / n : 0);
-            printf(",\"undemonstrated\":");
-            cli_json_num(demo && un ? (double)ok_u / un : NAN);
-            printf(",\"best_constant\":");
-            cli_json_num(un ? (double)hits[top_a] / un : NAN);
-            printf(",\"best_constant_action\":");
-            if (un)
-                printf("%u", top_a);
-            else
-                printf("null");
-            printf(",\"best_constant_action_name\":");
-            cli_json_str(un && mdl->action_names ? mdl->action_names[top_a] : NULL);
-            printf(",\"uniform_random\":");
-            cli_json_num(un ? (double)n_opt / ((double)un * m) : NAN);
-            printf("}\n");
-        } else {
-            printf("all\t%.9g\n", n ? (double)ok / n : 0);
-            if (demo)
-                printf("undemonstrated\t%.9g\n", un ? (double)ok_u / un : NAN);
-            printf("best-constant\t%.9g\t%s\n", un ? (double)hits[top_a] / un : NAN,
-                   !un ? "-" : mdl->action_names ? cli_esc(mdl->action_names[top_a]) : num);
-            printf("uniform-random\t%.9g\n", un ? (double)n_opt / ((double)un * m) : NAN);
-        }
+        mdpm__plan_optimal_set(n, m, Q, MDPM__TIE_TOL, optset);
+        scores sc;
+        score_all(n, m, Q, optset, act, mark, hits, best, &sc);
+        print_scores(model, policy, demo, gamma, json, mdl, hits, &sc);
+        uint32_t ok = sc.ok;
         if (layout) {
             layout_policy lp = {n, m, (const char *const *)mdl->action_names, act, demo ? mark : NULL, top};
             printf("\npolicy (%u of %u state%s optimal)\n", ok, n, cli_s(n));
@@ -376,7 +410,7 @@ int cmd_score(int argc, char **argv)
             status = EXIT_FAIL;
         }
     }
-    xp_mdp_free(&x);
+    mdpm__plan_mdp_free(&x);
     free(act), free(best), free(top), free(Q), free(V), free(optset), free(mark), free(hits);
     mdpm_model_free(ctx, mdl);
     mdpm_ctx_free(ctx);

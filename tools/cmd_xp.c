@@ -13,6 +13,7 @@
 
 #include "cli.h"
 #include "layout.h"
+#include "plan/plan.h"
 #include "xp.h"
 
 static const char solve_help[] =
@@ -127,7 +128,7 @@ static uint64_t arg_u64(cli_args *a, const char *s)
 
 static int arg_reward(cli_args *a, const char *v)
 {
-    int k = xp_reward_parse(v);
+    int k = mdpm__plan_reward_parse(v);
     if (k < 0)
         cli_usage_error(a->cmd, "--reward must be uniform, goal or sparse, got '%s'", v);
     return k;
@@ -137,7 +138,7 @@ static int arg_reward(cli_args *a, const char *v)
 static int load_truth(const char *cmd, mdpm_ctx *ctx, const char *path, const mdpm_parse_opts *po,
                       int reward, uint64_t seed, double gamma, int gamma_given, int use_discount,
                       double tol, double tie, const char *layout, double *gamma_used,
-                      mdpm_model **mdl, xp_mdp *x, double **Q, double **V, uint8_t **opt)
+                      mdpm_model **mdl, mdpm__plan_mdp *x, double **Q, double **V, uint8_t **opt)
 {
     int rc = mdpm_model_load(ctx, path, po, mdl);
     if (rc) {
@@ -149,13 +150,15 @@ static int load_truth(const char *cmd, mdpm_ctx *ctx, const char *path, const md
         layout_parse(cmd, layout, (*mdl)->n_states, &c, &r);
     }
     const char *why = gamma_given ? "--gamma" : "the default";
-    if (use_discount && !gamma_given && (*mdl)->has_discount) {
-        if (!((*mdl)->discount < 1)) {
-            cli_error(cmd, "%s has discount: %g; value iteration needs a discount below 1: give --gamma",
-                      path, (*mdl)->discount);
-            return EXIT_USAGE;
-        }
-        gamma = (*mdl)->discount;
+    double g = 0;
+    int from_model = 0;
+    if (use_discount && !gamma_given && mdpm__plan_gamma(*mdl, &g, &from_model)) {
+        cli_error(cmd, "%s has discount: %g; value iteration needs a discount below 1: give --gamma",
+                  path, (*mdl)->discount);
+        return EXIT_USAGE;
+    }
+    if (use_discount && !gamma_given && from_model) {
+        gamma = g;
         why = "the model's discount";
     }
     uint32_t n = (*mdl)->n_states, m = (*mdl)->n_actions;
@@ -167,7 +170,7 @@ static int load_truth(const char *cmd, mdpm_ctx *ctx, const char *path, const md
     *Q = malloc(N * sizeof **Q);
     *V = calloc(n, sizeof **V);
     *opt = malloc(N);
-    if (!rp || !r || !*Q || !*V || !*opt || xp_mdp_init(x, n, m, (*mdl)->P)) {
+    if (!rp || !r || !*Q || !*V || !*opt || mdpm__plan_mdp_init(x, n, m, (*mdl)->P)) {
         free(rp);
         free(r);
         cli_error(cmd, "out of memory");
@@ -181,18 +184,18 @@ static int load_truth(const char *cmd, mdpm_ctx *ctx, const char *path, const md
             fprintf(stderr, "mdpm %s: %s has no rewards (every R is 0): solving for a drawn reward "
                     "(--reward uniform, seed %llu); give --reward to choose the kind\n", cmd, cli_esc(path),
                     (unsigned long long)seed);
-        xp_reward_draw(reward < 0 ? XP_REWARD_UNIFORM : reward, n, &s, r);
-        xp_reward_pairs(n, m, r, rp);
+        mdpm__plan_reward_draw(reward < 0 ? MDPM__REWARD_UNIFORM : reward, n, &s, r);
+        mdpm__plan_reward_pairs(n, m, r, rp);
     }
     uint32_t it;
-    rc = xp_solve(x, rp, gamma, tol, 10000000, *V, *Q, &it);
+    rc = mdpm__plan_solve(x, rp, gamma, tol, 10000000, *V, *Q, &it);
     free(rp);
     free(r);
     if (rc) {
         cli_error(cmd, "value iteration did not converge");
         return EXIT_FAIL;
     }
-    xp_optimal_set(n, m, *Q, tie, *opt);
+    mdpm__plan_optimal_set(n, m, *Q, tie, *opt);
     *gamma_used = gamma;
     fprintf(stderr, "mdpm %s: solved %u state%s x %u action%s, gamma %g (%s), %u sweep%s, |V - V*| <= %g\n",
             cmd, n, cli_s(n), m, cli_s(m), gamma, why, it, cli_s(it), tol);
@@ -242,7 +245,7 @@ static int cmd_solve_demo(int demo, int argc, char **argv)
 {
     const char *cmd = demo ? "demo" : "solve";
     const char *path = NULL, *opt, *pos, *layout = NULL;
-    double gamma = XP_SOLVE_GAMMA, tol = XP_SOLVE_TOL, tie = XP_TIE_TOL, frac = -1, eta = 0;
+    double gamma = MDPM__SOLVE_GAMMA, tol = MDPM__SOLVE_TOL, tie = MDPM__TIE_TOL, frac = -1, eta = 0;
     uint64_t seed = 1, count = 0;
     int reward = -1, gamma_given = 0, json = 0;
     mdpm_parse_opts po;
@@ -310,7 +313,7 @@ static int cmd_solve_demo(int demo, int argc, char **argv)
         return EXIT_FAIL;
     }
     mdpm_model *mdl = NULL;
-    xp_mdp x;
+    mdpm__plan_mdp x;
     memset(&x, 0, sizeof x);
     double *Q = NULL, *V = NULL;
     uint8_t *opt_set = NULL;
@@ -328,7 +331,7 @@ static int cmd_solve_demo(int demo, int argc, char **argv)
                 uint32_t all = 1;
                 for (uint32_t b = 0; b < m; b++)
                     all &= opt_set[(size_t)st * m + b] != 0;
-                best[st] = all && m > 1 ? LAYOUT_ALL : (int32_t)xp_greedy(m, Q + (size_t)st * m);
+                best[st] = all && m > 1 ? LAYOUT_ALL : (int32_t)mdpm__plan_greedy(m, Q + (size_t)st * m);
             }
             layout_policy lp = {n, m, (const char *const *)mdl->action_names, best, NULL, NULL};
             if (!best || layout_text(stdout, &lp, cols, rows))
@@ -381,7 +384,7 @@ static int cmd_solve_demo(int demo, int argc, char **argv)
                 /* the labels use a stream independent of the reward's */
                 uint64_t s = seed ^ 0x5DEECE66Dull;
                 mdpm_rng_next(&s);
-                xp_demo_sample(n, m, k, Q, opt_set, eta, &s, st, ac);
+                mdpm__plan_demo_sample(n, m, k, Q, opt_set, eta, &s, st, ac);
                 if (json) {
                     printf("{\"model\":");
                     cli_json_str(path);
@@ -416,7 +419,7 @@ static int cmd_solve_demo(int demo, int argc, char **argv)
     free(Q);
     free(V);
     free(opt_set);
-    xp_mdp_free(&x);
+    mdpm__plan_mdp_free(&x);
     if (mdl)
         mdpm_model_free(ctx, mdl);
     mdpm_ctx_free(ctx);

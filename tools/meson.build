@@ -1,7 +1,7 @@
 # SPDX-License-Identifier: MIT
 mdpm_exe = executable('mdpm', files('mdpm.c', 'cli.c', 'cmd_compile.c', 'cmd_metric.c', 'cmd_learn.c',
     'cmd_gen.c', 'cmd_convert.c', 'cmd_xp.c', 'cmd_score.c', 'layout.c'),
-  include_directories : [inc, include_directories('../experiments')],
+  include_directories : [inc, host_inc, include_directories('../experiments')],
   dependencies : [glpk_dep, m_dep, thread_dep],
   link_with : [xp_lib, mdpm_int_lib, mdpm_rt_int_lib],
   install : true)

@@ -17,6 +17,7 @@ mdpm_config_h = configure_file(input : 'mdpm_config.h.in', output : 'mdpm_config
 #            threads and reporter), the ground distance, distributions and
 #            transport LPs; its wings metric/vi/ and metric/pi/
 #   file/    the metric file: encoder, states store, writers, reader
+#   plan/    planning on a known MDP: value iteration, rewards, demonstrations
 #   learn/   learning from demonstration (learn.c) and the learner
 # The includes name the room: "base/internal.h", "metric/solver.h".
 host_inc = include_directories('.')
@@ -37,6 +38,7 @@ mdpm_src = files(
   'metric/transport.c', 'metric/part.c', 'metric/ckpt_io.c',
   'metric/vi/vi_all.c', 'metric/pi/pi_all.c',
   'file/encode.c', 'file/states_store.c', 'file/atomic.c', 'file/writer.c', 'file/read.c',
+  'plan/plan.c',
   'learn/demo.c', 'learn/sigma.c', 'learn/learn.c', 'learn/learner.c', 'learn/learner_file.c')
 # As lib/rt/meson.build: a static build is one static library, as always;
 # shared or both, an internal static library of position-independent

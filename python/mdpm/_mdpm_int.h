@@ -23,7 +23,7 @@
 #include <string.h>
 
 #include "mdpm/mdpm.h"
-#include "xp.h"
+#include "plan/plan.h"
 
 /* MDPM_THREADS as the library's default thread count reads it
  * (lib/host/internal.h; the extension links the library's internal copy):

@@ -486,7 +486,7 @@ PyObject *pymodel_ground(PyObject *Py_UNUSED(mod), PyObject *args)
 /* ------------------------------------------------------------------ solve */
 
 /* solve(model, gamma, tol, max_iter) -> (Q bytes, V bytes, sweeps), by the
- * value iteration of `mdpm solve` (experiments/libxp.c). */
+ * value iteration of `mdpm solve` (lib/host/plan/plan.c). */
 PyObject *pymodel_solve(PyObject *Py_UNUSED(mod), PyObject *args)
 {
     ModelObject *mo;
@@ -497,13 +497,13 @@ PyObject *pymodel_solve(PyObject *Py_UNUSED(mod), PyObject *args)
     const mdpm_model *m = mo->m;
     size_t N = (size_t)m->n_states * m->n_actions;
     double *Q = malloc(N * sizeof *Q), *V = calloc(m->n_states, sizeof *V);
-    xp_mdp x;
+    mdpm__plan_mdp x;
     memset(&x, 0, sizeof x);
-    int rc = Q && V ? xp_mdp_init(&x, m->n_states, m->n_actions, m->P) : MDPM_ERR_NOMEM;
+    int rc = Q && V ? mdpm__plan_mdp_init(&x, m->n_states, m->n_actions, m->P) : MDPM_ERR_NOMEM;
     uint32_t it = 0;
     if (!rc) {
         Py_BEGIN_ALLOW_THREADS
-        rc = xp_solve(&x, m->r, gamma, tol, max_iter, V, Q, &it);
+        rc = mdpm__plan_solve(&x, m->r, gamma, tol, max_iter, V, Q, &it);
         Py_END_ALLOW_THREADS
     }
     PyObject *out = NULL;
@@ -514,7 +514,7 @@ PyObject *pymodel_solve(PyObject *Py_UNUSED(mod), PyObject *args)
         PyErr_NoMemory();
     else
         out = Py_BuildValue("(NNI)", pyext_doubles(Q, N), pyext_doubles(V, m->n_states), it);
-    xp_mdp_free(&x);
+    mdpm__plan_mdp_free(&x);
     free(Q);
     free(V);
     return out;

@@ -27,9 +27,9 @@ if get_option('python.platlibdir') == '' and get_option('python.purelibdir') == 
   endif
 endif
 py_ext = py_inst.extension_module('_mdpm', files('_mdpm.c', '_mdpm_model.c', '_mdpm_metric.c'),
-  include_directories : [inc, include_directories('../../experiments')],
+  include_directories : [inc, include_directories('../../lib/host')],
   dependencies : [py_dep, glpk_dep, m_dep, thread_dep],
-  link_with : [xp_lib, mdpm_int_lib, mdpm_rt_int_lib],
+  link_with : [mdpm_int_lib, mdpm_rt_int_lib],
   install : true,
   kwargs : py_install_kw)
 configure_file(input : '__init__.py', output : '__init__.py', copy : true)
