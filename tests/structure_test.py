@@ -61,12 +61,6 @@ ROOMS = [
 # matches anything fails the test, so the list only shrinks.
 KNOWN = [
     "lib/host/metric/pi/pi.c:",
-    "lib/host/metric/vi/vi.c:",
-    "tools/cmd_convert.c:",
-    "tools/cmd_learn.c:",
-    "tools/cmd_metric.c:",
-    "tools/cmd_xp.c:",
-    "tools/mpi/mdpm_mpi.c:",
 ]
 
 KEYWORDS = {"if", "for", "while", "switch", "return", "sizeof", "do", "else", "case",

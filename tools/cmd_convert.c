@@ -30,6 +30,37 @@ static int parse_prec(const char *s)
     return !strcmp(s, "f32") ? MDPM_PREC_F32 : !strcmp(s, "u16") ? MDPM_PREC_U16 : !strcmp(s, "u8") ? MDPM_PREC_U8 : 0;
 }
 
+/* The metric as the view v stores it, its values decoded into d and D
+ * (np pairs of pairs: 0 for a states store's output). */
+static void metric_of(const mdpm_rt_metric *v, double *d, double *D, size_t np, mdpm_metric *mt)
+{
+    uint32_t n = v->n_states, na = v->n_actions, N = v->n_pairs;
+    memset(mt, 0, sizeof *mt);
+    mt->n_states = n;
+    mt->n_actions = na;
+    mt->d = d;
+    mt->D = D;
+    mdpm_file_params fp;
+    mdpm_file_params_get(v, &fp);
+    mt->gamma = fp.gamma;
+    mt->ground_weight = fp.ground_weight;
+    mt->reward_weight = fp.reward_weight;
+    mt->tol = fp.tol;
+    mt->last_change = fp.last_change;
+    mt->bound = fp.bound;
+    mt->ground = (int)v->ground_kind;
+    mt->iterations = v->iterations;
+    mt->bound_valid = (v->flags & MDPM_FLAG_BOUND_VALID) != 0;
+    mt->converged = (v->flags & MDPM_FLAG_CONVERGED) != 0;
+    mt->model_hash = fp.model_hash;
+    for (uint32_t x = 0, k = 0; x < n; x++)
+        for (uint32_t y = x + 1; y < n; y++)
+            d[k++] = (double)mdpm_rt_state_dist(v, x, y);
+    for (uint32_t i = 0, k = 0; k < np; i++)
+        for (uint32_t j = i + 1; j < N; j++)
+            D[k++] = (double)mdpm_rt_pair_dist(v, i, j);
+}
+
 int cmd_convert(int argc, char **argv)
 {
     cli_args a;
@@ -97,30 +128,7 @@ int cmd_convert(int argc, char **argv)
     }
     /* The metric as IN stores it. */
     mdpm_metric mt;
-    memset(&mt, 0, sizeof mt);
-    mt.n_states = n;
-    mt.n_actions = na;
-    mt.d = d;
-    mt.D = D;
-    mdpm_file_params fp;
-    mdpm_file_params_get(v, &fp);
-    mt.gamma = fp.gamma;
-    mt.ground_weight = fp.ground_weight;
-    mt.reward_weight = fp.reward_weight;
-    mt.tol = fp.tol;
-    mt.last_change = fp.last_change;
-    mt.bound = fp.bound;
-    mt.ground = (int)v->ground_kind;
-    mt.iterations = v->iterations;
-    mt.bound_valid = (v->flags & MDPM_FLAG_BOUND_VALID) != 0;
-    mt.converged = (v->flags & MDPM_FLAG_CONVERGED) != 0;
-    mt.model_hash = fp.model_hash;
-    for (uint32_t x = 0, k = 0; x < n; x++)
-        for (uint32_t y = x + 1; y < n; y++)
-            d[k++] = (double)mdpm_rt_state_dist(v, x, y);
-    for (uint32_t i = 0, k = 0; k < np; i++)
-        for (uint32_t j = i + 1; j < N; j++)
-            D[k++] = (double)mdpm_rt_pair_dist(v, i, j);
+    metric_of(v, d, D, np, &mt);
 
     /* Names as IN has them. */
     mdpm_model names;

@@ -85,6 +85,32 @@ static double quant_error(uint32_t prec, float scale)
 
 static void json_str(const char *s) { cli_json_str(s); }
 
+/* inspect --json's "learner" member: the learner section, or null. */
+static void json_learner(const mdpm_rt_metric *v)
+{
+    mdpm_learner li;
+    if (mdpm_learner_read(v, &li) == MDPM_OK) {
+        printf(",\"learner\":{\"member\":\"%s\",\"prior\":\"%s\",\"alpha\":%.9g,\"tasks\":%u,"
+               "\"score_hops\":%.9g,\"score_pairs\":%.9g,\"score_se\":%.9g,\"hop_max\":%u,\"rows\":[",
+               li.row[0].member ? "hops" : "pairs", li.prior ? "labels" : "uniform", li.alpha, li.tasks,
+               li.score_hops, li.score_pairs, li.score_se, li.hop_max);
+        for (uint32_t r = 0; r < li.rows; r++)
+            printf("%s{\"k_max\":%u,\"member\":\"%s\",\"undecided\":%s,\"sigma_hops\":%.9g,"
+                   "\"sigma_pairs\":%.9g}", r ? "," : "", li.row[r].k_max, li.row[r].member ? "hops" : "pairs",
+                   li.row[r].undecided ? "true" : "false", li.row[r].sigma_hops, li.row[r].sigma_pairs);
+        mdpm_rt_goals g;
+        int grc = mdpm_rt_goals_open(v, &g);
+        if (grc == MDPM_OK)
+            printf("],\"goals\":{\"eps\":%.9g}}", (double)g.eps);
+        else if (grc == MDPM_ERR_NO_LEARNER)
+            printf("],\"goals\":null}");
+        else
+            printf("],\"goals\":{\"error\":\"%s\"}}", mdpm_strerror(grc));
+    } else {
+        printf(",\"learner\":null");
+    }
+}
+
 int cmd_inspect(int argc, char **argv)
 {
     cli_args a;
@@ -130,27 +156,7 @@ int cmd_inspect(int argc, char **argv)
                    "\"d_error\":%.9g",
                    si.max_support, si.successors, MDPM_RT_STATES_WORKSPACE(si.max_support), si.prob_tv,
                    si.d_error);
-        mdpm_learner li;
-        if (mdpm_learner_read(&v, &li) == MDPM_OK) {
-            printf(",\"learner\":{\"member\":\"%s\",\"prior\":\"%s\",\"alpha\":%.9g,\"tasks\":%u,"
-                   "\"score_hops\":%.9g,\"score_pairs\":%.9g,\"score_se\":%.9g,\"hop_max\":%u,\"rows\":[",
-                   li.row[0].member ? "hops" : "pairs", li.prior ? "labels" : "uniform", li.alpha, li.tasks,
-                   li.score_hops, li.score_pairs, li.score_se, li.hop_max);
-            for (uint32_t r = 0; r < li.rows; r++)
-                printf("%s{\"k_max\":%u,\"member\":\"%s\",\"undecided\":%s,\"sigma_hops\":%.9g,"
-                       "\"sigma_pairs\":%.9g}", r ? "," : "", li.row[r].k_max, li.row[r].member ? "hops" : "pairs",
-                       li.row[r].undecided ? "true" : "false", li.row[r].sigma_hops, li.row[r].sigma_pairs);
-            mdpm_rt_goals g;
-            int grc = mdpm_rt_goals_open(&v, &g);
-            if (grc == MDPM_OK)
-                printf("],\"goals\":{\"eps\":%.9g}}", (double)g.eps);
-            else if (grc == MDPM_ERR_NO_LEARNER)
-                printf("],\"goals\":null}");
-            else
-                printf("],\"goals\":{\"error\":\"%s\"}}", mdpm_strerror(grc));
-        } else {
-            printf(",\"learner\":null");
-        }
+        json_learner(&v);
         if (v.state_names) {
             printf(",\"state_names\":[");
             for (uint32_t x = 0; x < v.n_states; x++) {

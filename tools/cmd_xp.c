@@ -241,6 +241,70 @@ static void print_solution(const mdpm_model *mdl, const double *V, const double 
     }
 }
 
+/* mdpm solve --json: V, Q and the optimal actions of every state. */
+static void print_solution_json(const char *path, double gamma, double tol, const mdpm_model *mdl, const double *V,
+                                const double *Q, const uint8_t *opt_set)
+{
+    uint32_t n = mdl->n_states, m = mdl->n_actions;
+    printf("{\"model\":");
+    cli_json_str(path);
+    printf(",\"gamma\":");
+    cli_json_num(gamma);
+    printf(",\"tol\":");
+    cli_json_num(tol);
+    printf(",\"actions\":[");
+    for (uint32_t b = 0; b < m; b++) {
+        if (b)
+            putchar(',');
+        cli_json_str(mdl->action_names ? mdl->action_names[b] : NULL);
+    }
+    printf("],\"states\":[");
+    for (uint32_t s = 0; s < n; s++) {
+        printf("%s{\"state\":%u,\"state_name\":", s ? "," : "", s);
+        cli_json_str(mdl->state_names ? mdl->state_names[s] : NULL);
+        printf(",\"V\":%.12g,\"Q\":[", V[s]);
+        for (uint32_t b = 0; b < m; b++)
+            printf("%s%.12g", b ? "," : "", Q[(size_t)s * m + b]);
+        printf("],\"optimal\":[");
+        for (uint32_t b = 0, first = 1; b < m; b++)
+            if (opt_set[(size_t)s * m + b]) {
+                printf("%s%u", first ? "" : ",", b);
+                first = 0;
+            }
+        printf("]}");
+    }
+    printf("]}\n");
+}
+
+/* mdpm demo's output: the k samples, as JSON or as a demonstration file. */
+static void print_demo(const char *path, uint64_t seed, double eta, int json, const mdpm_model *mdl, uint32_t k,
+                       const uint32_t *st, const uint32_t *ac)
+{
+    char b1[16], b2[16];
+    if (json) {
+        printf("{\"model\":");
+        cli_json_str(path);
+        printf(",\"seed\":%llu,\"eta\":", (unsigned long long)seed);
+        cli_json_num(eta);
+        printf(",\"labels\":\"%s\",\"samples\":[", eta > 0 ? "boltzmann" : "optimal");
+        for (uint32_t i = 0; i < k; i++) {
+            printf("%s{\"state\":%u,\"state_name\":", i ? "," : "", st[i]);
+            cli_json_str(mdl->state_names ? mdl->state_names[st[i]] : NULL);
+            printf(",\"action\":%u,\"action_name\":", ac[i]);
+            cli_json_str(mdl->action_names ? mdl->action_names[ac[i]] : NULL);
+            putchar('}');
+        }
+        printf("]}\n");
+    } else {
+        printf("# mdpm demo %s: %u state%s, %s, seed %llu\n", cli_esc(path), k, cli_s(k),
+               eta > 0 ? "Boltzmann labels" : "optimal labels", (unsigned long long)seed);
+        if (eta > 0)
+            printf("# eta %g\n", eta);
+        for (uint32_t i = 0; i < k; i++)
+            printf("%s %s\n", sname(mdl, st[i], b1), aname(mdl, ac[i], b2));
+    }
+}
+
 static int cmd_solve_demo(int demo, int argc, char **argv)
 {
     const char *cmd = demo ? "demo" : "solve";
@@ -338,38 +402,10 @@ static int cmd_solve_demo(int demo, int argc, char **argv)
                 rc = EXIT_FAIL;
             free(best);
         } else if (!demo && json) {
-            printf("{\"model\":");
-            cli_json_str(path);
-            printf(",\"gamma\":");
-            cli_json_num(gamma);
-            printf(",\"tol\":");
-            cli_json_num(tol);
-            printf(",\"actions\":[");
-            for (uint32_t b = 0; b < m; b++) {
-                if (b)
-                    putchar(',');
-                cli_json_str(mdl->action_names ? mdl->action_names[b] : NULL);
-            }
-            printf("],\"states\":[");
-            for (uint32_t s = 0; s < n; s++) {
-                printf("%s{\"state\":%u,\"state_name\":", s ? "," : "", s);
-                cli_json_str(mdl->state_names ? mdl->state_names[s] : NULL);
-                printf(",\"V\":%.12g,\"Q\":[", V[s]);
-                for (uint32_t b = 0; b < m; b++)
-                    printf("%s%.12g", b ? "," : "", Q[(size_t)s * m + b]);
-                printf("],\"optimal\":[");
-                for (uint32_t b = 0, first = 1; b < m; b++)
-                    if (opt_set[(size_t)s * m + b]) {
-                        printf("%s%u", first ? "" : ",", b);
-                        first = 0;
-                    }
-                printf("]}");
-            }
-            printf("]}\n");
+            print_solution_json(path, gamma, tol, mdl, V, Q, opt_set);
         } else if (!demo) {
             print_solution(mdl, V, Q, opt_set);
         } else {
-            char b1[16], b2[16];
             uint32_t k = count ? (count > n ? n : (uint32_t)count) : (uint32_t)lround(frac * n);
             if (k < 1)
                 k = 1;
@@ -385,28 +421,7 @@ static int cmd_solve_demo(int demo, int argc, char **argv)
                 uint64_t s = seed ^ 0x5DEECE66Dull;
                 mdpm_rng_next(&s);
                 mdpm__plan_demo_sample(n, m, k, Q, opt_set, eta, &s, st, ac);
-                if (json) {
-                    printf("{\"model\":");
-                    cli_json_str(path);
-                    printf(",\"seed\":%llu,\"eta\":", (unsigned long long)seed);
-                    cli_json_num(eta);
-                    printf(",\"labels\":\"%s\",\"samples\":[", eta > 0 ? "boltzmann" : "optimal");
-                    for (uint32_t i = 0; i < k; i++) {
-                        printf("%s{\"state\":%u,\"state_name\":", i ? "," : "", st[i]);
-                        cli_json_str(mdl->state_names ? mdl->state_names[st[i]] : NULL);
-                        printf(",\"action\":%u,\"action_name\":", ac[i]);
-                        cli_json_str(mdl->action_names ? mdl->action_names[ac[i]] : NULL);
-                        putchar('}');
-                    }
-                    printf("]}\n");
-                } else {
-                    printf("# mdpm demo %s: %u state%s, %s, seed %llu\n", cli_esc(path), k, cli_s(k),
-                           eta > 0 ? "Boltzmann labels" : "optimal labels", (unsigned long long)seed);
-                    if (eta > 0)
-                        printf("# eta %g\n", eta);
-                    for (uint32_t i = 0; i < k; i++)
-                        printf("%s %s\n", sname(mdl, st[i], b1), aname(mdl, ac[i], b2));
-                }
+                print_demo(path, seed, eta, json, mdl, k, st, ac);
             }
             free(st);
             free(ac);

@@ -1,5 +1,5 @@
 # SPDX-License-Identifier: MIT
-mdpm_exe = executable('mdpm', files('mdpm.c', 'cli.c', 'cmd_compile.c', 'cmd_metric.c', 'cmd_learn.c',
+mdpm_exe = executable('mdpm', files('mdpm.c', 'cli.c', 'cmd_compile.c', 'cmd_metric.c', 'cmd_learn.c', 'cmd_export.c',
     'cmd_gen.c', 'cmd_convert.c', 'cmd_xp.c', 'cmd_score.c', 'layout.c'),
   include_directories : [inc, host_inc, include_directories('../experiments')],
   dependencies : [glpk_dep, m_dep, thread_dep],

@@ -243,6 +243,46 @@ static double peak_mb(void)
     return ru.ru_maxrss / 1024.0;
 }
 
+/* --stats: each rank's rows, time, exchanges and memory, in rank order
+ * through rank 0. */
+static void print_rank_stats(const run *R, const mdpm_part *part, double busy, mdpm_ctx *ctx)
+{
+    char line[256];
+    snprintf(line, sizeof line,
+             "mdpm-mpi: rank %d: rows %u..%u, %llu pairs of D; compile %.2f s, of which %.2f s in "
+             "exchanges; peak RSS %.1f MB (library %.1f MB); %.0f bytes exchanged per iteration\n",
+             R->rank, part->x0, part->x1, (unsigned long long)part->pairs_count, busy, R->wait, peak_mb(),
+             mdpm_ctx_mem_peak(ctx) / 1048576.0, R->iters ? R->bytes / R->iters : 0.0);
+    /* in rank order, through rank 0 */
+    if (R->rank == 0) {
+        fputs(line, stderr);
+        for (int r = 1; r < R->size; r++) {
+            MPI_Recv(line, sizeof line, MPI_CHAR, r, TAG_GO, MPI_COMM_WORLD, MPI_STATUS_IGNORE);
+            fputs(line, stderr);
+        }
+    } else {
+        MPI_Send(line, sizeof line, MPI_CHAR, 0, TAG_GO, MPI_COMM_WORLD);
+    }
+}
+
+/* Which process is which rank: a rank that dies outright is reported by
+ * the launcher by its pid. */
+static void announce_ranks(const run *R, int quiet)
+{
+    char me[80], host[64] = "?";
+    gethostname(host, sizeof host - 1);
+    snprintf(me, sizeof me, "%ld@%.60s", (long)getpid(), host);
+    char *all = R->rank == 0 ? malloc(sizeof me * (size_t)R->size) : NULL;
+    MPI_Gather(me, sizeof me, MPI_CHAR, all, sizeof me, MPI_CHAR, 0, MPI_COMM_WORLD);
+    if (!quiet && all) {
+        fprintf(stderr, "mdpm-mpi: %d ranks: state rows (pid@host)", R->size);
+        for (int r = 0; r < R->size; r++)
+            fprintf(stderr, "%s %u..%u (%s)", r ? "," : "", R->bounds[r], R->bounds[r + 1], all + sizeof me * r);
+        fprintf(stderr, "\n");
+    }
+    free(all);
+}
+
 static int compile_main(run *R, compile_args *ca, int stats)
 {
     char *msg = NULL;
@@ -294,20 +334,7 @@ static int compile_main(run *R, compile_args *ca, int stats)
         goto out;
     if (ca->o.resume && (st = agree_resume(R, ctx, ckp, &part, &part.resume_iter, err)) != 0)
         goto out;
-    /* which process is which rank: a rank that dies outright is reported
-     * by the launcher by its pid */
-    char me[80], host[64] = "?";
-    gethostname(host, sizeof host - 1);
-    snprintf(me, sizeof me, "%ld@%.60s", (long)getpid(), host);
-    char *all = R->rank == 0 ? malloc(sizeof me * (size_t)R->size) : NULL;
-    MPI_Gather(me, sizeof me, MPI_CHAR, all, sizeof me, MPI_CHAR, 0, MPI_COMM_WORLD);
-    if (!ca->quiet && all) {
-        fprintf(stderr, "mdpm-mpi: %d ranks: state rows (pid@host)", R->size);
-        for (int r = 0; r < R->size; r++)
-            fprintf(stderr, "%s %u..%u (%s)", r ? "," : "", R->bounds[r], R->bounds[r + 1], all + sizeof me * r);
-        fprintf(stderr, "\n");
-    }
-    free(all);
+    announce_ranks(R, ca->quiet);
     ca->o.progress = rank_progress;
     ca->o.progress_ud = R;
     R->busy_from = MPI_Wtime();
@@ -355,24 +382,8 @@ static int compile_main(run *R, compile_args *ca, int stats)
             remove(ckp[k]); /* the state they hold is now in OUT */
     unsigned long long lps[3] = {mt->lps_solved, mt->lps_warm, mt->lps_skipped}, sum[3];
     MPI_Reduce(lps, sum, 3, MPI_UNSIGNED_LONG_LONG, MPI_SUM, 0, MPI_COMM_WORLD);
-    if (stats) {
-        char line[256];
-        snprintf(line, sizeof line,
-                 "mdpm-mpi: rank %d: rows %u..%u, %llu pairs of D; compile %.2f s, of which %.2f s in "
-                 "exchanges; peak RSS %.1f MB (library %.1f MB); %.0f bytes exchanged per iteration\n",
-                 R->rank, part.x0, part.x1, (unsigned long long)part.pairs_count, busy, R->wait, peak_mb(),
-                 mdpm_ctx_mem_peak(ctx) / 1048576.0, R->iters ? R->bytes / R->iters : 0.0);
-        /* in rank order, through rank 0 */
-        if (R->rank == 0) {
-            fputs(line, stderr);
-            for (int r = 1; r < R->size; r++) {
-                MPI_Recv(line, sizeof line, MPI_CHAR, r, TAG_GO, MPI_COMM_WORLD, MPI_STATUS_IGNORE);
-                fputs(line, stderr);
-            }
-        } else {
-            MPI_Send(line, sizeof line, MPI_CHAR, 0, TAG_GO, MPI_COMM_WORLD);
-        }
-    }
+    if (stats)
+        print_rank_stats(R, &part, busy, ctx);
     if (R->rank == 0 && !ca->quiet)
         fprintf(stderr,
                 "mdpm-mpi compile: wrote %s: %u state%s, %u action%s, %u iteration%s on %d rank%s, last change "

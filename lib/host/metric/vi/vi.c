@@ -48,47 +48,41 @@ static int vi_part_sync(compiler *c, double *t, double *dn, uint32_t it, double 
     return MDPM_OK;
 }
 
-/* The compile of state rows [pb->x0, pb->x1) (all of them but for a part). */
-int mdpm__vi_run(mdpm_problem *pb, mdpm_metric *mt)
+/* The problem the front door resolved, copied into the wing's compiler. */
+static void vi_copy_problem(compiler *c, mdpm_problem *pb)
 {
-    mdpm_ctx *ctx = pb->ctx;
-    const mdpm_model *m = pb->m;
     const mdpm_compile_opts *o = pb->o;
-    mdpm_part *part = pb->part;
-    compiler c;
-    memset(&c, 0, sizeof c);
-    c.ctx = ctx;
-    c.m = m;
-    c.o = o;
-    c.n = pb->n;
-    c.na = pb->na;
-    c.N = pb->N;
-    c.gamma = pb->gamma;
-    c.cg = pb->cg;
-    c.cr = pb->cr;
-    c.fast = o->solver == MDPM_SOLVER_FAST;
-    c.threads = pb->threads;
-    c.pool = &pb->pool;
-    c.rep = &pb->rep;
-    c.prog = &pb->rep.prog;
-    c.part = part;
-    c.x0 = pb->x0, c.x1 = pb->x1;
-    c.k0 = pb->k0, c.nlp = pb->nlp, c.sp0 = pb->sp0, c.nsp = pb->nsp;
-    c.dist = pb->dist;
-    c.maxlen = pb->maxlen;
-    uint32_t maxlen = pb->maxlen;
-    int rc = MDPM_OK;
+    memset(c, 0, sizeof *c);
+    c->ctx = pb->ctx;
+    c->m = pb->m;
+    c->o = o;
+    c->n = pb->n;
+    c->na = pb->na;
+    c->N = pb->N;
+    c->gamma = pb->gamma;
+    c->cg = pb->cg;
+    c->cr = pb->cr;
+    c->fast = o->solver == MDPM_SOLVER_FAST;
+    c->threads = pb->threads;
+    c->pool = &pb->pool;
+    c->rep = &pb->rep;
+    c->prog = &pb->rep.prog;
+    c->part = pb->part;
+    c->x0 = pb->x0, c->x1 = pb->x1;
+    c->k0 = pb->k0, c->nlp = pb->nlp, c->sp0 = pb->sp0, c->nsp = pb->nsp;
+    c->dist = pb->dist;
+    c->maxlen = pb->maxlen;
+}
 
-    mdpm_arena *arena = &pb->wk, iter_ar; /* iter_ar: what only the iterations use */
-    mdpm__arena_init(&iter_ar, ctx);
-    size_t nn = (size_t)c.n * c.n;
-    /* A compile that cannot fit under the context's limit says so now, not
-     * after minutes of set-up: d, d_next, d0, and per LP of the fast path
-     * its class, basis flag, last K and its iteration and basis offset (a
-     * lower bound of what follows: the bases, closed forms and anchors
-     * come on top). */
+/* A compile that cannot fit under the context's limit says so now, not
+ * after minutes of set-up: d, d_next, d0, and per LP of the fast path its
+ * class, basis flag, last K and its iteration and basis offset (a lower
+ * bound of what follows: the bases, closed forms and anchors come on top). */
+static int vi_fits(const compiler *c, size_t nn)
+{
+    mdpm_ctx *ctx = c->ctx;
     if (ctx->limit) {
-        double least = 3.0 * (double)nn * sizeof(double) + (c.fast ? (double)c.nlp * VI_LP_BYTES : 0.0);
+        double least = 3.0 * (double)nn * sizeof(double) + (c->fast ? (double)c->nlp * VI_LP_BYTES : 0.0);
         if ((double)ctx->used + least > (double)ctx->limit) {
             mdpm__diag(ctx, "", 0, 0,
                        "not enough memory: the compile needs at least %.3g GiB more than the %.3g GiB it holds, "
@@ -97,6 +91,130 @@ int mdpm__vi_run(mdpm_problem *pb, mdpm_metric *mt)
             return MDPM_ERR_NOMEM;
         }
     }
+    return MDPM_OK;
+}
+
+/* Each thread's scratch, from the set-up's arena (MDPM_ERR_NOMEM). */
+static int vi_workers(compiler *c, mdpm_arena *arena, uint32_t maxlen)
+{
+    for (unsigned t = 0; t < c->threads; t++) {
+        worker *w = &c->w[t];
+        w->c = c;
+        mdpm__lp_init(&w->lp, c->ctx);
+        w->dbuf = mdpm__arena_array(arena, (size_t)c->na * c->na, sizeof(double));
+        w->wa = mdpm__arena_array(arena, 2 * (size_t)maxlen, sizeof(double));
+        w->ia = mdpm__arena_array(arena, 2 * (size_t)maxlen, sizeof(uint32_t));
+        w->cells = mdpm__arena_array(arena, 2 * (size_t)maxlen, sizeof(mdpm_tp_cell));
+        w->lo = mdpm__arena_array(arena, 2 * (size_t)c->na * c->na, sizeof(double));
+        w->exact = mdpm__arena_array(arena, (size_t)c->na * c->na, 1);
+        w->mark = mdpm__arena_array(arena, (size_t)c->na * c->na, 1);
+        w->line = mdpm__arena_array(arena, c->na, sizeof(uint32_t));
+        w->code = mdpm__arena_array(arena, (size_t)c->na * c->na, sizeof(uint32_t));
+        if (!w->dbuf || !w->wa || !w->ia || !w->cells || !w->lo || !w->exact || !w->mark || !w->line ||
+            !w->code)
+            return MDPM_ERR_NOMEM;
+        w->hi = w->lo + (size_t)c->na * c->na;
+        w->wb = w->wa + maxlen;
+        w->ib = w->ia + maxlen;
+        if (c->fast && mdpm__tp_init(&w->tp, c->ctx, maxlen, maxlen))
+            return MDPM_ERR_NOMEM;
+        if (mdpm__lp_reserve(&w->lp, maxlen))
+            return MDPM_ERR_NOMEM;
+    }
+    return MDPM_OK;
+}
+
+/* Before the final pass: what only the iterations used goes (the bounds,
+ * the anchors, the program store), so that D can take its place; bases of
+ * iteration 1 are not warm starts (term_transport()). */
+static void vi_iterations_done(compiler *c, mdpm_arena *iter_ar)
+{
+    if (c->term.kiter) /* term_transport() starts warm only from bases of iteration 2 on */
+        for (size_t k = 0; k < c->nlp; k++)
+            if (c->term.kiter[k] <= 1)
+                c->term.basis_ok[k] = 0;
+    c->term.klast = NULL;
+    c->term.kiter = NULL;
+    c->cum = NULL;
+    memset(&c->anc, 0, sizeof c->anc);
+    mdpm__free(c->ctx, c->pstore.buf, c->pstore.cap);
+    memset(&c->pstore, 0, sizeof c->pstore);
+    mdpm__arena_release(iter_ar);
+}
+
+/* The wing's part of the result: the iteration count, the last change,
+ * convergence and every thread's counters. */
+static void vi_result(const compiler *c, mdpm_metric *mt, uint32_t it, double change, int converged)
+{
+    mt->iterations = it;
+    mt->last_change = change;
+    mt->converged = converged;
+    for (unsigned t = 0; t < c->threads; t++) {
+        mt->lps_solved += c->w[t].solved;
+        mt->lps_skipped += c->w[t].skipped;
+        mt->lps_warm += c->w[t].warm_hits;
+        mt->lps_bounded += c->w[t].bounded;
+        mt->pairs_anchored += c->w[t].anchored;
+    }
+}
+
+/* --resume: the iterate and the iteration after the checkpoint's (a part
+ * finds its own file); no checkpoint yet is a fresh start, one that exists
+ * but is unusable an error rather than a start over. */
+static int vi_resume(compiler *c, double *d, mdpm_metric *mt, uint32_t *first, double *change, double *prev_change)
+{
+    uint32_t done_it;
+    const char *from = c->part ? ckpt_find(c) : c->o->checkpoint_path;
+    int rc = from ? ckpt_load(c, from, d, &done_it, change) : MDPM_ERR_INVAL;
+    if (rc == MDPM_OK) {
+        *first = done_it + 1; /* checkpoints are only taken before convergence */
+        mt->resumed_after = done_it;
+        *prev_change = *change;
+        c->prog->change = *change;
+    } else if (rc != CKPT_MISSING) {
+        return rc;
+    }
+    return MDPM_OK;
+}
+
+/* An iteration's times and rates (for the reporter's estimate) and the
+ * progress it shows: the change and, below gamma 1, the bound. */
+static void vi_iter_stats(compiler *c, double ts, double change, double prev_change)
+{
+    double took = mdpm__now() - ts;
+    c->iter_time += took;
+    c->iter_wall[2] = c->iter_wall[1], c->iter_wall[1] = c->iter_wall[0], c->iter_wall[0] = took;
+    if (c->iter_count++ == 0)
+        c->first_iter = took;
+    if (prev_change > 0 && change > 0)
+        c->prev_rate = c->rate, c->rate = change / prev_change;
+    c->prog->change = change;
+    c->prog->bound = c->gamma < 1.0 ? c->gamma / (1.0 - c->gamma) * change : -1;
+}
+
+/* d (n*n) into the result's upper triangle mt->d. */
+static void vi_copy_d(const compiler *c, mdpm_metric *mt, const double *d)
+{
+    size_t k = 0;
+    for (uint32_t x = 0; x < c->n; x++)
+        for (uint32_t y = x + 1; y < c->n; y++)
+            mt->d[k++] = d[(size_t)x * c->n + y];
+}
+
+/* The compile of state rows [pb->x0, pb->x1) (all of them but for a part). */
+int mdpm__vi_run(mdpm_problem *pb, mdpm_metric *mt)
+{
+    mdpm_ctx *ctx = pb->ctx;
+    const mdpm_compile_opts *o = pb->o;
+    mdpm_part *part = pb->part;
+    compiler c;
+    vi_copy_problem(&c, pb);
+    int rc = MDPM_OK;
+    mdpm_arena *arena = &pb->wk, iter_ar; /* iter_ar: what only the iterations use */
+    mdpm__arena_init(&iter_ar, ctx);
+    size_t nn = (size_t)c.n * c.n;
+    if ((rc = vi_fits(&c, nn)))
+        return rc;
     double *d = mdpm__setup_array(c.rep, arena, nn, sizeof(double), &rc);
     double *dn = mdpm__setup_array(c.rep, arena, nn, sizeof(double), &rc);
     c.d0 = mdpm__setup_array(c.rep, arena, nn, sizeof(double), &rc);
@@ -105,30 +223,8 @@ int mdpm__vi_run(mdpm_problem *pb, mdpm_metric *mt)
     c.w = mdpm__arena_array(arena, c.threads, sizeof(worker));
     if (!d || !dn || !c.d0 || !c.w)
         goto nomem;
-    for (unsigned t = 0; t < c.threads; t++) {
-        worker *w = &c.w[t];
-        w->c = &c;
-        mdpm__lp_init(&w->lp, ctx);
-        w->dbuf = mdpm__arena_array(arena, (size_t)c.na * c.na, sizeof(double));
-        w->wa = mdpm__arena_array(arena, 2 * (size_t)maxlen, sizeof(double));
-        w->ia = mdpm__arena_array(arena, 2 * (size_t)maxlen, sizeof(uint32_t));
-        w->cells = mdpm__arena_array(arena, 2 * (size_t)maxlen, sizeof(mdpm_tp_cell));
-        w->lo = mdpm__arena_array(arena, 2 * (size_t)c.na * c.na, sizeof(double));
-        w->exact = mdpm__arena_array(arena, (size_t)c.na * c.na, 1);
-        w->mark = mdpm__arena_array(arena, (size_t)c.na * c.na, 1);
-        w->line = mdpm__arena_array(arena, c.na, sizeof(uint32_t));
-        w->code = mdpm__arena_array(arena, (size_t)c.na * c.na, sizeof(uint32_t));
-        if (!w->dbuf || !w->wa || !w->ia || !w->cells || !w->lo || !w->exact || !w->mark || !w->line ||
-            !w->code)
-            goto nomem;
-        w->hi = w->lo + (size_t)c.na * c.na;
-        w->wb = w->wa + maxlen;
-        w->ib = w->ia + maxlen;
-        if (c.fast && mdpm__tp_init(&w->tp, ctx, maxlen, maxlen))
-            goto nomem;
-        if (mdpm__lp_reserve(&w->lp, maxlen))
-            goto nomem;
-    }
+    if (vi_workers(&c, arena, pb->maxlen))
+        goto nomem;
     if ((rc = mdpm__problem_ground(pb, c.d0)))
         goto fail;
     c.reduce = pb->reduce; /* the fast solver's row only, and d0 a metric */
@@ -148,7 +244,6 @@ int mdpm__vi_run(mdpm_problem *pb, mdpm_metric *mt)
     mdpm__pool_bind(c.pool, pass_thread, pass_thread_exit, &c);
     c.rep->fill = pass_fill;
     c.rep->ud = &c;
-
     c.prog->change = -1;
     c.prog->bound = -1;
 
@@ -156,20 +251,9 @@ int mdpm__vi_run(mdpm_problem *pb, mdpm_metric *mt)
     double slack_factor = c.gamma < 1 ? dmin(ANC_SLACK, ANC_MARGIN * c.gamma / (1 - c.gamma)) : ANC_SLACK;
     int converged = 0;
     uint32_t it, first = 1;
-    if (o->checkpoint_path && o->resume && !(part && part->resume_iter == 0)) {
-        uint32_t done_it;
-        const char *from = part ? ckpt_find(&c) : o->checkpoint_path;
-        rc = from ? ckpt_load(&c, from, d, &done_it, &change) : MDPM_ERR_INVAL;
-        if (rc == MDPM_OK) {
-            first = done_it + 1; /* checkpoints are only taken before convergence */
-            mt->resumed_after = done_it;
-            prev_change = change;
-            c.prog->change = change;
-        } else if (rc != CKPT_MISSING) {
-            goto fail; /* exists but unusable: say so rather than start over */
-        }
-        rc = MDPM_OK;
-    }
+    if (o->checkpoint_path && o->resume && !(part && part->resume_iter == 0) &&
+        (rc = vi_resume(&c, d, mt, &first, &change, &prev_change)))
+        goto fail;
     mdpm__report_setup_end(c.rep);
     for (it = first; it <= o->max_iter && !converged; it++) {
         double ts = mdpm__now();
@@ -202,16 +286,8 @@ int mdpm__vi_run(mdpm_problem *pb, mdpm_metric *mt)
         double *t = d;
         d = dn;
         dn = t;
-        double took = mdpm__now() - ts;
-        c.iter_time += took;
-        c.iter_wall[2] = c.iter_wall[1], c.iter_wall[1] = c.iter_wall[0], c.iter_wall[0] = took;
-        if (c.iter_count++ == 0)
-            c.first_iter = took;
-        if (prev_change > 0 && change > 0)
-            c.prev_rate = c.rate, c.rate = change / prev_change;
+        vi_iter_stats(&c, ts, change, prev_change);
         prev_change = change;
-        c.prog->change = change;
-        c.prog->bound = c.gamma < 1.0 ? c.gamma / (1.0 - c.gamma) * change : -1;
         if ((rc = pass_report(&c, 1)))
             goto fail;
         if (o->on_iterate && o->on_iterate(o->on_iterate_ud, it, dn, d)) {
@@ -237,17 +313,7 @@ int mdpm__vi_run(mdpm_problem *pb, mdpm_metric *mt)
      * anchors or the program store: those go first, and D takes their
      * place (8 of about 21 bytes per LP; a 64x64 slippery grid peaks 1 GB
      * lower). */
-    if (c.term.kiter) /* term_transport() starts warm only from bases of iteration 2 on */
-        for (size_t k = 0; k < c.nlp; k++)
-            if (c.term.kiter[k] <= 1)
-                c.term.basis_ok[k] = 0;
-    c.term.klast = NULL;
-    c.term.kiter = NULL;
-    c.cum = NULL;
-    memset(&c.anc, 0, sizeof c.anc);
-    mdpm__free(ctx, c.pstore.buf, c.pstore.cap);
-    memset(&c.pstore, 0, sizeof c.pstore);
-    mdpm__arena_release(&iter_ar);
+    vi_iterations_done(&c, &iter_ar);
     if ((rc = mdpm__problem_alloc_D(pb, mt)))
         goto fail;
     for (unsigned t = 0; t < c.threads; t++)
@@ -260,25 +326,11 @@ int mdpm__vi_run(mdpm_problem *pb, mdpm_metric *mt)
     c.D = mt->D;
     if ((rc = pass_run(&c)))
         goto fail;
-    {
-        size_t k = 0;
-        for (uint32_t x = 0; x < c.n; x++)
-            for (uint32_t y = x + 1; y < c.n; y++)
-                mt->d[k++] = d[(size_t)x * c.n + y];
-    }
+    vi_copy_d(&c, mt, d);
     if ((rc = pass_report(&c, 1)))
         goto fail;
 
-    mt->iterations = it;
-    mt->last_change = change;
-    mt->converged = converged;
-    for (unsigned t = 0; t < c.threads; t++) {
-        mt->lps_solved += c.w[t].solved;
-        mt->lps_skipped += c.w[t].skipped;
-        mt->lps_warm += c.w[t].warm_hits;
-        mt->lps_bounded += c.w[t].bounded;
-        mt->pairs_anchored += c.w[t].anchored;
-    }
+    vi_result(&c, mt, it, change, converged);
     rc = MDPM_OK;
     goto done;
 
