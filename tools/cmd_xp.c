@@ -13,6 +13,7 @@
 
 #include "cli.h"
 #include "layout.h"
+#include "plan/plan.h"
 #include "xp.h"
 
 static const char solve_help[] =
@@ -131,7 +132,7 @@ static uint64_t arg_u64(cli_args *a, const char *s)
 
 static int arg_reward(cli_args *a, const char *v)
 {
-    int k = xp_reward_parse(v);
+    int k = mdpm__plan_reward_parse(v);
     if (k < 0)
         cli_usage_error(a->cmd, "--reward must be uniform, goal or sparse, got '%s'", v);
     return k;
@@ -150,7 +151,7 @@ static void json_reward(const char *drawn, uint64_t seed)
 static int load_truth(const char *cmd, mdpm_ctx *ctx, const char *path, const mdpm_parse_opts *po,
                       int reward, uint64_t seed, double gamma, int gamma_given, int use_discount,
                       double tol, double tie, const char *layout, double *gamma_used, const char **drawn,
-                      mdpm_model **mdl, xp_mdp *x, double **Q, double **V, uint8_t **opt)
+                      mdpm_model **mdl, mdpm__plan_mdp *x, double **Q, double **V, uint8_t **opt)
 {
     *drawn = NULL; /* the model's own rewards */
     int rc = mdpm_model_load(ctx, path, po, mdl);
@@ -163,13 +164,15 @@ static int load_truth(const char *cmd, mdpm_ctx *ctx, const char *path, const md
         layout_parse(cmd, layout, (*mdl)->n_states, &c, &r);
     }
     const char *why = gamma_given ? "--gamma" : "the default";
-    if (use_discount && !gamma_given && (*mdl)->has_discount) {
-        if (!((*mdl)->discount < 1)) {
-            cli_error(cmd, "%s has discount: %g; value iteration needs a discount below 1: give --gamma",
-                      path, (*mdl)->discount);
-            return EXIT_USAGE;
-        }
-        gamma = (*mdl)->discount;
+    double g = 0;
+    int from_model = 0;
+    if (use_discount && !gamma_given && mdpm__plan_gamma(*mdl, &g, &from_model)) {
+        cli_error(cmd, "%s has discount: %g; value iteration needs a discount below 1: give --gamma",
+                  path, (*mdl)->discount);
+        return EXIT_USAGE;
+    }
+    if (use_discount && !gamma_given && from_model) {
+        gamma = g;
         why = "the model's discount";
     }
     uint32_t n = (*mdl)->n_states, m = (*mdl)->n_actions;
@@ -181,7 +184,7 @@ static int load_truth(const char *cmd, mdpm_ctx *ctx, const char *path, const md
     *Q = malloc(N * sizeof **Q);
     *V = calloc(n, sizeof **V);
     *opt = malloc(N);
-    if (!rp || !r || !*Q || !*V || !*opt || xp_mdp_init(x, n, m, (*mdl)->P)) {
+    if (!rp || !r || !*Q || !*V || !*opt || mdpm__plan_mdp_init(x, n, m, (*mdl)->P)) {
         free(rp);
         free(r);
         cli_error(cmd, "out of memory");
@@ -195,19 +198,19 @@ static int load_truth(const char *cmd, mdpm_ctx *ctx, const char *path, const md
             fprintf(stderr, "mdpm %s: %s has no rewards (every R is 0): solving for a drawn reward "
                     "(--reward uniform, seed %llu); give --reward to choose the kind\n", cmd, cli_esc(path),
                     (unsigned long long)seed);
-        *drawn = xp_reward_name(reward < 0 ? XP_REWARD_UNIFORM : reward);
-        xp_reward_draw(reward < 0 ? XP_REWARD_UNIFORM : reward, n, &s, r);
-        xp_reward_pairs(n, m, r, rp);
+        *drawn = mdpm__plan_reward_name(reward < 0 ? MDPM__REWARD_UNIFORM : reward);
+        mdpm__plan_reward_draw(reward < 0 ? MDPM__REWARD_UNIFORM : reward, n, &s, r);
+        mdpm__plan_reward_pairs(n, m, r, rp);
     }
     uint32_t it;
-    rc = xp_solve(x, rp, gamma, tol, 10000000, *V, *Q, &it);
+    rc = mdpm__plan_solve(x, rp, gamma, tol, 10000000, *V, *Q, &it);
     free(rp);
     free(r);
     if (rc) {
         cli_error(cmd, "value iteration did not converge");
         return EXIT_FAIL;
     }
-    xp_optimal_set(n, m, *Q, tie, *opt);
+    mdpm__plan_optimal_set(n, m, *Q, tie, *opt);
     *gamma_used = gamma;
     fprintf(stderr, "mdpm %s: solved %u state%s x %u action%s, gamma %g (%s), %u sweep%s, |V - V*| <= %g\n",
             cmd, n, cli_s(n), m, cli_s(m), gamma, why, it, cli_s(it), tol);
@@ -253,11 +256,80 @@ static void print_solution(const mdpm_model *mdl, const double *V, const double 
     }
 }
 
+/* mdpm solve --json: V, Q and the optimal actions of every state. */
+static void print_solution_json(const char *path, double gamma, double tol, const char *drawn, uint64_t seed,
+                                const mdpm_model *mdl, const double *V, const double *Q, const uint8_t *opt_set)
+{
+    uint32_t n = mdl->n_states, m = mdl->n_actions;
+    printf("{\"model\":");
+    cli_json_str(path);
+    printf(",\"gamma\":");
+    cli_json_num(gamma);
+    printf(",\"tol\":");
+    cli_json_num(tol);
+    json_reward(drawn, seed);
+    printf(",\"actions\":[");
+    for (uint32_t b = 0; b < m; b++) {
+        if (b)
+            putchar(',');
+        cli_json_str(mdl->action_names ? mdl->action_names[b] : NULL);
+    }
+    printf("],\"states\":[");
+    for (uint32_t s = 0; s < n; s++) {
+        printf("%s{\"state\":%u,\"state_name\":", s ? "," : "", s);
+        cli_json_str(mdl->state_names ? mdl->state_names[s] : NULL);
+        printf(",\"V\":%.12g,\"Q\":[", V[s]);
+        for (uint32_t b = 0; b < m; b++)
+            printf("%s%.12g", b ? "," : "", Q[(size_t)s * m + b]);
+        printf("],\"optimal\":[");
+        for (uint32_t b = 0, first = 1; b < m; b++)
+            if (opt_set[(size_t)s * m + b]) {
+                printf("%s%u", first ? "" : ",", b);
+                first = 0;
+            }
+        printf("]}");
+    }
+    printf("]}\n");
+}
+
+/* mdpm demo's output: the k samples, as JSON or as a demonstration file. */
+static void print_demo(const char *path, uint64_t seed, double eta, int json, const char *drawn, int reward,
+                       const mdpm_model *mdl, uint32_t k, const uint32_t *st, const uint32_t *ac)
+{
+    char b1[16], b2[16];
+    if (json) {
+        printf("{\"model\":");
+        cli_json_str(path);
+        printf(",\"seed\":%llu,\"eta\":", (unsigned long long)seed);
+        cli_json_num(eta);
+        json_reward(drawn, seed);
+        printf(",\"labels\":\"%s\",\"samples\":[", eta > 0 ? "boltzmann" : "optimal");
+        for (uint32_t i = 0; i < k; i++) {
+            printf("%s{\"state\":%u,\"state_name\":", i ? "," : "", st[i]);
+            cli_json_str(mdl->state_names ? mdl->state_names[st[i]] : NULL);
+            printf(",\"action\":%u,\"action_name\":", ac[i]);
+            cli_json_str(mdl->action_names ? mdl->action_names[ac[i]] : NULL);
+            putchar('}');
+        }
+        printf("]}\n");
+    } else {
+        printf("# mdpm demo %s: %u state%s, %s, seed %llu\n", cli_esc(path), k, cli_s(k),
+               eta > 0 ? "Boltzmann labels" : "optimal labels", (unsigned long long)seed);
+        if (drawn)
+            printf("# reward drawn: %s, seed %llu (%s)\n", drawn, (unsigned long long)seed,
+                   reward < 0 ? "the model has none" : "--reward");
+        if (eta > 0)
+            printf("# eta %g\n", eta);
+        for (uint32_t i = 0; i < k; i++)
+            printf("%s %s\n", sname(mdl, st[i], b1), aname(mdl, ac[i], b2));
+    }
+}
+
 static int cmd_solve_demo(int demo, int argc, char **argv)
 {
     const char *cmd = demo ? "demo" : "solve";
     const char *path = NULL, *opt, *pos, *layout = NULL;
-    double gamma = XP_SOLVE_GAMMA, tol = XP_SOLVE_TOL, tie = XP_TIE_TOL, frac = -1, eta = 0;
+    double gamma = MDPM__SOLVE_GAMMA, tol = MDPM__SOLVE_TOL, tie = MDPM__TIE_TOL, frac = -1, eta = 0;
     uint64_t seed = 1, count = 0;
     int reward = -1, gamma_given = 0, json = 0;
     mdpm_parse_opts po;
@@ -325,7 +397,7 @@ static int cmd_solve_demo(int demo, int argc, char **argv)
         return EXIT_FAIL;
     }
     mdpm_model *mdl = NULL;
-    xp_mdp x;
+    mdpm__plan_mdp x;
     memset(&x, 0, sizeof x);
     double *Q = NULL, *V = NULL;
     uint8_t *opt_set = NULL;
@@ -344,49 +416,20 @@ static int cmd_solve_demo(int demo, int argc, char **argv)
                 uint32_t all = 1;
                 for (uint32_t b = 0; b < m; b++)
                     all &= opt_set[(size_t)st * m + b] != 0;
-                best[st] = all && m > 1 ? LAYOUT_ALL : (int32_t)xp_greedy(m, Q + (size_t)st * m);
+                best[st] = all && m > 1 ? LAYOUT_ALL : (int32_t)mdpm__plan_greedy(m, Q + (size_t)st * m);
             }
             layout_policy lp = {n, m, (const char *const *)mdl->action_names, best, NULL, NULL};
             if (!best || layout_text(stdout, &lp, cols, rows))
                 rc = EXIT_FAIL;
             free(best);
         } else if (!demo && json) {
-            printf("{\"model\":");
-            cli_json_str(path);
-            printf(",\"gamma\":");
-            cli_json_num(gamma);
-            printf(",\"tol\":");
-            cli_json_num(tol);
-            json_reward(drawn, seed);
-            printf(",\"actions\":[");
-            for (uint32_t b = 0; b < m; b++) {
-                if (b)
-                    putchar(',');
-                cli_json_str(mdl->action_names ? mdl->action_names[b] : NULL);
-            }
-            printf("],\"states\":[");
-            for (uint32_t s = 0; s < n; s++) {
-                printf("%s{\"state\":%u,\"state_name\":", s ? "," : "", s);
-                cli_json_str(mdl->state_names ? mdl->state_names[s] : NULL);
-                printf(",\"V\":%.12g,\"Q\":[", V[s]);
-                for (uint32_t b = 0; b < m; b++)
-                    printf("%s%.12g", b ? "," : "", Q[(size_t)s * m + b]);
-                printf("],\"optimal\":[");
-                for (uint32_t b = 0, first = 1; b < m; b++)
-                    if (opt_set[(size_t)s * m + b]) {
-                        printf("%s%u", first ? "" : ",", b);
-                        first = 0;
-                    }
-                printf("]}");
-            }
-            printf("]}\n");
+            print_solution_json(path, gamma, tol, drawn, seed, mdl, V, Q, opt_set);
         } else if (!demo) {
             if (drawn) /* the task is invented: the output says so, not only stderr */
                 printf("# reward drawn: %s, seed %llu (%s)\n", drawn, (unsigned long long)seed,
                        reward < 0 ? "the model has none" : "--reward");
             print_solution(mdl, V, Q, opt_set);
         } else {
-            char b1[16], b2[16];
             uint32_t k = count ? (count > n ? n : (uint32_t)count) : (uint32_t)lround(frac * n);
             if (k < 1)
                 k = 1;
@@ -401,33 +444,8 @@ static int cmd_solve_demo(int demo, int argc, char **argv)
                 /* the labels use a stream independent of the reward's */
                 uint64_t s = seed ^ 0x5DEECE66Dull;
                 mdpm_rng_next(&s);
-                xp_demo_sample(n, m, k, Q, opt_set, eta, &s, st, ac);
-                if (json) {
-                    printf("{\"model\":");
-                    cli_json_str(path);
-                    printf(",\"seed\":%llu,\"eta\":", (unsigned long long)seed);
-                    cli_json_num(eta);
-                    json_reward(drawn, seed);
-                    printf(",\"labels\":\"%s\",\"samples\":[", eta > 0 ? "boltzmann" : "optimal");
-                    for (uint32_t i = 0; i < k; i++) {
-                        printf("%s{\"state\":%u,\"state_name\":", i ? "," : "", st[i]);
-                        cli_json_str(mdl->state_names ? mdl->state_names[st[i]] : NULL);
-                        printf(",\"action\":%u,\"action_name\":", ac[i]);
-                        cli_json_str(mdl->action_names ? mdl->action_names[ac[i]] : NULL);
-                        putchar('}');
-                    }
-                    printf("]}\n");
-                } else {
-                    printf("# mdpm demo %s: %u state%s, %s, seed %llu\n", cli_esc(path), k, cli_s(k),
-                           eta > 0 ? "Boltzmann labels" : "optimal labels", (unsigned long long)seed);
-                    if (drawn)
-                        printf("# reward drawn: %s, seed %llu (%s)\n", drawn, (unsigned long long)seed,
-                               reward < 0 ? "the model has none" : "--reward");
-                    if (eta > 0)
-                        printf("# eta %g\n", eta);
-                    for (uint32_t i = 0; i < k; i++)
-                        printf("%s %s\n", sname(mdl, st[i], b1), aname(mdl, ac[i], b2));
-                }
+                mdpm__plan_demo_sample(n, m, k, Q, opt_set, eta, &s, st, ac);
+                print_demo(path, seed, eta, json, drawn, reward, mdl, k, st, ac);
             }
             free(st);
             free(ac);
@@ -440,7 +458,7 @@ static int cmd_solve_demo(int demo, int argc, char **argv)
     free(Q);
     free(V);
     free(opt_set);
-    xp_mdp_free(&x);
+    mdpm__plan_mdp_free(&x);
     if (mdl)
         mdpm_model_free(ctx, mdl);
     mdpm_ctx_free(ctx);

@@ -1164,6 +1164,58 @@ int mdpm_write_atomic(mdpm_ctx *ctx, const char *path, const void *buf, size_t l
  */
 int mdpm_read_file(mdpm_ctx *ctx, const char *path, uint8_t **buf, size_t *len);
 
+/**
+ * Open a metric file of either store (formats/mdpm-metric.md): a pairs
+ * store with mdpm_rt_open() (*work = NULL), a states store with
+ * mdpm_rt_open_states() and a workspace of MDPM_RT_STATES_WORKSPACE(K)
+ * bytes from malloc() in *work, K the store's largest row support read
+ * from its parameters before they are validated (n when that K is out of
+ * 1..n: n always suffices, and the open then checks every row against the
+ * K stored).  The caller free()s *work once the view is done with (the
+ * view outlives any context, so the workspace is not a context's).
+ * @param v receives the view
+ * @param buf the file's bytes (they must outlive the view)
+ * @param len bytes at `buf`
+ * @param work receives the states store's workspace, or NULL
+ * @return 0, the runtime's error codes, or MDPM_ERR_NOMEM when malloc()
+ *         fails; on any error *work is NULL
+ */
+int mdpm_metric_open(mdpm_rt_metric *v, const uint8_t *buf, size_t len, void **work);
+
+/** A metric file's parameters, decoded from its header (and, for a states
+ * store, from its store parameters) once, for every reader above the
+ * runtime: the compile's doubles, the model hash, the format version. */
+typedef struct mdpm_file_params {
+    unsigned format_major, format_minor; /**< the file's format version */
+    double gamma, ground_weight, reward_weight, tol, last_change, bound; /**< the compile's doubles */
+    uint64_t model_hash;        /**< FNV-1a 64 of the model's source */
+    int bound_valid, converged; /**< MDPM_FLAG_BOUND_VALID, MDPM_FLAG_CONVERGED */
+    int states;                 /**< a states store: the fields below are its */
+    uint32_t max_support, successors; /**< the store's largest row support, successor count */
+    double prob_tv, d_error;    /**< the masses' rounding, D's error bound */
+} mdpm_file_params;
+
+/**
+ * Decode the parameters of the file an open view reads.
+ * @param v an open view (mdpm_rt_open(), mdpm_metric_open())
+ * @param p receives the parameters
+ */
+void mdpm_file_params_get(const mdpm_rt_metric *v, mdpm_file_params *p);
+
+/**
+ * The metric a file stores, as a compile would have returned it, for
+ * re-encoding it (`mdpm convert`, Python's Metric.convert): counts and
+ * the parameters of mdpm_file_params_get(), d and D pointing at the
+ * caller's arrays, which the caller fills (d: n(n-1)/2 state distances,
+ * D: N(N-1)/2 pair distances, upper triangles row by row, from
+ * mdpm_rt_state_dist() and mdpm_rt_pair_dist()).
+ * @param v an open view
+ * @param d the caller's state-distance array (may be NULL)
+ * @param D the caller's pair-distance array (may be NULL)
+ * @param mt receives the metric (nothing to free)
+ */
+void mdpm_metric_of_view(const mdpm_rt_metric *v, double *d, double *D, mdpm_metric *mt);
+
 #ifdef __cplusplus
 }
 #endif

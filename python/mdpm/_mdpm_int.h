@@ -6,8 +6,11 @@
  *   _mdpm.c         pyext_*:    the module, its exceptions, library errors
  *                               as exceptions, small helpers
  *   _mdpm_model.c   pymodel_*:  the Model type, model input, compile(),
- *                               ground(), solve()
+ *                               ground(), gen()
+ *   _mdpm_plan.c    pymodel_*:  solve(), demonstrations (sampled, read)
+ *                               and ground files read
  *   _mdpm_metric.c  pymetric_*: the MetricFile type and learning
+ *   _mdpm_convert.c pymetric_convert: MetricFile.convert
  */
 #ifndef MDPM_PY_INT_H
 #define MDPM_PY_INT_H
@@ -23,7 +26,7 @@
 #include <string.h>
 
 #include "mdpm/mdpm.h"
-#include "xp.h"
+#include "plan/plan.h"
 
 /* MDPM_THREADS as the library's default thread count reads it
  * (lib/host/internal.h; the extension links the library's internal copy):
@@ -69,6 +72,10 @@ PyObject *pymodel_demo_read(PyObject *mod, PyObject *args);
 PyObject *pymodel_ground_read(PyObject *mod, PyObject *args);
 /* The library model of a _mdpm.Model (o must be one). */
 const mdpm_model *pymodel_get(PyObject *o);
+/* names from a sequence of str (count of them, what names it in errors);
+ * release with pymodel_names_free() */
+int pymodel_names_in(PyObject *seq, uint32_t count, const char *what, char ***out);
+void pymodel_names_free(char **v);
 
 /* _mdpm_metric.c */
 extern PyTypeObject pymetric_Type;

@@ -6,16 +6,10 @@
  * module's conventions: _mdpm.c).
  */
 #include "_mdpm_int.h"
+#include "_mdpm_metric_obj.h"
 
 /* ------------------------------------------------------------- MetricFile */
 
-typedef struct {
-    PyObject_HEAD
-    PyObject *bytes;         /* the file; immutable, so the view below stays valid */
-    mdpm_rt_metric v;
-    void *work;              /* states store: the solver's workspace, owned by v */
-    PyThread_type_lock lock; /* states store: one user of v at a time */
-} MetricObject;
 
 static void Metric_dealloc(MetricObject *self)
 {
@@ -26,62 +20,11 @@ static void Metric_dealloc(MetricObject *self)
     Py_TYPE(self)->tp_free((PyObject *)self);
 }
 
-/* Around every use of the view that may derive D, with the GIL released:
- * a states store's solver writes its workspace. */
-static void view_acquire(MetricObject *self)
-{
-    if (self->lock)
-        PyThread_acquire_lock(self->lock, WAIT_LOCK);
-}
-
-static void view_release(MetricObject *self)
-{
-    if (self->lock)
-        PyThread_release_lock(self->lock);
-}
-
-/* Little-endian unsigned of w bytes (the file's byte order). */
-static uint64_t le(const uint8_t *p, unsigned w)
-{
-    uint64_t u = 0;
-    while (w--)
-        u = u << 8 | p[w];
-    return u;
-}
-
-/* The store-parameters section of a states-store file, or NULL when the
- * directory does not place it inside the file. */
-static const uint8_t *store_params(const uint8_t *buf, size_t len)
-{
-    if (len < MDPM_HEADER_BYTES_STATES)
-        return NULL;
-    size_t off = (size_t)le(buf + MDPM_OFF_SECTIONS +
-                                (MDPM_SECTION_STORE_PARAMS - 1) * MDPM_SECTION_ENTRY_BYTES + MDPM_SEC_OFFSET,
-                            4);
-    return off >= MDPM_HEADER_BYTES_STATES && off + MDPM_PARAMS_BYTES <= len ? buf + off : NULL;
-}
-
-/* Open either store, as `mdpm` does (tools/cli.c): a states-store file gets
- * a workspace sized by its largest row support K (n when the file's K is
- * out of range: mdpm_rt_open_states() then refuses the file anyway). */
+/* Open either store (mdpm_metric_open(), as `mdpm` does): a states-store
+ * file gets its workspace in *work (malloc, freed with the MetricFile). */
 static int open_view(mdpm_rt_metric *v, const uint8_t *buf, size_t len, void **work)
 {
-    *work = NULL;
-    int rc = mdpm_rt_open(v, buf, len);
-    if (rc != MDPM_ERR_STORE)
-        return rc;
-    const uint8_t *q = store_params(buf, len);
-    uint32_t n = (uint32_t)le(buf + MDPM_OFF_N_STATES, 4), k = n;
-    if (q && le(q + MDPM_PAR_MAX_SUPPORT, 4) >= 1 && le(q + MDPM_PAR_MAX_SUPPORT, 4) <= n)
-        k = (uint32_t)le(q + MDPM_PAR_MAX_SUPPORT, 4);
-    size_t wl = MDPM_RT_STATES_WORKSPACE(k);
-    if (!(*work = malloc(wl)))
-        return MDPM_ERR_NOMEM;
-    if ((rc = mdpm_rt_open_states(v, buf, len, *work, wl))) {
-        free(*work);
-        *work = NULL;
-    }
-    return rc;
+    return mdpm_metric_open(v, buf, len, work);
 }
 
 /* MetricFile(data: bytes, name: str): validate the file once. */
@@ -125,23 +68,6 @@ static int Metric_init(MetricObject *self, PyObject *args, PyObject *kw)
     return 0;
 }
 
-/* A MetricFile made by __new__ without __init__ holds no file. */
-static int closed(const MetricObject *self)
-{
-    if (self->bytes)
-        return 0;
-    PyErr_SetString(PyExc_ValueError, "MetricFile holds no file (not initialized)");
-    return 1;
-}
-
-static double param(const mdpm_rt_metric *v, uint32_t off)
-{
-    uint64_t bits = mdpm_rt_param_bits(v, off);
-    double d;
-    memcpy(&d, &bits, sizeof d);
-    return d;
-}
-
 /* Offset of a section's values in the file, or -1 when it has none. */
 static Py_ssize_t offset_of(const MetricObject *self, const uint8_t *p)
 {
@@ -150,20 +76,15 @@ static Py_ssize_t offset_of(const MetricObject *self, const uint8_t *p)
 
 /* A states store's parameters (formats/mdpm-metric.md), as `mdpm inspect`
  * shows them; None for a pairs store. */
-static PyObject *store_info(const MetricObject *self)
+static PyObject *store_info(const MetricObject *self, const mdpm_file_params *fp)
 {
     const mdpm_rt_metric *v = &self->v;
-    const uint8_t *q = v->states ? store_params(v->base, v->size) : NULL;
-    if (!q)
+    if (!v->states || !fp->states)
         Py_RETURN_NONE;
-    uint64_t tv = le(q + MDPM_PAR_PROB_TV, 8), de = le(q + MDPM_PAR_D_ERROR, 8);
-    double prob_tv, d_error;
-    memcpy(&prob_tv, &tv, sizeof tv);
-    memcpy(&d_error, &de, sizeof de);
     uint32_t k = mdpm_rt_max_support(v);
     return Py_BuildValue("{s:I,s:K,s:n,s:d,s:d}", "max_support", k, "successors",
-                         (unsigned long long)le(q + MDPM_PAR_SUCCESSORS, 4), "workspace_bytes",
-                         (Py_ssize_t)MDPM_RT_STATES_WORKSPACE(k), "prob_tv", prob_tv, "d_error", d_error);
+                         (unsigned long long)fp->successors, "workspace_bytes",
+                         (Py_ssize_t)MDPM_RT_STATES_WORKSPACE(k), "prob_tv", fp->prob_tv, "d_error", fp->d_error);
 }
 
 static PyObject *Metric_header(MetricObject *self, PyObject *Py_UNUSED(ignored))
@@ -171,7 +92,9 @@ static PyObject *Metric_header(MetricObject *self, PyObject *Py_UNUSED(ignored))
     if (closed(self))
         return NULL;
     const mdpm_rt_metric *v = &self->v;
-    PyObject *si = store_info(self);
+    mdpm_file_params fp;
+    mdpm_file_params_get(v, &fp);
+    PyObject *si = store_info(self, &fp);
     if (!si)
         return NULL;
     return Py_BuildValue(
@@ -179,10 +102,8 @@ static PyObject *Metric_header(MetricObject *self, PyObject *Py_UNUSED(ignored))
         v->n_states, "n_actions", v->n_actions, "precision", v->precision, "flags", v->flags,
         "iterations", v->iterations, "ground_kind", v->ground_kind, "bytes", v->size, "state_scale",
         (double)v->state_scale, "pair_scale", (double)v->pair_scale, "gamma",
-        param(v, MDPM_OFF_GAMMA), "ground_weight", param(v, MDPM_OFF_GROUND_WEIGHT),
-        "reward_weight", param(v, MDPM_OFF_REWARD_WEIGHT), "tol", param(v, MDPM_OFF_TOL),
-        "last_change", param(v, MDPM_OFF_LAST_CHANGE), "bound", param(v, MDPM_OFF_BOUND),
-        "model_hash", (unsigned long long)mdpm_rt_param_bits(v, MDPM_OFF_MODEL_HASH),
+        fp.gamma, "ground_weight", fp.ground_weight, "reward_weight", fp.reward_weight, "tol", fp.tol,
+        "last_change", fp.last_change, "bound", fp.bound, "model_hash", (unsigned long long)fp.model_hash,
         "state_values_offset", offset_of(self, v->state_values), "pair_values_offset",
         v->states ? (Py_ssize_t)-1 : offset_of(self, v->pair_values), "states_store", si);
 }
@@ -666,131 +587,6 @@ static PyObject *Metric_bytes(MetricObject *self, void *Py_UNUSED(closure))
     return self->bytes;
 }
 
-/* ------------------------------------------------------ convert (issue 25) */
-
-/* convert(store, precision or 0 for the file's, model or None, ground matrix
- * or None) -> bytes: `mdpm convert` (tools/cmd_convert.c): the metric as
- * this file stores it, re-encoded in the other store.  The states store
- * needs the model the file was compiled from (counts and hash checked) and,
- * for a user ground distance, that matrix.  Deriving D from a states store
- * checks Ctrl-C between rows. */
-static PyObject *Metric_convert(MetricObject *self, PyObject *args)
-{
-    int store, precision;
-    PyObject *model_obj, *gm_obj;
-    if (!PyArg_ParseTuple(args, "iiOO", &store, &precision, &model_obj, &gm_obj) || closed(self))
-        return NULL;
-    const mdpm_rt_metric *v = &self->v;
-    const mdpm_model *model = NULL;
-    if (model_obj != Py_None) {
-        if (!PyObject_TypeCheck(model_obj, &pymodel_Type))
-            return PyErr_Format(PyExc_TypeError, "convert: model must be a _mdpm.Model");
-        model = pymodel_get(model_obj);
-    }
-    uint32_t n = v->n_states, na = v->n_actions, N = v->n_pairs;
-    if (store == MDPM_STORE_STATES) {
-        if (!model)
-            return PyErr_Format(PyExc_ValueError, "the states store needs the model the metric was compiled from");
-        if (model->n_states != n || model->n_actions != na ||
-            model->source_hash != mdpm_rt_param_bits(v, MDPM_OFF_MODEL_HASH))
-            return PyErr_Format(pyext_Error, "the model is not the one the metric was compiled from (%s)",
-                                model->n_states != n || model->n_actions != na ? "counts differ" : "hash differs");
-        if (v->ground_kind == MDPM_GROUND_FILE && gm_obj == Py_None)
-            return PyErr_Format(PyExc_ValueError,
-                                "the metric has a user ground distance: give it (ground=) for the states store");
-    }
-    Py_buffer gm = {0};
-    if (store == MDPM_STORE_STATES && v->ground_kind == MDPM_GROUND_FILE) {
-        if (PyObject_GetBuffer(gm_obj, &gm, PyBUF_SIMPLE))
-            return NULL;
-        if ((size_t)gm.len != (size_t)n * n * sizeof(double)) {
-            PyBuffer_Release(&gm);
-            return PyErr_Format(PyExc_ValueError, "convert: the ground matrix is not (n, n)");
-        }
-    }
-    size_t ns = (size_t)n * (n - 1) / 2, np = store == MDPM_STORE_PAIRS ? (size_t)N * (N - 1) / 2 : 0;
-    double *d = malloc((ns ? ns : 1) * sizeof *d), *D = malloc((np ? np : 1) * sizeof *D);
-    char **sn = calloc(n, sizeof *sn), **an = calloc(na, sizeof *an);
-    mdpm_ctx *ctx = pyext_new_ctx();
-    uint8_t *buf = NULL;
-    size_t len = 0;
-    PyObject *out = NULL;
-    int rc = d && D && sn && an && ctx ? 0 : MDPM_ERR_NOMEM;
-    if (!rc) {
-        mdpm_metric mt;
-        memset(&mt, 0, sizeof mt);
-        mt.n_states = n;
-        mt.n_actions = na;
-        mt.d = d;
-        mt.D = D;
-        mt.gamma = param(v, MDPM_OFF_GAMMA);
-        mt.ground_weight = param(v, MDPM_OFF_GROUND_WEIGHT);
-        mt.reward_weight = param(v, MDPM_OFF_REWARD_WEIGHT);
-        mt.tol = param(v, MDPM_OFF_TOL);
-        mt.last_change = param(v, MDPM_OFF_LAST_CHANGE);
-        mt.bound = param(v, MDPM_OFF_BOUND);
-        mt.ground = (int)v->ground_kind;
-        mt.iterations = v->iterations;
-        mt.bound_valid = (v->flags & MDPM_FLAG_BOUND_VALID) != 0;
-        mt.converged = (v->flags & MDPM_FLAG_CONVERGED) != 0;
-        mt.model_hash = mdpm_rt_param_bits(v, MDPM_OFF_MODEL_HASH);
-        mdpm_model names;
-        memset(&names, 0, sizeof names);
-        names.n_states = n;
-        names.n_actions = na;
-        if (v->state_names) {
-            for (uint32_t x = 0; x < n; x++)
-                sn[x] = (char *)mdpm_rt_state_name(v, x);
-            for (uint32_t b = 0; b < na; b++)
-                an[b] = (char *)mdpm_rt_action_name(v, b);
-            names.state_names = sn;
-            names.action_names = an;
-        }
-        mdpm_encode_opts eo;
-        mdpm_encode_opts_default(&eo);
-        eo.precision = precision ? precision : (int)v->precision;
-        eo.store = store;
-        eo.names = v->state_names ? &names : NULL;
-        if (store == MDPM_STORE_STATES) {
-            eo.model = model;
-            eo.ground_matrix = gm.obj ? gm.buf : NULL;
-        }
-        pyext_poll pl = {0};
-        Py_BEGIN_ALLOW_THREADS
-        view_acquire(self);
-        for (uint32_t x = 0, k = 0; x < n; x++)
-            for (uint32_t y = x + 1; y < n; y++)
-                d[k++] = (double)mdpm_rt_state_dist(v, x, y);
-        for (uint32_t i = 0, k = 0; k < np; i++) {
-            if (pyext_poll_signals(&pl, &_save)) {
-                rc = MDPM_ERR_INTERRUPTED;
-                break;
-            }
-            for (uint32_t j = i + 1; j < N; j++)
-                D[k++] = (double)mdpm_rt_pair_dist(v, i, j);
-        }
-        view_release(self);
-        if (!rc)
-            rc = mdpm_metric_encode_opts(ctx, &mt, &eo, &buf, &len);
-        Py_END_ALLOW_THREADS
-        if (!rc)
-            out = PyBytes_FromStringAndSize((const char *)buf, (Py_ssize_t)len);
-    }
-    if (rc && rc != MDPM_ERR_INTERRUPTED)
-        pyext_raise_rc(ctx, rc, 0);
-    if (buf)
-        mdpm_buffer_free(ctx, buf, len);
-    if (ctx)
-        mdpm_ctx_free(ctx);
-    free(d);
-    free(D);
-    free(sn);
-    free(an);
-    if (gm.obj)
-        PyBuffer_Release(&gm);
-    return out;
-}
-
 static PyMethodDef Metric_methods[] = {
     {"header", (PyCFunction)Metric_header, METH_NOARGS, "the header fields, decoded"},
     {"names", (PyCFunction)Metric_names, METH_NOARGS, "(state names, action names) or Nones"},
@@ -800,7 +596,7 @@ static PyMethodDef Metric_methods[] = {
     {"sigma_auto", (PyCFunction)Metric_sigma_auto, METH_VARARGS, "the library's sigma rule"},
     {"query", (PyCFunction)Metric_query, METH_VARARGS, "mdpm_query_top"},
     {"learner", (PyCFunction)Metric_learner, METH_NOARGS, "the learner section, or None"},
-    {"convert", (PyCFunction)Metric_convert, METH_VARARGS, "the file in the other store (mdpm convert)"},
+    {"convert", (PyCFunction)pymetric_convert, METH_VARARGS, "the file in the other store (mdpm convert)"},
     {NULL, NULL, 0, NULL}};
 
 static PyGetSetDef Metric_getset[] = {{"data", (getter)Metric_bytes, NULL, "the file's bytes", NULL},
