@@ -940,7 +940,7 @@ int mdpm_query(mdpm_ctx *ctx, const mdpm_rt_metric *m, const mdpm_rt_demo *d, in
 
 /**
  * The compiler's choice of the default learner (docs/runtime.md, "The
- * default learner"; lib/host/learner.c).  From the model alone -- its
+ * default learner"; lib/host/learn/learner.c).  From the model alone -- its
  * rewards are not read -- it draws `tasks` goal tasks ("reach g": g made
  * absorbing with a reward of 1 per step there; half of the goals among the
  * model's absorbing states when it has any, the others uniform), solves
