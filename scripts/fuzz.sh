@@ -61,6 +61,7 @@ fi
 # (fuzzer-no-link) and the sanitizers, each harness linked with libFuzzer.
 # The float runtime (what microcontrollers run) is built a second time.
 B=$FUZZ_BUILD
+rm -rf "$B/obj" # objects of files since moved or removed would link too
 mkdir -p "$B/obj/host" "$B/obj/rt" "$B/obj/rt-float" "$B/config"
 # The build configuration Meson generates (lib/host/mdpm_config.h.in).
 sed 's/@MDPM_HAVE_THREADS@/1/' lib/host/mdpm_config.h.in >"$B/config/mdpm_config.h"
@@ -83,12 +84,17 @@ compile() { # obj src flags...: in the background, at most 2 * FUZZ_JOBS at once
     { "$CC" $CFLAGS "$@" -c "$src" -o "$obj" || echo "$src" >>"$B/compile-failed"; } &
 }
 echo "fuzz.sh: building in $B with $("$CC" --version | head -1)" >&2
-# The compiler and the pi solver are built as one unit each (compile_all.c,
-# pi_all.c #include their parts): skip the parts, as lib/host/meson.build does.
-parts=$(sed -n 's/^#include "\(.*\.c\)"$/\1/p' lib/host/*_all.c)
-for src in lib/host/*.c; do
-    case " $(echo $parts) " in *" $(basename "$src") "*) continue ;; esac
-    compile "$B/obj/host/$(basename "$src" .c).o" "$src" $DEFS -fsanitize=fuzzer-no-link
+# Every source of the host library's rooms (lib/host/*/...).  The two
+# solver wings are one unit each (metric/vi/vi_all.c, metric/pi/pi_all.c
+# #include their parts): skip the parts, as lib/host/meson.build does.
+parts=""
+for u in $(find lib/host -name '*_all.c'); do
+    for p in $(sed -n 's/^#include "\(.*\.c\)"$/\1/p' "$u"); do parts="$parts $(dirname "$u")/$p"; done
+done
+for src in $(find lib/host -name '*.c' | sort); do
+    case " $parts " in *" $src "*) continue ;; esac
+    obj=$(echo "${src#lib/host/}" | tr / _) # rooms may share file names
+    compile "$B/obj/host/${obj%.c}.o" "$src" $DEFS -fsanitize=fuzzer-no-link
 done
 for src in lib/rt/*.c; do
     compile "$B/obj/rt/$(basename "$src" .c).o" "$src" $DEFS -ffreestanding -fsanitize=fuzzer-no-link
