@@ -100,6 +100,22 @@ def _readonly(buf, shape, dtype=np.float64):
 
 # ---------------------------------------------------------------- Model
 
+def _finite_rewards(R, full):
+    """full as contiguous doubles, once every entry of R is finite (the
+    first that is not named by its index)."""
+    bad = np.argwhere(~np.isfinite(R))
+    if bad.size:
+        where = ", ".join(str(int(i)) for i in bad[0])
+        raise ValueError(f"R[{where}] = {R[tuple(bad[0])]} is not finite")
+    return np.ascontiguousarray(full, dtype=np.float64)
+
+
+def _names_are_sequences(states, actions):
+    for names, what in ((states, "states"), (actions, "actions")):
+        if isinstance(names, (str, bytes)):
+            raise TypeError(f"{what} must be a sequence of names, not a single string")
+
+
 class Model:
     """A finite MDP: n states, m actions, P(s, a, t) and rewards.
 
@@ -144,14 +160,8 @@ class Model:
             else:
                 raise ValueError(f"R must have shape (n, m) = {(n, m)}, (n,) = {(n,)} or "
                                  f"(n, m, n) = {(n, m, n)}, got {R.shape}")
-            bad = np.argwhere(~np.isfinite(R))
-            if bad.size:
-                where = ", ".join(str(int(i)) for i in bad[0])
-                raise ValueError(f"R[{where}] = {R[tuple(bad[0])]} is not finite")
-            full = np.ascontiguousarray(full, dtype=np.float64)
-        for names, what in ((states, "states"), (actions, "actions")):
-            if isinstance(names, (str, bytes)):
-                raise TypeError(f"{what} must be a sequence of names, not a single string")
+            full = _finite_rewards(R, full)
+        _names_are_sequences(states, actions)
         self._m = _mdpm.model_new(n, m, P, full, states, actions)
         if discount is not None:
             self._m.set_discount(_real(discount, "discount"))
@@ -353,14 +363,8 @@ class Model:
             else:
                 raise ValueError(f"R must have shape (n, m) = {(n, m)} or (n,) = {(n,)} with sparse "
                                  f"P (or be sparse in P's layout), got {R.shape}")
-            bad = np.argwhere(~np.isfinite(R))
-            if bad.size:
-                where = ", ".join(str(int(i)) for i in bad[0])
-                raise ValueError(f"R[{where}] = {R[tuple(bad[0])]} is not finite")
-            full = np.ascontiguousarray(full, dtype=np.float64)
-        for names, what in ((states, "states"), (actions, "actions")):
-            if isinstance(names, (str, bytes)):
-                raise TypeError(f"{what} must be a sequence of names, not a single string")
+            full = _finite_rewards(R, full)
+        _names_are_sequences(states, actions)
         return _mdpm.model_new_sparse(n, m, rows, cols, probs, rewards, full, states, actions)
 
     @classmethod
